@@ -1,0 +1,139 @@
+# Footfall: walk animation over arbitrary terrain.
+#
+#   make            the engine library and the footfall command (build/)
+#   make deps       install the missing Debian packages (apt-get, as root)
+#   make demo       walk a biped and a spider over generated hills
+#   make test       unit, sanitizer, valgrind and command tests
+#   make bench      the engine benchmark beside nanoflann (build/bench/engine.json)
+#   make install    PREFIX=/usr/local DESTDIR=
+#   make format-check, make docs
+
+CC      ?= cc
+CXX     ?= c++
+PREFIX  ?= /usr/local
+DESTDIR ?=
+BUILD   ?= build
+
+# Debian installs every dependency's headers under /usr/include, so plain -l
+# flags suffice, and they do not depend on pkg-config having run before
+# `make deps` installed anything.
+ENGINE_LIBS := -lsodium -ljansson -lassimp
+
+WARN     := -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wmissing-prototypes -Wvla
+CFLAGS   ?= -O2 -g
+ALL_CFLAGS = -std=c11 -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE $(WARN) $(CFLAGS) \
+             -Iengine -Iengine/writers -Itests/unit -I$(BUILD)/gen -MMD -MP
+LDLIBS   := $(ENGINE_LIBS) -lm -lpthread
+
+SAN_FLAGS := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+
+ENGINE_SRC := $(sort $(wildcard engine/*.c engine/writers/*.c))
+CLI_SRC    := $(sort $(wildcard clients/cli/*.c))
+UNIT_SRC   := $(sort $(wildcard tests/unit/*.c))
+HELP_TXT   := $(sort $(wildcard clients/cli/help/*.txt))
+
+# Two flavours of every object: plain, and ASan + UBSan for the tests.
+obj     = $(patsubst %.c,$(BUILD)/obj/%.o,$(1))
+san_obj = $(patsubst %.c,$(BUILD)/san/%.o,$(1))
+
+LIB     := $(BUILD)/lib/libfootfall.a
+SAN_LIB := $(BUILD)/san/libfootfall.a
+CLI     := $(BUILD)/bin/footfall
+SAN_CLI := $(BUILD)/san/bin/footfall
+UNIT    := $(BUILD)/bin/footfall-unit
+SAN_UNIT:= $(BUILD)/san/bin/footfall-unit
+HELP_H  := $(BUILD)/gen/ff_help_text.h
+
+.PHONY: all deps demo test test-quick bench install format format-check docs clean
+.DEFAULT_GOAL := all
+
+all: $(LIB) $(CLI)
+
+deps:
+	@tools/deps.sh
+
+$(BUILD)/obj/%.o: %.c | $(HELP_H)
+	@mkdir -p $(dir $@)
+	$(CC) $(ALL_CFLAGS) -c $< -o $@
+
+$(BUILD)/san/%.o: %.c | $(HELP_H)
+	@mkdir -p $(dir $@)
+	$(CC) $(ALL_CFLAGS) $(SAN_FLAGS) -c $< -o $@
+
+$(HELP_H): $(HELP_TXT) tools/embed-help.sh
+	@mkdir -p $(dir $@)
+	tools/embed-help.sh $(HELP_TXT) > $@.tmp && mv $@.tmp $@
+
+$(LIB): $(call obj,$(ENGINE_SRC))
+	@mkdir -p $(dir $@)
+	$(AR) rcs $@ $^
+
+$(SAN_LIB): $(call san_obj,$(ENGINE_SRC))
+	@mkdir -p $(dir $@)
+	$(AR) rcs $@ $^
+
+$(CLI): $(call obj,$(CLI_SRC)) $(LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)
+
+$(SAN_CLI): $(call san_obj,$(CLI_SRC)) $(SAN_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(SAN_FLAGS) -o $@ $^ $(LDLIBS)
+
+$(UNIT): $(call obj,$(UNIT_SRC)) $(LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)
+
+$(SAN_UNIT): $(call san_obj,$(UNIT_SRC)) $(SAN_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(SAN_FLAGS) -o $@ $^ $(LDLIBS)
+
+# ---------------------------------------------------------------------------
+
+# deps first, then a fresh make, so a machine that had nothing builds in one go.
+demo: deps
+	@$(MAKE) --no-print-directory all
+	@tools/demo.sh $(CLI)
+
+test: deps
+	@$(MAKE) --no-print-directory all $(UNIT) $(SAN_UNIT) $(SAN_CLI)
+	@tests/run --build $(BUILD)
+
+test-quick: all $(UNIT)
+	@tests/run --build $(BUILD) --quick
+
+# The benchmark and its peer (nanoflann) are built only here.
+BENCH_SRC := $(sort $(wildcard bench/*.c))
+BENCH_CXX := $(sort $(wildcard bench/*.cpp))
+BENCH     := $(BUILD)/bin/footfall-bench
+$(BUILD)/obj/bench/%.o: bench/%.cpp
+	@mkdir -p $(dir $@)
+	$(CXX) -std=c++14 -O3 -g -Wall -Wextra -Werror -Iengine -c $< -o $@
+$(BENCH): $(call obj,$(BENCH_SRC)) $(patsubst %.cpp,$(BUILD)/obj/%.o,$(BENCH_CXX)) $(LIB)
+	@mkdir -p $(dir $@)
+	$(CXX) -O2 -g -o $@ $^ $(LDLIBS)
+
+bench: deps
+	@$(MAKE) --no-print-directory $(BENCH)
+	@mkdir -p $(BUILD)/bench
+	$(BENCH) --json $(BUILD)/bench/engine.json
+
+install: all
+	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib $(DESTDIR)$(PREFIX)/include/footfall
+	install -m 755 $(CLI) $(DESTDIR)$(PREFIX)/bin/
+	install -m 644 $(LIB) $(DESTDIR)$(PREFIX)/lib/
+	install -m 644 engine/*.h engine/writers/*.h $(DESTDIR)$(PREFIX)/include/footfall/
+
+FORMAT_FILES = $(shell git ls-files '*.c' '*.h' '*.cpp' 2>/dev/null)
+format:
+	clang-format -i $(FORMAT_FILES)
+format-check:
+	@clang-format --dry-run --Werror $(FORMAT_FILES) && echo "format: clean"
+
+docs: $(CLI)
+	tools/cli-reference.sh $(CLI) > docs/cli.md
+
+clean:
+	rm -rf $(BUILD)
+
+-include $(shell find $(BUILD) -name '*.d' 2>/dev/null)

@@ -1,0 +1,365 @@
+/*  ff_grid.c - building the grid: cell size from density, Morton sort,
+    the occupied-cell table and its hash.
+*/
+#include "ff_grid_internal.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+//  The mean samples per occupied cell the build aims for: enough that a
+//  near query finds its answer in the few cells around it, few enough that
+//  a cell's scan is short. Outside [S_OCCUPANCY_LOW, S_OCCUPANCY_HIGH] the
+//  first guess is corrected and the sort redone (at most twice).
+#define S_OCCUPANCY_TARGET 8.0
+#define S_OCCUPANCY_LOW 3.0
+#define S_OCCUPANCY_HIGH 24.0
+
+//  Samples used to estimate the point separation.
+#define S_SEPARATION_SAMPLES 1024
+
+//  -------------------------------------------------------------------------
+//  Cell size
+
+//  The first guess assumes the samples lie on a surface (what a terrain is):
+//  the sum of the bounding box's face areas approximates its area well for
+//  planes, heightfields, walls and spheres alike. A line or a point cloud
+//  gets a guess from its length; the occupancy check corrects any guess.
+static double
+s_guess_cell (const double extent[3], size_t count)
+{
+    double area = extent[0] * extent[1] + extent[1] * extent[2] + extent[0] * extent[2];
+    double longest = fmax (extent[0], fmax (extent[1], extent[2]));
+    double cell = 0;
+    if (area > longest * longest * 1e-9)
+        cell = sqrt (area * S_OCCUPANCY_TARGET / (double) count);
+    else if (longest > 0)
+        cell = longest * S_OCCUPANCY_TARGET / (double) count;
+    if (!(cell > 0))
+        cell = 1.0; //  every sample at one place: one cell holds them all
+    return cell;
+}
+
+//  Fix the origin, cell edge and cells per axis for a given edge. The edge
+//  grows when the extent would need more cells than a key can address.
+static void
+s_set_geometry (ff_grid_t *self, double cell)
+{
+    double extent[3];
+    for (int a = 0; a < 3; a++)
+        extent[a] = (double) self->hi[a] - (double) self->lo[a];
+    double longest = fmax (extent[0], fmax (extent[1], extent[2]));
+    double floor_cell = longest / (FF__GRID_AXIS_MAX - 2);
+    if (cell < floor_cell)
+        cell = floor_cell;
+    //  Keep the cell well above the coordinates' own resolution, so that cell
+    //  arithmetic is never lost in rounding.
+    double magnitude = 0;
+    for (int a = 0; a < 3; a++)
+        magnitude = fmax (magnitude, fmax (fabs (self->lo[a]), fabs (self->hi[a])));
+    if (cell < magnitude * 1e-6)
+        cell = magnitude * 1e-6;
+    if (!(cell > 0))
+        cell = 1.0;
+    self->cell = cell;
+    self->inv_cell = 1.0 / cell;
+    int largest = 1;
+    for (int a = 0; a < 3; a++) {
+        self->origin[a] = self->lo[a];
+        double cells = floor (extent[a] * self->inv_cell) + 1;
+        self->dims[a] = cells < FF__GRID_AXIS_MAX ? (int) cells : FF__GRID_AXIS_MAX;
+        if (self->dims[a] > largest)
+            largest = self->dims[a];
+    }
+    self->levels = 0;
+    while ((1 << self->levels) < largest)
+        self->levels++;
+}
+
+//  -------------------------------------------------------------------------
+//  Sorting samples by cell key: a stable LSD radix sort on as many bits as
+//  the keys use. Stability keeps a cell's samples in their original order.
+
+static int
+s_sort_by_key (uint64_t *keys, uint32_t *order, size_t count, int key_bits)
+{
+    enum { DIGIT = 11, BUCKETS = 1 << DIGIT };
+    uint64_t *keys2 = malloc (count * sizeof *keys2);
+    uint32_t *order2 = malloc (count * sizeof *order2);
+    size_t *histogram = malloc (BUCKETS * sizeof *histogram);
+    if (!keys2 || !order2 || !histogram) {
+        free (keys2);
+        free (order2);
+        free (histogram);
+        return -1;
+    }
+    uint64_t *src_k = keys, *dst_k = keys2;
+    uint32_t *src_o = order, *dst_o = order2;
+    for (int shift = 0; shift < key_bits; shift += DIGIT) {
+        memset (histogram, 0, BUCKETS * sizeof *histogram);
+        for (size_t i = 0; i < count; i++)
+            histogram[(src_k[i] >> shift) & (BUCKETS - 1)]++;
+        size_t sum = 0;
+        for (int b = 0; b < BUCKETS; b++) {
+            size_t n = histogram[b];
+            histogram[b] = sum;
+            sum += n;
+        }
+        for (size_t i = 0; i < count; i++) {
+            size_t at = histogram[(src_k[i] >> shift) & (BUCKETS - 1)]++;
+            dst_k[at] = src_k[i];
+            dst_o[at] = src_o[i];
+        }
+        uint64_t *tk = src_k;
+        src_k = dst_k;
+        dst_k = tk;
+        uint32_t *to = src_o;
+        src_o = dst_o;
+        dst_o = to;
+    }
+    if (src_k != keys) {
+        memcpy (keys, src_k, count * sizeof *keys);
+        memcpy (order, src_o, count * sizeof *order);
+    }
+    free (keys2);
+    free (order2);
+    free (histogram);
+    return 0;
+}
+
+//  Key every sample for the current geometry and sort. Returns the number of
+//  distinct cells, or 0 when out of memory.
+static size_t
+s_key_and_sort (ff_grid_t *self, const ff_terrain_t *terrain, uint64_t *keys, uint32_t *order)
+{
+    for (size_t i = 0; i < terrain->count; i++) {
+        const float *p = terrain->xyz + 3 * i;
+        keys[i] = ff__morton_key (ff__grid_axis_cell (self, 0, p[0]),
+                                  ff__grid_axis_cell (self, 1, p[1]),
+                                  ff__grid_axis_cell (self, 2, p[2]));
+        order[i] = (uint32_t) i;
+    }
+    if (s_sort_by_key (keys, order, terrain->count, 3 * self->levels))
+        return 0;
+    size_t cells = 1;
+    for (size_t i = 1; i < terrain->count; i++)
+        cells += keys[i] != keys[i - 1];
+    return cells;
+}
+
+//  -------------------------------------------------------------------------
+//  Layout
+
+static int
+s_lay_out (ff_grid_t *self, const ff_terrain_t *terrain, const uint64_t *keys,
+           const uint32_t *order, size_t cells)
+{
+    size_t n = terrain->count;
+    self->count = n;
+    self->xyz = malloc (n * 3 * sizeof (float));
+    self->nrm = malloc (n * 3 * sizeof (float));
+    self->index = malloc (n * sizeof (uint32_t));
+    self->cell_count = cells;
+    self->cell_key = malloc (cells * sizeof (uint64_t));
+    self->cell_start = malloc ((cells + 1) * sizeof (uint32_t));
+    uint64_t slot_count = 16;
+    while (slot_count < cells * 2)
+        slot_count <<= 1;
+    self->slot_mask = slot_count - 1;
+    self->slots = calloc (slot_count, sizeof (uint32_t));
+    if (!self->xyz || !self->nrm || !self->index || !self->cell_key || !self->cell_start
+        || !self->slots)
+        return -1;
+
+    size_t cell = 0;
+    for (size_t i = 0; i < n; i++) {
+        uint32_t from = order[i];
+        memcpy (self->xyz + 3 * i, terrain->xyz + 3 * (size_t) from, 3 * sizeof (float));
+        memcpy (self->nrm + 3 * i, terrain->nrm + 3 * (size_t) from, 3 * sizeof (float));
+        self->index[i] = from;
+        if (i == 0 || keys[i] != keys[i - 1]) {
+            self->cell_key[cell] = keys[i];
+            self->cell_start[cell] = (uint32_t) i;
+            cell++;
+        }
+    }
+    self->cell_start[cells] = (uint32_t) n;
+    for (size_t c = 0; c < cells; c++) {
+        uint64_t at = ff__grid_hash (self->cell_key[c]) & self->slot_mask;
+        while (self->slots[at])
+            at = (at + 1) & self->slot_mask;
+        self->slots[at] = (uint32_t) c + 1;
+    }
+    return 0;
+}
+
+//  The median nearest-neighbour distance over a spread of samples.
+static int
+s_compare_double (const void *a, const void *b)
+{
+    double x = *(const double *) a, y = *(const double *) b;
+    return (x > y) - (x < y);
+}
+
+static double
+s_estimate_separation (const ff_grid_t *self)
+{
+    if (self->count < 2)
+        return 0;
+    size_t samples = self->count < S_SEPARATION_SAMPLES ? self->count : S_SEPARATION_SAMPLES;
+    double distances[S_SEPARATION_SAMPLES];
+    size_t got = 0;
+    for (size_t k = 0; k < samples; k++) {
+        uint32_t slot = (uint32_t) ((k * self->count) / samples);
+        double d2 = ff__grid_nearest_other (self, slot);
+        if (d2 >= 0)
+            distances[got++] = sqrt (d2);
+    }
+    if (got == 0)
+        return 0;
+    qsort (distances, got, sizeof (double), s_compare_double);
+    return distances[got / 2];
+}
+
+//  -------------------------------------------------------------------------
+
+ff_grid_t *
+ff_grid_new (ff_terrain_t **terrain_p, const char *id_hex, ff_err_t *err)
+{
+    ff_terrain_t *terrain = *terrain_p;
+    *terrain_p = NULL;
+    ff_grid_t *self = NULL;
+    uint64_t *keys = NULL;
+    uint32_t *order = NULL;
+    if (!terrain || terrain->count == 0) {
+        ff_err_set (err, FF_EINVAL, "the terrain has no samples");
+        goto failed;
+    }
+    if (terrain->count >= UINT32_MAX) {
+        ff_err_set (err, FF_ELIMIT, "%zu samples: a grid holds fewer than 2^32", terrain->count);
+        goto failed;
+    }
+    self = calloc (1, sizeof *self);
+    keys = malloc (terrain->count * sizeof *keys);
+    order = malloc (terrain->count * sizeof *order);
+    if (!self || !keys || !order)
+        goto out_of_memory;
+    if (id_hex && ff_terrain_id_is_valid (id_hex))
+        memcpy (self->id, id_hex, FF_TERRAIN_ID_HEX);
+    else
+        ff_terrain_id_hex (terrain, self->id);
+
+    ff_vec3 lo, hi;
+    ff_terrain_bounds (terrain, &lo, &hi);
+    self->lo[0] = (float) lo.x, self->lo[1] = (float) lo.y, self->lo[2] = (float) lo.z;
+    self->hi[0] = (float) hi.x, self->hi[1] = (float) hi.y, self->hi[2] = (float) hi.z;
+    double extent[3] = {hi.x - lo.x, hi.y - lo.y, hi.z - lo.z};
+
+    double cell = s_guess_cell (extent, terrain->count);
+    size_t cells = 0;
+    for (int attempt = 0; attempt < 3; attempt++) {
+        s_set_geometry (self, cell);
+        cells = s_key_and_sort (self, terrain, keys, order);
+        if (cells == 0)
+            goto out_of_memory;
+        double occupancy = (double) terrain->count / (double) cells;
+        if (occupancy >= S_OCCUPANCY_LOW && occupancy <= S_OCCUPANCY_HIGH)
+            break;
+        //  A surface's occupancy scales as the square of the cell edge.
+        cell = self->cell * sqrt (S_OCCUPANCY_TARGET / occupancy);
+    }
+    if (s_lay_out (self, terrain, keys, order, cells))
+        goto out_of_memory;
+    free (keys);
+    free (order);
+    ff_terrain_destroy (&terrain);
+    self->separation = s_estimate_separation (self);
+    return self;
+
+out_of_memory:
+    ff_err_set (err, FF_ENOMEM, "out of memory building the grid for %zu samples",
+                terrain->count);
+failed:
+    free (keys);
+    free (order);
+    ff_terrain_destroy (&terrain);
+    ff_grid_destroy (&self);
+    return NULL;
+}
+
+void
+ff_grid_destroy (ff_grid_t **self_p)
+{
+    if (self_p && *self_p) {
+        ff_grid_t *self = *self_p;
+        free (self->xyz);
+        free (self->nrm);
+        free (self->index);
+        free (self->cell_key);
+        free (self->cell_start);
+        free (self->slots);
+        free (self);
+        *self_p = NULL;
+    }
+}
+
+size_t
+ff_grid_count (const ff_grid_t *self)
+{
+    return self->count;
+}
+
+const char *
+ff_grid_terrain_id (const ff_grid_t *self)
+{
+    return self->id;
+}
+
+void
+ff_grid_bounds (const ff_grid_t *self, ff_vec3 *min, ff_vec3 *max)
+{
+    *min = ff_v3 (self->lo[0], self->lo[1], self->lo[2]);
+    *max = ff_v3 (self->hi[0], self->hi[1], self->hi[2]);
+}
+
+double
+ff_grid_separation (const ff_grid_t *self)
+{
+    return self->separation;
+}
+
+double
+ff_grid_cell_size (const ff_grid_t *self)
+{
+    return self->cell;
+}
+
+size_t
+ff_grid_cell_count (const ff_grid_t *self)
+{
+    return self->cell_count;
+}
+
+size_t
+ff_grid_memory (const ff_grid_t *self)
+{
+    return sizeof *self + self->count * (6 * sizeof (float) + sizeof (uint32_t))
+         + self->cell_count * (sizeof (uint64_t) + sizeof (uint32_t)) + sizeof (uint32_t)
+         + (self->slot_mask + 1) * sizeof (uint32_t);
+}
+
+ff_terrain_t *
+ff_grid_terrain (const ff_grid_t *self)
+{
+    ff_terrain_t *terrain = ff_terrain_new (self->count);
+    if (!terrain || ff_terrain_reserve (terrain, self->count, NULL)) {
+        ff_terrain_destroy (&terrain);
+        return NULL;
+    }
+    for (size_t slot = 0; slot < self->count; slot++) {
+        size_t i = self->index[slot];
+        memcpy (terrain->xyz + 3 * i, self->xyz + 3 * slot, 3 * sizeof (float));
+        memcpy (terrain->nrm + 3 * i, self->nrm + 3 * slot, 3 * sizeof (float));
+    }
+    terrain->count = self->count;
+    return terrain;
+}

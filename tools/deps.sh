@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Install the Debian packages Footfall needs that this machine lacks.
+# Runs apt-get only when something is missing, so `make test` on a machine
+# that has everything never touches the network.
+set -euo pipefail
+
+packages=(
+    build-essential pkg-config
+    libsodium-dev libjansson-dev libassimp-dev      # the engine
+    libczmq-dev libzmq3-dev libmsgpack-dev          # the farm
+    libnanoflann-dev                                # the benchmark's peer
+    valgrind clang-format
+    python3 python3-pytest python3-zmq python3-msgpack python3-numpy
+)
+
+missing=()
+for p in "${packages[@]}"; do
+    if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+        missing+=("$p")
+    fi
+done
+[ ${#missing[@]} -eq 0 ] && exit 0
+
+echo "deps: installing ${missing[*]}"
+sudo=""
+if [ "$(id -u)" -ne 0 ]; then
+    command -v sudo >/dev/null || { echo "deps: need root (or sudo) to install: ${missing[*]}" >&2; exit 1; }
+    sudo="sudo"
+fi
+export DEBIAN_FRONTEND=noninteractive
+# Refresh the package lists when they are missing or a day old.
+if [ -z "$(find /var/lib/apt/lists -maxdepth 1 -name '*Packages*' -mmin -1440 2>/dev/null | head -n 1)" ]; then
+    $sudo apt-get update -qq
+fi
+$sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
