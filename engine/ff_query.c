@@ -96,16 +96,16 @@ s_scan_cell (s_search_t *self, size_t cell)
         s_consider (self, slot);
 }
 
-//  Squared distance from point x to the box of `span` cells per axis whose
-//  first cell is c, grown by the rounding pad.
+//  Squared distance from point x to the octree node c of `span` cells per
+//  axis (span 1: the cell c), grown by the rounding pad.
 static inline double
 s_box_d2 (const s_search_t *self, const int c[3], double span, const double x[3])
 {
     const ff_grid_t *grid = self->grid;
     double d2 = 0;
     for (int a = 0; a < 3; a++) {
-        double lo = grid->origin[a] + c[a] * grid->cell - self->pad;
-        double hi = grid->origin[a] + (c[a] + span) * grid->cell + self->pad;
+        double lo = grid->origin[a] + c[a] * span * grid->cell - self->pad;
+        double hi = grid->origin[a] + (c[a] + 1) * span * grid->cell + self->pad;
         double d = x[a] < lo ? lo - x[a] : x[a] > hi ? x[a] - hi : 0;
         d2 += d * d;
     }
@@ -468,8 +468,8 @@ s_visit_node (s_visit_t *self, int level, const int c[3], size_t lo, size_t hi)
     const ff_grid_t *grid = self->grid;
     double span = (double) ((uint64_t) 1 << level);
     for (int a = 0; a < 3; a++) {
-        double box_lo = grid->origin[a] + c[a] * grid->cell - grid->cell * 1e-6;
-        double box_hi = grid->origin[a] + (c[a] + span) * grid->cell + grid->cell * 1e-6;
+        double box_lo = grid->origin[a] + c[a] * span * grid->cell - grid->cell * 1e-6;
+        double box_hi = grid->origin[a] + (c[a] + 1) * span * grid->cell + grid->cell * 1e-6;
         if (box_hi < self->lo[a] || box_lo > self->hi[a])
             return;
     }
