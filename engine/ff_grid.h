@@ -129,4 +129,16 @@ size_t
     ff_grid_visit_box (const ff_grid_t *self, ff_vec3 lo, ff_vec3 hi, ff_grid_visit_fn *visit,
                        void *arg);
 
+//  Visit the runs of samples in the grid cells that overlap the box [lo, hi]:
+//  for each occupied cell, `count` samples as raw float32 arrays (xyz and
+//  nrm, 3 floats each) and their indices in the terrain. Some may lie outside
+//  the box: the visitor tests what it needs. This is the fast path for scans
+//  that look at many samples (a swing's clearance); ff_grid_visit_box is the
+//  convenient one. The visitor returns 0 to go on, non-zero to stop.
+typedef int (ff_grid_cells_fn) (void *arg, const float *xyz, const float *nrm,
+                                const uint32_t *index, uint32_t count);
+void
+    ff_grid_visit_cells (const ff_grid_t *self, ff_vec3 lo, ff_vec3 hi, ff_grid_cells_fn *visit,
+                         void *arg);
+
 #endif

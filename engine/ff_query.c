@@ -439,6 +439,7 @@ typedef struct
     const ff_grid_t *grid;
     double lo[3], hi[3];
     ff_grid_visit_fn *visit;
+    ff_grid_cells_fn *visit_cells; //  when set, whole cells go to it instead
     void *arg;
     size_t visited;
     bool stopped;
@@ -448,6 +449,14 @@ static void
 s_visit_cell (s_visit_t *self, size_t cell)
 {
     const ff_grid_t *grid = self->grid;
+    if (self->visit_cells) {
+        uint32_t start = grid->cell_start[cell], count = grid->cell_start[cell + 1] - start;
+        if (self->visit_cells (self->arg, grid->xyz + 3 * (size_t) start,
+                               grid->nrm + 3 * (size_t) start, grid->index + start, count))
+            self->stopped = true;
+        self->visited += count;
+        return;
+    }
     for (uint32_t slot = grid->cell_start[cell]; slot < grid->cell_start[cell + 1] && !self->stopped;
          slot++) {
         const float *q = grid->xyz + 3 * (size_t) slot;
@@ -491,11 +500,10 @@ s_visit_node (s_visit_t *self, int level, const int c[3], size_t lo, size_t hi)
     }
 }
 
-size_t
-ff_grid_visit_box (const ff_grid_t *self, ff_vec3 lo, ff_vec3 hi, ff_grid_visit_fn *visit,
-                   void *arg)
+static size_t
+s_visit_box (s_visit_t visitor, ff_vec3 lo, ff_vec3 hi)
 {
-    s_visit_t visitor = {.grid = self, .visit = visit, .arg = arg};
+    const ff_grid_t *self = visitor.grid;
     visitor.lo[0] = lo.x, visitor.lo[1] = lo.y, visitor.lo[2] = lo.z;
     visitor.hi[0] = hi.x, visitor.hi[1] = hi.y, visitor.hi[2] = hi.z;
     if (!ff_v3_is_finite (lo) || !ff_v3_is_finite (hi))
@@ -523,4 +531,20 @@ ff_grid_visit_box (const ff_grid_t *self, ff_vec3 lo, ff_vec3 hi, ff_grid_visit_
                     s_visit_cell (&visitor, (size_t) cell);
             }
     return visitor.visited;
+}
+
+size_t
+ff_grid_visit_box (const ff_grid_t *self, ff_vec3 lo, ff_vec3 hi, ff_grid_visit_fn *visit,
+                   void *arg)
+{
+    s_visit_t visitor = {.grid = self, .visit = visit, .arg = arg};
+    return s_visit_box (visitor, lo, hi);
+}
+
+void
+ff_grid_visit_cells (const ff_grid_t *self, ff_vec3 lo, ff_vec3 hi, ff_grid_cells_fn *visit,
+                     void *arg)
+{
+    s_visit_t visitor = {.grid = self, .visit_cells = visit, .arg = arg};
+    s_visit_box (visitor, lo, hi);
 }

@@ -1,0 +1,188 @@
+/*  cli.c - shared helpers of the footfall command. */
+#include "cli.h"
+#include "ff_help_text.h"
+#include "ff_number.h"
+
+#include <errno.h>
+#include <limits.h>
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+int
+cli_fail (int code, const char *format, ...)
+{
+    fprintf (stderr, "footfall: ");
+    va_list args;
+    va_start (args, format);
+    vfprintf (stderr, format, args);
+    va_end (args);
+    fprintf (stderr, "\n");
+    return code;
+}
+
+int
+cli_fail_err (const ff_err_t *err)
+{
+    int code;
+    switch (err->code) {
+        case FF_EIO:
+            code = CLI_NOINPUT;
+            break;
+        case FF_ENOMEM:
+        case FF_EINTERNAL:
+        case FF_EUNSUPPORTED:
+            code = CLI_INTERNAL;
+            break;
+        default:
+            code = CLI_DATA;
+            break;
+    }
+    return cli_fail (code, "%s", err->message);
+}
+
+void
+cli_warn (const char *format, ...)
+{
+    fprintf (stderr, "footfall: warning: ");
+    va_list args;
+    va_start (args, format);
+    vfprintf (stderr, format, args);
+    va_end (args);
+    fprintf (stderr, "\n");
+}
+
+int
+cli_help (const char *command, FILE *out)
+{
+    for (const ff_help_page_t *page = ff_help_pages; page->command; page++)
+        if (strcmp (page->command, command) == 0) {
+            fputs (page->text, out);
+            return 0;
+        }
+    return -1;
+}
+
+int
+cli_usage (const char *command, const char *format, ...)
+{
+    fprintf (stderr, "footfall %s: ", command);
+    va_list args;
+    va_start (args, format);
+    vfprintf (stderr, format, args);
+    va_end (args);
+    fprintf (stderr, "\nRun 'footfall %s --help' for its options.\n", command);
+    return CLI_USAGE;
+}
+
+int
+cli_parse_double (const char *command, const char *option, const char *text, double *value)
+{
+    if (!text || !ff_parse_double (text, strlen (text), value) || !isfinite (*value)) {
+        cli_usage (command, "%s: '%s' is not a finite number", option, text ? text : "");
+        return -1;
+    }
+    return 0;
+}
+
+int
+cli_parse_int (const char *command, const char *option, const char *text, long lo, long hi,
+               long *value)
+{
+    char *end = NULL;
+    errno = 0;
+    long v = text ? strtol (text, &end, 10) : 0;
+    if (!text || !*text || *end || errno) {
+        cli_usage (command, "%s: '%s' is not a whole number", option, text ? text : "");
+        return -1;
+    }
+    if (v < lo || v > hi) {
+        cli_usage (command, "%s: %ld is outside [%ld, %ld]", option, v, lo, hi);
+        return -1;
+    }
+    *value = v;
+    return 0;
+}
+
+int
+cli_parse_vector (const char *command, const char *option, const char *text, ff_vec3 *value)
+{
+    double v[3];
+    const char *at = text ? text : "";
+    for (int i = 0; i < 3; i++) {
+        const char *comma = strchr (at, ',');
+        size_t length = i < 2 ? (comma ? (size_t) (comma - at) : strlen (at)) : strlen (at);
+        if ((i < 2 && !comma) || !ff_parse_double (at, length, &v[i]) || !isfinite (v[i])) {
+            cli_usage (command, "%s: '%s' is not X,Y,Z (three finite numbers)", option,
+                       text ? text : "");
+            return -1;
+        }
+        at += length + 1;
+    }
+    *value = ff_v3 (v[0], v[1], v[2]);
+    return 0;
+}
+
+int
+cli_write_output (const char *path, const ff_buf_t *buf)
+{
+    if (!path || strcmp (path, "-") == 0) {
+        if (fwrite (buf->data ? buf->data : "", 1, buf->length, stdout) != buf->length
+            || fflush (stdout))
+            return cli_fail (CLI_CANTCREAT, "cannot write to stdout: %s", strerror (errno));
+        return CLI_OK;
+    }
+    char temp[PATH_MAX];
+    if (snprintf (temp, sizeof temp, "%s.tmp.%ld", path, (long) getpid ()) >= (int) sizeof temp)
+        return cli_fail (CLI_CANTCREAT, "%s: path too long", path);
+    FILE *file = fopen (temp, "wb");
+    if (!file)
+        return cli_fail (CLI_CANTCREAT, "%s: %s", path, strerror (errno));
+    bool ok = fwrite (buf->data ? buf->data : "", 1, buf->length, file) == buf->length;
+    ok = fclose (file) == 0 && ok;
+    if (!ok || rename (temp, path) != 0) {
+        int saved = errno;
+        remove (temp);
+        return cli_fail (CLI_CANTCREAT, "%s: %s", path, strerror (saved));
+    }
+    return CLI_OK;
+}
+
+void
+cli_progress_init (cli_progress_t *self, const char *label)
+{
+    self->label = label;
+    self->enabled = isatty (STDERR_FILENO);
+    self->drawn = -1;
+}
+
+void
+cli_progress_update (cli_progress_t *self, double fraction)
+{
+    if (!self->enabled)
+        return;
+    int percent = (int) (fraction * 100);
+    if (percent < 0)
+        percent = 0;
+    if (percent > 100)
+        percent = 100;
+    if (percent == self->drawn)
+        return;
+    self->drawn = percent;
+    char bar[41];
+    int filled = percent * 40 / 100;
+    for (int i = 0; i < 40; i++)
+        bar[i] = i < filled ? '#' : '-';
+    bar[40] = '\0';
+    fprintf (stderr, "\r%s [%s] %3d%%", self->label, bar, percent);
+    fflush (stderr);
+}
+
+void
+cli_progress_done (cli_progress_t *self)
+{
+    if (self->enabled && self->drawn >= 0)
+        fprintf (stderr, "\n");
+    self->drawn = -1;
+}

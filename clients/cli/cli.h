@@ -1,0 +1,95 @@
+/*  cli.h - what the footfall command's subcommands share: exit codes,
+    messages, option values, output files, the progress bar.
+
+    Exit codes follow sysexits(3), so scripts and farm wrappers can tell a
+    bad invocation from bad data from a missing file:
+      0  success (warnings may have been printed)
+      64 usage: unknown option, missing or malformed argument
+      65 data: the input was read but is invalid (terrain, rig, query)
+      66 no input: an input file could not be opened or read
+      69 unavailable: the server could not be reached
+      70 internal error
+      73 cannot create: an output file could not be written
+      75 temporary failure: the server timed out, try again
+*/
+#ifndef FF_CLI_H_INCLUDED
+#define FF_CLI_H_INCLUDED
+
+#include "ff_buf.h"
+#include "ff_error.h"
+#include "ff_vec.h"
+
+#include <stdbool.h>
+#include <stdio.h>
+
+#define CLI_OK 0
+#define CLI_USAGE 64
+#define CLI_DATA 65
+#define CLI_NOINPUT 66
+#define CLI_UNAVAILABLE 69
+#define CLI_INTERNAL 70
+#define CLI_CANTCREAT 73
+#define CLI_TEMPFAIL 75
+
+//  Print "footfall: " + message to stderr. Returns code, so a command can end
+//  with `return cli_fail (CLI_DATA, ...)`.
+int
+    cli_fail (int code, const char *format, ...) __attribute__ ((format (printf, 2, 3)));
+
+//  The exit code for an engine error, and the message printed.
+int
+    cli_fail_err (const ff_err_t *err);
+
+void
+    cli_warn (const char *format, ...) __attribute__ ((format (printf, 1, 2)));
+
+//  Print the help page for a command ("walk", "terrain info", ...) to out.
+//  Returns 0 when the page exists.
+int
+    cli_help (const char *command, FILE *out);
+
+//  A usage error: the message, then where to read more. Returns CLI_USAGE.
+int
+    cli_usage (const char *command, const char *format, ...) __attribute__ ((format (printf, 2, 3)));
+
+//  Parse option values; each prints a usage error naming the option and
+//  returns -1 when the text is not what it should be.
+int
+    cli_parse_double (const char *command, const char *option, const char *text, double *value);
+int
+    cli_parse_int (const char *command, const char *option, const char *text, long lo, long hi,
+                   long *value);
+int
+    cli_parse_vector (const char *command, const char *option, const char *text, ff_vec3 *value);
+
+//  Write the buffer to path ("-" or NULL: stdout), atomically for files
+//  (beside it, then renamed). Returns 0, or CLI_CANTCREAT after printing why.
+int
+    cli_write_output (const char *path, const ff_buf_t *buf);
+
+//  A progress bar on stderr, drawn only when stderr is a terminal.
+typedef struct
+{
+    const char *label;
+    bool enabled;
+    int drawn; //  last percentage drawn
+} cli_progress_t;
+
+void
+    cli_progress_init (cli_progress_t *self, const char *label);
+void
+    cli_progress_update (cli_progress_t *self, double fraction);
+void
+    cli_progress_done (cli_progress_t *self);
+
+//  The subcommands: argc/argv start at the subcommand's name.
+int
+    cli_cmd_walk (int argc, char **argv);
+int
+    cli_cmd_query (int argc, char **argv);
+int
+    cli_cmd_terrain (int argc, char **argv);
+int
+    cli_cmd_rig (int argc, char **argv);
+
+#endif

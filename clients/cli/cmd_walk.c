@@ -1,0 +1,286 @@
+/*  cmd_walk.c - footfall walk: generate a walk in-process and write it. */
+#include "cli.h"
+#include "cli_terrain_load.h"
+#include "ff_writers.h"
+
+#include <getopt.h>
+#include <jansson.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#define S_COMMAND "walk"
+
+typedef struct
+{
+    const char *terrain;
+    const char *rig;
+    const char *path;
+    const char *output;
+    const char *format;
+    long max_points;
+    bool strict;
+    bool steps_given;
+    ff_walk_params_t params;
+} s_options_t;
+
+//  A rig file, or a template's name when no such file exists.
+static int
+s_load_rig (const char *spec, ff_rig_t *rig, ff_err_t *err)
+{
+    struct stat info;
+    ff_rig_template_t kind;
+    if (stat (spec, &info) != 0 && ff_rig_template_from_name (spec, &kind) == 0)
+        return ff_rig_template (rig, kind, 1.0, err);
+    return ff_rig_load (rig, spec, err);
+}
+
+//  Waypoints: a JSON array of [x, y, z], or an object {"waypoints": [...]}.
+static int
+s_load_path (const char *file, ff_vec3 **points, int *count, ff_err_t *err)
+{
+    json_error_t parse_error;
+    json_t *root = json_load_file (file, JSON_REJECT_DUPLICATES, &parse_error);
+    if (!root)
+        return ff_err_set (err, strstr (parse_error.text, "unable to open") ? FF_EIO : FF_EINVAL,
+                           "%s:%d:%d: %s", file, parse_error.line, parse_error.column,
+                           parse_error.text);
+    json_t *list = json_is_object (root) ? json_object_get (root, "waypoints") : root;
+    int rc = -1;
+    if (!json_is_array (list) || json_array_size (list) == 0) {
+        ff_err_set (err, FF_EINVAL, "%s: expected an array of waypoints [x, y, z]", file);
+        goto done;
+    }
+    if (json_array_size (list) > FF_WALK_MAX_WAYPOINTS) {
+        ff_err_set (err, FF_ELIMIT, "%s: %zu waypoints, more than the limit of %d", file,
+                    json_array_size (list), FF_WALK_MAX_WAYPOINTS);
+        goto done;
+    }
+    *count = (int) json_array_size (list);
+    *points = calloc ((size_t) *count, sizeof **points);
+    if (!*points) {
+        ff_err_set (err, FF_ENOMEM, "out of memory");
+        goto done;
+    }
+    for (int w = 0; w < *count; w++) {
+        json_t *point = json_array_get (list, (size_t) w);
+        double v[3];
+        for (int a = 0; a < 3; a++) {
+            json_t *item = json_is_array (point) && json_array_size (point) == 3
+                             ? json_array_get (point, (size_t) a)
+                             : NULL;
+            if (!json_is_number (item)) {
+                ff_err_set (err, FF_EINVAL, "%s: waypoint %d: expected [x, y, z] numbers", file, w);
+                goto done;
+            }
+            v[a] = json_number_value (item);
+        }
+        (*points)[w] = ff_v3 (v[0], v[1], v[2]);
+    }
+    rc = 0;
+done:
+    json_decref (root);
+    return rc;
+}
+
+static int
+s_format_for (const s_options_t *o, ff_walk_format_t *format)
+{
+    if (o->format) {
+        if (ff_walk_format_from_name (o->format, format))
+            return cli_usage (S_COMMAND, "--format: '%s' is not one of json, mel, anim, csv, svg",
+                              o->format);
+        return 0;
+    }
+    *format = FF_FORMAT_JSON;
+    const char *dot = o->output ? strrchr (o->output, '.') : NULL;
+    if (dot && ff_walk_format_from_name (dot + 1, format))
+        *format = FF_FORMAT_JSON;
+    return 0;
+}
+
+static int
+s_parse (int argc, char **argv, s_options_t *o)
+{
+    enum
+    {
+        O_TERRAIN = 1000, O_RIG, O_STEPS, O_LENGTH, O_HEIGHT, O_FRAMES, O_START, O_FPS, O_TURN,
+        O_PATH, O_MAX_TURN, O_SLOPE, O_AT, O_FACING, O_UP, O_FORMAT, O_MAX_POINTS, O_STRICT,
+        O_HELP
+    };
+    static const struct option options[] = {
+        {"terrain", required_argument, 0, O_TERRAIN},
+        {"rig", required_argument, 0, O_RIG},
+        {"steps", required_argument, 0, O_STEPS},
+        {"step-length", required_argument, 0, O_LENGTH},
+        {"step-height", required_argument, 0, O_HEIGHT},
+        {"frames-per-step", required_argument, 0, O_FRAMES},
+        {"start-frame", required_argument, 0, O_START},
+        {"fps", required_argument, 0, O_FPS},
+        {"turn", required_argument, 0, O_TURN},
+        {"path", required_argument, 0, O_PATH},
+        {"max-turn", required_argument, 0, O_MAX_TURN},
+        {"slope-adapt", required_argument, 0, O_SLOPE},
+        {"at", required_argument, 0, O_AT},
+        {"facing", required_argument, 0, O_FACING},
+        {"up", required_argument, 0, O_UP},
+        {"format", required_argument, 0, O_FORMAT},
+        {"output", required_argument, 0, 'o'},
+        {"max-points", required_argument, 0, O_MAX_POINTS},
+        {"strict", no_argument, 0, O_STRICT},
+        {"help", no_argument, 0, O_HELP},
+        {0, 0, 0, 0}};
+    ff_walk_params_t *p = &o->params;
+    long value;
+    int c;
+    opterr = 0;
+    optind = 1;
+    while ((c = getopt_long (argc, argv, ":o:h", options, NULL)) != -1) {
+        const char *name = optind > 0 && optind <= argc ? argv[optind - 1] : "";
+        switch (c) {
+            case O_TERRAIN: o->terrain = optarg; break;
+            case O_RIG: o->rig = optarg; break;
+            case O_PATH: o->path = optarg; break;
+            case 'o': o->output = optarg; break;
+            case O_FORMAT: o->format = optarg; break;
+            case O_STRICT: o->strict = true; break;
+            case O_STEPS:
+                if (cli_parse_int (S_COMMAND, "--steps", optarg, 0, FF_WALK_MAX_STEPS, &value))
+                    return CLI_USAGE;
+                p->steps = (int) value;
+                o->steps_given = true;
+                break;
+            case O_FRAMES:
+                if (cli_parse_int (S_COMMAND, "--frames-per-step", optarg, 1, 100000, &value))
+                    return CLI_USAGE;
+                p->frames_per_step = (int) value;
+                break;
+            case O_MAX_POINTS:
+                if (cli_parse_int (S_COMMAND, "--max-points", optarg, 1, 4000000000L, &value))
+                    return CLI_USAGE;
+                o->max_points = value;
+                break;
+            case O_LENGTH:
+                if (cli_parse_double (S_COMMAND, "--step-length", optarg, &p->step_length))
+                    return CLI_USAGE;
+                break;
+            case O_HEIGHT:
+                if (cli_parse_double (S_COMMAND, "--step-height", optarg, &p->step_height))
+                    return CLI_USAGE;
+                break;
+            case O_START:
+                if (cli_parse_double (S_COMMAND, "--start-frame", optarg, &p->start_frame))
+                    return CLI_USAGE;
+                break;
+            case O_FPS:
+                if (cli_parse_double (S_COMMAND, "--fps", optarg, &p->fps))
+                    return CLI_USAGE;
+                break;
+            case O_TURN:
+                if (cli_parse_double (S_COMMAND, "--turn", optarg, &p->turn))
+                    return CLI_USAGE;
+                break;
+            case O_MAX_TURN:
+                if (cli_parse_double (S_COMMAND, "--max-turn", optarg, &p->max_turn))
+                    return CLI_USAGE;
+                break;
+            case O_SLOPE:
+                if (cli_parse_double (S_COMMAND, "--slope-adapt", optarg, &p->slope_adapt))
+                    return CLI_USAGE;
+                break;
+            case O_AT:
+                if (cli_parse_vector (S_COMMAND, "--at", optarg, &p->at))
+                    return CLI_USAGE;
+                p->has_at = true;
+                break;
+            case O_FACING:
+                if (cli_parse_vector (S_COMMAND, "--facing", optarg, &p->facing))
+                    return CLI_USAGE;
+                p->has_facing = true;
+                break;
+            case O_UP:
+                if (cli_parse_vector (S_COMMAND, "--up", optarg, &p->up))
+                    return CLI_USAGE;
+                p->has_up = true;
+                break;
+            case 'h':
+            case O_HELP:
+                cli_help (S_COMMAND, stdout);
+                return -1;
+            case ':':
+                return cli_usage (S_COMMAND, "%s needs a value", name);
+            default:
+                return cli_usage (S_COMMAND, "unknown option '%s'", name);
+        }
+    }
+    if (optind < argc)
+        return cli_usage (S_COMMAND, "unexpected argument '%s'", argv[optind]);
+    if (!o->terrain)
+        return cli_usage (S_COMMAND, "--terrain is required");
+    if (!o->rig)
+        return cli_usage (S_COMMAND, "--rig is required");
+    return 0;
+}
+
+int
+cli_cmd_walk (int argc, char **argv)
+{
+    s_options_t o = {.params = ff_walk_params_default ()};
+    int rc = s_parse (argc, argv, &o);
+    if (rc)
+        return rc < 0 ? CLI_OK : rc;
+    ff_walk_format_t format;
+    if ((rc = s_format_for (&o, &format)))
+        return rc;
+
+    ff_err_t err;
+    ff_rig_t *rig = calloc (1, sizeof *rig);
+    ff_vec3 *waypoints = NULL;
+    ff_grid_t *grid = NULL;
+    ff_walk_t *walk = NULL;
+    ff_buf_t out;
+    ff_buf_init (&out, 0);
+    if (!rig) {
+        rc = cli_fail (CLI_INTERNAL, "out of memory");
+        goto done;
+    }
+    if (s_load_rig (o.rig, rig, &err)) {
+        rc = cli_fail_err (&err);
+        goto done;
+    }
+    if (o.path) {
+        if (s_load_path (o.path, &waypoints, &o.params.path_count, &err)) {
+            rc = cli_fail_err (&err);
+            goto done;
+        }
+        o.params.path = waypoints;
+        if (!o.steps_given)
+            o.params.steps = 10000; //  with a path, walk until its end (or this many steps)
+    }
+    grid = cli_load_grid (o.terrain, (size_t) o.max_points, &err);
+    if (!grid) {
+        rc = cli_fail_err (&err);
+        goto done;
+    }
+    walk = ff_walk_generate (grid, rig, &o.params, &err);
+    if (!walk) {
+        rc = cli_fail_err (&err);
+        goto done;
+    }
+    for (int w = 0; w < walk->warning_count; w++)
+        cli_warn ("%s", walk->warnings[w]);
+    if (ff_walk_write (walk, format, grid, &out, &err)) {
+        rc = cli_fail_err (&err);
+        goto done;
+    }
+    rc = cli_write_output (o.output, &out);
+    if (rc == CLI_OK && o.strict && walk->warning_count)
+        rc = cli_fail (CLI_DATA, "--strict: the walk has %d warning(s)", walk->warning_count);
+done:
+    ff_buf_free (&out);
+    ff_walk_destroy (&walk);
+    ff_grid_destroy (&grid);
+    free (waypoints);
+    free (rig);
+    return rc;
+}

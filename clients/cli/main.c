@@ -1,0 +1,61 @@
+/*  main.c - the footfall command: walk animation over arbitrary terrain.
+
+    The engine runs in-process (the embedded default: no server to start).
+    Each subcommand lives in its own file; this one only dispatches.
+*/
+#include "cli.h"
+
+#include <string.h>
+
+#ifndef FOOTFALL_VERSION
+#define FOOTFALL_VERSION "0.1.0"
+#endif
+
+typedef struct
+{
+    const char *name;
+    int (*run) (int argc, char **argv);
+} s_command_t;
+
+static const s_command_t s_commands[] = {
+    {"walk", cli_cmd_walk},
+    {"query", cli_cmd_query},
+    {"terrain", cli_cmd_terrain},
+    {"rig", cli_cmd_rig},
+};
+
+int
+main (int argc, char **argv)
+{
+    if (argc < 2) {
+        cli_help ("footfall", stderr);
+        return CLI_USAGE;
+    }
+    const char *name = argv[1];
+    if (strcmp (name, "--help") == 0 || strcmp (name, "-h") == 0 || strcmp (name, "help") == 0) {
+        if (argc > 2 && strcmp (name, "help") == 0) {
+            //  "footfall help terrain info" reads the page "terrain info"
+            char page[128] = "";
+            for (int i = 2; i < argc && i < 4; i++) {
+                if (i > 2)
+                    strncat (page, " ", sizeof page - strlen (page) - 1);
+                strncat (page, argv[i], sizeof page - strlen (page) - 1);
+            }
+            if (cli_help (page, stdout) == 0)
+                return CLI_OK;
+            return cli_fail (CLI_USAGE, "no help page for '%s'", page);
+        }
+        cli_help ("footfall", stdout);
+        return CLI_OK;
+    }
+    if (strcmp (name, "--version") == 0 || strcmp (name, "version") == 0) {
+        printf ("footfall %s\n", FOOTFALL_VERSION);
+        return CLI_OK;
+    }
+    for (size_t i = 0; i < sizeof s_commands / sizeof s_commands[0]; i++)
+        if (strcmp (name, s_commands[i].name) == 0)
+            return s_commands[i].run (argc - 1, argv + 1);
+    fprintf (stderr, "footfall: '%s' is not a command. Run 'footfall --help' for the list.\n",
+             name);
+    return CLI_USAGE;
+}

@@ -1,0 +1,506 @@
+/*  ff_rig.c - rigs: JSON in and out, validation, templates. */
+#include "ff_rig.h"
+#include "ff_terrain.h"
+
+#include <errno.h>
+#include <jansson.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define S_FORMAT "footfall.rig"
+#define S_VERSION 1
+
+bool
+ff_rig_name_is_valid (const char *text)
+{
+    size_t length = strlen (text);
+    if (length == 0 || length >= FF_RIG_NAME_MAX)
+        return false;
+    for (size_t i = 0; i < length; i++) {
+        char c = text[i];
+        bool letter = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_';
+        bool digit = c >= '0' && c <= '9';
+        if (!(letter || digit || c == ':' || c == '|'))
+            return false;
+        if (i == 0 && digit)
+            return false;
+    }
+    return true;
+}
+
+//  -------------------------------------------------------------------------
+//  Field readers: each names the field in its error.
+
+static int
+s_vector (json_t *value, const char *field, ff_vec3 *out, ff_err_t *err)
+{
+    if (!json_is_array (value) || json_array_size (value) != 3)
+        return ff_err_set (err, FF_EINVAL, "%s: expected an array of 3 numbers", field);
+    double v[3];
+    for (int i = 0; i < 3; i++) {
+        json_t *item = json_array_get (value, (size_t) i);
+        if (!json_is_number (item))
+            return ff_err_set (err, FF_EINVAL, "%s[%d]: expected a number", field, i);
+        v[i] = json_number_value (item);
+        if (!isfinite (v[i]) || fabs (v[i]) > FF_COORD_LIMIT)
+            return ff_err_set (err, FF_EINVAL, "%s[%d]: %g is out of range", field, i, v[i]);
+    }
+    *out = ff_v3 (v[0], v[1], v[2]);
+    return 0;
+}
+
+static int
+s_number (json_t *value, const char *field, double lo, double hi, double *out, ff_err_t *err)
+{
+    if (!json_is_number (value))
+        return ff_err_set (err, FF_EINVAL, "%s: expected a number", field);
+    double v = json_number_value (value);
+    if (!(v >= lo && v <= hi))
+        return ff_err_set (err, FF_EINVAL, "%s: %g is outside [%g, %g]", field, v, lo, hi);
+    *out = v;
+    return 0;
+}
+
+static int
+s_name (json_t *value, const char *field, char out[FF_RIG_NAME_MAX], ff_err_t *err)
+{
+    if (!json_is_string (value))
+        return ff_err_set (err, FF_EINVAL, "%s: expected a string", field);
+    const char *text = json_string_value (value);
+    if (!ff_rig_name_is_valid (text))
+        return ff_err_set (err, FF_EINVAL, "%s: '%.80s' is not a valid name (1 to %d letters, "
+                           "digits, '_', ':' or '|', not starting with a digit)", field, text,
+                           FF_RIG_NAME_MAX - 1);
+    snprintf (out, FF_RIG_NAME_MAX, "%s", text);
+    return 0;
+}
+
+//  Refuse any key not in `known`: a misspelt field must not be ignored.
+static int
+s_known_keys (json_t *object, const char *const *known, const char *where, ff_err_t *err)
+{
+    const char *key;
+    json_t *value;
+    json_object_foreach (object, key, value) {
+        bool found = false;
+        for (int i = 0; known[i] && !found; i++)
+            found = strcmp (key, known[i]) == 0;
+        if (!found)
+            return ff_err_set (err, FF_EINVAL, "%s%s'%.60s' is not a rig field", where,
+                               *where ? ": " : "", key);
+    }
+    return 0;
+}
+
+static int
+s_group_index (ff_rig_t *rig, const char *name)
+{
+    for (int g = 0; g < rig->group_count; g++)
+        if (strcmp (rig->groups[g], name) == 0)
+            return g;
+    return -1;
+}
+
+static int
+s_parse_feet (ff_rig_t *rig, json_t *feet, char (*foot_groups)[FF_RIG_NAME_MAX], ff_err_t *err)
+{
+    static const char *const known[] = {"name", "rest", "group", NULL};
+    if (!json_is_array (feet) || json_array_size (feet) == 0)
+        return ff_err_set (err, FF_EINVAL, "feet: expected a non-empty array");
+    if (json_array_size (feet) > FF_RIG_MAX_FEET)
+        return ff_err_set (err, FF_ELIMIT, "feet: %zu feet, more than the limit of %d",
+                           json_array_size (feet), FF_RIG_MAX_FEET);
+    rig->foot_count = (int) json_array_size (feet);
+    for (int i = 0; i < rig->foot_count; i++) {
+        json_t *foot = json_array_get (feet, (size_t) i);
+        char field[64];
+        snprintf (field, sizeof field, "feet[%d]", i);
+        if (!json_is_object (foot))
+            return ff_err_set (err, FF_EINVAL, "%s: expected an object", field);
+        if (s_known_keys (foot, known, field, err))
+            return -1;
+        snprintf (field, sizeof field, "feet[%d].name", i);
+        if (s_name (json_object_get (foot, "name"), field, rig->feet[i].name, err))
+            return -1;
+        snprintf (field, sizeof field, "feet[%d].rest", i);
+        if (s_vector (json_object_get (foot, "rest"), field, &rig->feet[i].rest, err))
+            return -1;
+        snprintf (field, sizeof field, "feet[%d].group", i);
+        if (s_name (json_object_get (foot, "group"), field, foot_groups[i], err))
+            return -1;
+    }
+    return 0;
+}
+
+//  The gait: the groups in stepping order. When absent, groups step in the
+//  order the feet first name them.
+static int
+s_parse_gait (ff_rig_t *rig, json_t *gait, char (*foot_groups)[FF_RIG_NAME_MAX], ff_err_t *err)
+{
+    rig->group_count = 0;
+    if (gait) {
+        if (!json_is_array (gait) || json_array_size (gait) == 0)
+            return ff_err_set (err, FF_EINVAL, "gait: expected a non-empty array of group names");
+        if (json_array_size (gait) > FF_RIG_MAX_FEET)
+            return ff_err_set (err, FF_ELIMIT, "gait: more than %d groups", FF_RIG_MAX_FEET);
+        for (size_t g = 0; g < json_array_size (gait); g++) {
+            char field[32], name[FF_RIG_NAME_MAX];
+            snprintf (field, sizeof field, "gait[%zu]", g);
+            if (s_name (json_array_get (gait, g), field, name, err))
+                return -1;
+            if (s_group_index (rig, name) >= 0)
+                return ff_err_set (err, FF_EINVAL, "%s: group '%s' appears twice", field, name);
+            memcpy (rig->groups[rig->group_count++], name, FF_RIG_NAME_MAX);
+        }
+    }
+    for (int i = 0; i < rig->foot_count; i++) {
+        int g = s_group_index (rig, foot_groups[i]);
+        if (g < 0 && gait)
+            return ff_err_set (err, FF_EINVAL, "feet[%d].group: '%s' is not in the gait", i,
+                               foot_groups[i]);
+        if (g < 0) {
+            g = rig->group_count++;
+            memcpy (rig->groups[g], foot_groups[i], FF_RIG_NAME_MAX);
+        }
+        rig->feet[i].group = g;
+    }
+    return 0;
+}
+
+int
+ff_rig_parse (ff_rig_t *rig, const char *text, size_t length, const char *name, ff_err_t *err)
+{
+    static const char *const known[] = {"format",    "version",     "name",      "body",
+                                        "forward",   "up",          "feet",      "gait",
+                                        "step_length", "step_height", "foot_radius", "clearance",
+                                        "max_angle", "body_mode",   NULL};
+    memset (rig, 0, sizeof *rig);
+    json_error_t parse_error;
+    json_t *root = json_loadb (text, length, JSON_REJECT_DUPLICATES, &parse_error);
+    if (!root)
+        return ff_err_set (err, FF_EINVAL, "%s:%d:%d: %s", name, parse_error.line,
+                           parse_error.column, parse_error.text);
+    char (*foot_groups)[FF_RIG_NAME_MAX] = calloc (FF_RIG_MAX_FEET, FF_RIG_NAME_MAX);
+    int rc = -1;
+    if (!foot_groups) {
+        ff_err_set (err, FF_ENOMEM, "out of memory");
+        goto done;
+    }
+    if (!json_is_object (root)) {
+        ff_err_set (err, FF_EINVAL, "expected a JSON object");
+        goto done;
+    }
+    if (s_known_keys (root, known, "", err))
+        goto done;
+    json_t *value = json_object_get (root, "format");
+    if (value && !(json_is_string (value) && strcmp (json_string_value (value), S_FORMAT) == 0)) {
+        ff_err_set (err, FF_EINVAL, "format: expected \"%s\"", S_FORMAT);
+        goto done;
+    }
+    value = json_object_get (root, "version");
+    if (value && !(json_is_integer (value) && json_integer_value (value) == S_VERSION)) {
+        ff_err_set (err, FF_EINVAL, "version: this build reads rig version %d", S_VERSION);
+        goto done;
+    }
+    snprintf (rig->name, sizeof rig->name, "rig");
+    if ((value = json_object_get (root, "name")) && s_name (value, "name", rig->name, err))
+        goto done;
+
+    json_t *body = json_object_get (root, "body");
+    static const char *const body_keys[] = {"name", "pivot", NULL};
+    if (!json_is_object (body)) {
+        ff_err_set (err, FF_EINVAL, "body: expected an object with a pivot");
+        goto done;
+    }
+    if (s_known_keys (body, body_keys, "body", err))
+        goto done;
+    snprintf (rig->body_name, sizeof rig->body_name, "body");
+    if ((value = json_object_get (body, "name")) && s_name (value, "body.name", rig->body_name, err))
+        goto done;
+    if (s_vector (json_object_get (body, "pivot"), "body.pivot", &rig->pivot, err))
+        goto done;
+
+    rig->forward = ff_v3 (0, 0, 1);
+    rig->up = ff_v3 (0, 1, 0);
+    if ((value = json_object_get (root, "forward")) && s_vector (value, "forward", &rig->forward, err))
+        goto done;
+    if ((value = json_object_get (root, "up")) && s_vector (value, "up", &rig->up, err))
+        goto done;
+    if (s_parse_feet (rig, json_object_get (root, "feet"), foot_groups, err)
+        || s_parse_gait (rig, json_object_get (root, "gait"), foot_groups, err))
+        goto done;
+
+    rig->body_mode = FF_BODY_UPRIGHT;
+    if ((value = json_object_get (root, "body_mode"))) {
+        const char *mode = json_is_string (value) ? json_string_value (value) : "";
+        if (strcmp (mode, "upright") == 0)
+            rig->body_mode = FF_BODY_UPRIGHT;
+        else if (strcmp (mode, "aligned") == 0)
+            rig->body_mode = FF_BODY_ALIGNED;
+        else {
+            ff_err_set (err, FF_EINVAL, "body_mode: expected \"upright\" or \"aligned\"");
+            goto done;
+        }
+    }
+    if (s_number (json_object_get (root, "step_length"), "step_length", 1e-6, 1000,
+                  &rig->step_length, err))
+        goto done;
+    rig->step_height = rig->clearance = rig->foot_radius = rig->max_angle = NAN;
+    if ((value = json_object_get (root, "step_height"))
+        && s_number (value, "step_height", 0, 1000, &rig->step_height, err))
+        goto done;
+    if ((value = json_object_get (root, "foot_radius"))
+        && s_number (value, "foot_radius", 0, 1000, &rig->foot_radius, err))
+        goto done;
+    if ((value = json_object_get (root, "clearance"))
+        && s_number (value, "clearance", 0, 1000, &rig->clearance, err))
+        goto done;
+    if ((value = json_object_get (root, "max_angle"))
+        && s_number (value, "max_angle", 0, 180, &rig->max_angle, err))
+        goto done;
+    rc = ff_rig_validate (rig, "", err);
+done:
+    if (rc)
+        ff_err_prefix (err, "%s: ", name);
+    free (foot_groups);
+    json_decref (root);
+    return rc;
+}
+
+int
+ff_rig_validate (ff_rig_t *rig, const char *name, ff_err_t *err)
+{
+    const char *colon = *name ? ": " : "";
+    ff_vec3 up = ff_v3_normalize (rig->up);
+    if (ff_v3_len2 (up) < 0.5)
+        return ff_err_set (err, FF_EINVAL, "%s%sup: must not be zero", name, colon);
+    ff_vec3 forward = ff_v3_reject (ff_v3_normalize (rig->forward), up);
+    if (ff_v3_len (forward) < 1e-3)
+        return ff_err_set (err, FF_EINVAL, "%s%sforward: must not be zero or parallel to up", name,
+                           colon);
+    rig->up = up;
+    rig->forward = ff_v3_normalize (forward);
+    if (rig->foot_count < 1 || rig->foot_count > FF_RIG_MAX_FEET)
+        return ff_err_set (err, FF_EINVAL, "%s%sfeet: between 1 and %d feet", name, colon,
+                           FF_RIG_MAX_FEET);
+    for (int i = 0; i < rig->foot_count; i++)
+        for (int j = 0; j < i; j++)
+            if (strcmp (rig->feet[i].name, rig->feet[j].name) == 0)
+                return ff_err_set (err, FF_EINVAL, "%s%sfeet[%d].name: '%s' is used twice", name,
+                                   colon, i, rig->feet[i].name);
+    for (int g = 0; g < rig->group_count; g++) {
+        bool used = false;
+        for (int i = 0; i < rig->foot_count; i++)
+            used = used || rig->feet[i].group == g;
+        if (!used)
+            return ff_err_set (err, FF_EINVAL, "%s%sgait: group '%s' has no feet", name, colon,
+                               rig->groups[g]);
+    }
+    if (!(rig->step_length > 0 && rig->step_length <= 1000))
+        return ff_err_set (err, FF_EINVAL, "%s%sstep_length: must be positive", name, colon);
+    if (isnan (rig->step_height))
+        rig->step_height = 0.2 * rig->step_length;
+    if (isnan (rig->foot_radius))
+        rig->foot_radius = rig->step_length / 8;
+    if (isnan (rig->clearance))
+        rig->clearance = rig->step_height / 4;
+    if (isnan (rig->max_angle))
+        rig->max_angle = rig->body_mode == FF_BODY_UPRIGHT ? 60 : 120;
+    return 0;
+}
+
+int
+ff_rig_load (ff_rig_t *rig, const char *path, ff_err_t *err)
+{
+    FILE *file = strcmp (path, "-") == 0 ? stdin : fopen (path, "rb");
+    if (!file)
+        return ff_err_set (err, FF_EIO, "%s: %s", path, strerror (errno));
+    char *text = malloc (FF_RIG_MAX_FILE + 1);
+    if (!text) {
+        if (file != stdin)
+            fclose (file);
+        return ff_err_set (err, FF_ENOMEM, "out of memory");
+    }
+    size_t length = fread (text, 1, FF_RIG_MAX_FILE + 1, file);
+    bool failed = ferror (file);
+    if (file != stdin)
+        fclose (file);
+    int rc;
+    if (failed)
+        rc = ff_err_set (err, FF_EIO, "%s: read error", path);
+    else if (length > FF_RIG_MAX_FILE)
+        rc = ff_err_set (err, FF_ELIMIT, "%s: larger than the %d-byte limit for a rig", path,
+                         FF_RIG_MAX_FILE);
+    else
+        rc = ff_rig_parse (rig, text, length, path, err);
+    free (text);
+    return rc;
+}
+
+//  -------------------------------------------------------------------------
+//  Templates
+
+static const char *s_template_names[FF_RIG_TEMPLATE_COUNT] = {"biped", "quadruped", "hexapod",
+                                                               "spider"};
+
+int
+ff_rig_template_from_name (const char *name, ff_rig_template_t *kind)
+{
+    for (int k = 0; k < FF_RIG_TEMPLATE_COUNT; k++)
+        if (strcmp (name, s_template_names[k]) == 0) {
+            *kind = (ff_rig_template_t) k;
+            return 0;
+        }
+    return -1;
+}
+
+static void
+s_add_foot (ff_rig_t *rig, const char *name, ff_vec3 rest, const char *group)
+{
+    ff_foot_t *foot = &rig->feet[rig->foot_count++];
+    snprintf (foot->name, sizeof foot->name, "%s", name);
+    foot->rest = rest;
+    int g = s_group_index (rig, group);
+    if (g < 0) {
+        g = rig->group_count++;
+        snprintf (rig->groups[g], FF_RIG_NAME_MAX, "%s", group);
+    }
+    foot->group = g;
+}
+
+int
+ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *err)
+{
+    if (!(isfinite (scale) && scale > 0 && scale <= 1000))
+        return ff_err_set (err, FF_EINVAL, "--scale must be positive (got %g)", scale);
+    memset (rig, 0, sizeof *rig);
+    rig->forward = ff_v3 (0, 0, 1);
+    rig->up = ff_v3 (0, 1, 0);
+    rig->step_height = rig->clearance = rig->foot_radius = rig->max_angle = NAN;
+    snprintf (rig->name, sizeof rig->name, "%s", s_template_names[kind]);
+    snprintf (rig->body_name, sizeof rig->body_name, "%s_body", s_template_names[kind]);
+    switch (kind) {
+        case FF_RIG_BIPED:
+            //  hips 1 m up, feet 0.2 m apart; a 1.2 m stride is a brisk walk
+            rig->pivot = ff_v3 (0, 1.0, 0);
+            s_add_foot (rig, "L_foot", ff_v3 (0.1, 0, 0), "L");
+            s_add_foot (rig, "R_foot", ff_v3 (-0.1, 0, 0), "R");
+            rig->step_length = 1.2;
+            rig->step_height = 0.15;
+            rig->foot_radius = 0.06; //  half a shoe's width
+            rig->body_mode = FF_BODY_UPRIGHT;
+            break;
+        case FF_RIG_QUADRUPED:
+            //  1 m nose to tail; a lateral-sequence walk, hind leg first
+            rig->pivot = ff_v3 (0, 0.6, 0);
+            s_add_foot (rig, "LH_foot", ff_v3 (0.15, 0, -0.4), "LH");
+            s_add_foot (rig, "LF_foot", ff_v3 (0.15, 0, 0.4), "LF");
+            s_add_foot (rig, "RH_foot", ff_v3 (-0.15, 0, -0.4), "RH");
+            s_add_foot (rig, "RF_foot", ff_v3 (-0.15, 0, 0.4), "RF");
+            rig->step_length = 0.6;
+            rig->step_height = 0.1;
+            rig->body_mode = FF_BODY_ALIGNED;
+            break;
+        case FF_RIG_HEXAPOD:
+            //  0.3 m across; the alternating tripod of insects
+            rig->pivot = ff_v3 (0, 0.08, 0);
+            s_add_foot (rig, "L1_foot", ff_v3 (0.15, 0, 0.1), "A");
+            s_add_foot (rig, "R1_foot", ff_v3 (-0.15, 0, 0.1), "B");
+            s_add_foot (rig, "L2_foot", ff_v3 (0.15, 0, 0), "B");
+            s_add_foot (rig, "R2_foot", ff_v3 (-0.15, 0, 0), "A");
+            s_add_foot (rig, "L3_foot", ff_v3 (0.15, 0, -0.1), "A");
+            s_add_foot (rig, "R3_foot", ff_v3 (-0.15, 0, -0.1), "B");
+            rig->step_length = 0.1;
+            rig->step_height = 0.03;
+            rig->body_mode = FF_BODY_ALIGNED;
+            break;
+        case FF_RIG_SPIDER:
+        default: {
+            //  0.3 m across; eight legs in two alternating tetrapods
+            rig->pivot = ff_v3 (0, 0.06, 0);
+            static const double angles[4] = {40, 75, 105, 140}; //  from forward, degrees
+            for (int k = 0; k < 4; k++) {
+                double a = angles[k] * FF_DEG;
+                char left[16], right[16];
+                snprintf (left, sizeof left, "L%d_foot", k + 1);
+                snprintf (right, sizeof right, "R%d_foot", k + 1);
+                s_add_foot (rig, left, ff_v3 (0.15 * sin (a), 0, 0.15 * cos (a)),
+                            k % 2 ? "B" : "A");
+                s_add_foot (rig, right, ff_v3 (-0.15 * sin (a), 0, 0.15 * cos (a)),
+                            k % 2 ? "A" : "B");
+            }
+            rig->step_length = 0.08;
+            rig->step_height = 0.03;
+            rig->body_mode = FF_BODY_ALIGNED;
+            break;
+        }
+    }
+    if (!isnan (rig->foot_radius))
+        rig->foot_radius *= scale;
+    rig->pivot = ff_v3_scale (rig->pivot, scale);
+    for (int i = 0; i < rig->foot_count; i++)
+        rig->feet[i].rest = ff_v3_scale (rig->feet[i].rest, scale);
+    rig->step_length *= scale;
+    rig->step_height *= scale;
+    return ff_rig_validate (rig, rig->name, err);
+}
+
+//  -------------------------------------------------------------------------
+
+static void
+s_write_vector (ff_buf_t *out, ff_vec3 v)
+{
+    ff_buf_puts (out, "[");
+    ff_buf_number (out, v.x);
+    ff_buf_puts (out, ", ");
+    ff_buf_number (out, v.y);
+    ff_buf_puts (out, ", ");
+    ff_buf_number (out, v.z);
+    ff_buf_puts (out, "]");
+}
+
+int
+ff_rig_write_json (const ff_rig_t *rig, ff_buf_t *out)
+{
+    ff_buf_printf (out, "{\n  \"format\": \"%s\",\n  \"version\": %d,\n  \"name\": ", S_FORMAT,
+                   S_VERSION);
+    ff_buf_json_string (out, rig->name);
+    ff_buf_puts (out, ",\n  \"body\": {\"name\": ");
+    ff_buf_json_string (out, rig->body_name);
+    ff_buf_puts (out, ", \"pivot\": ");
+    s_write_vector (out, rig->pivot);
+    ff_buf_puts (out, "},\n  \"forward\": ");
+    s_write_vector (out, rig->forward);
+    ff_buf_puts (out, ",\n  \"up\": ");
+    s_write_vector (out, rig->up);
+    ff_buf_puts (out, ",\n  \"feet\": [\n");
+    for (int i = 0; i < rig->foot_count; i++) {
+        ff_buf_puts (out, "    {\"name\": ");
+        ff_buf_json_string (out, rig->feet[i].name);
+        ff_buf_puts (out, ", \"rest\": ");
+        s_write_vector (out, rig->feet[i].rest);
+        ff_buf_puts (out, ", \"group\": ");
+        ff_buf_json_string (out, rig->groups[rig->feet[i].group]);
+        ff_buf_puts (out, i + 1 < rig->foot_count ? "},\n" : "}\n");
+    }
+    ff_buf_puts (out, "  ],\n  \"gait\": [");
+    for (int g = 0; g < rig->group_count; g++) {
+        ff_buf_json_string (out, rig->groups[g]);
+        if (g + 1 < rig->group_count)
+            ff_buf_puts (out, ", ");
+    }
+    ff_buf_puts (out, "],\n  \"step_length\": ");
+    ff_buf_number (out, rig->step_length);
+    ff_buf_puts (out, ",\n  \"step_height\": ");
+    ff_buf_number (out, rig->step_height);
+    ff_buf_puts (out, ",\n  \"foot_radius\": ");
+    ff_buf_number (out, rig->foot_radius);
+    ff_buf_puts (out, ",\n  \"clearance\": ");
+    ff_buf_number (out, rig->clearance);
+    ff_buf_puts (out, ",\n  \"max_angle\": ");
+    ff_buf_number (out, rig->max_angle);
+    ff_buf_printf (out, ",\n  \"body_mode\": \"%s\"\n}\n",
+                   rig->body_mode == FF_BODY_UPRIGHT ? "upright" : "aligned");
+    return out->failed ? -1 : 0;
+}

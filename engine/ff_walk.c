@@ -1,0 +1,746 @@
+/*  ff_walk.c - walk generation. The shape of the algorithm is described in
+    ff_walk.h; the reasons for its details are given where they are made.
+*/
+#include "ff_walk.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+//  Swing samples this near either end of the chord (as a fraction of it) are
+//  the ground the foot leaves from or lands on, not an obstacle to clear.
+#define S_SWING_END_BAND 0.1
+//  Samples examined for one swing's clearance, at most.
+#define S_SWING_SAMPLES_MAX 4096
+
+typedef struct
+{
+    ff_hit_t hit;     //  the sample the foot stands on
+    ff_quat_t orient; //  its orientation relative to the rig's rest frame
+    ff_vec3 rest;     //  rest offset from the feet's rest centroid (side, up, forward)
+} s_foot_t;
+
+typedef struct
+{
+    const ff_grid_t *grid;
+    const ff_rig_t *rig;
+    ff_walk_params_t params;
+    ff_walk_t *walk;
+    ff_frame_t rest_frame; //  the rig as authored
+    ff_vec3 world_up;      //  the placed rig's up: an upright body keeps it
+    double length, height; //  step length and height
+    s_foot_t feet[FF_RIG_MAX_FEET];
+    int group_size[FF_RIG_MAX_FEET];
+    ff_vec3 body_offset;   //  pivot from the rest centroid (side, up, forward)
+    ff_vec3 up;            //  the body's up now
+    ff_vec3 heading;       //  the body's forward now, perpendicular to up
+    double drift;          //  where the planned track lies across the ground, from the centroid
+    int waypoint;          //  the next waypoint of a path
+    bool stop;             //  the walk ends after the current step
+} s_walker_t;
+
+ff_walk_params_t
+ff_walk_params_default (void)
+{
+    ff_walk_params_t params = {.steps = 8,
+                               .step_length = NAN,
+                               .step_height = NAN,
+                               .frames_per_step = 12,
+                               .start_frame = 1,
+                               .fps = 24,
+                               .max_turn = 30};
+    return params;
+}
+
+void
+ff_walk_destroy (ff_walk_t **self_p)
+{
+    if (self_p && *self_p) {
+        ff_walk_t *self = *self_p;
+        for (int f = 0; f < FF_RIG_MAX_FEET; f++)
+            free (self->feet[f].keys);
+        free (self->body.keys);
+        free (self->steps);
+        free (self);
+        *self_p = NULL;
+    }
+}
+
+//  -------------------------------------------------------------------------
+//  Small helpers
+
+static void
+s_warn (s_walker_t *self, const char *format, ...) __attribute__ ((format (printf, 2, 3)));
+
+static void
+s_warn (s_walker_t *self, const char *format, ...)
+{
+    ff_walk_t *walk = self->walk;
+    if (walk->warning_count >= FF_WALK_MAX_WARNINGS)
+        return;
+    char *text = walk->warnings[walk->warning_count++];
+    if (walk->warning_count == FF_WALK_MAX_WARNINGS) {
+        snprintf (text, sizeof walk->warnings[0], "more warnings were left out");
+        return;
+    }
+    va_list args;
+    va_start (args, format);
+    vsnprintf (text, sizeof walk->warnings[0], format, args);
+    va_end (args);
+}
+
+static int
+s_push_key (ff_track_t *track, double frame, ff_vec3 pos, ff_vec3 rot)
+{
+    if (track->count == track->capacity) {
+        int capacity = track->capacity ? track->capacity * 2 : 64;
+        ff_key_t *keys = realloc (track->keys, (size_t) capacity * sizeof *keys);
+        if (!keys)
+            return -1;
+        track->keys = keys;
+        track->capacity = capacity;
+    }
+    track->keys[track->count++] = (ff_key_t){frame, pos, rot};
+    return 0;
+}
+
+static int
+s_push_step (ff_walk_t *walk, const ff_step_t *step)
+{
+    if (walk->step_count == walk->step_capacity) {
+        int capacity = walk->step_capacity ? walk->step_capacity * 2 : 64;
+        ff_step_t *steps = realloc (walk->steps, (size_t) capacity * sizeof *steps);
+        if (!steps)
+            return -1;
+        walk->steps = steps;
+        walk->step_capacity = capacity;
+    }
+    walk->steps[walk->step_count++] = *step;
+    return 0;
+}
+
+//  A vector's components in a frame, and back.
+static ff_vec3
+s_in_frame (const ff_frame_t *frame, ff_vec3 v)
+{
+    return ff_v3 (ff_v3_dot (v, frame->side), ff_v3_dot (v, frame->up),
+                  ff_v3_dot (v, frame->forward));
+}
+
+static ff_vec3
+s_from_frame (const ff_frame_t *frame, ff_vec3 c)
+{
+    return ff_v3_add (ff_v3_add (ff_v3_scale (frame->side, c.x), ff_v3_scale (frame->up, c.y)),
+                      ff_v3_scale (frame->forward, c.z));
+}
+
+static ff_vec3
+s_centroid (const s_walker_t *self)
+{
+    ff_vec3 sum = ff_v3 (0, 0, 0);
+    for (int i = 0; i < self->rig->foot_count; i++)
+        sum = ff_v3_add (sum, self->feet[i].hit.point);
+    return ff_v3_scale (sum, 1.0 / self->rig->foot_count);
+}
+
+//  The feet's mean normal, or `fallback` where they cancel out (legs braced
+//  on opposite walls).
+static ff_vec3
+s_mean_normal (const s_walker_t *self, ff_vec3 fallback)
+{
+    ff_vec3 sum = ff_v3 (0, 0, 0);
+    for (int i = 0; i < self->rig->foot_count; i++)
+        sum = ff_v3_add (sum, self->feet[i].hit.normal);
+    ff_vec3 n = ff_v3_normalize (sum);
+    return ff_v3_len2 (n) > 0.5 && ff_v3_len (sum) > 0.1 * self->rig->foot_count ? n : fallback;
+}
+
+//  A foot standing on its sample, facing along the heading.
+static ff_quat_t
+s_foot_orientation (const s_walker_t *self, ff_vec3 normal, ff_vec3 heading)
+{
+    ff_frame_t frame = ff_frame_make (normal, heading, self->up);
+    return ff_frame_rotation (&self->rest_frame, &frame);
+}
+
+static ff_vec3
+s_next_euler (ff_quat_t q, const ff_track_t *track)
+{
+    const ff_vec3 *previous = track->count ? &track->keys[track->count - 1].rot : NULL;
+    return ff_quat_to_euler_xyz (q, previous);
+}
+
+//  -------------------------------------------------------------------------
+//  The body
+
+static ff_frame_t
+s_body_frame (const s_walker_t *self)
+{
+    return ff_frame_make (self->up, self->heading, self->rest_frame.forward);
+}
+
+static int
+s_key_body (s_walker_t *self, double frame)
+{
+    ff_frame_t body = s_body_frame (self);
+    ff_vec3 pos = ff_v3_add (s_centroid (self), s_from_frame (&body, self->body_offset));
+    ff_quat_t q = ff_frame_rotation (&self->rest_frame, &body);
+    return s_push_key (&self->walk->body, frame, pos, s_next_euler (q, &self->walk->body));
+}
+
+//  After feet moved: the body's up (upright keeps the world's; aligned takes
+//  the feet's mean normal) and its heading carried onto the new up.
+static void
+s_update_body (s_walker_t *self, ff_vec3 heading)
+{
+    if (self->rig->body_mode == FF_BODY_ALIGNED)
+        self->up = s_mean_normal (self, self->up);
+    ff_vec3 h = ff_v3_normalize (ff_v3_reject (heading, self->up));
+    if (ff_v3_len2 (h) < 0.5)
+        h = ff_v3_normalize (ff_v3_reject (self->heading, self->up));
+    if (ff_v3_len2 (h) < 0.5)
+        h = ff_frame_make (self->up, self->heading, self->rest_frame.forward).forward;
+    self->heading = h;
+}
+
+//  -------------------------------------------------------------------------
+//  The swing: how high the mid point must be
+
+typedef struct
+{
+    ff_vec3 start, e1, e2, e3;
+    double chord, foot_radius;
+    uint32_t skip_a, skip_b;
+    int count;
+    double t[S_SWING_SAMPLES_MAX], v[S_SWING_SAMPLES_MAX];
+    bool ceiling[S_SWING_SAMPLES_MAX];
+    ff_vec3 lift;
+    bool overflow;
+} s_swing_t;
+
+static int
+s_swing_visit (void *arg, const float *xyz, const float *nrm, const uint32_t *index,
+               uint32_t count)
+{
+    s_swing_t *swing = arg;
+    for (uint32_t k = 0; k < count; k++, xyz += 3, nrm += 3) {
+        ff_vec3 r = ff_v3 (xyz[0] - swing->start.x, xyz[1] - swing->start.y,
+                           xyz[2] - swing->start.z);
+        double t = ff_v3_dot (r, swing->e1) / swing->chord;
+        if (t <= S_SWING_END_BAND || t >= 1 - S_SWING_END_BAND)
+            continue;
+        if (fabs (ff_v3_dot (r, swing->e3)) > swing->foot_radius)
+            continue;
+        if (index[k] == swing->skip_a || index[k] == swing->skip_b)
+            continue;
+        if (swing->count == S_SWING_SAMPLES_MAX) {
+            swing->overflow = true;
+            return 1;
+        }
+        swing->t[swing->count] = t;
+        swing->v[swing->count] = ff_v3_dot (r, swing->e2);
+        swing->ceiling[swing->count] = nrm[0] * swing->lift.x + nrm[1] * swing->lift.y
+                                         + nrm[2] * swing->lift.z
+                                     < -0.3;
+        swing->count++;
+    }
+    return 0;
+}
+
+//  The mid point of a swing from `from` to `to`: the chord's midpoint raised
+//  along the mean of the two normals by the step height, and further where a
+//  sample between them (within the foot's radius of the swing's plane) would
+//  come closer than the clearance to the arc lift-mid-land. The arc is taken
+//  as the parabola through the three keys; samples facing down (the
+//  underside of something overhead) bound it from above instead, and hide
+//  whatever lies beyond them.
+static ff_vec3
+s_swing_mid (s_walker_t *self, int step, int foot, const ff_hit_t *from, const ff_hit_t *to,
+             ff_vec3 ground_up)
+{
+    const ff_rig_t *rig = self->rig;
+    ff_vec3 chord = ff_v3_sub (to->point, from->point);
+    ff_vec3 middle = ff_v3_lerp (from->point, to->point, 0.5);
+    ff_vec3 lift = ff_v3_normalize (ff_v3_add (from->normal, to->normal));
+    if (ff_v3_len2 (lift) < 0.5)
+        lift = ground_up;
+    double length = ff_v3_len (chord);
+    if (length < 1e-9)
+        return ff_v3_madd (middle, lift, self->height);
+
+    static _Thread_local s_swing_t swing;
+    swing.start = from->point;
+    swing.chord = length;
+    swing.e1 = ff_v3_scale (chord, 1.0 / length);
+    swing.e2 = ff_v3_normalize (ff_v3_reject (lift, swing.e1));
+    if (ff_v3_len2 (swing.e2) < 0.5)
+        swing.e2 = ff_frame_make (swing.e1, ground_up, self->up).forward;
+    double b = ff_v3_dot (lift, swing.e2);
+    if (b < 0.3) {
+        //  the normals point along the step (a step straight up a wall): lift
+        //  square to the chord instead, or the arc would not rise at all
+        lift = swing.e2;
+        b = 1;
+    }
+    swing.e3 = ff_v3_cross (swing.e1, swing.e2);
+    swing.lift = lift;
+    swing.foot_radius = rig->foot_radius;
+    swing.skip_a = from->index;
+    swing.skip_b = to->index;
+
+    double margin = rig->clearance;
+    double cap = self->height + 2 * length + 10 * margin;
+    double height = self->height;
+    for (int round = 0; round < 4; round++) {
+        //  Only what lies over the chord, under the arc's top and within the
+        //  foot's radius of its plane can need clearing: the box of that slab.
+        double top = height * b + margin, r = rig->foot_radius;
+        ff_vec3 lo = ff_v3 (INFINITY, INFINITY, INFINITY), hi = ff_v3 (-INFINITY, -INFINITY, -INFINITY);
+        for (int corner = 0; corner < 8; corner++) {
+            double u = (corner & 1 ? 1 - S_SWING_END_BAND : S_SWING_END_BAND) * length;
+            double v = corner & 2 ? top : -margin;
+            double w = corner & 4 ? r : -r;
+            ff_vec3 c = ff_v3_add (ff_v3_madd (ff_v3_madd (from->point, swing.e1, u), swing.e2, v),
+                                   ff_v3_scale (swing.e3, w));
+            lo = ff_v3 (fmin (lo.x, c.x), fmin (lo.y, c.y), fmin (lo.z, c.z));
+            hi = ff_v3 (fmax (hi.x, c.x), fmax (hi.y, c.y), fmax (hi.z, c.z));
+        }
+        swing.count = 0;
+        swing.overflow = false;
+        ff_grid_visit_cells (self->grid, lo, hi, s_swing_visit, &swing);
+
+        double ceiling_v = INFINITY;
+        for (int k = 0; k < swing.count; k++)
+            if (swing.ceiling[k] && swing.v[k] > 0 && swing.v[k] < ceiling_v)
+                ceiling_v = swing.v[k];
+        double need = self->height, allow = INFINITY;
+        for (int k = 0; k < swing.count; k++) {
+            double envelope = 4 * swing.t[k] * (1 - swing.t[k]);
+            if (swing.ceiling[k]) {
+                if (swing.v[k] > 0)
+                    allow = fmin (allow, (swing.v[k] / envelope - margin) / b);
+            }
+            else if (swing.v[k] < ceiling_v)
+                need = fmax (need, (swing.v[k] / envelope + margin) / b);
+        }
+        if (need > cap) {
+            s_warn (self, "step %d: foot %s: the swing would need to rise %.3g to clear the "
+                    "terrain; it was held to %.3g", step + 1, rig->feet[foot].name, need, cap);
+            need = cap;
+        }
+        if (need > allow)
+            s_warn (self, "step %d: foot %s: the swing cannot clear the ground without meeting "
+                    "the surface above it", step + 1, rig->feet[foot].name);
+        bool settled = need <= height * 1.0000001 || need >= cap;
+        height = fmax (height, need);
+        if (settled && !swing.overflow)
+            break;
+    }
+    return ff_v3_madd (middle, lift, height);
+}
+
+//  -------------------------------------------------------------------------
+//  One step
+
+typedef struct
+{
+    int foot;
+    ff_hit_t landing;
+} s_move_t;
+
+//  The heading change for this step, in degrees: the constant turn, or the
+//  turn towards the path's next waypoint (the path is finished when the
+//  body is within half a step of its last waypoint).
+static double
+s_turn_for_step (s_walker_t *self, int step)
+{
+    const ff_walk_params_t *p = &self->params;
+    if (!p->path)
+        return p->turn;
+    ff_frame_t body = s_body_frame (self);
+    ff_vec3 position = ff_v3_add (s_centroid (self), s_from_frame (&body, self->body_offset));
+    while (self->waypoint < p->path_count) {
+        ff_vec3 away = ff_v3_reject (ff_v3_sub (p->path[self->waypoint], position), self->up);
+        if (ff_v3_len (away) > 0.5 * self->length)
+            break;
+        self->waypoint++;
+    }
+    if (self->waypoint >= p->path_count) {
+        self->stop = true;
+        return 0;
+    }
+    (void) step;
+    ff_vec3 desired = ff_v3_normalize (
+        ff_v3_reject (ff_v3_sub (p->path[self->waypoint], position), self->up));
+    double angle = atan2 (ff_v3_dot (ff_v3_cross (self->heading, desired), self->up),
+                          ff_v3_dot (self->heading, desired))
+                 / FF_DEG;
+    return fmax (-p->max_turn, fmin (p->max_turn, angle));
+}
+
+//  Where one foot lands this step. 0 with *landing filled, -1 when no
+//  foothold (a warning is left).
+static int
+s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *landing)
+{
+    const s_foot_t *f = &self->feet[foot];
+    ff_vec3 dir = ff_v3_sub (target, f->hit.point);
+    double length = ff_v3_len (dir);
+    *landing = f->hit;
+    if (length < 1e-6 * self->length)
+        return 0; //  already where it should be: it steps in place
+    ff_next_options_t options = {NAN, self->rig->max_angle};
+    ff_err_t err;
+    int rc = ff_grid_next_from (self->grid, &f->hit, dir, length, &options, landing, &err);
+    double wanted = length;
+    if (rc == 0 && self->params.slope_adapt > 0) {
+        ff_vec3 travel = ff_v3_sub (landing->point, f->hit.point);
+        double run = ff_v3_len (travel);
+        if (run > 0) {
+            double grade = fabs (ff_v3_dot (travel, self->world_up)) / run;
+            double factor = fmax (0.5, 1 - self->params.slope_adapt * grade);
+            if (factor < 1 - 1e-9) {
+                wanted = length * factor;
+                rc = ff_grid_next_from (self->grid, &f->hit, dir, wanted, &options, landing, &err);
+            }
+        }
+    }
+    //  Over a crest or into a hollow, the sample nearest the ideal point lies
+    //  short of it or beyond it along the ground. Aim again, further or
+    //  nearer in proportion, so the step keeps the length it was asked for.
+    double aim = wanted;
+    for (int round = 0; rc == 0 && round < 2; round++) {
+        double got = ff_v3_len (ff_v3_sub (landing->point, f->hit.point));
+        if (!(got > 0) || fabs (got - wanted) <= 0.05 * wanted)
+            break;
+        double again = fmax (0.5 * wanted, fmin (2 * wanted, aim * wanted / got));
+        ff_hit_t retry;
+        if (ff_grid_next_from (self->grid, &f->hit, dir, again, &options, &retry, &err) != 0)
+            break;
+        double now = ff_v3_len (ff_v3_sub (retry.point, f->hit.point));
+        if (fabs (now - wanted) >= fabs (got - wanted))
+            break;
+        *landing = retry;
+        aim = again;
+    }
+    rc = rc == 0 ? 0 : -1;
+    if (rc == 0)
+        return 0;
+    if (err.code == FF_EINVAL) {
+        *landing = f->hit; //  the target is straight above or below: nothing to step along
+        return 0;
+    }
+    s_warn (self, "step %d: foot %s found no foothold within reach %.3g of (%.4g %.4g %.4g); the "
+            "walk ends after %d steps", step + 1, self->rig->feet[foot].name, 1.5 * length,
+            f->hit.point.x, f->hit.point.y, f->hit.point.z, step);
+    return -1;
+}
+
+//  Key one foot's swing and record the step.
+static int
+s_key_swing (s_walker_t *self, int step, const s_move_t *move, ff_vec3 heading, ff_vec3 ground_up)
+{
+    s_foot_t *f = &self->feet[move->foot];
+    ff_walk_t *walk = self->walk;
+    ff_track_t *track = &walk->feet[move->foot];
+    double f0 = self->params.start_frame + (double) step * self->params.frames_per_step;
+    double f1 = f0 + self->params.frames_per_step;
+    ff_vec3 mid = s_swing_mid (self, step, move->foot, &f->hit, &move->landing, ground_up);
+    ff_quat_t land = s_foot_orientation (self, move->landing.normal, heading);
+
+    const ff_key_t *last = &track->keys[track->count - 1];
+    if (last->frame < f0 && s_push_key (track, f0, last->pos, last->rot))
+        return -1; //  the lift: the same as the landing before it
+    ff_quat_t apex = ff_quat_slerp (f->orient, land, 0.5);
+    if (s_push_key (track, (f0 + f1) / 2, mid, s_next_euler (apex, track))
+        || s_push_key (track, f1, move->landing.point, s_next_euler (land, track)))
+        return -1;
+    ff_step_t record = {move->foot,          self->rig->feet[move->foot].group,
+                        f->hit.point,        mid,
+                        move->landing.point, f->hit.normal,
+                        move->landing.normal, f0,
+                        f1};
+    if (s_push_step (walk, &record))
+        return -1;
+    f->hit = move->landing;
+    f->orient = land;
+    return 0;
+}
+
+//  Step `step`: move one gait group. Returns 0, 1 when the walk ends here
+//  (no foothold: nothing of this step is kept), -1 when out of memory.
+static int
+s_take_step (s_walker_t *self, int step)
+{
+    const ff_rig_t *rig = self->rig;
+    int groups = rig->group_count, group = step % groups;
+    double turn = s_turn_for_step (self, step);
+    if (self->stop)
+        return 1;
+    //  The first cycle starts from standing: group j of G moves j/G of a
+    //  stride, after which the feet are staggered as a steady walk has them.
+    int j = step + 1 < groups ? step + 1 : groups;
+    double stride = self->length * j / groups;
+    double lead = stride * (1 - j / (2.0 * groups));
+    double body_advance = stride * self->group_size[group] / rig->foot_count;
+
+    ff_vec3 heading_mid = ff_v3_rotate (self->heading, self->up, turn * FF_DEG / 2);
+    ff_vec3 heading_end = ff_v3_rotate (self->heading, self->up, turn * FF_DEG);
+    ff_vec3 ground_up = s_mean_normal (self, self->up);
+    ff_frame_t ground = ff_frame_make (ground_up, heading_mid, self->up);
+    //  Steer across the ground by the planned track, not by where the feet
+    //  happen to be: each landing is rounded to a sample and pulled by the
+    //  slope, and without this the walk would wander (uphill, mostly).
+    ff_vec3 centre = ff_v3_madd (s_centroid (self), ground.side, self->drift);
+
+    s_move_t moves[FF_RIG_MAX_FEET];
+    int count = 0;
+    for (int i = 0; i < rig->foot_count; i++) {
+        if (rig->feet[i].group != group)
+            continue;
+        ff_vec3 rest = self->feet[i].rest;
+        ff_vec3 offset = ff_v3 (rest.x, rest.y, rest.z + body_advance / 2 + lead);
+        ff_vec3 target = ff_v3_add (centre, s_from_frame (&ground, offset));
+        moves[count].foot = i;
+        if (s_place_foot (self, step, i, target, &moves[count].landing))
+            return 1;
+        count++;
+    }
+    ff_vec3 before = s_centroid (self);
+    for (int m = 0; m < count; m++)
+        if (s_key_swing (self, step, &moves[m], heading_end, ground_up))
+            return -1;
+    //  The track moved by the plan; the centroid by what the feet did. What
+    //  lies across the ground between them is the next step's correction,
+    //  held within half a step so that an obstacle cannot wind it up.
+    ff_vec3 planned = ff_v3_scale (ground.forward, body_advance);
+    ff_vec3 actual = ff_v3_sub (s_centroid (self), before);
+    double limit = self->length / 2;
+    self->drift = fmax (-limit, fmin (limit, self->drift + ff_v3_dot (ff_v3_sub (planned, actual),
+                                                                      ground.side)));
+    s_update_body (self, heading_end);
+    self->walk->steps_done = step + 1;
+    double end = self->params.start_frame + (double) (step + 1) * self->params.frames_per_step;
+    return s_key_body (self, end) ? -1 : 0;
+}
+
+//  -------------------------------------------------------------------------
+//  Setting out
+
+static int
+s_check_params (const ff_walk_params_t *p, ff_err_t *err)
+{
+    if (p->steps < 0 || p->steps > FF_WALK_MAX_STEPS)
+        return ff_err_set (err, FF_ELIMIT, "steps: %d is outside [0, %d]", p->steps,
+                           FF_WALK_MAX_STEPS);
+    if (p->frames_per_step < 1 || p->frames_per_step > 100000)
+        return ff_err_set (err, FF_EINVAL, "frames_per_step: %d is outside [1, 100000]",
+                           p->frames_per_step);
+    if (!(p->fps > 0 && p->fps <= 1000))
+        return ff_err_set (err, FF_EINVAL, "fps: %g is outside (0, 1000]", p->fps);
+    if (!(fabs (p->start_frame) <= 1e7))
+        return ff_err_set (err, FF_EINVAL, "start_frame: %g is outside [-1e7, 1e7]",
+                           p->start_frame);
+    if (!(fabs (p->turn) <= 180))
+        return ff_err_set (err, FF_EINVAL, "turn: %g degrees per step is outside [-180, 180]",
+                           p->turn);
+    if (!isnan (p->step_length) && !(p->step_length > 0 && p->step_length <= 1000))
+        return ff_err_set (err, FF_EINVAL, "step_length: %g is outside (0, 1000]", p->step_length);
+    if (!isnan (p->step_height) && !(p->step_height >= 0 && p->step_height <= 1000))
+        return ff_err_set (err, FF_EINVAL, "step_height: %g is outside [0, 1000]", p->step_height);
+    if (!(p->slope_adapt >= 0 && p->slope_adapt <= 10))
+        return ff_err_set (err, FF_EINVAL, "slope_adapt: %g is outside [0, 10]", p->slope_adapt);
+    if (!(p->max_turn > 0 && p->max_turn <= 180))
+        return ff_err_set (err, FF_EINVAL, "max_turn: %g is outside (0, 180]", p->max_turn);
+    if (p->path_count < 0 || p->path_count > FF_WALK_MAX_WAYPOINTS
+        || (p->path_count > 0 && !p->path))
+        return ff_err_set (err, FF_ELIMIT, "path: %d waypoints, outside [1, %d]", p->path_count,
+                           FF_WALK_MAX_WAYPOINTS);
+    for (int w = 0; w < p->path_count; w++)
+        if (!ff_v3_is_finite (p->path[w]) || fabs (p->path[w].x) > FF_COORD_LIMIT
+            || fabs (p->path[w].y) > FF_COORD_LIMIT || fabs (p->path[w].z) > FF_COORD_LIMIT)
+            return ff_err_set (err, FF_EINVAL, "path[%d]: not a finite point in range", w);
+    if (p->has_at && (!ff_v3_is_finite (p->at) || fabs (p->at.x) > FF_COORD_LIMIT
+                      || fabs (p->at.y) > FF_COORD_LIMIT || fabs (p->at.z) > FF_COORD_LIMIT))
+        return ff_err_set (err, FF_EINVAL, "at: not a finite point in range");
+    if (p->has_facing && !(ff_v3_is_finite (p->facing) && ff_v3_len (p->facing) > 1e-9))
+        return ff_err_set (err, FF_EINVAL, "facing: must be a finite, non-zero vector");
+    if (p->has_up && !(ff_v3_is_finite (p->up) && ff_v3_len (p->up) > 1e-9))
+        return ff_err_set (err, FF_EINVAL, "up: must be a finite, non-zero vector");
+    return 0;
+}
+
+//  Snapping a foot: like a game engine's trace under the foot, the sample
+//  straight below or above the rest position (within 1.5 separations of the
+//  line along up through it) nearest in height, so a character placed over a
+//  bridge lands on the deck and one placed a little high lands beneath
+//  itself, not on the nearest slope beside it. Off the terrain's edge, where
+//  nothing lies on the line, the nearest sample.
+typedef struct
+{
+    ff_vec3 origin, axis;
+    double radius2;
+    double best_along, best_perp2;
+    uint32_t best_index;
+    ff_hit_t best;
+    bool found;
+} s_trace_t;
+
+static int
+s_trace_visit (void *arg, const ff_hit_t *sample)
+{
+    s_trace_t *trace = arg;
+    ff_vec3 r = ff_v3_sub (sample->point, trace->origin);
+    double along = ff_v3_dot (r, trace->axis);
+    double perp2 = ff_v3_len2 (r) - along * along;
+    if (perp2 > trace->radius2)
+        return 0;
+    along = fabs (along);
+    bool better = !trace->found || along < trace->best_along
+               || (along == trace->best_along
+                   && (perp2 < trace->best_perp2
+                       || (perp2 == trace->best_perp2 && sample->index < trace->best_index)));
+    if (better) {
+        trace->found = true;
+        trace->best_along = along;
+        trace->best_perp2 = perp2;
+        trace->best_index = sample->index;
+        trace->best = *sample;
+    }
+    return 0;
+}
+
+static int
+s_snap_foot (const s_walker_t *self, ff_vec3 rest, ff_vec3 up, ff_hit_t *hit, ff_err_t *err)
+{
+    if (ff_grid_snap (self->grid, rest, hit, err))
+        return -1;
+    ff_vec3 lo, hi;
+    ff_grid_bounds (self->grid, &lo, &hi);
+    double reach = ff_v3_len (ff_v3_sub (hi, lo)) + ff_v3_len (ff_v3_sub (hit->point, rest));
+    double radius = 1.5 * fmax (ff_grid_separation (self->grid), 1e-9);
+    s_trace_t trace = {.origin = rest, .axis = up, .radius2 = radius * radius};
+    ff_vec3 a = ff_v3_madd (rest, up, -reach), b = ff_v3_madd (rest, up, reach);
+    ff_vec3 box_lo = ff_v3 (fmin (a.x, b.x) - radius, fmin (a.y, b.y) - radius,
+                            fmin (a.z, b.z) - radius);
+    ff_vec3 box_hi = ff_v3 (fmax (a.x, b.x) + radius, fmax (a.y, b.y) + radius,
+                            fmax (a.z, b.z) + radius);
+    ff_grid_visit_box (self->grid, box_lo, box_hi, s_trace_visit, &trace);
+    if (trace.found)
+        *hit = trace.best;
+    return 0;
+}
+
+//  Place the rig (--at, --facing, --up), snap its feet to the terrain, and key
+//  the starting pose.
+static int
+s_set_out (s_walker_t *self, ff_err_t *err)
+{
+    const ff_rig_t *rig = self->rig;
+    const ff_walk_params_t *p = &self->params;
+    self->rest_frame = ff_frame_make (rig->up, rig->forward, rig->forward);
+    ff_vec3 up = p->has_up ? p->up : rig->up;
+    ff_vec3 facing = p->has_facing ? p->facing : rig->forward;
+    ff_vec3 facing_up = ff_v3_reject (ff_v3_normalize (facing), ff_v3_normalize (up));
+    if (ff_v3_len (facing_up) < 1e-6)
+        return ff_err_set (err, FF_EINVAL, "facing: (%g %g %g) is parallel to up (%g %g %g)",
+                           facing.x, facing.y, facing.z, up.x, up.y, up.z);
+    ff_frame_t placed = ff_frame_make (up, facing, facing);
+    ff_vec3 pivot = p->has_at ? p->at : rig->pivot;
+    self->world_up = placed.up;
+
+    ff_vec3 rest_centre = ff_v3 (0, 0, 0);
+    for (int i = 0; i < rig->foot_count; i++)
+        rest_centre = ff_v3_add (rest_centre, rig->feet[i].rest);
+    rest_centre = ff_v3_scale (rest_centre, 1.0 / rig->foot_count);
+    self->body_offset = s_in_frame (&self->rest_frame, ff_v3_sub (rig->pivot, rest_centre));
+
+    for (int i = 0; i < rig->foot_count; i++) {
+        s_foot_t *f = &self->feet[i];
+        ff_vec3 local = s_in_frame (&self->rest_frame, ff_v3_sub (rig->feet[i].rest, rig->pivot));
+        ff_vec3 world = ff_v3_add (pivot, s_from_frame (&placed, local));
+        if (s_snap_foot (self, world, placed.up, &f->hit, err))
+            return ff_err_prefix (err, "feet[%d] (%s): ", i, rig->feet[i].name);
+        f->rest = s_in_frame (&self->rest_frame, ff_v3_sub (rig->feet[i].rest, rest_centre));
+        self->group_size[rig->feet[i].group]++;
+    }
+    self->up = rig->body_mode == FF_BODY_ALIGNED ? s_mean_normal (self, placed.up) : placed.up;
+    self->heading = ff_frame_make (self->up, placed.forward, placed.forward).forward;
+    for (int i = 0; i < rig->foot_count; i++) {
+        s_foot_t *f = &self->feet[i];
+        f->orient = s_foot_orientation (self, f->hit.normal, self->heading);
+        ff_track_t *track = &self->walk->feet[i];
+        if (s_push_key (track, p->start_frame, f->hit.point, s_next_euler (f->orient, track)))
+            return ff_err_set (err, FF_ENOMEM, "out of memory");
+    }
+    if (s_key_body (self, p->start_frame))
+        return ff_err_set (err, FF_ENOMEM, "out of memory");
+    return 0;
+}
+
+//  Every foot ends with a key on the last frame: a planted foot holds.
+static int
+s_hold_to_end (s_walker_t *self)
+{
+    ff_walk_t *walk = self->walk;
+    for (int i = 0; i < self->rig->foot_count; i++) {
+        ff_track_t *track = &walk->feet[i];
+        const ff_key_t *last = &track->keys[track->count - 1];
+        if (last->frame < walk->end_frame && s_push_key (track, walk->end_frame, last->pos, last->rot))
+            return -1;
+    }
+    return 0;
+}
+
+ff_walk_t *
+ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_params_t *params,
+                  ff_err_t *err)
+{
+    ff_walk_params_t p = params ? *params : ff_walk_params_default ();
+    if (s_check_params (&p, err))
+        return NULL;
+    ff_rig_t checked = *rig;
+    if (ff_rig_validate (&checked, "rig", err))
+        return NULL;
+    ff_walk_t *walk = calloc (1, sizeof *walk);
+    s_walker_t *self = calloc (1, sizeof *self);
+    if (!walk || !self) {
+        free (walk);
+        free (self);
+        ff_err_set (err, FF_ENOMEM, "out of memory");
+        return NULL;
+    }
+    walk->rig = checked;
+    snprintf (walk->terrain, sizeof walk->terrain, "%s", ff_grid_terrain_id (grid));
+    walk->fps = p.fps;
+    walk->start_frame = p.start_frame;
+    walk->frames_per_step = p.frames_per_step;
+    self->grid = grid;
+    self->rig = &walk->rig;
+    self->params = p;
+    self->walk = walk;
+    self->length = isnan (p.step_length) ? checked.step_length : p.step_length;
+    self->height = isnan (p.step_height) ? checked.step_height : p.step_height;
+
+    int rc = s_set_out (self, err);
+    for (int step = 0; rc == 0 && step < p.steps; step++) {
+        int taken = s_take_step (self, step);
+        if (taken < 0)
+            rc = ff_err_set (err, FF_ENOMEM, "out of memory at step %d", step + 1);
+        if (taken != 0)
+            break;
+    }
+    if (rc == 0 && p.path && !self->stop && self->waypoint < p.path_count)
+        s_warn (self, "the path's last waypoint was not reached in %d steps (next: waypoint %d of "
+                "%d)", p.steps, self->waypoint + 1, p.path_count);
+    walk->end_frame = p.start_frame + (double) walk->steps_done * p.frames_per_step;
+    if (rc == 0 && s_hold_to_end (self))
+        rc = ff_err_set (err, FF_ENOMEM, "out of memory");
+    free (self);
+    if (rc) {
+        ff_walk_destroy (&walk);
+        return NULL;
+    }
+    return walk;
+}
