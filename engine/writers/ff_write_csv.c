@@ -1,0 +1,59 @@
+/*  ff_write_csv.c - one row per key, for spreadsheets and game pipelines.
+
+        kind,name,frame,tx,ty,tz,rx,ry,rz
+        foot,foot_l,1,0.1,0,0,0,0,0
+
+    kind is "foot" or "body", name the node; rows go node by node (feet in
+    rig order, then the body), each node's keys in frame order. Positions
+    are metres, rotations Euler XYZ degrees (Maya's default order xyz),
+    numbers as ff_format_number writes them. Rows end with a line feed.
+    Rig names never need quoting (they are validated), but a field that
+    could break the row is quoted as RFC 4180 says.
+*/
+#include "ff_writers.h"
+
+#include <string.h>
+
+//  A text field, quoted (with quotes doubled) when it holds a comma, a
+//  quote or a line break.
+static void
+s_field (ff_buf_t *out, const char *text)
+{
+    if (!strpbrk (text, ",\"\r\n")) {
+        ff_buf_puts (out, text);
+        return;
+    }
+    ff_buf_puts (out, "\"");
+    for (const char *c = text; *c; c++)
+        ff_buf_append (out, *c == '"' ? "\"\"" : c, *c == '"' ? 2 : 1);
+    ff_buf_puts (out, "\"");
+}
+
+static void
+s_track (ff_buf_t *out, const char *kind, const char *name, const ff_track_t *track)
+{
+    for (int k = 0; k < track->count && !out->failed; k++) {
+        const ff_key_t *key = &track->keys[k];
+        double values[7] = {key->frame, key->pos.x, key->pos.y, key->pos.z,
+                            key->rot.x, key->rot.y, key->rot.z};
+        ff_buf_puts (out, kind);
+        ff_buf_puts (out, ",");
+        s_field (out, name);
+        for (int v = 0; v < 7; v++) {
+            ff_buf_puts (out, ",");
+            ff_buf_number (out, values[v]);
+        }
+        ff_buf_puts (out, "\n");
+    }
+}
+
+//  Returns 0, or -1 when the buffer's limit was reached (out->failed).
+int
+ff_write_csv (const ff_walk_t *walk, ff_buf_t *out)
+{
+    ff_buf_puts (out, "kind,name,frame,tx,ty,tz,rx,ry,rz\n");
+    for (int f = 0; f < walk->rig.foot_count; f++)
+        s_track (out, "foot", walk->rig.feet[f].name, &walk->feet[f]);
+    s_track (out, "body", walk->rig.body_name, &walk->body);
+    return out->failed ? -1 : 0;
+}

@@ -1,0 +1,686 @@
+/*  ff_write_svg.c - the walk drawn for a look without Maya.
+
+    Two panels side by side: from above (looking down the rig's up) and from
+    the side (the horizontal is the body's overall travel, projected off the
+    up, falling back to the rig's forward; the vertical is up). Each shows
+    the terrain's samples as dots coloured by height along up, every landing
+    as a filled circle in its foot's colour, every swing as the quadratic
+    curve through its start, mid and end (control point 2 mid - (start +
+    end) / 2), each foot's starting stance as a hollow square, and the
+    body's path as a dashed polyline. Below: a legend naming every foot, the
+    height ramp, and the walk's warnings.
+
+    The drawing is fitted to the walk, not to the terrain: the bounds of
+    every key and step, padded, then widened to the panel's shape, so a
+    0.3 m hexapod and a 50 m hill both fill their panels. Terrain samples
+    are clipped to that region and decimated (every k-th in grid order) to
+    at most FF_SVG_MAX_SAMPLES, each drawn once per panel: at most
+    2 x FF_SVG_MAX_SAMPLES dots. Coordinates are rounded to 0.1 px and the
+    dots of one colour share one path, so the file stays small. The file is
+    self-contained: no scripts, no external references.
+*/
+#include "ff_writers.h"
+#include "ff_rotation.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define FF_SVG_MAX_SAMPLES 10000
+
+#define S_WIDTH 1200
+#define S_PANEL_Y 72
+#define S_PANEL_W 564
+#define S_PANEL_H 520
+#define S_INSET 10
+#define S_LEGEND_Y (S_PANEL_Y + S_PANEL_H + 34)
+#define S_LEGEND_COLUMNS 6
+#define S_LEGEND_COLUMN_W 188
+#define S_MAX_WARNING_LINES 8
+#define S_RAMP 11
+
+static const char *s_foot_colours[10] = {"#4e79a7", "#f28e2b", "#e15759", "#76b7b2", "#59a14f",
+                                         "#edc948", "#b07aa1", "#ff9da7", "#9c755f", "#bab0ac"};
+
+//  Low to high: a perceptual ramp (viridis), readable on white.
+static const char *s_ramp[S_RAMP] = {"#440154", "#482475", "#414487", "#355f8d",
+                                     "#2a788e", "#21918c", "#22a884", "#44bf70",
+                                     "#7ad151", "#bddf26", "#fde725"};
+
+//  One panel: which view axes it shows (0 along, 1 left, 2 up), the region
+//  of those axes it shows, and where it sits on the page.
+typedef struct
+{
+    int axis_x, axis_y;
+    double lo[2], hi[2];
+    double x, y;        //  top-left corner on the page
+    double scale;       //  px per metre
+    const char *id, *label;
+} s_panel_t;
+
+//  The view: the three axes, the padded region of the walk along them, and
+//  the two panels.
+typedef struct
+{
+    ff_vec3 axis[3]; //  along (travel), left (up x along), up
+    double lo[3], hi[3];
+    s_panel_t panel[2];
+} s_view_t;
+
+//  -------------------------------------------------------------------------
+//  Numbers and text
+
+//  A page coordinate rounded to 0.1 px, without a trailing ".0".
+static void
+s_px (ff_buf_t *out, double v)
+{
+    if (!isfinite (v))
+        v = 0;
+    v = fmax (-1e7, fmin (1e7, v));
+    long tenths = lround (v * 10);
+    if (tenths < 0) {
+        ff_buf_puts (out, "-");
+        tenths = -tenths;
+    }
+    ff_buf_printf (out, "%ld", tenths / 10);
+    if (tenths % 10)
+        ff_buf_printf (out, ".%ld", tenths % 10);
+}
+
+//  Text escaped for XML content and attribute values; control characters
+//  (not allowed in XML 1.0) become spaces.
+static void
+s_text (ff_buf_t *out, const char *text)
+{
+    for (const unsigned char *c = (const unsigned char *) text; *c; c++) {
+        if (*c == '&')
+            ff_buf_puts (out, "&amp;");
+        else if (*c == '<')
+            ff_buf_puts (out, "&lt;");
+        else if (*c == '>')
+            ff_buf_puts (out, "&gt;");
+        else if (*c == '"')
+            ff_buf_puts (out, "&quot;");
+        else if (*c == '\'')
+            ff_buf_puts (out, "&apos;");
+        else if (*c < 0x20 || *c == 0x7f)
+            ff_buf_puts (out, " ");
+        else
+            ff_buf_append (out, c, 1);
+    }
+}
+
+static const char *
+s_foot_colour (int foot)
+{
+    return s_foot_colours[foot % 10];
+}
+
+//  -------------------------------------------------------------------------
+//  The view: axes, region, panels
+
+typedef void (s_point_fn) (void *arg, ff_vec3 p);
+
+//  Visit every point the drawing must contain: every key and every step's
+//  start, mid and end.
+static void
+s_walk_points (const ff_walk_t *walk, s_point_fn *fn, void *arg)
+{
+    for (int f = 0; f < walk->rig.foot_count; f++)
+        for (int k = 0; k < walk->feet[f].count; k++)
+            fn (arg, walk->feet[f].keys[k].pos);
+    for (int k = 0; k < walk->body.count; k++)
+        fn (arg, walk->body.keys[k].pos);
+    for (int s = 0; s < walk->step_count; s++) {
+        fn (arg, walk->steps[s].start);
+        fn (arg, walk->steps[s].mid);
+        fn (arg, walk->steps[s].end);
+    }
+}
+
+typedef struct
+{
+    const ff_vec3 *axis; //  NULL: world axes
+    double lo[3], hi[3];
+    int count;
+} s_bounds_t;
+
+static void
+s_bounds_add (void *arg, ff_vec3 p)
+{
+    s_bounds_t *b = (s_bounds_t *) arg;
+    if (!ff_v3_is_finite (p))
+        return;
+    double v[3] = {p.x, p.y, p.z};
+    if (b->axis)
+        for (int a = 0; a < 3; a++)
+            v[a] = ff_v3_dot (p, b->axis[a]);
+    for (int a = 0; a < 3; a++) {
+        b->lo[a] = b->count ? fmin (b->lo[a], v[a]) : v[a];
+        b->hi[a] = b->count ? fmax (b->hi[a], v[a]) : v[a];
+    }
+    b->count++;
+}
+
+//  The axes: up is the rig's; along is the body's travel from its first key
+//  to its last, off the up, unless that travel is too small to mean a
+//  direction (then the rig's forward, then any perpendicular).
+static void
+s_axes (const ff_walk_t *walk, s_view_t *view)
+{
+    s_bounds_t world = {NULL, {0}, {0}, 0};
+    s_walk_points (walk, s_bounds_add, &world);
+    double diagonal = 0;
+    for (int a = 0; a < 3; a++)
+        diagonal += (world.hi[a] - world.lo[a]) * (world.hi[a] - world.lo[a]);
+    diagonal = sqrt (diagonal);
+
+    ff_vec3 up = ff_v3_normalize (walk->rig.up);
+    if (ff_v3_len2 (up) < 0.5)
+        up = ff_v3 (0, 1, 0);
+    ff_vec3 travel = ff_v3 (0, 0, 0);
+    if (walk->body.count >= 2) {
+        travel = ff_v3_sub (walk->body.keys[walk->body.count - 1].pos, walk->body.keys[0].pos);
+        travel = ff_v3_reject (travel, up);
+        if (!ff_v3_is_finite (travel) || !(ff_v3_len (travel) > 1e-3 * diagonal))
+            travel = ff_v3 (0, 0, 0);
+    }
+    ff_frame_t frame = ff_frame_make (up, travel, walk->rig.forward);
+    view->axis[0] = frame.forward;
+    view->axis[1] = frame.side;
+    view->axis[2] = frame.up;
+}
+
+//  The region: the walk's bounds along the view axes, padded. A walk with
+//  no extent gets a region the size of a step around it.
+static void
+s_region (const ff_walk_t *walk, s_view_t *view)
+{
+    s_bounds_t b = {view->axis, {0}, {0}, 0};
+    s_walk_points (walk, s_bounds_add, &b);
+    double extent = 0;
+    for (int a = 0; a < 3; a++)
+        extent = fmax (extent, b.hi[a] - b.lo[a]);
+    double pad = 0.08 * extent;
+    if (!(extent > 0)) {
+        double step = walk->rig.step_length;
+        pad = isfinite (step) && step > 0 ? step : 1.0;
+    }
+    for (int a = 0; a < 3; a++) {
+        view->lo[a] = b.lo[a] - pad;
+        view->hi[a] = b.hi[a] + pad;
+    }
+}
+
+//  Fit a panel to the region: widen the narrower of its two ranges to the
+//  panel's shape, then one scale for both (no distortion).
+static void
+s_panel_fit (const s_view_t *view, s_panel_t *panel)
+{
+    double width = S_PANEL_W - 2 * S_INSET, height = S_PANEL_H - 2 * S_INSET;
+    int axes[2] = {panel->axis_x, panel->axis_y};
+    double range[2], centre[2];
+    for (int i = 0; i < 2; i++) {
+        range[i] = view->hi[axes[i]] - view->lo[axes[i]];
+        centre[i] = (view->hi[axes[i]] + view->lo[axes[i]]) / 2;
+    }
+    if (range[0] * height < range[1] * width)
+        range[0] = range[1] * width / height;
+    else
+        range[1] = range[0] * height / width;
+    for (int i = 0; i < 2; i++) {
+        panel->lo[i] = centre[i] - range[i] / 2;
+        panel->hi[i] = centre[i] + range[i] / 2;
+    }
+    panel->scale = width / range[0];
+}
+
+static void
+s_view (const ff_walk_t *walk, s_view_t *view)
+{
+    s_axes (walk, view);
+    s_region (walk, view);
+    s_panel_t top = {0, 1, {0}, {0}, 24, S_PANEL_Y, 1, "top",
+                     "From above (looking down the rig's up; travel to the right)"};
+    s_panel_t side = {0, 2, {0}, {0}, 612, S_PANEL_Y, 1, "side",
+                      "From the side (travel to the right, up is up)"};
+    view->panel[0] = top;
+    view->panel[1] = side;
+    s_panel_fit (view, &view->panel[0]);
+    s_panel_fit (view, &view->panel[1]);
+}
+
+//  Page coordinates of view coordinates v (along, left, up) in a panel.
+static double
+s_page_x (const s_panel_t *panel, const double v[3])
+{
+    return panel->x + S_INSET + (v[panel->axis_x] - panel->lo[0]) * panel->scale;
+}
+
+static double
+s_page_y (const s_panel_t *panel, const double v[3])
+{
+    return panel->y + S_PANEL_H - S_INSET - (v[panel->axis_y] - panel->lo[1]) * panel->scale;
+}
+
+static void
+s_view_coords (const s_view_t *view, ff_vec3 p, double v[3])
+{
+    for (int a = 0; a < 3; a++)
+        v[a] = ff_v3_dot (p, view->axis[a]);
+}
+
+//  "x y" of a world point in a panel.
+static void
+s_point (ff_buf_t *out, const s_view_t *view, const s_panel_t *panel, ff_vec3 p)
+{
+    double v[3];
+    s_view_coords (view, p, v);
+    s_px (out, s_page_x (panel, v));
+    ff_buf_puts (out, " ");
+    s_px (out, s_page_y (panel, v));
+}
+
+//  -------------------------------------------------------------------------
+//  Terrain samples
+
+typedef struct
+{
+    const s_view_t *view;
+    size_t eligible;   //  samples inside the region so far
+    size_t stride;     //  keep every stride-th
+    size_t taken, cap; //  kept, and the most to keep
+    float *coords;     //  3 view coordinates per kept sample
+    unsigned char *in; //  bit 0: in the top panel, bit 1: in the side panel
+    double up_lo, up_hi;
+} s_terrain_t;
+
+//  Which panels show a sample at view coordinates v: 1 top, 2 side, 0 none.
+//  A panel shows what lies inside its two ranges, and inside the other
+//  panel's range of the third axis (so the top view leaves out terrain far
+//  above or below the walk, and the side view terrain far to its sides).
+static int
+s_panels_showing (const s_view_t *view, const double v[3])
+{
+    const s_panel_t *top = &view->panel[0], *side = &view->panel[1];
+    bool left_in = v[1] >= top->lo[1] && v[1] <= top->hi[1];
+    bool up_in = v[2] >= side->lo[1] && v[2] <= side->hi[1];
+    int in = 0;
+    if (left_in && up_in && v[0] >= top->lo[0] && v[0] <= top->hi[0])
+        in |= 1;
+    if (left_in && up_in && v[0] >= side->lo[0] && v[0] <= side->hi[0])
+        in |= 2;
+    return in;
+}
+
+//  Pass one: count the samples inside and find their height range. Pass
+//  two (coords set): keep every stride-th of them, up to cap.
+static int
+s_terrain_visit (void *arg, const ff_hit_t *sample)
+{
+    s_terrain_t *t = (s_terrain_t *) arg;
+    double v[3];
+    s_view_coords (t->view, sample->point, v);
+    int in = s_panels_showing (t->view, v);
+    if (!in)
+        return 0;
+    size_t index = t->eligible++;
+    if (!t->coords) {
+        t->up_lo = index ? fmin (t->up_lo, v[2]) : v[2];
+        t->up_hi = index ? fmax (t->up_hi, v[2]) : v[2];
+        return 0;
+    }
+    if (index % t->stride == 0 && t->taken < t->cap) {
+        for (int a = 0; a < 3; a++)
+            t->coords[3 * t->taken + a] = (float) v[a];
+        t->in[t->taken++] = (unsigned char) in;
+    }
+    return t->taken >= t->cap;
+}
+
+//  The world box holding the region (the bounding box of its 8 corners).
+static void
+s_region_box (const s_view_t *view, ff_vec3 *lo, ff_vec3 *hi)
+{
+    const s_panel_t *top = &view->panel[0], *side = &view->panel[1];
+    double range_lo[3] = {fmin (top->lo[0], side->lo[0]), top->lo[1], side->lo[1]};
+    double range_hi[3] = {fmax (top->hi[0], side->hi[0]), top->hi[1], side->hi[1]};
+    for (int corner = 0; corner < 8; corner++) {
+        ff_vec3 p = ff_v3 (0, 0, 0);
+        for (int a = 0; a < 3; a++)
+            p = ff_v3_madd (p, view->axis[a], corner & (1 << a) ? range_hi[a] : range_lo[a]);
+        *lo = corner ? ff_v3 (fmin (lo->x, p.x), fmin (lo->y, p.y), fmin (lo->z, p.z)) : p;
+        *hi = corner ? ff_v3 (fmax (hi->x, p.x), fmax (hi->y, p.y), fmax (hi->z, p.z)) : p;
+    }
+}
+
+//  The colour bin of a height.
+static int
+s_ramp_bin (const s_terrain_t *t, double up)
+{
+    if (!(t->up_hi > t->up_lo))
+        return S_RAMP / 2;
+    int bin = (int) ((up - t->up_lo) / (t->up_hi - t->up_lo) * S_RAMP);
+    return bin < 0 ? 0 : bin >= S_RAMP ? S_RAMP - 1 : bin;
+}
+
+//  One path per colour and panel: a zero-length segment with a round cap
+//  is a dot, about 12 bytes each. Low bins first, so that from above the
+//  higher terrain covers the lower.
+static void
+s_terrain_paths (ff_buf_t *out, const s_terrain_t *t, int panel_index)
+{
+    const s_panel_t *panel = &t->view->panel[panel_index];
+    for (int bin = 0; bin < S_RAMP && !out->failed; bin++) {
+        bool open = false;
+        for (size_t s = 0; s < t->taken; s++) {
+            const float *c = &t->coords[3 * s];
+            double v[3] = {c[0], c[1], c[2]};
+            if (!(t->in[s] & (1 << panel_index)) || s_ramp_bin (t, v[2]) != bin)
+                continue;
+            if (!open)
+                ff_buf_printf (out, "<path class=\"t\" stroke=\"%s\" d=\"", s_ramp[bin]);
+            open = true;
+            ff_buf_puts (out, "M");
+            s_px (out, s_page_x (panel, v));
+            ff_buf_puts (out, " ");
+            s_px (out, s_page_y (panel, v));
+            ff_buf_puts (out, "h0");
+        }
+        if (open)
+            ff_buf_puts (out, "\"/>\n");
+    }
+}
+
+//  Collect the decimated samples inside the region. Returns 0, or -1 when
+//  out of memory (the buffer is marked failed, as for any append). With no
+//  grid, or no sample inside, nothing is kept.
+static int
+s_terrain_collect (const ff_grid_t *grid, s_terrain_t *t, ff_buf_t *out)
+{
+    if (!grid)
+        return 0;
+    ff_vec3 lo, hi;
+    s_region_box (t->view, &lo, &hi);
+    ff_grid_visit_box (grid, lo, hi, s_terrain_visit, t);
+    if (t->eligible == 0)
+        return 0;
+    t->cap = FF_SVG_MAX_SAMPLES;
+    t->stride = (t->eligible + t->cap - 1) / t->cap;
+    t->coords = (float *) malloc (3 * sizeof (float) * t->cap);
+    t->in = (unsigned char *) malloc (t->cap);
+    if (!t->coords || !t->in) {
+        out->failed = true;
+        return -1;
+    }
+    t->eligible = 0;
+    ff_grid_visit_box (grid, lo, hi, s_terrain_visit, t);
+    return 0;
+}
+
+//  -------------------------------------------------------------------------
+//  The walk in one panel
+
+static void
+s_body_path (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, const s_panel_t *panel)
+{
+    if (walk->body.count == 0)
+        return;
+    ff_buf_puts (out, "<polyline class=\"b\" points=\"");
+    for (int k = 0; k < walk->body.count && !out->failed; k++) {
+        ff_buf_puts (out, k ? " " : "");
+        s_point (out, view, panel, walk->body.keys[k].pos);
+    }
+    ff_buf_puts (out, "\"/>\n");
+}
+
+static void
+s_swings (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, const s_panel_t *panel)
+{
+    for (int s = 0; s < walk->step_count && !out->failed; s++) {
+        const ff_step_t *step = &walk->steps[s];
+        ff_vec3 control = ff_v3_sub (ff_v3_scale (step->mid, 2),
+                                     ff_v3_scale (ff_v3_add (step->start, step->end), 0.5));
+        ff_buf_printf (out, "<path class=\"s\" stroke=\"%s\" d=\"M", s_foot_colour (step->foot));
+        s_point (out, view, panel, step->start);
+        ff_buf_puts (out, "Q");
+        s_point (out, view, panel, control);
+        ff_buf_puts (out, " ");
+        s_point (out, view, panel, step->end);
+        ff_buf_puts (out, "\"/>\n");
+    }
+}
+
+//  Each foot's first key, as a hollow square: where it stood before walking.
+static void
+s_stances (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, const s_panel_t *panel)
+{
+    for (int f = 0; f < walk->rig.foot_count; f++) {
+        if (walk->feet[f].count == 0)
+            continue;
+        double v[3];
+        s_view_coords (view, walk->feet[f].keys[0].pos, v);
+        ff_buf_puts (out, "<rect class=\"o\" x=\"");
+        s_px (out, s_page_x (panel, v) - 3.5);
+        ff_buf_puts (out, "\" y=\"");
+        s_px (out, s_page_y (panel, v) - 3.5);
+        ff_buf_printf (out, "\" width=\"7\" height=\"7\" stroke=\"%s\"/>\n", s_foot_colour (f));
+    }
+}
+
+static void
+s_landings (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, const s_panel_t *panel)
+{
+    for (int s = 0; s < walk->step_count && !out->failed; s++) {
+        double v[3];
+        s_view_coords (view, walk->steps[s].end, v);
+        ff_buf_puts (out, "<circle class=\"l\" cx=\"");
+        s_px (out, s_page_x (panel, v));
+        ff_buf_puts (out, "\" cy=\"");
+        s_px (out, s_page_y (panel, v));
+        ff_buf_printf (out, "\" r=\"3.5\" fill=\"%s\"/>\n", s_foot_colour (walk->steps[s].foot));
+    }
+}
+
+//  The largest 1, 2 or 5 times a power of ten not above limit.
+static double
+s_nice_length (double limit)
+{
+    double power = pow (10, floor (log10 (limit)));
+    return limit >= 5 * power ? 5 * power : limit >= 2 * power ? 2 * power : power;
+}
+
+//  A scale bar in the panel's bottom-left corner, so sizes can be read.
+static void
+s_scale_bar (ff_buf_t *out, const s_panel_t *panel)
+{
+    double metres = s_nice_length (0.25 * (panel->hi[0] - panel->lo[0]));
+    if (!isfinite (metres) || !(metres > 0))
+        return;
+    double x = panel->x + 14, y = panel->y + S_PANEL_H - 14, length = metres * panel->scale;
+    ff_buf_puts (out, "<path class=\"k\" d=\"M");
+    s_px (out, x);
+    ff_buf_puts (out, " ");
+    s_px (out, y - 4);
+    ff_buf_puts (out, "v4h");
+    s_px (out, length);
+    ff_buf_puts (out, "v-4\"/>\n<text x=\"");
+    s_px (out, x);
+    ff_buf_puts (out, "\" y=\"");
+    s_px (out, y - 8);
+    ff_buf_puts (out, "\">");
+    ff_buf_printf (out, "%g", metres);
+    ff_buf_puts (out, " m</text>\n");
+}
+
+static void
+s_panel (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, const s_terrain_t *terrain,
+         int index)
+{
+    const s_panel_t *panel = &view->panel[index];
+    ff_buf_printf (out, "<g id=\"%s\" clip-path=\"url(#clip-%s)\">\n", panel->id, panel->id);
+    ff_buf_puts (out, "<rect class=\"p\" x=\"");
+    s_px (out, panel->x);
+    ff_buf_puts (out, "\" y=\"");
+    s_px (out, panel->y);
+    ff_buf_printf (out, "\" width=\"%d\" height=\"%d\"/>\n", S_PANEL_W, S_PANEL_H);
+    s_terrain_paths (out, terrain, index);
+    s_body_path (out, walk, view, panel);
+    s_swings (out, walk, view, panel);
+    s_stances (out, walk, view, panel);
+    s_landings (out, walk, view, panel);
+    ff_buf_puts (out, "</g>\n<text x=\"");
+    s_px (out, panel->x);
+    ff_buf_puts (out, "\" y=\"");
+    s_px (out, panel->y - 8);
+    ff_buf_printf (out, "\" font-weight=\"bold\">%s</text>\n", panel->label);
+    s_scale_bar (out, panel);
+}
+
+//  -------------------------------------------------------------------------
+//  The page: head, legend, warnings
+
+static int
+s_legend_rows (const ff_walk_t *walk)
+{
+    return (walk->rig.foot_count + S_LEGEND_COLUMNS - 1) / S_LEGEND_COLUMNS;
+}
+
+static int
+s_warning_lines (const ff_walk_t *walk)
+{
+    if (walk->warning_count == 0)
+        return 0;
+    int shown = walk->warning_count < S_MAX_WARNING_LINES ? walk->warning_count
+                                                          : S_MAX_WARNING_LINES;
+    return 1 + shown + (walk->warning_count > shown);
+}
+
+//  The page height: the panels, then as many rows as the legend and the
+//  warnings need.
+static int
+s_page_height (const ff_walk_t *walk)
+{
+    return S_LEGEND_Y + 20 * s_legend_rows (walk) + 24 + 18 * s_warning_lines (walk) + 16;
+}
+
+static void
+s_head (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, int height)
+{
+    ff_buf_printf (out,
+                   "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+                   "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%d\" height=\"%d\" "
+                   "viewBox=\"0 0 %d %d\" font-family=\"sans-serif\" font-size=\"12\">\n",
+                   S_WIDTH, height, S_WIDTH, height);
+    ff_buf_puts (out, "<title>Footfall walk: ");
+    s_text (out, walk->rig.name);
+    ff_buf_puts (out, "</title>\n<style>.t{fill:none;stroke-width:2.2;stroke-linecap:round;"
+                      "opacity:.7}.s{fill:none;stroke-width:1.4}.b{fill:none;stroke:#222;"
+                      "stroke-width:1.4;stroke-dasharray:5 3}.o{fill:none;stroke-width:1.4}"
+                      ".l{stroke:#fff;stroke-width:.8}.p{fill:#f6f6f4;stroke:#bbb}"
+                      ".k{fill:none;stroke:#222;stroke-width:1.2}</style>\n<defs>\n");
+    for (int i = 0; i < 2; i++) {
+        const s_panel_t *panel = &view->panel[i];
+        ff_buf_printf (out, "<clipPath id=\"clip-%s\"><rect x=\"", panel->id);
+        s_px (out, panel->x);
+        ff_buf_puts (out, "\" y=\"");
+        s_px (out, panel->y);
+        ff_buf_printf (out, "\" width=\"%d\" height=\"%d\"/></clipPath>\n", S_PANEL_W, S_PANEL_H);
+    }
+    ff_buf_printf (out, "</defs>\n<rect width=\"%d\" height=\"%d\" fill=\"#fff\"/>\n", S_WIDTH,
+                   height);
+}
+
+static void
+s_titles (ff_buf_t *out, const ff_walk_t *walk)
+{
+    //  The id's first 12 hex digits name it well enough on a page.
+    char terrain[13] = {0};
+    memcpy (terrain, walk->terrain, strnlen (walk->terrain, 12));
+    ff_buf_puts (out, "<text x=\"24\" y=\"30\" font-size=\"20\" font-weight=\"bold\">");
+    s_text (out, walk->rig.name);
+    ff_buf_puts (out, " on terrain ");
+    s_text (out, terrain[0] ? terrain : "(none)");
+    ff_buf_printf (out, ", %d steps</text>\n<text x=\"24\" y=\"50\" fill=\"#555\">", walk->steps_done);
+    ff_buf_printf (out, "%d landings, ", walk->step_count);
+    ff_buf_printf (out, "%g", walk->fps);
+    ff_buf_puts (out, " fps, frames ");
+    ff_buf_printf (out, "%g", walk->start_frame);
+    ff_buf_puts (out, " to ");
+    ff_buf_printf (out, "%g", walk->end_frame);
+    ff_buf_puts (out, "; circles are landings, squares starting stances, the dashed line "
+                      "the body</text>\n");
+}
+
+static void
+s_legend (ff_buf_t *out, const ff_walk_t *walk, const s_terrain_t *terrain)
+{
+    ff_buf_printf (out, "<g id=\"legend\">\n");
+    for (int f = 0; f < walk->rig.foot_count && !out->failed; f++) {
+        int x = 24 + (f % S_LEGEND_COLUMNS) * S_LEGEND_COLUMN_W;
+        int y = S_LEGEND_Y + (f / S_LEGEND_COLUMNS) * 20;
+        ff_buf_printf (out, "<rect x=\"%d\" y=\"%d\" width=\"12\" height=\"12\" fill=\"%s\"/>", x,
+                       y - 10, s_foot_colour (f));
+        ff_buf_printf (out, "<text x=\"%d\" y=\"%d\">", x + 18, y);
+        s_text (out, walk->rig.feet[f].name);
+        ff_buf_puts (out, "</text>\n");
+    }
+    int y = S_LEGEND_Y + 20 * s_legend_rows (walk) + 4;
+    if (terrain->taken > 0) {
+        ff_buf_printf (out, "<text x=\"24\" y=\"%d\">terrain height along up: ", y);
+        ff_buf_printf (out, "%g", terrain->up_lo);
+        ff_buf_puts (out, " m</text>\n");
+        for (int bin = 0; bin < S_RAMP; bin++)
+            ff_buf_printf (out, "<rect x=\"%d\" y=\"%d\" width=\"16\" height=\"12\" fill=\"%s\"/>",
+                           230 + 16 * bin, y - 10, s_ramp[bin]);
+        ff_buf_printf (out, "\n<text x=\"%d\" y=\"%d\">", 236 + 16 * S_RAMP, y);
+        ff_buf_printf (out, "%g", terrain->up_hi);
+        ff_buf_puts (out, " m</text>\n");
+    }
+    ff_buf_puts (out, "</g>\n");
+}
+
+static void
+s_warnings (ff_buf_t *out, const ff_walk_t *walk)
+{
+    if (walk->warning_count == 0)
+        return;
+    int y = S_LEGEND_Y + 20 * s_legend_rows (walk) + 24 + 14;
+    ff_buf_printf (out, "<g id=\"warnings\" fill=\"#a33\">\n<text x=\"24\" y=\"%d\" "
+                        "font-weight=\"bold\">%d warnings</text>\n",
+                   y, walk->warning_count);
+    int shown = walk->warning_count < S_MAX_WARNING_LINES ? walk->warning_count
+                                                          : S_MAX_WARNING_LINES;
+    for (int w = 0; w < shown && !out->failed; w++) {
+        ff_buf_printf (out, "<text x=\"24\" y=\"%d\">", y + 18 * (w + 1));
+        s_text (out, walk->warnings[w]);
+        ff_buf_puts (out, "</text>\n");
+    }
+    if (walk->warning_count > shown)
+        ff_buf_printf (out, "<text x=\"24\" y=\"%d\">and %d more (see the walk's JSON)</text>\n",
+                       y + 18 * (shown + 1), walk->warning_count - shown);
+    ff_buf_puts (out, "</g>\n");
+}
+
+//  Returns 0, or -1 when the buffer's limit was reached or the samples'
+//  scratch memory could not be had (out->failed either way).
+int
+ff_write_svg (const ff_walk_t *walk, const ff_grid_t *grid, ff_buf_t *out)
+{
+    s_view_t view;
+    s_view (walk, &view);
+    s_terrain_t terrain = {&view, 0, 1, 0, 0, NULL, NULL, 0, 0};
+    if (s_terrain_collect (grid, &terrain, out) == 0) {
+        int height = s_page_height (walk);
+        s_head (out, walk, &view, height);
+        s_titles (out, walk);
+        s_panel (out, walk, &view, &terrain, 0);
+        s_panel (out, walk, &view, &terrain, 1);
+        s_legend (out, walk, &terrain);
+        s_warnings (out, walk);
+        ff_buf_puts (out, "</svg>\n");
+    }
+    free (terrain.coords);
+    free (terrain.in);
+    return out->failed ? -1 : 0;
+}
