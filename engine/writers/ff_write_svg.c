@@ -13,9 +13,11 @@
     The drawing is fitted to the walk, not to the terrain: the bounds of
     every key and step, padded, then widened to the panel's shape, so a
     0.3 m hexapod and a 50 m hill both fill their panels. Terrain samples
-    are clipped to that region and decimated (every k-th in grid order) to
-    at most FF_SVG_MAX_SAMPLES, each drawn once per panel: at most
-    2 x FF_SVG_MAX_SAMPLES dots. Coordinates are rounded to 0.1 px and the
+    are clipped to that region and decimated to at most FF_SVG_MAX_SAMPLES,
+    each drawn once per panel: at most 2 x FF_SVG_MAX_SAMPLES dots. Which
+    samples are kept is a pseudo-random choice seeded by each sample's index
+    in the terrain, so it is the same every time and, unlike every k-th in
+    grid order, leaves no stripes. Coordinates are rounded to 0.1 px and the
     dots of one colour share one path, so the file stays small. The file is
     self-contained: no scripts, no external references.
 */
@@ -288,7 +290,7 @@ typedef struct
 {
     const s_view_t *view;
     size_t eligible;   //  samples inside the region so far
-    size_t stride;     //  keep every stride-th
+    double keep;       //  the chance of keeping each one
     size_t taken, cap; //  kept, and the most to keep
     float *coords;     //  3 view coordinates per kept sample
     unsigned char *in; //  bit 0: in the top panel, bit 1: in the side panel
@@ -313,8 +315,18 @@ s_panels_showing (const s_view_t *view, const double v[3])
     return in;
 }
 
+//  A number in [0, 1) that depends only on a sample's index (splitmix64).
+static double
+s_sample_chance (uint32_t index)
+{
+    uint64_t z = (uint64_t) index + 0x9E3779B97F4A7C15ULL;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    return (double) ((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
+}
+
 //  Pass one: count the samples inside and find their height range. Pass
-//  two (coords set): keep every stride-th of them, up to cap.
+//  two (coords set): keep each with chance `keep`, never more than cap.
 static int
 s_terrain_visit (void *arg, const ff_hit_t *sample)
 {
@@ -330,7 +342,7 @@ s_terrain_visit (void *arg, const ff_hit_t *sample)
         t->up_hi = index ? fmax (t->up_hi, v[2]) : v[2];
         return 0;
     }
-    if (index % t->stride == 0 && t->taken < t->cap) {
+    if (s_sample_chance (sample->index) < t->keep) {
         for (int a = 0; a < 3; a++)
             t->coords[3 * t->taken + a] = (float) v[a];
         t->in[t->taken++] = (unsigned char) in;
@@ -405,8 +417,9 @@ s_terrain_collect (const ff_grid_t *grid, s_terrain_t *t, ff_buf_t *out)
     ff_grid_visit_box (grid, lo, hi, s_terrain_visit, t);
     if (t->eligible == 0)
         return 0;
+    //  Aim a little under the cap, so that chance rarely meets it.
     t->cap = FF_SVG_MAX_SAMPLES;
-    t->stride = (t->eligible + t->cap - 1) / t->cap;
+    t->keep = fmin (1.0, 0.97 * (double) t->cap / (double) t->eligible);
     t->coords = (float *) malloc (3 * sizeof (float) * t->cap);
     t->in = (unsigned char *) malloc (t->cap);
     if (!t->coords || !t->in) {
@@ -508,9 +521,7 @@ s_scale_bar (ff_buf_t *out, const s_panel_t *panel)
     s_px (out, x);
     ff_buf_puts (out, "\" y=\"");
     s_px (out, y - 8);
-    ff_buf_puts (out, "\">");
-    ff_buf_printf (out, "%g", metres);
-    ff_buf_puts (out, " m</text>\n");
+    ff_buf_printf (out, "\" class=\"h\">%g m</text>\n", metres);
 }
 
 static void
@@ -578,7 +589,8 @@ s_head (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, int height)
                       "opacity:.7}.s{fill:none;stroke-width:1.4}.b{fill:none;stroke:#222;"
                       "stroke-width:1.4;stroke-dasharray:5 3}.o{fill:none;stroke-width:1.4}"
                       ".l{stroke:#fff;stroke-width:.8}.p{fill:#f6f6f4;stroke:#bbb}"
-                      ".k{fill:none;stroke:#222;stroke-width:1.2}</style>\n<defs>\n");
+                      ".k{fill:none;stroke:#222;stroke-width:1.2}"
+                      ".h{paint-order:stroke;stroke:#fff;stroke-width:3}</style>\n<defs>\n");
     for (int i = 0; i < 2; i++) {
         const s_panel_t *panel = &view->panel[i];
         ff_buf_printf (out, "<clipPath id=\"clip-%s\"><rect x=\"", panel->id);
@@ -627,15 +639,14 @@ s_legend (ff_buf_t *out, const ff_walk_t *walk, const s_terrain_t *terrain)
     }
     int y = S_LEGEND_Y + 20 * s_legend_rows (walk) + 4;
     if (terrain->taken > 0) {
-        ff_buf_printf (out, "<text x=\"24\" y=\"%d\">terrain height along up: ", y);
-        ff_buf_printf (out, "%g", terrain->up_lo);
-        ff_buf_puts (out, " m</text>\n");
+        ff_buf_printf (out, "<text x=\"24\" y=\"%d\">terrain height along up</text>\n", y);
+        ff_buf_printf (out, "<text x=\"%d\" y=\"%d\" text-anchor=\"end\">%.3g m</text>\n", 224,
+                       y, terrain->up_lo);
         for (int bin = 0; bin < S_RAMP; bin++)
             ff_buf_printf (out, "<rect x=\"%d\" y=\"%d\" width=\"16\" height=\"12\" fill=\"%s\"/>",
                            230 + 16 * bin, y - 10, s_ramp[bin]);
         ff_buf_printf (out, "\n<text x=\"%d\" y=\"%d\">", 236 + 16 * S_RAMP, y);
-        ff_buf_printf (out, "%g", terrain->up_hi);
-        ff_buf_puts (out, " m</text>\n");
+        ff_buf_printf (out, "%.3g m</text>\n", terrain->up_hi);
     }
     ff_buf_puts (out, "</g>\n");
 }
@@ -647,8 +658,8 @@ s_warnings (ff_buf_t *out, const ff_walk_t *walk)
         return;
     int y = S_LEGEND_Y + 20 * s_legend_rows (walk) + 24 + 14;
     ff_buf_printf (out, "<g id=\"warnings\" fill=\"#a33\">\n<text x=\"24\" y=\"%d\" "
-                        "font-weight=\"bold\">%d warnings</text>\n",
-                   y, walk->warning_count);
+                        "font-weight=\"bold\">%d warning%s</text>\n",
+                   y, walk->warning_count, walk->warning_count == 1 ? "" : "s");
     int shown = walk->warning_count < S_MAX_WARNING_LINES ? walk->warning_count
                                                           : S_MAX_WARNING_LINES;
     for (int w = 0; w < shown && !out->failed; w++) {
@@ -669,7 +680,7 @@ ff_write_svg (const ff_walk_t *walk, const ff_grid_t *grid, ff_buf_t *out)
 {
     s_view_t view;
     s_view (walk, &view);
-    s_terrain_t terrain = {&view, 0, 1, 0, 0, NULL, NULL, 0, 0};
+    s_terrain_t terrain = {&view, 0, 1.0, 0, 0, NULL, NULL, 0, 0};
     if (s_terrain_collect (grid, &terrain, out) == 0) {
         int height = s_page_height (walk);
         s_head (out, walk, &view, height);

@@ -1037,7 +1037,7 @@ test_writers_svg_caps_terrain_dots (void)
     size_t dots = s_terrain_dots (svg);
     FF_CHECK_MSG (dots <= S_SVG_MAX_DOTS && dots > S_SVG_MAX_DOTS / 2,
                   "%zu terrain dots from %zu samples", dots, ff_grid_count (grid));
-    FF_CHECK_CONTAINS (svg, "terrain height along up: ");
+    FF_CHECK_CONTAINS (svg, ">terrain height along up</text>");
     FF_CHECK_MSG (strlen (svg) < 600 * 1024, "the SVG is %zu bytes", strlen (svg));
     free (svg);
     s_walk_free (&walk);
