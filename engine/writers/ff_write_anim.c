@@ -82,7 +82,7 @@ s_time_unit (ff_buf_t *out, double fps)
     {
         double fps;
         const char *name;
-    } units[] = {{15, "game"}, {24, "film"},  {25, "pal"},  {30, "ntsc"},
+    } units[] = {{15, "game"}, {24, "film"}, {25, "pal"},  {30, "ntsc"},
                  {48, "show"}, {50, "palf"}, {60, "ntscf"}};
     for (size_t u = 0; u < sizeof units / sizeof units[0]; u++)
         if (fps == units[u].fps) {

@@ -31,8 +31,8 @@
 #endif
 
 //  The channels keyed on every node, in the order they are written.
-static const char *s_channels[6]
-    = {"translateX", "translateY", "translateZ", "rotateX", "rotateY", "rotateZ"};
+static const char *s_channels[6] = {"translateX", "translateY", "translateZ",
+                                    "rotateX",    "rotateY",    "rotateZ"};
 
 //  A key's six channel values, in s_channels' order.
 static double
@@ -140,7 +140,7 @@ s_time_unit (ff_buf_t *out, double fps)
     {
         double fps;
         const char *name;
-    } units[] = {{15, "game"}, {24, "film"},  {25, "pal"},  {30, "ntsc"},
+    } units[] = {{15, "game"}, {24, "film"}, {25, "pal"},  {30, "ntsc"},
                  {48, "show"}, {50, "palf"}, {60, "ntscf"}};
     for (size_t u = 0; u < sizeof units / sizeof units[0]; u++)
         if (fps == units[u].fps) {
@@ -186,8 +186,9 @@ s_header (const ff_walk_t *walk, ff_buf_t *out)
     ff_buf_puts (out, " to ");
     s_number (out, walk->end_frame);
     ff_buf_printf (out, ", %d steps\n", walk->steps_done);
-    ff_buf_puts (out, "// translate in metres; rotate as Euler XYZ angles in degrees (rotate order\n"
-                      "// xyz, Maya's default). Source this file in Maya (File > Source Script).\n");
+    ff_buf_puts (out,
+                 "// translate in metres; rotate as Euler XYZ angles in degrees (rotate order\n"
+                 "// xyz, Maya's default). Source this file in Maya (File > Source Script).\n");
 }
 
 //  The checks that run before anything is keyed: every node exists and is
@@ -206,41 +207,46 @@ s_checks (const ff_walk_t *walk, ff_buf_t *out)
     ff_buf_puts (out, "};\n    string $ffAttrs[] = {");
     for (int c = 0; c < 6; c++)
         ff_buf_printf (out, "%s\"%s\"", c ? ", " : "", s_channels[c]);
-    ff_buf_puts (
-        out,
-        "};\n"
-        "    string $ffNode, $ffAttr, $ffProblems = \"\";\n"
-        "    for ($ffNode in $ffNodes) {\n"
-        "        if (!`objExists $ffNode`) {\n"
-        "            $ffProblems += \"\\n  \" + $ffNode + \" does not exist\";\n"
-        "            continue;\n"
-        "        }\n"
-        "        if (size (`ls $ffNode`) > 1) {\n"
-        "            $ffProblems += \"\\n  \" + $ffNode + \" names more than one node\";\n"
-        "            continue;\n"
-        "        }\n"
-        "        for ($ffAttr in $ffAttrs) {\n"
-        "            if (!`attributeQuery -node $ffNode -exists $ffAttr`)\n"
-        "                $ffProblems += \"\\n  \" + $ffNode + \".\" + $ffAttr + \" does not exist\";\n"
-        "            else if (`getAttr -lock ($ffNode + \".\" + $ffAttr)`)\n"
-        "                $ffProblems += \"\\n  \" + $ffNode + \".\" + $ffAttr + \" is locked\";\n"
-        "        }\n"
-        "    }\n"
-        "    if ($ffProblems != \"\")\n"
-        "        error (\"Footfall: nothing was keyed:\" + $ffProblems);\n"
-        "    for ($ffNode in $ffNodes)\n"
-        "        if (`attributeQuery -node $ffNode -exists \"rotateOrder\"`)\n"
-        "            if (`getAttr ($ffNode + \".rotateOrder\")` != 0)\n"
-        "                warning (\"Footfall: \" + $ffNode\n"
-        "                         + \" does not use the xyz rotate order; the walk's rotations are Euler XYZ\");\n");
+    ff_buf_puts (out,
+                 "};\n"
+                 "    string $ffNode;\n"
+                 "    string $ffAttr;\n"
+                 "    string $ffPlug;\n"
+                 "    string $ffProblems = \"\";\n"
+                 "    for ($ffNode in $ffNodes) {\n"
+                 "        if (!`objExists $ffNode`) {\n"
+                 "            $ffProblems += \"\\n  \" + $ffNode + \" does not exist\";\n"
+                 "            continue;\n"
+                 "        }\n"
+                 "        if (size (`ls $ffNode`) > 1) {\n"
+                 "            $ffProblems += \"\\n  \" + $ffNode + \" names more than one node\";\n"
+                 "            continue;\n"
+                 "        }\n"
+                 "        for ($ffAttr in $ffAttrs) {\n"
+                 "            $ffPlug = $ffNode + \".\" + $ffAttr;\n"
+                 "            if (!`attributeQuery -node $ffNode -exists $ffAttr`)\n"
+                 "                $ffProblems += \"\\n  \" + $ffPlug + \" does not exist\";\n"
+                 "            else if (`getAttr -lock $ffPlug`)\n"
+                 "                $ffProblems += \"\\n  \" + $ffPlug + \" is locked\";\n"
+                 "        }\n"
+                 "    }\n"
+                 "    if ($ffProblems != \"\")\n"
+                 "        error (\"Footfall: nothing was keyed:\" + $ffProblems);\n"
+                 "    for ($ffNode in $ffNodes)\n"
+                 "        if (`attributeQuery -node $ffNode -exists \"rotateOrder\"`)\n"
+                 "            if (`getAttr ($ffNode + \".rotateOrder\")` != 0)\n"
+                 "                warning (\"Footfall: \" + $ffNode + \" has a rotate order other "
+                 "than xyz;\"\n"
+                 "                         + \" the walk's rotations are Euler XYZ\");\n");
     ff_buf_puts (out, "    if (`currentUnit -query -time` != \"");
     s_time_unit (out, walk->fps);
     ff_buf_puts (out, "\")\n        warning (\"Footfall: the walk is keyed at ");
     s_number (out, walk->fps);
     ff_buf_puts (out, " fps (");
     s_time_unit (out, walk->fps);
-    ff_buf_puts (out, ") but the scene's time unit is \" + `currentUnit -query -time`\n"
-                      "                 + \"; key times are written as frames\");\n");
+    ff_buf_puts (out,
+                 ") but the scene's time unit is \"\n"
+                 "                 + `currentUnit -query -time` + \"; key times are frames\");\n");
 }
 
 //  One setKeyframe per channel of a key.

@@ -55,8 +55,8 @@ typedef struct
 {
     int axis_x, axis_y;
     double lo[2], hi[2];
-    double x, y;        //  top-left corner on the page
-    double scale;       //  px per metre
+    double x, y;  //  top-left corner on the page
+    double scale; //  px per metre
     const char *id, *label;
 } s_panel_t;
 
@@ -242,10 +242,10 @@ s_view (const ff_walk_t *walk, s_view_t *view)
 {
     s_axes (walk, view);
     s_region (walk, view);
-    s_panel_t top = {0, 1, {0}, {0}, 24, S_PANEL_Y, 1, "top",
-                     "From above (looking down the rig's up; travel to the right)"};
-    s_panel_t side = {0, 2, {0}, {0}, 612, S_PANEL_Y, 1, "side",
-                      "From the side (travel to the right, up is up)"};
+    s_panel_t top = {.axis_x = 0, .axis_y = 1, .x = 24, .y = S_PANEL_Y, .id = "top"};
+    s_panel_t side = {.axis_x = 0, .axis_y = 2, .x = 612, .y = S_PANEL_Y, .id = "side"};
+    top.label = "From above (looking down the rig's up; travel to the right)";
+    side.label = "From the side (travel to the right, up is up)";
     view->panel[0] = top;
     view->panel[1] = side;
     s_panel_fit (view, &view->panel[0]);
@@ -562,8 +562,8 @@ s_warning_lines (const ff_walk_t *walk)
 {
     if (walk->warning_count == 0)
         return 0;
-    int shown = walk->warning_count < S_MAX_WARNING_LINES ? walk->warning_count
-                                                          : S_MAX_WARNING_LINES;
+    int shown =
+        walk->warning_count < S_MAX_WARNING_LINES ? walk->warning_count : S_MAX_WARNING_LINES;
     return 1 + shown + (walk->warning_count > shown);
 }
 
@@ -613,7 +613,8 @@ s_titles (ff_buf_t *out, const ff_walk_t *walk)
     s_text (out, walk->rig.name);
     ff_buf_puts (out, " on terrain ");
     s_text (out, terrain[0] ? terrain : "(none)");
-    ff_buf_printf (out, ", %d steps</text>\n<text x=\"24\" y=\"50\" fill=\"#555\">", walk->steps_done);
+    ff_buf_printf (out, ", %d steps</text>\n<text x=\"24\" y=\"50\" fill=\"#555\">",
+                   walk->steps_done);
     ff_buf_printf (out, "%d landings, ", walk->step_count);
     ff_buf_printf (out, "%g", walk->fps);
     ff_buf_puts (out, " fps, frames ");
@@ -640,8 +641,8 @@ s_legend (ff_buf_t *out, const ff_walk_t *walk, const s_terrain_t *terrain)
     int y = S_LEGEND_Y + 20 * s_legend_rows (walk) + 4;
     if (terrain->taken > 0) {
         ff_buf_printf (out, "<text x=\"24\" y=\"%d\">terrain height along up</text>\n", y);
-        ff_buf_printf (out, "<text x=\"%d\" y=\"%d\" text-anchor=\"end\">%.3g m</text>\n", 224,
-                       y, terrain->up_lo);
+        ff_buf_printf (out, "<text x=\"%d\" y=\"%d\" text-anchor=\"end\">%.3g m</text>\n", 224, y,
+                       terrain->up_lo);
         for (int bin = 0; bin < S_RAMP; bin++)
             ff_buf_printf (out, "<rect x=\"%d\" y=\"%d\" width=\"16\" height=\"12\" fill=\"%s\"/>",
                            230 + 16 * bin, y - 10, s_ramp[bin]);
@@ -657,11 +658,12 @@ s_warnings (ff_buf_t *out, const ff_walk_t *walk)
     if (walk->warning_count == 0)
         return;
     int y = S_LEGEND_Y + 20 * s_legend_rows (walk) + 24 + 14;
-    ff_buf_printf (out, "<g id=\"warnings\" fill=\"#a33\">\n<text x=\"24\" y=\"%d\" "
-                        "font-weight=\"bold\">%d warning%s</text>\n",
+    ff_buf_printf (out,
+                   "<g id=\"warnings\" fill=\"#a33\">\n<text x=\"24\" y=\"%d\" "
+                   "font-weight=\"bold\">%d warning%s</text>\n",
                    y, walk->warning_count, walk->warning_count == 1 ? "" : "s");
-    int shown = walk->warning_count < S_MAX_WARNING_LINES ? walk->warning_count
-                                                          : S_MAX_WARNING_LINES;
+    int shown =
+        walk->warning_count < S_MAX_WARNING_LINES ? walk->warning_count : S_MAX_WARNING_LINES;
     for (int w = 0; w < shown && !out->failed; w++) {
         ff_buf_printf (out, "<text x=\"24\" y=\"%d\">", y + 18 * (w + 1));
         s_text (out, walk->warnings[w]);

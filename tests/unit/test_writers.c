@@ -52,13 +52,12 @@ s_step_add (ff_walk_t *walk, int foot, ff_vec3 start, ff_vec3 mid, ff_vec3 end, 
 {
     if (walk->step_count == walk->step_capacity) {
         walk->step_capacity = walk->step_capacity ? 2 * walk->step_capacity : 8;
-        walk->steps
-            = (ff_step_t *) realloc (walk->steps, sizeof (ff_step_t) * walk->step_capacity);
+        walk->steps = (ff_step_t *) realloc (walk->steps, sizeof (ff_step_t) * walk->step_capacity);
         FF_CHECK (walk->steps);
     }
     ff_vec3 up = ff_v3 (0, 1, 0);
-    walk->steps[walk->step_count++] = (ff_step_t){
-        foot, walk->rig.feet[foot].group, start, mid, end, up, up, from, to};
+    walk->steps[walk->step_count++] =
+        (ff_step_t){foot, walk->rig.feet[foot].group, start, mid, end, up, up, from, to};
 }
 
 static void
@@ -205,9 +204,9 @@ s_walk_synth (const s_synth_t *synth)
             if (f % 2 == s % 2) {
                 if (track->keys[track->count - 1].frame < from)
                     s_track_add (track, from, pos[f], track->keys[track->count - 1].rot);
-                ff_vec3 end = ff_v3_add (pos[f], ff_v3 (ff_rng_range (&rng, -0.05, 0.05)
-                                                            * synth->stride,
-                                                        0, synth->stride));
+                ff_vec3 end =
+                    ff_v3_add (pos[f], ff_v3 (ff_rng_range (&rng, -0.05, 0.05) * synth->stride, 0,
+                                              synth->stride));
                 end.y = synth->origin.y + s_ground (synth, end.x, end.z);
                 ff_vec3 mid = ff_v3_lerp (pos[f], end, 0.5);
                 mid.y += 0.25 * synth->stride;
@@ -415,13 +414,11 @@ s_mel_unbalanced (const char *text)
             if (depth == (int) sizeof stack)
                 return "nesting too deep";
             stack[depth++] = *p;
-        }
-        else if (*p == ')' || *p == ']' || *p == '}') {
+        } else if (*p == ')' || *p == ']' || *p == '}') {
             char open = *p == ')' ? '(' : *p == ']' ? '[' : '{';
             if (depth == 0 || stack[--depth] != open)
                 return "a closing bracket does not match";
-        }
-        else if ((unsigned char) *p < 0x20 && *p != '\n' && *p != '\t')
+        } else if ((unsigned char) *p < 0x20 && *p != '\n' && *p != '\t')
             return "a control character outside a string";
     }
     if (depth != 0)
@@ -512,8 +509,7 @@ s_check_mel_holds (const ff_walk_t *walk, const char *mel)
             char line[512];
             s_hold_line (line, sizeof line, track->keys[k].frame, "out", walk->rig.feet[f].name);
             FF_CHECK_CONTAINS (mel, line);
-            s_hold_line (line, sizeof line, track->keys[k + 1].frame, "in",
-                         walk->rig.feet[f].name);
+            s_hold_line (line, sizeof line, track->keys[k + 1].frame, "in", walk->rig.feet[f].name);
             FF_CHECK_CONTAINS (mel, line);
             holds++;
         }
@@ -588,7 +584,8 @@ test_writers_mel_numbers_and_hostile_text (void)
         FF_CHECK_MSG ((float) value == (float) expect[c], "%.*s != %g", (int) length, number,
                       expect[c]);
     }
-    FF_CHECK_CONTAINS (mel, "    warning \"new\\nline \\\"quoted\\\" back\\\\slash\\ttab   end\";\n");
+    FF_CHECK_CONTAINS (mel,
+                       "    warning \"new\\nline \\\"quoted\\\" back\\\\slash\\ttab   end\";\n");
     FF_CHECK_CONTAINS (mel, "    warning \"\\\"); deleteUI -all; print (\\\"\";\n");
     free (mel);
     s_walk_free (&walk);
@@ -631,8 +628,7 @@ s_check_anim (const ff_walk_t *walk, const char *anim)
         FF_CHECK_MSG (track, "anim line for an unknown node %s", node);
         const char *block = strchr (p, '\n') + 1;
         FF_CHECK (strncmp (block, "animData {\n  input time;\n  output ", 34) == 0);
-        FF_CHECK (strncmp (block + 34, index < 3 ? "linear;" : "angular;", index < 3 ? 7 : 8)
-                  == 0);
+        FF_CHECK (strncmp (block + 34, index < 3 ? "linear;" : "angular;", index < 3 ? 7 : 8) == 0);
         const char *keys = strstr (block, "  keys {\n");
         FF_CHECK (keys && keys < strstr (block, "\n}\n"));
         const char *line = keys + 9;
@@ -685,8 +681,8 @@ test_writers_anim_curves_match_tracks (void)
     {
         double fps;
         const char *unit;
-    } units[] = {{24, "film"},   {25, "pal"},  {30, "ntsc"},     {48, "show"},
-                 {50, "palf"},   {60, "ntscf"}, {15, "game"},    {12, "12fps"},
+    } units[] = {{24, "film"},    {25, "pal"},          {30, "ntsc"}, {48, "show"},
+                 {50, "palf"},    {60, "ntscf"},        {15, "game"}, {12, "12fps"},
                  {120, "120fps"}, {23.976, "23.976fps"}};
     for (size_t u = 0; u < sizeof units / sizeof units[0]; u++) {
         s_synth_t synth = {2 + (int) u, 5, 0.5, 0.3, ff_v3 (1, 2, 3), NULL, u};
@@ -879,8 +875,7 @@ s_xml_malformed (const char *text)
                 || stack[depth - 1][length] != '\0')
                 return "a closing tag that does not match";
             depth--;
-        }
-        else if (!empty) {
+        } else if (!empty) {
             if (depth == 32)
                 return "too deep";
             if (depth == 0 && (roots++ || length != 3 || strncmp (name, "svg", 3) != 0))
