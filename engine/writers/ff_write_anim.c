@@ -106,6 +106,8 @@ s_comment_text (ff_buf_t *out, const char *text)
         ff_buf_append (out, *c < 0x20 || *c == 0x7f ? (const unsigned char *) " " : c, 1);
 }
 
+//  The header lines Maya requires (animVersion first), then comments naming
+//  the walk. Units are metres and degrees; time is the walk's frame rate.
 static void
 s_header (const ff_walk_t *walk, ff_buf_t *out)
 {

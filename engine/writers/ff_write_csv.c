@@ -29,6 +29,7 @@ s_field (ff_buf_t *out, const char *text)
     ff_buf_puts (out, "\"");
 }
 
+//  One row per key of a track, in the track's (frame) order.
 static void
 s_track (ff_buf_t *out, const char *kind, const char *name, const ff_track_t *track)
 {

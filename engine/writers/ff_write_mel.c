@@ -164,6 +164,8 @@ s_node_track (const ff_walk_t *walk, int node)
     return node < walk->rig.foot_count ? &walk->feet[node] : &walk->body;
 }
 
+//  The comment block that names the walk: version, terrain, rig, timing,
+//  and the units and rotation convention an artist needs to read the keys.
 static void
 s_header (const ff_walk_t *walk, ff_buf_t *out)
 {

@@ -112,10 +112,11 @@ s_text (ff_buf_t *out, const char *text)
     }
 }
 
+//  A foot's colour: a fixed palette, repeating after ten feet.
 static const char *
 s_foot_colour (int foot)
 {
-    return s_foot_colours[foot % 10];
+    return s_foot_colours[(unsigned) foot % 10];
 }
 
 //  -------------------------------------------------------------------------
@@ -147,6 +148,8 @@ typedef struct
     int count;
 } s_bounds_t;
 
+//  Grow the bounds by a point (in view axes when axis is set); non-finite
+//  points are left out so one bad key cannot blow the drawing up.
 static void
 s_bounds_add (void *arg, ff_vec3 p)
 {
@@ -237,6 +240,8 @@ s_panel_fit (const s_view_t *view, s_panel_t *panel)
     panel->scale = width / range[0];
 }
 
+//  Everything the drawing needs to place a point: axes, region, panels.
+//  The labels are plain text (no escaping needed).
 static void
 s_view (const ff_walk_t *walk, s_view_t *view)
 {
@@ -265,6 +270,7 @@ s_page_y (const s_panel_t *panel, const double v[3])
     return panel->y + S_PANEL_H - S_INSET - (v[panel->axis_y] - panel->lo[1]) * panel->scale;
 }
 
+//  A world point's coordinates along the view axes (along, left, up).
 static void
 s_view_coords (const s_view_t *view, ff_vec3 p, double v[3])
 {
@@ -434,6 +440,7 @@ s_terrain_collect (const ff_grid_t *grid, s_terrain_t *t, ff_buf_t *out)
 //  -------------------------------------------------------------------------
 //  The walk in one panel
 
+//  The body's keys, as one dashed polyline.
 static void
 s_body_path (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, const s_panel_t *panel)
 {
@@ -447,6 +454,9 @@ s_body_path (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, const s
     ff_buf_puts (out, "\"/>\n");
 }
 
+//  Each step's swing: the quadratic Bezier from start to end whose control
+//  point is 2 mid - (start + end) / 2, so that at t = 1/2 it passes through
+//  mid (B(1/2) = start / 4 + control / 2 + end / 4).
 static void
 s_swings (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, const s_panel_t *panel)
 {
@@ -481,6 +491,7 @@ s_stances (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, const s_p
     }
 }
 
+//  Each step's landing, as a filled circle in its foot's colour.
 static void
 s_landings (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, const s_panel_t *panel)
 {
@@ -524,6 +535,9 @@ s_scale_bar (ff_buf_t *out, const s_panel_t *panel)
     ff_buf_printf (out, "\" class=\"h\">%g m</text>\n", metres);
 }
 
+//  One panel, clipped to its frame: background, terrain, body, swings,
+//  stances, landings, in that order (later ones on top); then its label
+//  and scale bar outside the clip.
 static void
 s_panel (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, const s_terrain_t *terrain,
          int index)
@@ -551,12 +565,15 @@ s_panel (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, const s_ter
 //  -------------------------------------------------------------------------
 //  The page: head, legend, warnings
 
+//  Rows of the foot legend, S_LEGEND_COLUMNS names to a row.
 static int
 s_legend_rows (const ff_walk_t *walk)
 {
     return (walk->rig.foot_count + S_LEGEND_COLUMNS - 1) / S_LEGEND_COLUMNS;
 }
 
+//  Lines of the warnings note: a heading, at most S_MAX_WARNING_LINES
+//  warnings, and a count of the rest.
 static int
 s_warning_lines (const ff_walk_t *walk)
 {
@@ -575,6 +592,8 @@ s_page_height (const ff_walk_t *walk)
     return S_LEGEND_Y + 20 * s_legend_rows (walk) + 24 + 18 * s_warning_lines (walk) + 16;
 }
 
+//  The XML declaration, the svg element with its fixed width and viewBox,
+//  the styles, and the two panels' clip paths.
 static void
 s_head (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, int height)
 {
@@ -603,6 +622,8 @@ s_head (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, int height)
                    height);
 }
 
+//  The title (rig, the terrain id's first 12 hex digits, steps) and a
+//  line of timing and a key to the symbols.
 static void
 s_titles (ff_buf_t *out, const ff_walk_t *walk)
 {
@@ -625,6 +646,8 @@ s_titles (ff_buf_t *out, const ff_walk_t *walk)
                       "the body</text>\n");
 }
 
+//  Every foot's colour and name, and the terrain height ramp with its
+//  range when terrain was drawn.
 static void
 s_legend (ff_buf_t *out, const ff_walk_t *walk, const s_terrain_t *terrain)
 {
@@ -652,6 +675,7 @@ s_legend (ff_buf_t *out, const ff_walk_t *walk, const s_terrain_t *terrain)
     ff_buf_puts (out, "</g>\n");
 }
 
+//  The walk's warnings, escaped, in red under the legend.
 static void
 s_warnings (ff_buf_t *out, const ff_walk_t *walk)
 {
