@@ -21,7 +21,12 @@ ENGINE_LIBS := -lsodium -ljansson -lassimp
 
 WARN     := -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wmissing-prototypes -Wvla
 CFLAGS   ?= -O2 -g
-ALL_CFLAGS = -std=c11 -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE $(WARN) $(CFLAGS) \
+# Debian 12's GCC 12 drops (double) (float) x round trips when its SLP
+# vectorizer combines them (seen in ff_rig.c: rigs were not rounded to float32
+# at -O2), and those round trips are how Footfall makes its output the same
+# bytes everywhere. Keep that pass off until the compiler is fixed.
+NUMERIC  := -fno-tree-slp-vectorize
+ALL_CFLAGS = -std=c11 -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE $(WARN) $(NUMERIC) $(CFLAGS) \
              -Iengine -Iengine/writers -Itests/unit -I$(BUILD)/gen -MMD -MP
 LDLIBS   := $(ENGINE_LIBS) -lm -lpthread
 

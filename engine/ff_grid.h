@@ -108,6 +108,14 @@ int
     ff_grid_next (const ff_grid_t *self, ff_vec3 from, ff_vec3 dir, double length,
                   const ff_next_options_t *options, ff_hit_t *hit, ff_err_t *err);
 
+//  The ideal point of a next-foothold query from `start` (the point the
+//  answer is nearest to): start->point + length along dir projected on the
+//  tangent plane of start->normal. -1 with FF_EINVAL when dir is zero or
+//  parallel to the normal.
+int
+    ff_grid_next_ideal (const ff_hit_t *start, ff_vec3 dir, double length, ff_vec3 *ideal,
+                        ff_err_t *err);
+
 //  ff_grid_next from a sample already in hand (a previous answer), without
 //  snapping `from` again: from is start->point and n is start->normal.
 int

@@ -326,6 +326,24 @@ ff_grid_snap (const ff_grid_t *self, ff_vec3 p, ff_hit_t *hit, ff_err_t *err)
 }
 
 int
+ff_grid_next_ideal (const ff_hit_t *start, ff_vec3 dir, double length, ff_vec3 *ideal,
+                    ff_err_t *err)
+{
+    double dir_length = ff_v3_len (dir);
+    if (!(dir_length > 0))
+        return ff_err_set (err, FF_EINVAL, "dir has zero length");
+    ff_vec3 n = ff_v3_normalize (start->normal);
+    ff_vec3 tangent = ff_v3_reject (ff_v3_scale (dir, 1.0 / dir_length), n);
+    double tangent_length = ff_v3_len (tangent);
+    if (!(tangent_length > 1e-9))
+        return ff_err_set (err, FF_EINVAL, "dir (%g %g %g) is parallel to the surface normal at "
+                           "sample %u: there is no direction along the surface to step in",
+                           dir.x, dir.y, dir.z, start->index);
+    *ideal = ff_v3_madd (start->point, tangent, length / tangent_length);
+    return 0;
+}
+
+int
 ff_grid_next_from (const ff_grid_t *self, const ff_hit_t *start, ff_vec3 dir, double length,
                    const ff_next_options_t *options, ff_hit_t *hit, ff_err_t *err)
 {
@@ -344,17 +362,9 @@ ff_grid_next_from (const ff_grid_t *self, const ff_hit_t *start, ff_vec3 dir, do
     if (!(max_angle >= 0 && max_angle <= 180))
         return ff_err_set (err, FF_EINVAL, "max_angle must be between 0 and 180 degrees (got %g)",
                            max_angle);
-    double dir_length = ff_v3_len (dir);
-    if (!(dir_length > 0))
-        return ff_err_set (err, FF_EINVAL, "dir has zero length");
-    ff_vec3 n = ff_v3_normalize (start->normal);
-    ff_vec3 tangent = ff_v3_reject (ff_v3_scale (dir, 1.0 / dir_length), n);
-    double tangent_length = ff_v3_len (tangent);
-    if (!(tangent_length > 1e-9))
-        return ff_err_set (err, FF_EINVAL, "dir (%g %g %g) is parallel to the surface normal at "
-                           "sample %u: there is no direction along the surface to step in",
-                           dir.x, dir.y, dir.z, start->index);
-    ff_vec3 ideal = ff_v3_madd (start->point, tangent, length / tangent_length);
+    ff_vec3 ideal;
+    if (ff_grid_next_ideal (start, dir, length, &ideal, err))
+        return -1;
 
     s_search_t search;
     s_search_init (&search, self, ideal);

@@ -145,7 +145,7 @@ s_parse_gait (ff_rig_t *rig, json_t *gait, char (*foot_groups)[FF_RIG_NAME_MAX],
         if (json_array_size (gait) > FF_RIG_MAX_FEET)
             return ff_err_set (err, FF_ELIMIT, "gait: more than %d groups", FF_RIG_MAX_FEET);
         for (size_t g = 0; g < json_array_size (gait); g++) {
-            char field[32], name[FF_RIG_NAME_MAX];
+            char field[32], name[FF_RIG_NAME_MAX] = "";
             snprintf (field, sizeof field, "gait[%zu]", g);
             if (s_name (json_array_get (gait, g), field, name, err))
                 return -1;
@@ -268,6 +268,36 @@ done:
     return rc;
 }
 
+//  Every number at float32 precision, the precision rig JSON is written in:
+//  a rig built in code, one parsed from a file and one that crossed the wire
+//  are then the same rig, and make the same walk to the byte.
+static double
+s_f32 (double v)
+{
+    return (double) (float) v;
+}
+
+static ff_vec3
+s_f32_vector (ff_vec3 v)
+{
+    return ff_v3 (s_f32 (v.x), s_f32 (v.y), s_f32 (v.z));
+}
+
+static void
+s_canonicalise (ff_rig_t *rig)
+{
+    rig->pivot = s_f32_vector (rig->pivot);
+    rig->forward = s_f32_vector (rig->forward);
+    rig->up = s_f32_vector (rig->up);
+    for (int i = 0; i < rig->foot_count; i++)
+        rig->feet[i].rest = s_f32_vector (rig->feet[i].rest);
+    rig->step_length = s_f32 (rig->step_length);
+    rig->step_height = s_f32 (rig->step_height);
+    rig->foot_radius = s_f32 (rig->foot_radius);
+    rig->clearance = s_f32 (rig->clearance);
+    rig->max_angle = s_f32 (rig->max_angle);
+}
+
 int
 ff_rig_validate (ff_rig_t *rig, const char *name, ff_err_t *err)
 {
@@ -307,6 +337,7 @@ ff_rig_validate (ff_rig_t *rig, const char *name, ff_err_t *err)
         rig->clearance = rig->step_height / 4;
     if (isnan (rig->max_angle))
         rig->max_angle = rig->body_mode == FF_BODY_UPRIGHT ? 60 : 120;
+    s_canonicalise (rig);
     return 0;
 }
 

@@ -379,8 +379,10 @@ s_turn_for_step (s_walker_t *self, int step)
     return fmax (-p->max_turn, fmin (p->max_turn, angle));
 }
 
-//  Where one foot lands this step. 0 with *landing filled, -1 when no
-//  foothold (a warning is left).
+//  Where one foot lands this step, for a stride of `stride`. 0 with *landing
+//  filled, -1 when there is no foothold (a warning is left): none within
+//  reach, or only ones as far from where the step should land as the step
+//  is long (the terrain ends or drops away there).
 static int
 s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *landing)
 {
@@ -424,7 +426,22 @@ s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *la
         *landing = retry;
         aim = again;
     }
-    rc = rc == 0 ? 0 : -1;
+    //  Far from the ideal point and not because it lies behind the surface
+    //  found (a wall met at its foot: a concave corner, where the foot goes
+    //  to the wall): then nothing lies ahead.
+    ff_vec3 ideal;
+    if (rc == 0 && ff_grid_next_ideal (&f->hit, dir, aim, &ideal, NULL) == 0) {
+        ff_vec3 miss = ff_v3_sub (ideal, landing->point);
+        double distance = ff_v3_len (miss);
+        if (distance > 0.9 * aim && ff_v3_dot (miss, landing->normal) > -0.25 * distance)
+            rc = 1;
+    }
+    if (rc == 1) {
+        s_warn (self, "step %d: foot %s found no foothold near where it should land (%.4g %.4g "
+                "%.4g): the terrain ends or drops away; the walk ends after %d steps", step + 1,
+                self->rig->feet[foot].name, ideal.x, ideal.y, ideal.z, step);
+        return -1;
+    }
     if (rc == 0)
         return 0;
     if (err.code == FF_EINVAL) {
@@ -435,6 +452,32 @@ s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *la
             "walk ends after %d steps", step + 1, self->rig->feet[foot].name, 1.5 * length,
             f->hit.point.x, f->hit.point.y, f->hit.point.z, step);
     return -1;
+}
+
+//  Steps keep the length asked for, within a quarter, unless the ground
+//  forbids it (a corner, a rise, an edge): say so, once per step.
+static void
+s_report_odd_strides (s_walker_t *self, int step, const s_move_t *moves, int count, double stride)
+{
+    char list[200] = "";
+    size_t used = 0;
+    int odd = 0;
+    //  Landings are samples: within a sample or two of the plan is the plan.
+    double tolerance = fmax (0.25 * stride, 1.5 * ff_grid_separation (self->grid));
+    for (int m = 0; m < count; m++) {
+        const s_foot_t *f = &self->feet[moves[m].foot];
+        double got = ff_v3_len (ff_v3_sub (moves[m].landing.point, f->hit.point));
+        if (!(stride > 0) || fabs (got - stride) <= tolerance)
+            continue;
+        int n = snprintf (list + used, sizeof list - used, "%s%s %.3g", odd ? ", " : "",
+                          self->rig->feet[moves[m].foot].name, got);
+        if (n > 0 && (size_t) n < sizeof list - used)
+            used += (size_t) n;
+        odd++;
+    }
+    if (odd)
+        s_warn (self, "step %d: a stride of %.3g was planned but %s travelled: the ground "
+                "turns, rises or narrows here", step + 1, stride, list);
 }
 
 //  Key one foot's swing and record the step.
@@ -492,7 +535,10 @@ s_take_step (s_walker_t *self, int step)
     //  Steer across the ground by the planned track, not by where the feet
     //  happen to be: each landing is rounded to a sample and pulled by the
     //  slope, and without this the walk would wander (uphill, mostly).
-    ff_vec3 centre = ff_v3_madd (s_centroid (self), ground.side, self->drift);
+    //  Across is measured square to the body's up and heading: on a slope
+    //  the ground's own side axis tilts, and climbing would pass for drift.
+    ff_vec3 across = s_body_frame (self).side;
+    ff_vec3 centre = ff_v3_madd (s_centroid (self), across, self->drift);
 
     s_move_t moves[FF_RIG_MAX_FEET];
     int count = 0;
@@ -507,18 +553,17 @@ s_take_step (s_walker_t *self, int step)
             return 1;
         count++;
     }
+    s_report_odd_strides (self, step, moves, count, stride);
     ff_vec3 before = s_centroid (self);
     for (int m = 0; m < count; m++)
         if (s_key_swing (self, step, &moves[m], heading_end, ground_up))
             return -1;
-    //  The track moved by the plan; the centroid by what the feet did. What
-    //  lies across the ground between them is the next step's correction,
-    //  held within half a step so that an obstacle cannot wind it up.
-    ff_vec3 planned = ff_v3_scale (ground.forward, body_advance);
+    //  The planned track runs straight along the heading: whatever the
+    //  centroid moved across it is the next step's correction, held within
+    //  half a step so that an obstacle cannot wind it up.
     ff_vec3 actual = ff_v3_sub (s_centroid (self), before);
     double limit = self->length / 2;
-    self->drift = fmax (-limit, fmin (limit, self->drift + ff_v3_dot (ff_v3_sub (planned, actual),
-                                                                      ground.side)));
+    self->drift = fmax (-limit, fmin (limit, self->drift - ff_v3_dot (actual, across)));
     s_update_body (self, heading_end);
     self->walk->steps_done = step + 1;
     double end = self->params.start_frame + (double) (step + 1) * self->params.frames_per_step;
