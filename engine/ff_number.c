@@ -24,7 +24,18 @@ ff_format_number (char buf[FF_NUMBER_MAX], double v)
         else
             lo = mid + 1;
     }
-    return snprintf (buf, FF_NUMBER_MAX, "%.*g", lo, (double) f);
+    int length = snprintf (buf, FF_NUMBER_MAX, "%.*g", lo, (double) f);
+    //  %g chooses an exponent for 10 ("1e+01") or 120 ("1.2e+02"); people
+    //  read plain digits, so within a sane range write the same digits plainly.
+    char *e = strchr (buf, 'e');
+    if (e) {
+        int exponent = atoi (e + 1);
+        if (exponent >= -5 && exponent < 16) {
+            int decimals = lo - 1 - exponent;
+            length = snprintf (buf, FF_NUMBER_MAX, "%.*f", decimals > 0 ? decimals : 0, (double) f);
+        }
+    }
+    return length;
 }
 
 bool

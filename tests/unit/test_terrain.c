@@ -287,6 +287,18 @@ test_number_format_round_trips (void)
     FF_CHECK_STR (buf, "0.33333334");
     ff_format_number (buf, NAN);
     FF_CHECK_STR (buf, "null");
+    //  plain digits where people expect them, exponents only far out
+    static const struct
+    {
+        double v;
+        const char *text;
+    } plain[] = {{10, "10"}, {120, "120"}, {1000, "1000"}, {-25, "-25"}, {1e-5, "0.00001"},
+                 {0.000123, "0.000123"}, {1234567, "1234567"}, {1e20, "1e+20"}, {1e-7, "1e-07"},
+                 {16777216, "16777216"}};
+    for (size_t i = 0; i < sizeof plain / sizeof plain[0]; i++) {
+        ff_format_number (buf, plain[i].v);
+        FF_CHECK_STR (buf, plain[i].text);
+    }
     ff_rng_t rng = {42};
     for (int i = 0; i < 20000; i++) {
         float f = (float) (ff_rng_gauss (&rng) * pow (10, ff_rng_range (&rng, -8, 8)));
