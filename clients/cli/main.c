@@ -4,12 +4,9 @@
     Each subcommand lives in its own file; this one only dispatches.
 */
 #include "cli.h"
+#include "ff_version.h"
 
 #include <string.h>
-
-#ifndef FOOTFALL_VERSION
-#define FOOTFALL_VERSION "0.1.0"
-#endif
 
 typedef struct
 {
@@ -49,7 +46,7 @@ main (int argc, char **argv)
         return CLI_OK;
     }
     if (strcmp (name, "--version") == 0 || strcmp (name, "version") == 0) {
-        printf ("footfall %s\n", FOOTFALL_VERSION);
+        printf ("footfall %s\n", FF_VERSION);
         return CLI_OK;
     }
     for (size_t i = 0; i < sizeof s_commands / sizeof s_commands[0]; i++)

@@ -32,14 +32,12 @@
     degrees (linearUnit m, angularUnit deg), numbers as ff_format_number
     writes them.
 */
+#include "ff_version.h"
 #include "ff_writers.h"
 
 #include <math.h>
 #include <string.h>
 
-#ifndef FF_VERSION
-#define FF_VERSION "0.1.0"
-#endif
 
 typedef struct
 {

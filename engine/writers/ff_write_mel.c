@@ -20,15 +20,13 @@
     (1.5e-07 is written 0.00000015, 1e+01 is written 10), so that no MEL
     parser has to guess.
 */
+#include "ff_version.h"
 #include "ff_writers.h"
 #include "ff_number.h"
 
 #include <stdlib.h>
 #include <string.h>
 
-#ifndef FF_VERSION
-#define FF_VERSION "0.1.0"
-#endif
 
 //  The channels keyed on every node, in the order they are written.
 static const char *s_channels[6] = {"translateX", "translateY", "translateZ",
