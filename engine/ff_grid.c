@@ -10,9 +10,9 @@
 //  near query finds its answer in the few cells around it, few enough that
 //  a cell's scan is short. Outside [S_OCCUPANCY_LOW, S_OCCUPANCY_HIGH] the
 //  first guess is corrected and the sort redone (at most twice).
-#define S_OCCUPANCY_TARGET 8.0
-#define S_OCCUPANCY_LOW 3.0
-#define S_OCCUPANCY_HIGH 24.0
+#define S_OCCUPANCY_TARGET 12.0
+#define S_OCCUPANCY_LOW 4.0
+#define S_OCCUPANCY_HIGH 36.0
 
 //  Samples used to estimate the point separation.
 #define S_SEPARATION_SAMPLES 1024
@@ -73,6 +73,10 @@ s_set_geometry (ff_grid_t *self, double cell)
     self->levels = 0;
     while ((1 << self->levels) < largest)
         self->levels++;
+    double reach = 0;
+    for (int a = 0; a < 3; a++)
+        reach = fmax (reach, fabs (self->origin[a]) + self->dims[a] * self->cell);
+    self->pad = self->cell * 1e-6 + reach * 1e-15;
 }
 
 //  -------------------------------------------------------------------------
@@ -161,8 +165,9 @@ s_lay_out (ff_grid_t *self, const ff_terrain_t *terrain, const uint64_t *keys,
     self->cell_count = cells;
     self->cell_key = malloc (cells * sizeof (uint64_t));
     self->cell_start = malloc ((cells + 1) * sizeof (uint32_t));
+    //  Linear probing stays short below two thirds full.
     uint64_t slot_count = 16;
-    while (slot_count < cells * 2)
+    while (slot_count * 2 < cells * 3)
         slot_count <<= 1;
     self->slot_mask = slot_count - 1;
     self->slots = calloc (slot_count, sizeof (uint32_t));
@@ -190,6 +195,87 @@ s_lay_out (ff_grid_t *self, const ff_terrain_t *terrain, const uint64_t *keys,
         self->slots[at] = (uint32_t) c + 1;
     }
     return 0;
+}
+
+//  Each cell's samples' own box, in 255ths of the cell: 6 bytes that let a
+//  query skip a cell whose samples lie on its far side.
+static int
+s_build_cell_boxes (ff_grid_t *self)
+{
+    self->cell_box = malloc (self->cell_count * 6);
+    if (!self->cell_box)
+        return -1;
+    for (size_t c = 0; c < self->cell_count; c++) {
+        uint64_t key = self->cell_key[c];
+        int at[3] = {ff__morton_compact (key), ff__morton_compact (key >> 1),
+                     ff__morton_compact (key >> 2)};
+        float lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+        for (uint32_t i = self->cell_start[c]; i < self->cell_start[c + 1]; i++)
+            for (int a = 0; a < 3; a++) {
+                float v = self->xyz[3 * (size_t) i + a];
+                lo[a] = v < lo[a] ? v : lo[a];
+                hi[a] = v > hi[a] ? v : hi[a];
+            }
+        uint8_t *box = self->cell_box + 6 * c;
+        for (int a = 0; a < 3; a++) {
+            double corner = self->origin[a] + at[a] * self->cell;
+            double qlo = floor ((lo[a] - corner) * self->inv_cell * 255);
+            double qhi = ceil ((hi[a] - corner) * self->inv_cell * 255);
+            box[a] = (uint8_t) (qlo < 0 ? 0 : qlo > 255 ? 255 : qlo);
+            box[3 + a] = (uint8_t) (qhi < 0 ? 0 : qhi > 255 ? 255 : qhi);
+        }
+    }
+    return 0;
+}
+
+//  The box hierarchy, bottom up: leaves from the samples, then each level
+//  from the one below, until one node bounds everything.
+static int
+s_build_boxes (ff_grid_t *self)
+{
+    size_t nodes = (self->cell_count + FF__GRID_FANOUT - 1) / FF__GRID_FANOUT;
+    int level = 0;
+    for (;;) {
+        if (level == FF__GRID_BOX_LEVELS_MAX)
+            return -1;
+        float *boxes = malloc (nodes * 6 * sizeof (float));
+        if (!boxes)
+            return -1;
+        self->boxes[level] = boxes;
+        self->box_count[level] = nodes;
+        self->box_levels = level + 1;
+        for (size_t n = 0; n < nodes; n++) {
+            float *box = boxes + 6 * n;
+            box[0] = box[1] = box[2] = INFINITY;
+            box[3] = box[4] = box[5] = -INFINITY;
+            if (level == 0) {
+                size_t first = n * FF__GRID_FANOUT, last = first + FF__GRID_FANOUT;
+                if (last > self->cell_count)
+                    last = self->cell_count;
+                for (uint32_t i = self->cell_start[first]; i < self->cell_start[last]; i++)
+                    for (int a = 0; a < 3; a++) {
+                        float v = self->xyz[3 * (size_t) i + a];
+                        box[a] = v < box[a] ? v : box[a];
+                        box[3 + a] = v > box[3 + a] ? v : box[3 + a];
+                    }
+            }
+            else {
+                const float *below = self->boxes[level - 1];
+                size_t first = n * FF__GRID_FANOUT, last = first + FF__GRID_FANOUT;
+                if (last > self->box_count[level - 1])
+                    last = self->box_count[level - 1];
+                for (size_t c = first; c < last; c++)
+                    for (int a = 0; a < 3; a++) {
+                        box[a] = fminf (box[a], below[6 * c + a]);
+                        box[3 + a] = fmaxf (box[3 + a], below[6 * c + 3 + a]);
+                    }
+            }
+        }
+        if (nodes == 1)
+            return 0;
+        nodes = (nodes + FF__GRID_FANOUT - 1) / FF__GRID_FANOUT;
+        level++;
+    }
 }
 
 //  The median nearest-neighbour distance over a spread of samples.
@@ -267,7 +353,8 @@ ff_grid_new (ff_terrain_t **terrain_p, const char *id_hex, ff_err_t *err)
         //  A surface's occupancy scales as the square of the cell edge.
         cell = self->cell * sqrt (S_OCCUPANCY_TARGET / occupancy);
     }
-    if (s_lay_out (self, terrain, keys, order, cells))
+    if (s_lay_out (self, terrain, keys, order, cells) || s_build_cell_boxes (self)
+        || s_build_boxes (self))
         goto out_of_memory;
     free (keys);
     free (order);
@@ -297,6 +384,9 @@ ff_grid_destroy (ff_grid_t **self_p)
         free (self->cell_key);
         free (self->cell_start);
         free (self->slots);
+        free (self->cell_box);
+        for (int level = 0; level < self->box_levels; level++)
+            free (self->boxes[level]);
         free (self);
         *self_p = NULL;
     }
@@ -342,9 +432,12 @@ ff_grid_cell_count (const ff_grid_t *self)
 size_t
 ff_grid_memory (const ff_grid_t *self)
 {
+    size_t boxes = 0;
+    for (int level = 0; level < self->box_levels; level++)
+        boxes += self->box_count[level] * 6 * sizeof (float);
     return sizeof *self + self->count * (6 * sizeof (float) + sizeof (uint32_t))
-         + self->cell_count * (sizeof (uint64_t) + sizeof (uint32_t)) + sizeof (uint32_t)
-         + (self->slot_mask + 1) * sizeof (uint32_t);
+         + self->cell_count * (sizeof (uint64_t) + sizeof (uint32_t) + 6) + sizeof (uint32_t)
+         + (self->slot_mask + 1) * sizeof (uint32_t) + boxes;
 }
 
 ff_terrain_t *

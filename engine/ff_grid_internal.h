@@ -10,6 +10,10 @@
 //  into one 63-bit Morton key.
 #define FF__GRID_AXIS_BITS 21
 #define FF__GRID_AXIS_MAX (1 << FF__GRID_AXIS_BITS)
+//  Cells under one leaf of the box hierarchy, and children per node.
+#define FF__GRID_FANOUT 8
+//  Enough levels for 2^32 cells at a fan-out of 8.
+#define FF__GRID_BOX_LEVELS_MAX 12
 
 struct ff_grid
 {
@@ -21,14 +25,26 @@ struct ff_grid
     size_t cell_count;   //  occupied cells
     uint64_t *cell_key;  //  cell_count Morton keys, ascending
     uint32_t *cell_start;//  cell_count + 1 offsets into the sample arrays
+    uint8_t *cell_box;   //  cell_count * 6: where the cell's samples lie inside it, lo xyz
+                         //  then hi xyz, in 255ths of the cell (rounded outwards)
     uint32_t *slots;     //  hash of cell key -> cell number + 1 (0: empty)
     uint64_t slot_mask;  //  slot count - 1 (a power of two)
 
     double origin[3];    //  the corner of cell (0, 0, 0)
     double cell;         //  cell edge
     double inv_cell;     //  1 / cell, the one way coordinates become cells
+    double pad;          //  how far a sample may sit outside its cell's box by rounding
     int dims[3];         //  cells per axis
     int levels;          //  octree levels: 2^levels >= every dims[a]
+
+    //  A box hierarchy over the cells in Morton order: level 0 node i bounds
+    //  the samples of cells [8i, 8i + 8), and a node of level l > 0 bounds its
+    //  eight children of level l - 1, nodes [8i, 8i + 8). Boxes are tight
+    //  (the samples' own float extremes), so a far query prunes as well as a
+    //  KD-tree does, and the tree needs no pointers: its shape is arithmetic.
+    int box_levels;              //  levels; the last holds the root alone
+    size_t box_count[FF__GRID_BOX_LEVELS_MAX];  //  nodes per level
+    float *boxes[FF__GRID_BOX_LEVELS_MAX];      //  6 floats a node: lo xyz, hi xyz
 
     double separation;   //  estimated point separation
     float lo[3], hi[3];  //  bounds of the points

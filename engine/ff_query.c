@@ -20,10 +20,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-//  The box phase hands over to the octree past this many cells in a box.
+//  The box phase hands over to the box hierarchy past this many cells.
 #define S_BOX_CELL_LIMIT 343
-//  An octree node of at most this many occupied cells is scanned directly.
-#define S_LEAF_CELLS 8
 
 typedef struct
 {
@@ -45,17 +43,15 @@ typedef struct
 static void
 s_search_init (s_search_t *self, const ff_grid_t *grid, ff_vec3 target)
 {
-    memset (self, 0, sizeof *self);
+    self->in_ball = false;
+    self->facing = false;
     self->grid = grid;
     self->p[0] = target.x, self->p[1] = target.y, self->p[2] = target.z;
     self->exclude = -1;
     self->best_d2 = INFINITY;
     self->best_slot = -1;
     self->best_index = UINT32_MAX;
-    double magnitude = 0;
-    for (int a = 0; a < 3; a++)
-        magnitude = fmax (magnitude, fabs (grid->origin[a]) + grid->dims[a] * grid->cell);
-    self->pad = grid->cell * 1e-6 + magnitude * 1e-15;
+    self->pad = grid->pad;
 }
 
 static inline void
@@ -112,6 +108,37 @@ s_box_d2 (const s_search_t *self, const int c[3], double span, const double x[3]
     return d2;
 }
 
+//  Squared distance from x to where cell `cell` (at cell coordinates c) has
+//  its samples: the quantised box, rounded outwards, grown by the pad.
+static inline double
+s_cell_samples_d2 (const s_search_t *self, size_t cell, const int c[3], const double x[3])
+{
+    const ff_grid_t *grid = self->grid;
+    const uint8_t *box = grid->cell_box + 6 * cell;
+    double step = grid->cell * (1.0 / 255);
+    double d2 = 0;
+    for (int a = 0; a < 3; a++) {
+        double corner = grid->origin[a] + c[a] * grid->cell;
+        double lo = corner + box[a] * step - self->pad;
+        double hi = corner + box[3 + a] * step + self->pad;
+        double d = x[a] < lo ? lo - x[a] : x[a] > hi ? x[a] - hi : 0;
+        d2 += d * d;
+    }
+    return d2;
+}
+
+//  Scan a cell found occupied at coordinates c, unless its samples' own box
+//  shows that none can beat the best or be in the ball.
+static inline void
+s_scan_cell_at (s_search_t *self, size_t cell, const int c[3])
+{
+    if (s_cell_samples_d2 (self, cell, c, self->p) > self->best_d2)
+        return;
+    if (self->in_ball && s_cell_samples_d2 (self, cell, c, self->from) > self->reach2)
+        return;
+    s_scan_cell (self, cell);
+}
+
 //  Can a box of cells hold an eligible sample better than the best so far?
 static inline bool
 s_box_worth (const s_search_t *self, const int c[3], double span)
@@ -124,91 +151,152 @@ s_box_worth (const s_search_t *self, const int c[3], double span)
 }
 
 //  -------------------------------------------------------------------------
-//  Octree phase
+//  Box-hierarchy phase
 
-static size_t
-s_lower_bound (const uint64_t *keys, size_t lo, size_t hi, uint64_t key)
+//  Squared distance from x to a float box; 0 inside. Exact as a bound: for a
+//  sample inside the box every rounded difference is at least the box's.
+static inline double
+s_node_d2 (const float *box, const double x[3])
 {
-    while (lo < hi) {
-        size_t mid = lo + (hi - lo) / 2;
-        if (keys[mid] < key)
-            lo = mid + 1;
-        else
-            hi = mid;
+    double d2 = 0;
+    for (int a = 0; a < 3; a++) {
+        double d = x[a] < box[a] ? box[a] - x[a] : x[a] > box[3 + a] ? x[a] - box[3 + a] : 0;
+        d2 += d * d;
     }
-    return lo;
+    return d2;
 }
 
 typedef struct
 {
     double d2;
-    int c[3];
-    size_t lo, hi;
-} s_node_t;
+    size_t node;
+} s_child_t;
 
 static void
-s_descend (s_search_t *self, int level, const int c[3], size_t lo, size_t hi)
+s_descend (s_search_t *self, int level, size_t node)
 {
     const ff_grid_t *grid = self->grid;
-    if (level == 0 || hi - lo <= S_LEAF_CELLS) {
-        for (size_t cell = lo; cell < hi; cell++) {
+    size_t first = node * FF__GRID_FANOUT, last = first + FF__GRID_FANOUT;
+    if (level == 0) {
+        if (last > grid->cell_count)
+            last = grid->cell_count;
+        for (size_t cell = first; cell < last; cell++) {
             uint64_t key = grid->cell_key[cell];
             int cc[3] = {ff__morton_compact (key), ff__morton_compact (key >> 1),
                          ff__morton_compact (key >> 2)};
-            if (s_box_worth (self, cc, 1))
-                s_scan_cell (self, cell);
+            s_scan_cell_at (self, cell, cc);
         }
         return;
     }
-    int child_level = level - 1;
-    uint64_t base = ff__morton_key (c[0], c[1], c[2]) << (3 * level);
-    uint64_t child_keys = (uint64_t) 1 << (3 * child_level);
-    s_node_t children[8];
+    const float *boxes = grid->boxes[level - 1];
+    if (last > grid->box_count[level - 1])
+        last = grid->box_count[level - 1];
+    s_child_t children[FF__GRID_FANOUT];
     int count = 0;
-    size_t start = lo;
-    for (int j = 0; j < 8; j++) {
-        size_t end = j == 7 ? hi : s_lower_bound (grid->cell_key, start, hi, base + (j + 1) * child_keys);
-        if (end > start) {
-            s_node_t *child = &children[count];
-            child->c[0] = 2 * c[0] + (j & 1);
-            child->c[1] = 2 * c[1] + ((j >> 1) & 1);
-            child->c[2] = 2 * c[2] + ((j >> 2) & 1);
-            child->lo = start;
-            child->hi = end;
-            double span = (double) ((uint64_t) 1 << child_level);
-            child->d2 = s_box_d2 (self, child->c, span, self->p);
-            if (!self->in_ball || s_box_d2 (self, child->c, span, self->from) <= self->reach2) {
-                //  keep children ordered nearest first
-                int at = count++;
-                while (at > 0 && children[at - 1].d2 > children[at].d2) {
-                    s_node_t swap = children[at - 1];
-                    children[at - 1] = children[at];
-                    children[at] = swap;
-                    at--;
-                }
-            }
+    for (size_t child = first; child < last; child++) {
+        const float *box = boxes + 6 * child;
+        double d2 = s_node_d2 (box, self->p);
+        if (d2 > self->best_d2 || (self->in_ball && s_node_d2 (box, self->from) > self->reach2))
+            continue;
+        //  nearest first, so the best answer so far prunes the rest early
+        int at = count++;
+        while (at > 0 && children[at - 1].d2 > d2) {
+            children[at] = children[at - 1];
+            at--;
         }
-        start = end;
+        children[at] = (s_child_t){d2, child};
     }
     for (int k = 0; k < count; k++)
         if (children[k].d2 <= self->best_d2)
-            s_descend (self, child_level, children[k].c, children[k].lo, children[k].hi);
+            s_descend (self, level - 1, children[k].node);
 }
 
 static void
-s_search_octree (s_search_t *self)
+s_search_boxes (s_search_t *self)
 {
-    int root[3] = {0, 0, 0};
-    s_descend (self, self->grid->levels, root, 0, self->grid->cell_count);
+    const ff_grid_t *grid = self->grid;
+    int top = grid->box_levels - 1;
+    const float *root = grid->boxes[top];
+    if (self->in_ball && s_node_d2 (root, self->from) > self->reach2)
+        return;
+    s_descend (self, top + 1, 0);
 }
 
 //  -------------------------------------------------------------------------
 //  Box phase
 
+//  The near path, which nearly every foot placement takes: the target's own
+//  cell, then those of its 26 neighbours that lie nearer than the best found
+//  so far. Returns true when that settles the answer: the best is nearer
+//  than the boundary of the block of 27 cells (where cells lie beyond it), so
+//  nothing outside can beat it. Otherwise centre is the block's middle cell
+//  and the general path goes on from there.
+static bool
+s_search_near (s_search_t *self, int centre[3])
+{
+    const ff_grid_t *grid = self->grid;
+    int c[3];
+    double gap2[3][3]; //  squared gap to the cell before, at, after the target's, per axis
+    double margin = INFINITY;
+    for (int a = 0; a < 3; a++) {
+        double x = self->p[a];
+        c[a] = ff__grid_axis_cell (grid, a, x);
+        for (int d = 0; d < 3; d++) {
+            int at = c[a] + d - 1;
+            if (at < 0 || at >= grid->dims[a]) {
+                gap2[a][d] = INFINITY; //  no cells there at all
+                continue;
+            }
+            double lo = grid->origin[a] + at * grid->cell - self->pad;
+            double hi = grid->origin[a] + (at + 1) * grid->cell + self->pad;
+            double gap = x < lo ? lo - x : x > hi ? x - hi : 0;
+            gap2[a][d] = gap * gap;
+        }
+        //  how far the block of 27 reaches on each side, where cells lie beyond it
+        double below = c[a] - 2 >= 0 ? x - (grid->origin[a] + (c[a] - 1) * grid->cell) - self->pad
+                                     : INFINITY;
+        double above = c[a] + 2 < grid->dims[a]
+                         ? grid->origin[a] + (c[a] + 2) * grid->cell - x - self->pad
+                         : INFINITY;
+        margin = fmin (margin, fmax (0, fmin (below, above)));
+    }
+    memcpy (centre, c, sizeof c);
+    uint64_t spread[3][3];
+    for (int a = 0; a < 3; a++)
+        for (int d = 0; d < 3; d++)
+            spread[a][d] = c[a] + d - 1 >= 0 ? ff__morton_spread ((uint64_t) (c[a] + d - 1)) << a : 0;
+    int64_t own = ff__grid_find_cell (grid, spread[0][1] | spread[1][1] | spread[2][1]);
+    if (own >= 0)
+        s_scan_cell_at (self, (size_t) own, c);
+    //  Neighbours in order of how many faces away they are: faces, edges,
+    //  corners, so the nearer ones tighten the bound before the rest.
+    static const unsigned char order[26][3] = {
+        {0, 1, 1}, {2, 1, 1}, {1, 0, 1}, {1, 2, 1}, {1, 1, 0}, {1, 1, 2}, {0, 0, 1},
+        {0, 2, 1}, {2, 0, 1}, {2, 2, 1}, {0, 1, 0}, {0, 1, 2}, {2, 1, 0}, {2, 1, 2},
+        {1, 0, 0}, {1, 0, 2}, {1, 2, 0}, {1, 2, 2}, {0, 0, 0}, {0, 0, 2}, {0, 2, 0},
+        {0, 2, 2}, {2, 0, 0}, {2, 0, 2}, {2, 2, 0}, {2, 2, 2}};
+    for (int k = 0; k < 26; k++) {
+        const unsigned char *o = order[k];
+        double d2 = gap2[0][o[0]] + gap2[1][o[1]] + gap2[2][o[2]];
+        if (!(d2 <= self->best_d2))
+            continue; //  beyond the best, or off the grid (infinite)
+        int n[3] = {c[0] + o[0] - 1, c[1] + o[1] - 1, c[2] + o[2] - 1};
+        if (self->in_ball && s_box_d2 (self, n, 1, self->from) > self->reach2)
+            continue;
+        int64_t cell = ff__grid_find_cell (grid, spread[0][o[0]] | spread[1][o[1]] | spread[2][o[2]]);
+        if (cell >= 0)
+            s_scan_cell_at (self, (size_t) cell, n);
+    }
+    return self->best_slot >= 0 && self->best_d2 <= margin * margin * (1 - 1e-9);
+}
+
 static void
 s_search (s_search_t *self)
 {
     const ff_grid_t *grid = self->grid;
+    int centre[3];
+    if (s_search_near (self, centre))
+        return;
     //  Cells outside the ball's box can hold nothing eligible.
     int limit_lo[3] = {0, 0, 0};
     int limit_hi[3] = {grid->dims[0] - 1, grid->dims[1] - 1, grid->dims[2] - 1};
@@ -221,6 +309,19 @@ s_search (s_search_t *self)
     }
     int prev_lo[3] = {1, 1, 1}, prev_hi[3] = {0, 0, 0}; //  an empty box
     double r = 0.5 * grid->cell;
+    {
+        //  The near path scanned the 27 cells about the target (the parts
+        //  within reach of the ball): go on from the best it found.
+        if (self->best_slot < 0) {
+            s_search_boxes (self);
+            return;
+        }
+        for (int a = 0; a < 3; a++) {
+            prev_lo[a] = centre[a] - 1;
+            prev_hi[a] = centre[a] + 1;
+        }
+        r = sqrt (self->best_d2) * (1 + 1e-6);
+    }
     for (;;) {
         int lo[3], hi[3];
         double cells = 1;
@@ -238,7 +339,7 @@ s_search (s_search_t *self)
             covers_limit = covers_limit && lo[a] == limit_lo[a] && hi[a] == limit_hi[a];
         }
         if (meets_limit && cells > S_BOX_CELL_LIMIT) {
-            s_search_octree (self);
+            s_search_boxes (self);
             return;
         }
         int c[3];
@@ -253,14 +354,14 @@ s_search (s_search_t *self)
                             continue;
                         int64_t cell = ff__grid_find_cell (grid, ff__morton_key (c[0], c[1], c[2]));
                         if (cell >= 0)
-                            s_scan_cell (self, (size_t) cell);
+                            s_scan_cell_at (self, (size_t) cell, c);
                     }
         if ((meets_limit && covers_limit) || self->best_d2 <= r * r * (1 - 1e-9))
             return;
         if (meets_limit && self->best_slot < 0) {
             //  Nothing eligible near the target: widening shell by shell is
-            //  how a naive grid loses; the octree finds the distance at once.
-            s_search_octree (self);
+            //  how a naive grid loses; the box hierarchy finds it at once.
+            s_search_boxes (self);
             return;
         }
         if (meets_limit) {
@@ -482,31 +583,27 @@ s_visit_cell (s_visit_t *self, size_t cell)
 }
 
 static void
-s_visit_node (s_visit_t *self, int level, const int c[3], size_t lo, size_t hi)
+s_visit_node (s_visit_t *self, int level, size_t node)
 {
     const ff_grid_t *grid = self->grid;
-    double span = (double) ((uint64_t) 1 << level);
-    for (int a = 0; a < 3; a++) {
-        double box_lo = grid->origin[a] + c[a] * span * grid->cell - grid->cell * 1e-6;
-        double box_hi = grid->origin[a] + (c[a] + 1) * span * grid->cell + grid->cell * 1e-6;
-        if (box_hi < self->lo[a] || box_lo > self->hi[a])
-            return;
-    }
-    if (level == 0 || hi - lo <= S_LEAF_CELLS) {
-        for (size_t cell = lo; cell < hi && !self->stopped; cell++)
+    size_t first = node * FF__GRID_FANOUT, last = first + FF__GRID_FANOUT;
+    if (level == 0) {
+        if (last > grid->cell_count)
+            last = grid->cell_count;
+        for (size_t cell = first; cell < last && !self->stopped; cell++)
             s_visit_cell (self, cell);
         return;
     }
-    uint64_t base = ff__morton_key (c[0], c[1], c[2]) << (3 * level);
-    uint64_t child_keys = (uint64_t) 1 << (3 * (level - 1));
-    size_t start = lo;
-    for (int j = 0; j < 8 && !self->stopped; j++) {
-        size_t end = j == 7 ? hi : s_lower_bound (grid->cell_key, start, hi, base + (j + 1) * child_keys);
-        if (end > start) {
-            int cc[3] = {2 * c[0] + (j & 1), 2 * c[1] + ((j >> 1) & 1), 2 * c[2] + ((j >> 2) & 1)};
-            s_visit_node (self, level - 1, cc, start, end);
-        }
-        start = end;
+    const float *boxes = grid->boxes[level - 1];
+    if (last > grid->box_count[level - 1])
+        last = grid->box_count[level - 1];
+    for (size_t child = first; child < last && !self->stopped; child++) {
+        const float *box = boxes + 6 * child;
+        bool apart = false;
+        for (int a = 0; a < 3; a++)
+            apart = apart || box[3 + a] < self->lo[a] || box[a] > self->hi[a];
+        if (!apart)
+            s_visit_node (self, level - 1, child);
     }
 }
 
@@ -528,8 +625,7 @@ s_visit_box (s_visit_t visitor, ff_vec3 lo, ff_vec3 hi)
         cells *= chi[a] - clo[a] + 1;
     }
     if (cells > 4096) {
-        int root[3] = {0, 0, 0};
-        s_visit_node (&visitor, self->levels, root, 0, self->cell_count);
+        s_visit_node (&visitor, self->box_levels, 0);
         return visitor.visited;
     }
     int c[3];
