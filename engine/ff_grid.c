@@ -130,22 +130,81 @@ s_sort_by_key (uint64_t *keys, uint32_t *order, size_t count, int key_bits)
     return 0;
 }
 
+//  Sort keys whose index fits beside them in one 64-bit word, on `bits` bits
+//  from bit `low`: one array to scatter instead of two, half the memory
+//  traffic of the build's sort.
+static int
+s_sort_packed (uint64_t *packed, size_t count, int low, int bits)
+{
+    enum { DIGIT = 11, BUCKETS = 1 << DIGIT };
+    uint64_t *other = malloc (count * sizeof *other);
+    size_t *histogram = malloc (BUCKETS * sizeof *histogram);
+    if (!other || !histogram) {
+        free (other);
+        free (histogram);
+        return -1;
+    }
+    uint64_t *src = packed, *dst = other;
+    for (int shift = low; shift < low + bits; shift += DIGIT) {
+        memset (histogram, 0, BUCKETS * sizeof *histogram);
+        for (size_t i = 0; i < count; i++)
+            histogram[(src[i] >> shift) & (BUCKETS - 1)]++;
+        size_t sum = 0;
+        for (int b = 0; b < BUCKETS; b++) {
+            size_t n = histogram[b];
+            histogram[b] = sum;
+            sum += n;
+        }
+        for (size_t i = 0; i < count; i++)
+            dst[histogram[(src[i] >> shift) & (BUCKETS - 1)]++] = src[i];
+        uint64_t *swap = src;
+        src = dst;
+        dst = swap;
+    }
+    if (src != packed)
+        memcpy (packed, src, count * sizeof *packed);
+    free (other);
+    free (histogram);
+    return 0;
+}
+
 //  Key every sample for the current geometry and sort. Returns the number of
 //  distinct cells, or 0 when out of memory.
 static size_t
 s_key_and_sort (ff_grid_t *self, const ff_terrain_t *terrain, uint64_t *keys, uint32_t *order)
 {
-    for (size_t i = 0; i < terrain->count; i++) {
+    size_t count = terrain->count;
+    int key_bits = 3 * self->levels, index_bits = 1;
+    while (index_bits < 32 && ((size_t) 1 << index_bits) < count)
+        index_bits++;
+    bool packed = key_bits + index_bits <= 64;
+    for (size_t i = 0; i < count; i++) {
         const float *p = terrain->xyz + 3 * i;
-        keys[i] = ff__morton_key (ff__grid_axis_cell (self, 0, p[0]),
-                                  ff__grid_axis_cell (self, 1, p[1]),
-                                  ff__grid_axis_cell (self, 2, p[2]));
-        order[i] = (uint32_t) i;
+        uint64_t key = ff__morton_key (ff__grid_axis_cell (self, 0, p[0]),
+                                       ff__grid_axis_cell (self, 1, p[1]),
+                                       ff__grid_axis_cell (self, 2, p[2]));
+        if (packed)
+            keys[i] = key << index_bits | i; //  the index below: ties keep their order
+        else {
+            keys[i] = key;
+            order[i] = (uint32_t) i;
+        }
     }
-    if (s_sort_by_key (keys, order, terrain->count, 3 * self->levels))
+    if (packed) {
+        //  LSD radix is stable, and the words start in index order: sorting
+        //  on the key bits alone keeps every cell's samples in that order.
+        if (s_sort_packed (keys, count, index_bits, key_bits))
+            return 0;
+        uint64_t mask = ((uint64_t) 1 << index_bits) - 1;
+        for (size_t i = 0; i < count; i++) {
+            order[i] = (uint32_t) (keys[i] & mask);
+            keys[i] >>= index_bits;
+        }
+    }
+    else if (s_sort_by_key (keys, order, count, key_bits))
         return 0;
     size_t cells = 1;
-    for (size_t i = 1; i < terrain->count; i++)
+    for (size_t i = 1; i < count; i++)
         cells += keys[i] != keys[i - 1];
     return cells;
 }
@@ -178,6 +237,11 @@ s_lay_out (ff_grid_t *self, const ff_terrain_t *terrain, const uint64_t *keys,
     size_t cell = 0;
     for (size_t i = 0; i < n; i++) {
         uint32_t from = order[i];
+        if (i + 16 < n) {
+            //  the samples arrive from all over the terrain: ask for them early
+            __builtin_prefetch (terrain->xyz + 3 * (size_t) order[i + 16]);
+            __builtin_prefetch (terrain->nrm + 3 * (size_t) order[i + 16]);
+        }
         memcpy (self->xyz + 3 * i, terrain->xyz + 3 * (size_t) from, 3 * sizeof (float));
         memcpy (self->nrm + 3 * i, terrain->nrm + 3 * (size_t) from, 3 * sizeof (float));
         self->index[i] = from;
@@ -197,10 +261,37 @@ s_lay_out (ff_grid_t *self, const ff_terrain_t *terrain, const uint64_t *keys,
     return 0;
 }
 
+//  The float box of each cell's samples (cells * 6: lo xyz, hi xyz), a
+//  build-time helper from which both the quantised cell boxes and the
+//  hierarchy's leaves are made. NULL when out of memory.
+static float *
+s_cell_extents (const ff_grid_t *self)
+{
+    float *extents = malloc (self->cell_count * 6 * sizeof (float));
+    if (!extents)
+        return NULL;
+    for (size_t c = 0; c < self->cell_count; c++) {
+        const float *p = self->xyz + 3 * (size_t) self->cell_start[c];
+        float lx = p[0], ly = p[1], lz = p[2], hx = p[0], hy = p[1], hz = p[2];
+        for (uint32_t i = self->cell_start[c] + 1; i < self->cell_start[c + 1]; i++) {
+            p += 3;
+            lx = p[0] < lx ? p[0] : lx;
+            ly = p[1] < ly ? p[1] : ly;
+            lz = p[2] < lz ? p[2] : lz;
+            hx = p[0] > hx ? p[0] : hx;
+            hy = p[1] > hy ? p[1] : hy;
+            hz = p[2] > hz ? p[2] : hz;
+        }
+        float *e = extents + 6 * c;
+        e[0] = lx, e[1] = ly, e[2] = lz, e[3] = hx, e[4] = hy, e[5] = hz;
+    }
+    return extents;
+}
+
 //  Each cell's samples' own box, in 255ths of the cell: 6 bytes that let a
 //  query skip a cell whose samples lie on its far side.
 static int
-s_build_cell_boxes (ff_grid_t *self)
+s_build_cell_boxes (ff_grid_t *self, const float *extents)
 {
     self->cell_box = malloc (self->cell_count * 6);
     if (!self->cell_box)
@@ -209,18 +300,12 @@ s_build_cell_boxes (ff_grid_t *self)
         uint64_t key = self->cell_key[c];
         int at[3] = {ff__morton_compact (key), ff__morton_compact (key >> 1),
                      ff__morton_compact (key >> 2)};
-        float lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-        for (uint32_t i = self->cell_start[c]; i < self->cell_start[c + 1]; i++)
-            for (int a = 0; a < 3; a++) {
-                float v = self->xyz[3 * (size_t) i + a];
-                lo[a] = v < lo[a] ? v : lo[a];
-                hi[a] = v > hi[a] ? v : hi[a];
-            }
+        const float *e = extents + 6 * c;
         uint8_t *box = self->cell_box + 6 * c;
         for (int a = 0; a < 3; a++) {
             double corner = self->origin[a] + at[a] * self->cell;
-            double qlo = floor ((lo[a] - corner) * self->inv_cell * 255);
-            double qhi = ceil ((hi[a] - corner) * self->inv_cell * 255);
+            double qlo = floor ((e[a] - corner) * self->inv_cell * 255);
+            double qhi = ceil ((e[3 + a] - corner) * self->inv_cell * 255);
             box[a] = (uint8_t) (qlo < 0 ? 0 : qlo > 255 ? 255 : qlo);
             box[3 + a] = (uint8_t) (qhi < 0 ? 0 : qhi > 255 ? 255 : qhi);
         }
@@ -231,7 +316,7 @@ s_build_cell_boxes (ff_grid_t *self)
 //  The box hierarchy, bottom up: leaves from the samples, then each level
 //  from the one below, until one node bounds everything.
 static int
-s_build_boxes (ff_grid_t *self)
+s_build_boxes (ff_grid_t *self, const float *extents)
 {
     size_t nodes = (self->cell_count + FF__GRID_FANOUT - 1) / FF__GRID_FANOUT;
     int level = 0;
@@ -248,22 +333,13 @@ s_build_boxes (ff_grid_t *self)
             float *box = boxes + 6 * n;
             box[0] = box[1] = box[2] = INFINITY;
             box[3] = box[4] = box[5] = -INFINITY;
-            if (level == 0) {
+            {
+                //  a leaf bounds its cells' extents; a node its children's boxes
+                const float *below = level ? self->boxes[level - 1] : extents;
+                size_t below_count = level ? self->box_count[level - 1] : self->cell_count;
                 size_t first = n * FF__GRID_FANOUT, last = first + FF__GRID_FANOUT;
-                if (last > self->cell_count)
-                    last = self->cell_count;
-                for (uint32_t i = self->cell_start[first]; i < self->cell_start[last]; i++)
-                    for (int a = 0; a < 3; a++) {
-                        float v = self->xyz[3 * (size_t) i + a];
-                        box[a] = v < box[a] ? v : box[a];
-                        box[3 + a] = v > box[3 + a] ? v : box[3 + a];
-                    }
-            }
-            else {
-                const float *below = self->boxes[level - 1];
-                size_t first = n * FF__GRID_FANOUT, last = first + FF__GRID_FANOUT;
-                if (last > self->box_count[level - 1])
-                    last = self->box_count[level - 1];
+                if (last > below_count)
+                    last = below_count;
                 for (size_t c = first; c < last; c++)
                     for (int a = 0; a < 3; a++) {
                         box[a] = fminf (box[a], below[6 * c + a]);
@@ -353,8 +429,12 @@ ff_grid_new (ff_terrain_t **terrain_p, const char *id_hex, ff_err_t *err)
         //  A surface's occupancy scales as the square of the cell edge.
         cell = self->cell * sqrt (S_OCCUPANCY_TARGET / occupancy);
     }
-    if (s_lay_out (self, terrain, keys, order, cells) || s_build_cell_boxes (self)
-        || s_build_boxes (self))
+    if (s_lay_out (self, terrain, keys, order, cells))
+        goto out_of_memory;
+    float *extents = s_cell_extents (self);
+    int built = extents ? s_build_cell_boxes (self, extents) || s_build_boxes (self, extents) : -1;
+    free (extents);
+    if (built)
         goto out_of_memory;
     free (keys);
     free (order);

@@ -56,12 +56,12 @@ struct ff_grid
 static inline int
 ff__grid_axis_cell (const ff_grid_t *self, int a, double x)
 {
-    double f = floor ((x - self->origin[a]) * self->inv_cell);
+    double f = (x - self->origin[a]) * self->inv_cell;
     if (!(f >= 0))
         return 0;
     if (f >= self->dims[a])
         return self->dims[a] - 1;
-    return (int) f;
+    return (int) f; //  truncation is floor here, and far cheaper than floor ()
 }
 
 //  Spread the low 21 bits of v so that two zero bits follow each.

@@ -125,17 +125,18 @@ ff_terrain_bounds (const ff_terrain_t *self, ff_vec3 *min, ff_vec3 *max)
         *min = *max = ff_v3 (0, 0, 0);
         return;
     }
-    float lo[3], hi[3];
-    for (int a = 0; a < 3; a++)
-        lo[a] = hi[a] = self->xyz[a];
-    for (size_t i = 1; i < self->count; i++)
-        for (int a = 0; a < 3; a++) {
-            float v = self->xyz[3 * i + a];
-            if (v < lo[a])
-                lo[a] = v;
-            if (v > hi[a])
-                hi[a] = v;
-        }
+    const float *p = self->xyz;
+    float lx = p[0], ly = p[1], lz = p[2], hx = p[0], hy = p[1], hz = p[2];
+    for (size_t i = 1; i < self->count; i++) {
+        float x = p[3 * i], y = p[3 * i + 1], z = p[3 * i + 2];
+        lx = x < lx ? x : lx;
+        ly = y < ly ? y : ly;
+        lz = z < lz ? z : lz;
+        hx = x > hx ? x : hx;
+        hy = y > hy ? y : hy;
+        hz = z > hz ? z : hz;
+    }
+    float lo[3] = {lx, ly, lz}, hi[3] = {hx, hy, hz};
     *min = ff_v3 (lo[0], lo[1], lo[2]);
     *max = ff_v3 (hi[0], hi[1], hi[2]);
 }
