@@ -22,6 +22,7 @@
 
 #include "ff_grid.h"
 #include "ff_terrain_gen.h"
+#include "ff_walk.h"
 
 #include <errno.h>
 #include <malloc.h>
@@ -791,10 +792,68 @@ typedef struct
 } s_row_t;
 
 //  The rows, in the order they run. Each adds its values to the report.
+//  A walk of 100 steps on the main terrain, engine time only (no output
+//  written): the best of the passes. Steps turn gently so the walk stays on
+//  the terrain whatever its size. Returns the best seconds, or NAN.
+static double
+s_time_walk (s_report_t *report, s_fixture_t *fixture, ff_rig_template_t kind, double scale,
+             const char *name)
+{
+    ff_rig_t rig;
+    ff_err_t err;
+    if (ff_rig_template (&rig, kind, scale, &err)) {
+        s_fail (report, "walk rig", NULL);
+        return NAN;
+    }
+    ff_walk_params_t params = ff_walk_params_default ();
+    params.steps = 100;
+    params.turn = 3.6;
+    params.has_at = true;
+    params.at = ff_v3 (0, rig.pivot.y, 0);
+    double best = INFINITY;
+    int done = 0, warnings = 0;
+    for (int rep = 0; rep < 5 * report->plan.reps; rep++) {
+        double start = s_now ();
+        ff_walk_t *walk = ff_walk_generate (fixture->grid, &rig, &params, &err);
+        double took = s_now () - start;
+        if (!walk) {
+            s_fail (report, "walk", NULL);
+            return NAN;
+        }
+        done = walk->steps_done;
+        warnings = walk->warning_count;
+        ff_walk_destroy (&walk);
+        best = fmin (best, took);
+    }
+    s_progress (report, "walk: %s (scale %g), %d of 100 steps, %d warnings: %.1f us", name, scale,
+                done, warnings, best * 1e6);
+    return best;
+}
+
+static void
+s_bench_walk (s_report_t *report)
+{
+    const s_plan_t *plan = &report->plan;
+    s_fixture_t *fixture = s_fixture_get (report, plan->points, plan->build_reps);
+    if (!fixture)
+        return;
+    //  The hexapod at 1.2 m across (scale 4), so that its 0.4 m steps span
+    //  several of the terrain's 5 cm samples, as they would on a real scan.
+    double biped = s_time_walk (report, fixture, FF_RIG_BIPED, 1, "biped");
+    double hexapod = s_time_walk (report, fixture, FF_RIG_HEXAPOD, 4, "hexapod");
+    if (isnan (biped) || isnan (hexapod))
+        return;
+    bench_report_number (report->values, "walk_biped_100_us", biped * 1e6, "us");
+    bench_report_number (report->values, "walk_hexapod_100_us", hexapod * 1e6, "us");
+    //  100 steps of 12 frames at 24 fps: 50 s of animation
+    bench_report_number (report->values, "realtime_factor", 50.0 / biped, "x");
+}
+
 static const s_row_t s_rows[] = {
     {"build", s_bench_build},
     {"snap", s_bench_snap},
     {"next", s_bench_next},
+    {"walk", s_bench_walk},
     {"build_10m", s_bench_build_10m},
     {"snap_by_points", s_bench_snap_by_points},
 };
@@ -804,6 +863,8 @@ static const bench_target_t s_targets[] = {
     {"snap_vs_nanoflann", "snap_vs_nanoflann", NULL, 2.0, false},
     {"build_mpts_per_s", "build_mpts_per_s", "nanoflann_build_mpts_per_s", 0, false},
     {"bytes_per_point", "bytes_per_point", NULL, 32.0, true},
+    {"walk_biped_100_us", "walk_biped_100_us", NULL, 100.0, true},
+    {"walk_hexapod_100_us", "walk_hexapod_100_us", NULL, 100.0, true},
 };
 
 //  -------------------------------------------------------------------------
