@@ -237,7 +237,13 @@ s_search_near (s_search_t *self, int centre[3])
     const ff_grid_t *grid = self->grid;
     int c[3];
     double gap2[3][3]; //  squared gap to the cell before, at, after the target's, per axis
-    double margin = INFINITY;
+    double margin2 = INFINITY;
+    uint64_t spread[3][3];
+    //  Morton keys step by one along an axis with "dilated" arithmetic: the
+    //  other axes' bits are set (or cleared) so the carry passes over them.
+    static const uint64_t mask[3] = {0x1249249249249249ULL, 0x2492492492492492ULL,
+                                     0x4924924924924924ULL};
+    int octant = 0;
     for (int a = 0; a < 3; a++) {
         double x = self->p[a];
         c[a] = ff__grid_axis_cell (grid, a, x);
@@ -252,31 +258,40 @@ s_search_near (s_search_t *self, int centre[3])
             double gap = x < lo ? lo - x : x > hi ? x - hi : 0;
             gap2[a][d] = gap * gap;
         }
+        if (gap2[a][2] < gap2[a][0])
+            octant |= 1 << a;
         //  how far the block of 27 reaches on each side, where cells lie beyond it
-        double below = c[a] - 2 >= 0 ? x - (grid->origin[a] + (c[a] - 1) * grid->cell) - self->pad
-                                     : INFINITY;
-        double above = c[a] + 2 < grid->dims[a]
-                         ? grid->origin[a] + (c[a] + 2) * grid->cell - x - self->pad
-                         : INFINITY;
-        margin = fmin (margin, fmax (0, fmin (below, above)));
+        double corner = grid->origin[a] + c[a] * grid->cell;
+        double below = c[a] >= 2 ? x - (corner - grid->cell) - self->pad : INFINITY;
+        double above = c[a] + 2 < grid->dims[a] ? corner + 2 * grid->cell - x - self->pad
+                                                : INFINITY;
+        double reach = below < above ? below : above;
+        reach = reach > 0 ? reach : 0;
+        margin2 = reach * reach < margin2 ? reach * reach : margin2;
+        uint64_t own = ff__morton_spread ((uint64_t) c[a]) << a;
+        spread[a][1] = own;
+        spread[a][0] = ((own & mask[a]) - 1) & mask[a];
+        spread[a][2] = ((own | ~mask[a]) + 1) & mask[a];
     }
     memcpy (centre, c, sizeof c);
-    uint64_t spread[3][3];
-    for (int a = 0; a < 3; a++)
-        for (int d = 0; d < 3; d++)
-            spread[a][d] = c[a] + d - 1 >= 0 ? ff__morton_spread ((uint64_t) (c[a] + d - 1)) << a : 0;
     int64_t own = ff__grid_find_cell (grid, spread[0][1] | spread[1][1] | spread[2][1]);
-    if (own >= 0)
+    if (own >= 0 && gap2[0][1] + gap2[1][1] + gap2[2][1] <= self->best_d2)
         s_scan_cell_at (self, (size_t) own, c);
-    //  Neighbours in order of how many faces away they are: faces, edges,
-    //  corners, so the nearer ones tighten the bound before the rest.
-    static const unsigned char order[26][3] = {
-        {0, 1, 1}, {2, 1, 1}, {1, 0, 1}, {1, 2, 1}, {1, 1, 0}, {1, 1, 2}, {0, 0, 1},
-        {0, 2, 1}, {2, 0, 1}, {2, 2, 1}, {0, 1, 0}, {0, 1, 2}, {2, 1, 0}, {2, 1, 2},
-        {1, 0, 0}, {1, 0, 2}, {1, 2, 0}, {1, 2, 2}, {0, 0, 0}, {0, 0, 2}, {0, 2, 0},
-        {0, 2, 2}, {2, 0, 0}, {2, 0, 2}, {2, 2, 0}, {2, 2, 2}};
+    //  The neighbours on the target's nearer side of every axis come first
+    //  (faces, edges, the corner), then the rest: the nearer ones tighten the
+    //  bound so that the farther ones fail its test without a lookup.
+    static const unsigned char order[8][26][3] = {
+        {{1, 1, 0}, {1, 0, 1}, {0, 1, 1}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0, 0, 0}, {2, 1, 1}, {1, 2, 1}, {1, 1, 2}, {2, 1, 0}, {1, 2, 0}, {2, 0, 1}, {0, 2, 1}, {2, 2, 1}, {1, 0, 2}, {0, 1, 2}, {2, 1, 2}, {1, 2, 2}, {2, 0, 0}, {0, 2, 0}, {2, 2, 0}, {0, 0, 2}, {2, 0, 2}, {0, 2, 2}, {2, 2, 2}},
+        {{1, 1, 0}, {1, 0, 1}, {2, 1, 1}, {1, 0, 0}, {2, 1, 0}, {2, 0, 1}, {2, 0, 0}, {0, 1, 1}, {1, 2, 1}, {1, 1, 2}, {0, 1, 0}, {1, 2, 0}, {0, 0, 1}, {0, 2, 1}, {2, 2, 1}, {1, 0, 2}, {0, 1, 2}, {2, 1, 2}, {1, 2, 2}, {0, 0, 0}, {0, 2, 0}, {2, 2, 0}, {0, 0, 2}, {2, 0, 2}, {0, 2, 2}, {2, 2, 2}},
+        {{1, 1, 0}, {0, 1, 1}, {1, 2, 1}, {0, 1, 0}, {1, 2, 0}, {0, 2, 1}, {0, 2, 0}, {1, 0, 1}, {2, 1, 1}, {1, 1, 2}, {1, 0, 0}, {2, 1, 0}, {0, 0, 1}, {2, 0, 1}, {2, 2, 1}, {1, 0, 2}, {0, 1, 2}, {2, 1, 2}, {1, 2, 2}, {0, 0, 0}, {2, 0, 0}, {2, 2, 0}, {0, 0, 2}, {2, 0, 2}, {0, 2, 2}, {2, 2, 2}},
+        {{1, 1, 0}, {2, 1, 1}, {1, 2, 1}, {2, 1, 0}, {1, 2, 0}, {2, 2, 1}, {2, 2, 0}, {1, 0, 1}, {0, 1, 1}, {1, 1, 2}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {2, 0, 1}, {0, 2, 1}, {1, 0, 2}, {0, 1, 2}, {2, 1, 2}, {1, 2, 2}, {0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {0, 0, 2}, {2, 0, 2}, {0, 2, 2}, {2, 2, 2}},
+        {{1, 0, 1}, {0, 1, 1}, {1, 1, 2}, {0, 0, 1}, {1, 0, 2}, {0, 1, 2}, {0, 0, 2}, {1, 1, 0}, {2, 1, 1}, {1, 2, 1}, {1, 0, 0}, {0, 1, 0}, {2, 1, 0}, {1, 2, 0}, {2, 0, 1}, {0, 2, 1}, {2, 2, 1}, {2, 1, 2}, {1, 2, 2}, {0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {2, 2, 0}, {2, 0, 2}, {0, 2, 2}, {2, 2, 2}},
+        {{1, 0, 1}, {2, 1, 1}, {1, 1, 2}, {2, 0, 1}, {1, 0, 2}, {2, 1, 2}, {2, 0, 2}, {1, 1, 0}, {0, 1, 1}, {1, 2, 1}, {1, 0, 0}, {0, 1, 0}, {2, 1, 0}, {1, 2, 0}, {0, 0, 1}, {0, 2, 1}, {2, 2, 1}, {0, 1, 2}, {1, 2, 2}, {0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {2, 2, 0}, {0, 0, 2}, {0, 2, 2}, {2, 2, 2}},
+        {{0, 1, 1}, {1, 2, 1}, {1, 1, 2}, {0, 2, 1}, {0, 1, 2}, {1, 2, 2}, {0, 2, 2}, {1, 1, 0}, {1, 0, 1}, {2, 1, 1}, {1, 0, 0}, {0, 1, 0}, {2, 1, 0}, {1, 2, 0}, {0, 0, 1}, {2, 0, 1}, {2, 2, 1}, {1, 0, 2}, {2, 1, 2}, {0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {2, 2, 0}, {0, 0, 2}, {2, 0, 2}, {2, 2, 2}},
+        {{2, 1, 1}, {1, 2, 1}, {1, 1, 2}, {2, 2, 1}, {2, 1, 2}, {1, 2, 2}, {2, 2, 2}, {1, 1, 0}, {1, 0, 1}, {0, 1, 1}, {1, 0, 0}, {0, 1, 0}, {2, 1, 0}, {1, 2, 0}, {0, 0, 1}, {2, 0, 1}, {0, 2, 1}, {1, 0, 2}, {0, 1, 2}, {0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {2, 2, 0}, {0, 0, 2}, {2, 0, 2}, {0, 2, 2}},
+    };
     for (int k = 0; k < 26; k++) {
-        const unsigned char *o = order[k];
+        const unsigned char *o = order[octant][k];
         double d2 = gap2[0][o[0]] + gap2[1][o[1]] + gap2[2][o[2]];
         if (!(d2 <= self->best_d2))
             continue; //  beyond the best, or off the grid (infinite)
@@ -287,7 +302,7 @@ s_search_near (s_search_t *self, int centre[3])
         if (cell >= 0)
             s_scan_cell_at (self, (size_t) cell, n);
     }
-    return self->best_slot >= 0 && self->best_d2 <= margin * margin * (1 - 1e-9);
+    return self->best_slot >= 0 && self->best_d2 <= margin2 * (1 - 1e-9);
 }
 
 static void
