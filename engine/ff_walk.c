@@ -347,7 +347,6 @@ typedef struct
 {
     int foot;
     ff_hit_t landing;
-    double planned; //  how far its target was: the stride it was asked for
 } s_move_t;
 
 //  The heading change for this step, in degrees: the constant turn, or the
@@ -385,14 +384,12 @@ s_turn_for_step (s_walker_t *self, int step)
 //  reach, or only ones as far from where the step should land as the step
 //  is long (the terrain ends or drops away there).
 static int
-s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *landing,
-              double *planned)
+s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *landing)
 {
     const s_foot_t *f = &self->feet[foot];
     ff_vec3 dir = ff_v3_sub (target, f->hit.point);
     double length = ff_v3_len (dir);
     *landing = f->hit;
-    *planned = length;
     if (length < 1e-6 * self->length)
         return 0; //  already where it should be: it steps in place
     ff_next_options_t options = {NAN, self->rig->max_angle};
@@ -407,7 +404,6 @@ s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *la
             double factor = fmax (0.5, 1 - self->params.slope_adapt * grade);
             if (factor < 1 - 1e-9) {
                 wanted = length * factor;
-                *planned = wanted;
                 rc = ff_grid_next_from (self->grid, &f->hit, dir, wanted, &options, landing, &err);
             }
         }
@@ -458,33 +454,35 @@ s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *la
     return -1;
 }
 
-//  Steps keep the length planned for them (the distance to the foot's
-//  target: a stride in a straight walk, more on the outside of a turn),
-//  within a quarter, unless the ground forbids it (a corner, a rise, an
-//  edge): say so, once per step.
+//  Steps keep the stride asked for, within a quarter (a turn lets the
+//  outside feet travel further and the inside ones less, by the turn times
+//  their distance from the track), unless the ground forbids it (a corner,
+//  a rise, an edge): say so, once per step.
 static void
-s_report_odd_strides (s_walker_t *self, int step, const s_move_t *moves, int count)
+s_report_odd_strides (s_walker_t *self, int step, const s_move_t *moves, int count, double stride,
+                      double turn)
 {
     char list[240] = "";
     size_t used = 0;
     int odd = 0;
+    double sweep = fabs (turn) * FF_DEG * self->rig->group_count;
     for (int m = 0; m < count; m++) {
         const s_foot_t *f = &self->feet[moves[m].foot];
         double got = ff_v3_len (ff_v3_sub (moves[m].landing.point, f->hit.point));
-        double planned = moves[m].planned;
         //  Landings are samples: within a sample or two of the plan is the plan.
-        double tolerance = fmax (0.25 * planned, 1.5 * ff_grid_separation (self->grid));
-        if (!(planned > 0) || fabs (got - planned) <= tolerance)
+        double tolerance = fmax (0.25 * stride, 1.5 * ff_grid_separation (self->grid))
+                         + sweep * fabs (f->rest.x);
+        if (!(stride > 0) || fabs (got - stride) <= tolerance)
             continue;
-        int n = snprintf (list + used, sizeof list - used, "%s%s %.3g (planned %.3g)",
-                          odd ? ", " : "", self->rig->feet[moves[m].foot].name, got, planned);
+        int n = snprintf (list + used, sizeof list - used, "%s%s %.3g", odd ? ", " : "",
+                          self->rig->feet[moves[m].foot].name, got);
         if (n > 0 && (size_t) n < sizeof list - used)
             used += (size_t) n;
         odd++;
     }
     if (odd)
-        s_warn (self, "step %d: %s travelled other than planned: the ground turns, rises or "
-                "narrows here", step + 1, list);
+        s_warn (self, "step %d: a stride of %.3g was asked but %s travelled: the ground "
+                "turns, rises or narrows here", step + 1, stride, list);
 }
 
 //  Key one foot's swing and record the step.
@@ -556,11 +554,11 @@ s_take_step (s_walker_t *self, int step)
         ff_vec3 offset = ff_v3 (rest.x, rest.y, rest.z + body_advance / 2 + lead);
         ff_vec3 target = ff_v3_add (centre, s_from_frame (&ground, offset));
         moves[count].foot = i;
-        if (s_place_foot (self, step, i, target, &moves[count].landing, &moves[count].planned))
+        if (s_place_foot (self, step, i, target, &moves[count].landing))
             return 1;
         count++;
     }
-    s_report_odd_strides (self, step, moves, count);
+    s_report_odd_strides (self, step, moves, count, stride, turn);
     ff_vec3 before = s_centroid (self);
     for (int m = 0; m < count; m++)
         if (s_key_swing (self, step, &moves[m], heading_end, ground_up))
