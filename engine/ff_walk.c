@@ -347,6 +347,7 @@ typedef struct
 {
     int foot;
     ff_hit_t landing;
+    double shortened; //  what slope adaptation left of the stride (1: all of it)
 } s_move_t;
 
 //  The heading change for this step, in degrees: the constant turn, or the
@@ -384,12 +385,14 @@ s_turn_for_step (s_walker_t *self, int step)
 //  reach, or only ones as far from where the step should land as the step
 //  is long (the terrain ends or drops away there).
 static int
-s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *landing)
+s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *landing,
+              double *shortened)
 {
     const s_foot_t *f = &self->feet[foot];
     ff_vec3 dir = ff_v3_sub (target, f->hit.point);
     double length = ff_v3_len (dir);
     *landing = f->hit;
+    *shortened = 1;
     if (length < 1e-6 * self->length)
         return 0; //  already where it should be: it steps in place
     ff_next_options_t options = {NAN, self->rig->max_angle};
@@ -404,6 +407,7 @@ s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *la
             double factor = fmax (0.5, 1 - self->params.slope_adapt * grade);
             if (factor < 1 - 1e-9) {
                 wanted = length * factor;
+                *shortened = factor;
                 rc = ff_grid_next_from (self->grid, &f->hit, dir, wanted, &options, landing, &err);
             }
         }
@@ -469,10 +473,11 @@ s_report_odd_strides (s_walker_t *self, int step, const s_move_t *moves, int cou
     for (int m = 0; m < count; m++) {
         const s_foot_t *f = &self->feet[moves[m].foot];
         double got = ff_v3_len (ff_v3_sub (moves[m].landing.point, f->hit.point));
+        double asked = stride * moves[m].shortened; //  slope adaptation asked for less
         //  Landings are samples: within a sample or two of the plan is the plan.
-        double tolerance = fmax (0.25 * stride, 1.5 * ff_grid_separation (self->grid))
+        double tolerance = fmax (0.25 * asked, 1.5 * ff_grid_separation (self->grid))
                          + sweep * fabs (f->rest.x);
-        if (!(stride > 0) || fabs (got - stride) <= tolerance)
+        if (!(asked > 0) || fabs (got - asked) <= tolerance)
             continue;
         int n = snprintf (list + used, sizeof list - used, "%s%s %.3g", odd ? ", " : "",
                           self->rig->feet[moves[m].foot].name, got);
@@ -554,7 +559,7 @@ s_take_step (s_walker_t *self, int step)
         ff_vec3 offset = ff_v3 (rest.x, rest.y, rest.z + body_advance / 2 + lead);
         ff_vec3 target = ff_v3_add (centre, s_from_frame (&ground, offset));
         moves[count].foot = i;
-        if (s_place_foot (self, step, i, target, &moves[count].landing))
+        if (s_place_foot (self, step, i, target, &moves[count].landing, &moves[count].shortened))
             return 1;
         count++;
     }

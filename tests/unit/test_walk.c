@@ -421,6 +421,40 @@ test_walk_turns_and_follows_a_path (void)
 }
 
 void
+test_walk_slope_adaptation_shortens_steps_uphill (void)
+{
+    //  A ramp rising 30 degrees along +Z: adapted steps are shorter, by the
+    //  gradient, and never by more than half.
+    s_world_t world = {FF_GEN_TILTED, ff_gen_options_default (), NULL};
+    world.options.size = 16;
+    world.options.separation = 0.04;
+    world.options.normal = ff_v3 (0, cos (30 * FF_DEG), -sin (30 * FF_DEG));
+    ff_terrain_t *t = ff_terrain_generate (FF_GEN_TILTED, &world.options, NULL);
+    world.grid = ff_grid_new (&t, NULL, NULL);
+    ff_rig_t rig = s_rig (FF_RIG_BIPED, 1);
+    ff_walk_params_t p = s_params (10);
+    p.has_at = true;
+    p.at = ff_v3 (0, 1 - 4 * tan (30 * FF_DEG), -4);
+    ff_walk_t *plain = s_walk (&world, &rig, &p);
+    p.slope_adapt = 1;
+    ff_walk_t *adapted = s_walk (&world, &rig, &p);
+    FF_CHECK_INT (adapted->warning_count, 0);
+    double plain_run = 0, adapted_run = 0;
+    for (int s = 2; s < 10; s++) {
+        plain_run += ff_v3_len (ff_v3_sub (plain->steps[s].end, plain->steps[s].start));
+        adapted_run += ff_v3_len (ff_v3_sub (adapted->steps[s].end, adapted->steps[s].start));
+    }
+    //  grade along the walk: sin 30 = 0.5 of the travel is rise, so each
+    //  step is aimed at half its target; the body, following the feet, then
+    //  asks a little less again: about 0.43 in all
+    FF_CHECK_MSG (adapted_run < 0.6 * plain_run && adapted_run > 0.3 * plain_run,
+                  "adapted %.3g against %.3g", adapted_run, plain_run);
+    ff_walk_destroy (&plain);
+    ff_walk_destroy (&adapted);
+    ff_grid_destroy (&world.grid);
+}
+
+void
 test_walk_ends_at_the_edge_with_a_warning (void)
 {
     s_world_t world = s_world (FF_GEN_PLANE, 6, 0.05);
