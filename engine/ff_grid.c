@@ -362,20 +362,33 @@ s_compare_double (const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
+//  The samples are chosen by their index in the terrain as given, never by
+//  their place in the grid, so the estimate (and all that uses it) does not
+//  change when the grid's layout does.
 static double
 s_estimate_separation (const ff_grid_t *self)
 {
     if (self->count < 2)
         return 0;
     size_t samples = self->count < S_SEPARATION_SAMPLES ? self->count : S_SEPARATION_SAMPLES;
+    //  sample k is index k * count / samples: find their slots in one pass
+    uint32_t *slots = malloc (samples * sizeof *slots);
+    if (!slots)
+        return 0;
+    for (size_t slot = 0; slot < self->count; slot++) {
+        size_t i = self->index[slot];
+        size_t k = (i * samples) / self->count;
+        if (k < samples && (k * self->count + samples - 1) / samples == i)
+            slots[k] = (uint32_t) slot;
+    }
     double distances[S_SEPARATION_SAMPLES];
     size_t got = 0;
     for (size_t k = 0; k < samples; k++) {
-        uint32_t slot = (uint32_t) ((k * self->count) / samples);
-        double d2 = ff__grid_nearest_other (self, slot);
+        double d2 = ff__grid_nearest_other (self, slots[k]);
         if (d2 >= 0)
             distances[got++] = sqrt (d2);
     }
+    free (slots);
     if (got == 0)
         return 0;
     qsort (distances, got, sizeof (double), s_compare_double);
@@ -397,7 +410,7 @@ ff_grid_new (ff_terrain_t **terrain_p, const char *id_hex, ff_err_t *err)
         goto failed;
     }
     if (terrain->count >= UINT32_MAX) {
-        ff_err_set (err, FF_ELIMIT, "%zu samples: a grid holds fewer than 2^32", terrain->count);
+        ff_err_set (err, FF_ELIMIT, "%zu samples: a grid holds at most 2^32 - 2", terrain->count);
         goto failed;
     }
     self = calloc (1, sizeof *self);

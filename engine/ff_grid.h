@@ -108,6 +108,16 @@ int
     ff_grid_next (const ff_grid_t *self, ff_vec3 from, ff_vec3 dir, double length,
                   const ff_next_options_t *options, ff_hit_t *hit, ff_err_t *err);
 
+//  The foothold nearest a given point: among the samples within `reach` of
+//  start->point whose normal is within `max_angle` of start->normal, the one
+//  nearest `ideal`. ff_grid_next_from is this with its ideal point; a walk
+//  uses it directly where the target lies off the surface the foot is on
+//  (at the foot of a wall, the target is up the wall). options may be NULL;
+//  reach has no default here and must be given (NAN is an error).
+int
+    ff_grid_foothold_near (const ff_grid_t *self, const ff_hit_t *start, ff_vec3 ideal,
+                           const ff_next_options_t *options, ff_hit_t *hit, ff_err_t *err);
+
 //  The ideal point of a next-foothold query from `start` (the point the
 //  answer is nearest to): start->point + length along dir projected on the
 //  tangent plane of start->normal. -1 with FF_EINVAL when dir is zero or
@@ -138,13 +148,15 @@ size_t
                        void *arg);
 
 //  Visit the runs of samples in the grid cells that overlap the box [lo, hi]:
-//  for each occupied cell, `count` samples as raw float32 arrays (xyz and
-//  nrm, 3 floats each) and their indices in the terrain. Some may lie outside
-//  the box: the visitor tests what it needs. This is the fast path for scans
-//  that look at many samples (a swing's clearance); ff_grid_visit_box is the
-//  convenient one. The visitor returns 0 to go on, non-zero to stop.
-typedef int (ff_grid_cells_fn) (void *arg, const float *xyz, const float *nrm,
-                                const uint32_t *index, uint32_t count);
+//  for each occupied cell, the box its samples lie in (6 floats, lo xyz then
+//  hi xyz, rounded outwards), then its `count` samples as raw float32 arrays
+//  (xyz and nrm, 3 floats each) and their indices in the terrain. Some may
+//  lie outside [lo, hi]: the visitor tests what it needs, and can skip a cell
+//  by its box alone. This is the fast path for scans that look at many
+//  samples (a swing's clearance); ff_grid_visit_box is the convenient one.
+//  The visitor returns 0 to go on, non-zero to stop.
+typedef int (ff_grid_cells_fn) (void *arg, const float box[6], const float *xyz,
+                                const float *nrm, const uint32_t *index, uint32_t count);
 void
     ff_grid_visit_cells (const ff_grid_t *self, ff_vec3 lo, ff_vec3 hi, ff_grid_cells_fn *visit,
                          void *arg);

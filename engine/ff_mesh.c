@@ -236,6 +236,27 @@ s_cell_of (ff_vec3 p, const double origin[3], double inv_cell, int32_t key[3])
     key[2] = (int32_t) ((p.z - origin[2]) * inv_cell);
 }
 
+//  The 27 cells around a cell, nearest first: a covering sample is most
+//  often found in the candidate's own cell, and the search stops there.
+static const int8_t s_around[27][3] = {
+    {0, 0, 0},   {-1, 0, 0},  {1, 0, 0},   {0, -1, 0}, {0, 1, 0},   {0, 0, -1},   {0, 0, 1},
+    {-1, -1, 0}, {-1, 1, 0},  {1, -1, 0},  {1, 1, 0},  {-1, 0, -1}, {-1, 0, 1},   {1, 0, -1},
+    {1, 0, 1},   {0, -1, -1}, {0, -1, 1},  {0, 1, -1}, {0, 1, 1},   {-1, -1, -1}, {-1, -1, 1},
+    {-1, 1, -1}, {-1, 1, 1},  {1, -1, -1}, {1, -1, 1}, {1, 1, -1},  {1, 1, 1}};
+
+//  The least squared distance, in cells, from a point at fraction f of its
+//  cell to the cell offset by d.
+static double
+s_cell_gap2 (const double f[3], const int8_t d[3])
+{
+    double gap2 = 0;
+    for (int a = 0; a < 3; a++) {
+        double gap = d[a] < 0 ? f[a] : d[a] > 0 ? 1 - f[a] : 0;
+        gap2 += gap * gap;
+    }
+    return gap2;
+}
+
 //  -------------------------------------------------------------------------
 //  Options
 
@@ -555,24 +576,31 @@ s_bounds (s_mesh_t *self)
         }
 }
 
+//  Welding looks vertices up in cells this many tolerances wide, so that
+//  most vertices, far from their cell's faces, look in their cell alone.
+#define S_WELD_CELL 4
+
 //  The first earlier representative within tolerance of p, or S_NONE.
 static uint32_t
 s_weld_find (const s_cells_t *cells, const uint32_t *next, const double *pos, ff_vec3 p,
-             const double origin[3], double inv_cell, double tolerance)
+             const double origin[3], double tolerance)
 {
-    int32_t key[3], at[3];
+    double inv_cell = 1 / (S_WELD_CELL * tolerance);
+    int32_t key[3];
     s_cell_of (p, origin, inv_cell, key);
+    double f[3] = {(p.x - origin[0]) * inv_cell - key[0], (p.y - origin[1]) * inv_cell - key[1],
+                   (p.z - origin[2]) * inv_cell - key[2]};
     uint32_t best = S_NONE;
-    for (int dz = -1; dz <= 1; dz++)
-        for (int dy = -1; dy <= 1; dy++)
-            for (int dx = -1; dx <= 1; dx++) {
-                at[0] = key[0] + dx, at[1] = key[1] + dy, at[2] = key[2] + dz;
-                for (uint32_t r = s_cells_find (cells, at); r != S_NONE; r = next[r]) {
-                    ff_vec3 q = ff_v3 (pos[3 * r], pos[3 * r + 1], pos[3 * r + 2]);
-                    if (ff_v3_dist2 (p, q) <= tolerance * tolerance && r < best)
-                        best = r; //  the earliest, whatever order the cells are seen in
-                }
-            }
+    for (int c = 0; c < 27; c++) {
+        if (c > 0 && s_cell_gap2 (f, s_around[c]) > 1.0 / (S_WELD_CELL * S_WELD_CELL))
+            continue; //  that cell is farther than the tolerance
+        int32_t at[3] = {key[0] + s_around[c][0], key[1] + s_around[c][1], key[2] + s_around[c][2]};
+        for (uint32_t r = s_cells_find (cells, at); r != S_NONE; r = next[r]) {
+            ff_vec3 q = ff_v3 (pos[3 * r], pos[3 * r + 1], pos[3 * r + 2]);
+            if (ff_v3_dist2 (p, q) <= tolerance * tolerance && r < best)
+                best = r; //  the earliest, whatever order the cells are seen in
+        }
+    }
     return best;
 }
 
@@ -587,7 +615,8 @@ s_weld (s_mesh_t *self, ff_err_t *err)
     double tolerance = diagonal * S_WELD_TOLERANCE;
     if (!(tolerance > 0))
         return 0; //  every vertex at one place: every triangle is degenerate
-    double origin[3] = {self->lo[0] - tolerance, self->lo[1] - tolerance, self->lo[2] - tolerance};
+    double margin = S_WELD_CELL * tolerance;
+    double origin[3] = {self->lo[0] - margin, self->lo[1] - margin, self->lo[2] - margin};
     uint32_t *next = malloc (self->vertex_count * sizeof *next);
     uint32_t *remap = malloc (self->vertex_count * sizeof *remap);
     s_cells_t cells = {0};
@@ -595,14 +624,14 @@ s_weld (s_mesh_t *self, ff_err_t *err)
     size_t kept = 0;
     for (size_t v = 0; rc == 0 && v < self->vertex_count; v++) {
         ff_vec3 p = ff_v3 (self->pos[3 * v], self->pos[3 * v + 1], self->pos[3 * v + 2]);
-        uint32_t r = s_weld_find (&cells, next, self->pos, p, origin, 1 / tolerance, tolerance);
+        uint32_t r = s_weld_find (&cells, next, self->pos, p, origin, tolerance);
         if (r != S_NONE) {
             remap[v] = r;
             continue;
         }
         memmove (self->pos + 3 * kept, self->pos + 3 * v, 3 * sizeof *self->pos);
         int32_t key[3];
-        s_cell_of (p, origin, 1 / tolerance, key);
+        s_cell_of (p, origin, 1 / margin, key);
         rc = s_cells_push (&cells, key, (uint32_t) kept, next);
         remap[v] = (uint32_t) kept++;
     }
@@ -739,7 +768,7 @@ s_piece_turns (const s_piece_t *piece, ff_vec3 up)
 {
     double volume = piece->volume / 6;
     bool shell = piece->closed || ff_v3_len (piece->normal) / 2 < S_SHELL_OPENNESS * piece->area;
-    if (shell && fabs (volume) > 1e-9 * pow (piece->area, 1.5))
+    if (shell && fabs (volume) > 1e-9 * piece->area * sqrt (piece->area))
         return volume < 0;
     return ff_v3_dot (piece->normal, up) < 0;
 }
@@ -813,14 +842,42 @@ s_orient (s_mesh_t *self, ff_err_t *err)
 //  group whose first face is within the crease angle of it. A corner's
 //  normal is the angle-weighted mean of its group's face normals.
 
-//  The angle of triangle t at corner c, radians.
+//  atan (t) for t in [0, 1], to within 2e-6 radians, by arithmetic alone: libm's
+//  atan2 may differ between machines in the last bit (glibc picks an FMA
+//  variant at run time), and normals must be the same bytes everywhere.
+static double
+s_atan01 (double t)
+{
+    double t2 = t * t;
+    return t
+           * (0.99997726
+              + t2
+                    * (-0.33262347
+                       + t2
+                             * (0.19354346
+                                + t2 * (-0.11643287 + t2 * (0.05265332 + t2 * -0.01172120)))));
+}
+
+//  The angle, in [0, pi], whose sine and cosine are proportional to s >= 0
+//  and c.
+static double
+s_angle (double s, double c)
+{
+    if (c >= s)
+        return c > 0 ? s_atan01 (s / c) : 0;
+    if (c > -s)
+        return FF_PI / 2 - s_atan01 (c / s);
+    return FF_PI - s_atan01 (s / -c);
+}
+
+//  The angle of triangle t at corner c, radians: the corner's weight.
 static double
 s_corner_angle (const s_mesh_t *self, size_t t, int c)
 {
     ff_vec3 p = s_corner_point (self, t, c);
     ff_vec3 u = ff_v3_sub (s_corner_point (self, t, (c + 1) % 3), p);
     ff_vec3 w = ff_v3_sub (s_corner_point (self, t, (c + 2) % 3), p);
-    return atan2 (ff_v3_len (ff_v3_cross (u, w)), ff_v3_dot (u, w));
+    return s_angle (ff_v3_len (ff_v3_cross (u, w)), ff_v3_dot (u, w));
 }
 
 //  The group for a face of normal n: the first whose seed is within the
@@ -1029,27 +1086,6 @@ s_faces_with (ff_vec3 v, ff_vec3 m)
 {
     double d = ff_v3_dot (v, m);
     return d >= 0 || d * d < 0.25 * ff_v3_len2 (v);
-}
-
-//  The 27 cells around a cell, nearest first: a covering sample is most
-//  often found in the candidate's own cell, and the search stops there.
-static const int8_t s_around[27][3] = {
-    {0, 0, 0},   {-1, 0, 0},  {1, 0, 0},   {0, -1, 0}, {0, 1, 0},   {0, 0, -1},   {0, 0, 1},
-    {-1, -1, 0}, {-1, 1, 0},  {1, -1, 0},  {1, 1, 0},  {-1, 0, -1}, {-1, 0, 1},   {1, 0, -1},
-    {1, 0, 1},   {0, -1, -1}, {0, -1, 1},  {0, 1, -1}, {0, 1, 1},   {-1, -1, -1}, {-1, -1, 1},
-    {-1, 1, -1}, {-1, 1, 1},  {1, -1, -1}, {1, -1, 1}, {1, 1, -1},  {1, 1, 1}};
-
-//  The least squared distance, in cells, from a point at fraction f of its
-//  cell to the cell offset by d.
-static double
-s_cell_gap2 (const double f[3], const int8_t d[3])
-{
-    double gap2 = 0;
-    for (int a = 0; a < 3; a++) {
-        double gap = d[a] < 0 ? f[a] : d[a] > 0 ? 1 - f[a] : 0;
-        gap2 += gap * gap;
-    }
-    return gap2;
 }
 
 //  The place of key in the window, or -1 when it lies outside.

@@ -15,9 +15,10 @@
         diagonal), since most files repeat a vertex for every face.
     -   Winding is made consistent across each connected piece (across edges
         shared by exactly two triangles, breadth-first); then a closed piece
-        is turned to face outward (positive signed volume) and an open piece
-        so that its area-weighted mean normal points along `up`. The file's
-        own normals are never used.
+        (or a shell closed but for small holes: its area-weighted normals
+        cancel to under a tenth of its area) is turned to face outward
+        (positive signed volume), and an open piece so that its area-weighted
+        mean normal points along `up`. The file's own normals are never used.
     -   Normals are smoothed: each corner's normal is the angle-weighted mean
         of the face normals around its vertex that lie within `crease_angle`
         of one another, so a hill is smooth and a stair keeps its edges.
@@ -30,7 +31,9 @@
         FF_MESH_COVERAGE x S of a sample. Expect about
         FF_MESH_DENSITY x area / S^2 samples.
     -   Deterministic: the same file and options give the same samples in the
-        same order, byte for byte, on every run and every thread.
+        same order, byte for byte, on every run, thread and machine: only
+        + - * / and sqrt touch the data (libm is asked only for the cosine
+        of crease_angle).
 
     Thread safety: any number of threads may import at once. assimp's C API
     keeps its last error in one process-wide string, so the parse itself is

@@ -481,7 +481,24 @@ ff_grid_next_from (const ff_grid_t *self, const ff_hit_t *start, ff_vec3 dir, do
     ff_vec3 ideal;
     if (ff_grid_next_ideal (start, dir, length, &ideal, err))
         return -1;
+    ff_next_options_t resolved = {reach, max_angle};
+    return ff_grid_foothold_near (self, start, ideal, &resolved, hit, err);
+}
 
+int
+ff_grid_foothold_near (const ff_grid_t *self, const ff_hit_t *start, ff_vec3 ideal,
+                       const ff_next_options_t *options, ff_hit_t *hit, ff_err_t *err)
+{
+    double reach = options ? options->reach : NAN;
+    double max_angle = options && !isnan (options->max_angle) ? options->max_angle
+                                                              : FF_NEXT_DEFAULT_MAX_ANGLE;
+    if (s_check_point (ideal, "ideal", err) || s_check_point (start->point, "from", err))
+        return -1;
+    if (!(isfinite (reach) && reach > 0 && reach <= FF_QUERY_COORD_LIMIT))
+        return ff_err_set (err, FF_EINVAL, "reach must be positive and finite (got %g)", reach);
+    if (!(max_angle >= 0 && max_angle <= 180))
+        return ff_err_set (err, FF_EINVAL, "max_angle must be between 0 and 180 degrees (got %g)",
+                           max_angle);
     s_search_t search;
     s_search_init (&search, self, ideal);
     search.in_ball = true;
@@ -495,9 +512,8 @@ ff_grid_next_from (const ff_grid_t *self, const ff_hit_t *start, ff_vec3 dir, do
     }
     s_search (&search);
     if (search.best_slot < 0)
-        return ff_err_set (err, FF_ENOFOOTHOLD, "no foothold within reach %g of sample %u at "
-                           "(%g %g %g)", reach, start->index, start->point.x, start->point.y,
-                           start->point.z);
+        return ff_err_set (err, FF_ENOFOOTHOLD, "no foothold within reach %g of (%g %g %g)", reach,
+                           start->point.x, start->point.y, start->point.z);
     s_fill_hit (self, (uint32_t) search.best_slot, hit);
     return 0;
 }
@@ -577,7 +593,18 @@ s_visit_cell (s_visit_t *self, size_t cell)
     const ff_grid_t *grid = self->grid;
     if (self->visit_cells) {
         uint32_t start = grid->cell_start[cell], count = grid->cell_start[cell + 1] - start;
-        if (self->visit_cells (self->arg, grid->xyz + 3 * (size_t) start,
+        uint64_t key = grid->cell_key[cell];
+        int c[3] = {ff__morton_compact (key), ff__morton_compact (key >> 1),
+                    ff__morton_compact (key >> 2)};
+        const uint8_t *q = grid->cell_box + 6 * cell;
+        double step = grid->cell * (1.0 / 255);
+        float box[6];
+        for (int a = 0; a < 3; a++) {
+            double corner = grid->origin[a] + c[a] * grid->cell;
+            box[a] = (float) (corner + q[a] * step - grid->pad - grid->cell * 1e-6);
+            box[3 + a] = (float) (corner + q[3 + a] * step + grid->pad + grid->cell * 1e-6);
+        }
+        if (self->visit_cells (self->arg, box, grid->xyz + 3 * (size_t) start,
                                grid->nrm + 3 * (size_t) start, grid->index + start, count))
             self->stopped = true;
         self->visited += count;

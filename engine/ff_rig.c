@@ -11,22 +11,34 @@
 #define S_FORMAT "footfall.rig"
 #define S_VERSION 1
 
+//  Maya's rule for node names, and for the ':' (namespace) and '|' (DAG
+//  path) separated parts of a longer one: letters, digits and '_', never a
+//  digit first, never empty. A single leading '|' or ':' (the root) is allowed.
 bool
 ff_rig_name_is_valid (const char *text)
 {
     size_t length = strlen (text);
     if (length == 0 || length >= FF_RIG_NAME_MAX)
         return false;
-    for (size_t i = 0; i < length; i++) {
+    size_t i = (text[0] == '|' || text[0] == ':') ? 1 : 0;
+    bool part_start = true;
+    if (i == length)
+        return false;
+    for (; i < length; i++) {
         char c = text[i];
         bool letter = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_';
         bool digit = c >= '0' && c <= '9';
-        if (!(letter || digit || c == ':' || c == '|'))
+        if (c == ':' || c == '|') {
+            if (part_start)
+                return false; //  an empty part
+            part_start = true;
+            continue;
+        }
+        if (!(letter || digit) || (part_start && digit))
             return false;
-        if (i == 0 && digit)
-            return false;
+        part_start = false;
     }
-    return true;
+    return !part_start;
 }
 
 //  -------------------------------------------------------------------------
@@ -199,7 +211,7 @@ ff_rig_parse (ff_rig_t *rig, const char *text, size_t length, const char *name, 
         goto done;
     }
     value = json_object_get (root, "version");
-    if (value && !(json_is_integer (value) && json_integer_value (value) == S_VERSION)) {
+    if (value && !(json_is_number (value) && json_number_value (value) == S_VERSION)) {
         ff_err_set (err, FF_EINVAL, "version: this build reads rig version %d", S_VERSION);
         goto done;
     }
@@ -314,11 +326,15 @@ ff_rig_validate (ff_rig_t *rig, const char *name, ff_err_t *err)
     if (rig->foot_count < 1 || rig->foot_count > FF_RIG_MAX_FEET)
         return ff_err_set (err, FF_EINVAL, "%s%sfeet: between 1 and %d feet", name, colon,
                            FF_RIG_MAX_FEET);
-    for (int i = 0; i < rig->foot_count; i++)
+    for (int i = 0; i < rig->foot_count; i++) {
         for (int j = 0; j < i; j++)
             if (strcmp (rig->feet[i].name, rig->feet[j].name) == 0)
                 return ff_err_set (err, FF_EINVAL, "%s%sfeet[%d].name: '%s' is used twice", name,
                                    colon, i, rig->feet[i].name);
+        if (strcmp (rig->feet[i].name, rig->body_name) == 0)
+            return ff_err_set (err, FF_EINVAL, "%s%sfeet[%d].name: '%s' is also the body's name",
+                               name, colon, i, rig->feet[i].name);
+    }
     for (int g = 0; g < rig->group_count; g++) {
         bool used = false;
         for (int i = 0; i < rig->foot_count; i++)
@@ -404,7 +420,7 @@ int
 ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *err)
 {
     if (!(isfinite (scale) && scale > 0 && scale <= 1000))
-        return ff_err_set (err, FF_EINVAL, "--scale must be positive (got %g)", scale);
+        return ff_err_set (err, FF_EINVAL, "--scale must be in (0, 1000] (got %g)", scale);
     memset (rig, 0, sizeof *rig);
     rig->forward = ff_v3 (0, 0, 1);
     rig->up = ff_v3 (0, 1, 0);

@@ -7,8 +7,9 @@
     the body mode: `upright` (bipeds stay upright) or `aligned` to the
     average foot normal (insects and spiders, on walls and ceilings too).
 
-    Names become Maya node names in MEL output, so they are restricted to
-    letters, digits, '_', ':' (namespaces) and '|' (DAG paths).
+    Names become Maya node names in MEL output, so they follow Maya's rule:
+    letters, digits and '_', not starting with a digit, in parts joined by
+    ':' (namespaces) or '|' (DAG paths).
 */
 #ifndef FF_RIG_H_INCLUDED
 #define FF_RIG_H_INCLUDED
@@ -47,7 +48,8 @@ typedef struct
     double step_length;  //  how far a foot travels each time it steps
     double step_height;  //  how high the swing rises at mid-step
     double foot_radius;  //  half the width of the swing's clearance check
-    double clearance;    //  the least gap between a swinging foot and the ground
+    double clearance;    //  the least gap between a swinging foot and the ground, over the
+                         //  middle 80% of the swing (the ends are lift-off and landing)
     double max_angle;    //  the most a landing's normal may turn from the lift's (degrees)
     ff_body_mode_t body_mode;
 } ff_rig_t;

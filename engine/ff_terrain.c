@@ -92,14 +92,16 @@ ff_terrain_append (ff_terrain_t *self, ff_vec3 point, ff_vec3 normal, ff_err_t *
         if (ff_terrain_reserve (self, want, err))
             return -1;
     }
+    //  Adding +0 turns -0 into +0: the two are one value to every reader, and
+    //  must be one value to the content id too.
     float *p = self->xyz + 3 * self->count;
     float *n = self->nrm + 3 * self->count;
-    p[0] = (float) point.x;
-    p[1] = (float) point.y;
-    p[2] = (float) point.z;
-    n[0] = (float) normal.x;
-    n[1] = (float) normal.y;
-    n[2] = (float) normal.z;
+    p[0] = (float) point.x + 0.0f;
+    p[1] = (float) point.y + 0.0f;
+    p[2] = (float) point.z + 0.0f;
+    n[0] = (float) normal.x + 0.0f;
+    n[1] = (float) normal.y + 0.0f;
+    n[2] = (float) normal.z + 0.0f;
     self->count++;
     return 0;
 }

@@ -276,9 +276,16 @@ s_parse_line (s_lines_t *lines, ff_terrain_t *self, ff_err_t *err)
             at++;
         double v;
         if (columns < 6 && !ff_parse_double (text + start, at - start, &v)) {
-            int shown = (int) (at - start < 40 ? at - start : 40);
-            return ff_err_set (err, FF_EINVAL, "%s:%zu: column %d: '%.*s' is not a number",
-                               lines->name, lines->line_number, columns + 1, shown, text + start);
+            //  show the token, its unprintable bytes as '?', so the message stays one line
+            char shown[41];
+            size_t n = at - start < 40 ? at - start : 40;
+            for (size_t i = 0; i < n; i++) {
+                unsigned char ch = (unsigned char) text[start + i];
+                shown[i] = ch >= 0x20 && ch < 0x7f ? (char) ch : '?';
+            }
+            shown[n] = '\0';
+            return ff_err_set (err, FF_EINVAL, "%s:%zu: column %d: '%s' is not a number",
+                               lines->name, lines->line_number, columns + 1, shown);
         }
         if (columns < 6)
             values[columns] = v;
@@ -393,7 +400,8 @@ s_write_ascii (const ff_terrain_t *self, FILE *stream)
 {
     char id[FF_TERRAIN_ID_HEX];
     ff_terrain_id_hex (self, id);
-    fprintf (stream, "# footfall terrain: %zu samples, id %s\n# x y z nx ny nz\n", self->count, id);
+    fprintf (stream, "# footfall terrain: %zu sample%s, id %s\n# x y z nx ny nz\n", self->count,
+             self->count == 1 ? "" : "s", id);
     for (size_t i = 0; i < self->count; i++) {
         char v[6][FF_NUMBER_MAX];
         for (int a = 0; a < 3; a++) {

@@ -11,7 +11,8 @@
 //  Swing samples this near either end of the chord (as a fraction of it) are
 //  the ground the foot leaves from or lands on, not an obstacle to clear.
 #define S_SWING_END_BAND 0.1
-//  Samples examined for one swing's clearance, at most.
+//  Samples a swing's scan keeps for after it; past this many (a very dense
+//  terrain) a second pass streams them instead.
 #define S_SWING_SAMPLES_MAX 4096
 
 typedef struct
@@ -209,21 +210,48 @@ s_update_body (s_walker_t *self, ff_vec3 heading)
 
 typedef struct
 {
-    ff_vec3 start, e1, e2, e3;
-    double chord, foot_radius;
+    ff_vec3 start, e1, e2, e3, lift;
+    double chord, foot_radius, margin, b;
     uint32_t skip_a, skip_b;
-    int count;
+    double ceiling_v; //  the lowest thing overhead, above the chord (infinite: none)
+    double allow;     //  the highest the mid may rise without meeting it
+    double need;      //  (second pass) the lowest the mid may be to clear the ground
+    bool second_pass; //  ceiling_v is known: fold obstacles into `need` directly
+    int count;        //  obstacles kept for after the scan, when ceiling_v is known
     double t[S_SWING_SAMPLES_MAX], v[S_SWING_SAMPLES_MAX];
-    bool ceiling[S_SWING_SAMPLES_MAX];
-    ff_vec3 lift;
     bool overflow;
 } s_swing_t;
 
+//  The arc rises env (t) = 4 t (1 - t) of its height above the chord at t.
+static inline double
+s_envelope (double t)
+{
+    return 4 * t * (1 - t);
+}
+
 static int
-s_swing_visit (void *arg, const float *xyz, const float *nrm, const uint32_t *index,
-               uint32_t count)
+s_swing_visit (void *arg, const float box[6], const float *xyz, const float *nrm,
+               const uint32_t *index, uint32_t count)
 {
     s_swing_t *swing = arg;
+    //  Skip the cell at once when its samples' box misses the slab: beside the
+    //  swing's plane, before or after the chord, or wholly under the ground
+    //  the foot could touch.
+    ff_vec3 centre = ff_v3 ((box[0] + box[3]) * 0.5 - swing->start.x,
+                            (box[1] + box[4]) * 0.5 - swing->start.y,
+                            (box[2] + box[5]) * 0.5 - swing->start.z);
+    ff_vec3 half = ff_v3 ((box[3] - box[0]) * 0.5, (box[4] - box[1]) * 0.5, (box[5] - box[2]) * 0.5);
+    const ff_vec3 *axes[3] = {&swing->e1, &swing->e2, &swing->e3};
+    double mid[3], spread[3];
+    for (int k = 0; k < 3; k++) {
+        mid[k] = ff_v3_dot (centre, *axes[k]);
+        spread[k] = fabs (axes[k]->x) * half.x + fabs (axes[k]->y) * half.y
+                  + fabs (axes[k]->z) * half.z;
+    }
+    double t_lo = S_SWING_END_BAND * swing->chord, t_hi = (1 - S_SWING_END_BAND) * swing->chord;
+    if (mid[0] + spread[0] < t_lo || mid[0] - spread[0] > t_hi
+        || fabs (mid[2]) - spread[2] > swing->foot_radius || mid[1] + spread[1] < -swing->margin)
+        return 0;
     for (uint32_t k = 0; k < count; k++, xyz += 3, nrm += 3) {
         ff_vec3 r = ff_v3 (xyz[0] - swing->start.x, xyz[1] - swing->start.y,
                            xyz[2] - swing->start.z);
@@ -234,27 +262,43 @@ s_swing_visit (void *arg, const float *xyz, const float *nrm, const uint32_t *in
             continue;
         if (index[k] == swing->skip_a || index[k] == swing->skip_b)
             continue;
-        if (swing->count == S_SWING_SAMPLES_MAX) {
-            swing->overflow = true;
-            return 1;
+        double v = ff_v3_dot (r, swing->e2);
+        bool ceiling = nrm[0] * swing->lift.x + nrm[1] * swing->lift.y + nrm[2] * swing->lift.z
+                     < -0.3;
+        double envelope = s_envelope (t) * swing->b;
+        if (ceiling) {
+            //  facing down and above the chord: the swing must pass beneath it
+            if (v > 0 && !swing->second_pass) {
+                swing->ceiling_v = fmin (swing->ceiling_v, v);
+                swing->allow = fmin (swing->allow, (v - swing->margin) / envelope);
+            }
+            continue;
         }
-        swing->t[swing->count] = t;
-        swing->v[swing->count] = ff_v3_dot (r, swing->e2);
-        swing->ceiling[swing->count] = nrm[0] * swing->lift.x + nrm[1] * swing->lift.y
-                                         + nrm[2] * swing->lift.z
-                                     < -0.3;
-        swing->count++;
+        if (v + swing->margin <= 0)
+            continue; //  well under the chord: it cannot touch the swing
+        if (swing->second_pass) {
+            if (v < swing->ceiling_v)
+                swing->need = fmax (swing->need, (v + swing->margin) / envelope);
+        }
+        else if (swing->count < S_SWING_SAMPLES_MAX) {
+            swing->t[swing->count] = t;
+            swing->v[swing->count] = v;
+            swing->count++;
+        }
+        else
+            swing->overflow = true;
     }
     return 0;
 }
 
 //  The mid point of a swing from `from` to `to`: the chord's midpoint raised
-//  along the mean of the two normals by the step height, and further where a
-//  sample between them (within the foot's radius of the swing's plane) would
-//  come closer than the clearance to the arc lift-mid-land. The arc is taken
-//  as the parabola through the three keys; samples facing down (the
-//  underside of something overhead) bound it from above instead, and hide
-//  whatever lies beyond them.
+//  along the mean of the two normals by the step height, and further where
+//  something between them (within the foot's radius of the swing's plane)
+//  would come within the clearance of the arc lift-mid-land (taken as the
+//  parabola through the three keys). Samples facing down, above the chord
+//  (the underside of something overhead), hide whatever lies beyond them and
+//  bound the arc from above: the step height gives way to them, the ground
+//  does not.
 static ff_vec3
 s_swing_mid (s_walker_t *self, int step, int foot, const ff_hit_t *from, const ff_hit_t *to,
              ff_vec3 ground_up)
@@ -276,30 +320,31 @@ s_swing_mid (s_walker_t *self, int step, int foot, const ff_hit_t *from, const f
     swing.e2 = ff_v3_normalize (ff_v3_reject (lift, swing.e1));
     if (ff_v3_len2 (swing.e2) < 0.5)
         swing.e2 = ff_frame_make (swing.e1, ground_up, self->up).forward;
-    double b = ff_v3_dot (lift, swing.e2);
-    if (b < 0.3) {
+    swing.b = ff_v3_dot (lift, swing.e2);
+    if (swing.b < 0.3) {
         //  the normals point along the step (a step straight up a wall): lift
         //  square to the chord instead, or the arc would not rise at all
         lift = swing.e2;
-        b = 1;
+        swing.b = 1;
     }
     swing.e3 = ff_v3_cross (swing.e1, swing.e2);
     swing.lift = lift;
     swing.foot_radius = rig->foot_radius;
+    swing.margin = rig->clearance;
     swing.skip_a = from->index;
     swing.skip_b = to->index;
 
-    double margin = rig->clearance;
-    double cap = self->height + 2 * length + 10 * margin;
-    double height = self->height;
+    double cap = self->height + 2 * length + 10 * swing.margin;
+    double height = self->height, need = 0, allow = INFINITY;
     for (int round = 0; round < 4; round++) {
         //  Only what lies over the chord, under the arc's top and within the
         //  foot's radius of its plane can need clearing: the box of that slab.
-        double top = height * b + margin, r = rig->foot_radius;
-        ff_vec3 lo = ff_v3 (INFINITY, INFINITY, INFINITY), hi = ff_v3 (-INFINITY, -INFINITY, -INFINITY);
+        double top = height * swing.b + swing.margin, r = rig->foot_radius;
+        ff_vec3 lo = ff_v3 (INFINITY, INFINITY, INFINITY);
+        ff_vec3 hi = ff_v3 (-INFINITY, -INFINITY, -INFINITY);
         for (int corner = 0; corner < 8; corner++) {
             double u = (corner & 1 ? 1 - S_SWING_END_BAND : S_SWING_END_BAND) * length;
-            double v = corner & 2 ? top : -margin;
+            double v = corner & 2 ? top : -swing.margin;
             double w = corner & 4 ? r : -r;
             ff_vec3 c = ff_v3_add (ff_v3_madd (ff_v3_madd (from->point, swing.e1, u), swing.e2, v),
                                    ff_v3_scale (swing.e3, w));
@@ -308,35 +353,36 @@ s_swing_mid (s_walker_t *self, int step, int foot, const ff_hit_t *from, const f
         }
         swing.count = 0;
         swing.overflow = false;
+        swing.second_pass = false;
+        swing.ceiling_v = swing.allow = INFINITY;
         ff_grid_visit_cells (self->grid, lo, hi, s_swing_visit, &swing);
-
-        double ceiling_v = INFINITY;
+        need = 0;
         for (int k = 0; k < swing.count; k++)
-            if (swing.ceiling[k] && swing.v[k] > 0 && swing.v[k] < ceiling_v)
-                ceiling_v = swing.v[k];
-        double need = self->height, allow = INFINITY;
-        for (int k = 0; k < swing.count; k++) {
-            double envelope = 4 * swing.t[k] * (1 - swing.t[k]);
-            if (swing.ceiling[k]) {
-                if (swing.v[k] > 0)
-                    allow = fmin (allow, (swing.v[k] / envelope - margin) / b);
-            }
-            else if (swing.v[k] < ceiling_v)
-                need = fmax (need, (swing.v[k] / envelope + margin) / b);
+            if (swing.v[k] < swing.ceiling_v)
+                need = fmax (need, (swing.v[k] + swing.margin) / (s_envelope (swing.t[k]) * swing.b));
+        if (swing.overflow) {
+            //  more samples than kept: go over them again, now that the lowest
+            //  thing overhead is known
+            swing.second_pass = true;
+            swing.need = need;
+            ff_grid_visit_cells (self->grid, lo, hi, s_swing_visit, &swing);
+            need = swing.need;
         }
-        if (need > cap) {
+        allow = swing.allow;
+        double wanted = fmax (need, fmin (self->height, allow));
+        if (wanted > cap) {
             s_warn (self, "step %d: foot %s: the swing would need to rise %.3g to clear the "
-                    "terrain; it was held to %.3g", step + 1, rig->feet[foot].name, need, cap);
-            need = cap;
+                    "terrain; it was held to %.3g", step + 1, rig->feet[foot].name, wanted, cap);
+            wanted = cap;
         }
-        if (need > allow)
-            s_warn (self, "step %d: foot %s: the swing cannot clear the ground without meeting "
-                    "the surface above it", step + 1, rig->feet[foot].name);
-        bool settled = need <= height * 1.0000001 || need >= cap;
-        height = fmax (height, need);
-        if (settled && !swing.overflow)
+        bool settled = wanted <= height * 1.0000001 || wanted >= cap;
+        height = round == 0 ? wanted : fmax (height, wanted);
+        if (settled)
             break;
     }
+    if (need > allow)
+        s_warn (self, "step %d: foot %s: the swing cannot clear the ground without meeting the "
+                "surface above it", step + 1, rig->feet[foot].name);
     return ff_v3_madd (middle, lift, height);
 }
 
@@ -395,6 +441,23 @@ s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *la
     *shortened = 1;
     if (length < 1e-6 * self->length)
         return 0; //  already where it should be: it steps in place
+    //  A target almost straight along the foot's normal (up a wall, from the
+    //  floor at its foot) lies off the surface the foot is on: the next query
+    //  would stretch the little of dir left along that surface to the full
+    //  length and send the foot sideways. Go for the target itself instead.
+    double along = ff_v3_len (ff_v3_reject (ff_v3_scale (dir, 1.0 / length),
+                                            ff_v3_normalize (f->hit.normal)));
+    if (along < 0.5) {
+        ff_next_options_t near = {FF_NEXT_DEFAULT_REACH_FACTOR * length, self->rig->max_angle};
+        ff_err_t err;
+        int rc = ff_grid_foothold_near (self->grid, &f->hit, target, &near, landing, &err);
+        if (rc == 0)
+            return 0;
+        s_warn (self, "step %d: foot %s found no foothold within reach %.3g of (%.4g %.4g %.4g); "
+                "the walk ends after %d steps", step + 1, self->rig->feet[foot].name, near.reach,
+                f->hit.point.x, f->hit.point.y, f->hit.point.z, step);
+        return -1;
+    }
     ff_next_options_t options = {NAN, self->rig->max_angle};
     ff_err_t err;
     int rc = ff_grid_next_from (self->grid, &f->hit, dir, length, &options, landing, &err);
@@ -437,7 +500,9 @@ s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *la
     if (rc == 0 && ff_grid_next_ideal (&f->hit, dir, aim, &ideal, NULL) == 0) {
         ff_vec3 miss = ff_v3_sub (ideal, landing->point);
         double distance = ff_v3_len (miss);
-        if (distance > 0.9 * aim && ff_v3_dot (miss, landing->normal) > -0.25 * distance)
+        //  (landings are samples: a sample or two from the ideal is not far)
+        double far = fmax (0.9 * aim, 2 * ff_grid_separation (self->grid));
+        if (distance > far && ff_v3_dot (miss, landing->normal) > -0.25 * distance)
             rc = 1;
     }
     if (rc == 1) {
@@ -453,7 +518,8 @@ s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *la
         return 0;
     }
     s_warn (self, "step %d: foot %s found no foothold within reach %.3g of (%.4g %.4g %.4g); the "
-            "walk ends after %d steps", step + 1, self->rig->feet[foot].name, 1.5 * length,
+            "walk ends after %d steps", step + 1, self->rig->feet[foot].name,
+            FF_NEXT_DEFAULT_REACH_FACTOR * aim,
             f->hit.point.x, f->hit.point.y, f->hit.point.z, step);
     return -1;
 }
@@ -594,9 +660,15 @@ s_check_params (const ff_walk_params_t *p, ff_err_t *err)
                            p->frames_per_step);
     if (!(p->fps > 0 && p->fps <= 1000))
         return ff_err_set (err, FF_EINVAL, "fps: %g is outside (0, 1000]", p->fps);
-    if (!(fabs (p->start_frame) <= 1e7))
-        return ff_err_set (err, FF_EINVAL, "start_frame: %g is outside [-1e7, 1e7]",
+    if (!(fabs (p->start_frame) <= 1e6))
+        return ff_err_set (err, FF_EINVAL, "start_frame: %g is outside [-1e6, 1e6]",
                            p->start_frame);
+    //  Frames are written at float32 precision, exact for halves up to 2^23.
+    double last = p->start_frame + (double) p->steps * p->frames_per_step;
+    if (last > FF_WALK_LAST_FRAME)
+        return ff_err_set (err, FF_ELIMIT, "the walk would end at frame %.0f, past the last frame "
+                           "a walk may reach (%d): fewer steps or frames per step", last,
+                           FF_WALK_LAST_FRAME);
     if (!(fabs (p->turn) <= 180))
         return ff_err_set (err, FF_EINVAL, "turn: %g degrees per step is outside [-180, 180]",
                            p->turn);
@@ -630,7 +702,8 @@ s_check_params (const ff_walk_params_t *p, ff_err_t *err)
 //  straight below or above the rest position (within 1.5 separations of the
 //  line along up through it) nearest in height, so a character placed over a
 //  bridge lands on the deck and one placed a little high lands beneath
-//  itself, not on the nearest slope beside it. Off the terrain's edge, where
+//  itself, not on the nearest slope beside it. Only samples facing the rig's
+//  up count (never the underside of a deck). Off the terrain's edge, where
 //  nothing lies on the line, the nearest sample.
 typedef struct
 {
@@ -649,8 +722,8 @@ s_trace_visit (void *arg, const ff_hit_t *sample)
     ff_vec3 r = ff_v3_sub (sample->point, trace->origin);
     double along = ff_v3_dot (r, trace->axis);
     double perp2 = ff_v3_len2 (r) - along * along;
-    if (perp2 > trace->radius2)
-        return 0;
+    if (perp2 > trace->radius2 || ff_v3_dot (sample->normal, trace->axis) <= 0)
+        return 0; //  off the line, or the underside of something: not to stand on
     along = fabs (along);
     bool better = !trace->found || along < trace->best_along
                || (along == trace->best_along
@@ -779,6 +852,11 @@ ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_para
     self->height = isnan (p.step_height) ? checked.step_height : p.step_height;
 
     int rc = s_set_out (self, err);
+    double separation = ff_grid_separation (grid);
+    if (rc == 0 && p.steps > 0 && separation > self->length / 3)
+        s_warn (self, "the terrain's samples are %.3g apart, coarse for steps of %.3g: landings are "
+                "rounded to the nearest sample (sample the terrain at %.3g or finer)", separation,
+                self->length, self->length / 4);
     for (int step = 0; rc == 0 && step < p.steps; step++) {
         int taken = s_take_step (self, step);
         if (taken < 0)
@@ -788,7 +866,7 @@ ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_para
     }
     if (rc == 0 && p.path && !self->stop && self->waypoint < p.path_count)
         s_warn (self, "the path's last waypoint was not reached in %d steps (next: waypoint %d of "
-                "%d)", p.steps, self->waypoint + 1, p.path_count);
+                "%d)", walk->steps_done, self->waypoint + 1, p.path_count);
     walk->end_frame = p.start_frame + (double) walk->steps_done * p.frames_per_step;
     if (rc == 0 && s_hold_to_end (self))
         rc = ff_err_set (err, FF_ENOMEM, "out of memory");

@@ -9,7 +9,8 @@
       forward kept tangent to the terrain (the thesis' target and central
       locators), so no foot lags and steps do not shrink on slopes. The
       first cycle ramps up from standing (group j of G moves j/G of a step),
-      after which every foot travels step_length each time it steps;
+      after which every foot travels step_length each time it steps (at
+      once when the groups are the same size, within a few cycles if not);
     - the landing is the terrain's next-foothold answer (ff_grid_next_from);
     - the swing is keyed lift, mid, land; the mid point is the midpoint
       raised along the mean of the two normals by the step height, and
@@ -36,6 +37,7 @@
 #define FF_WALK_MAX_STEPS 100000
 #define FF_WALK_MAX_WAYPOINTS 10000
 #define FF_WALK_MAX_WARNINGS 100
+#define FF_WALK_LAST_FRAME 4000000
 
 typedef struct
 {

@@ -12,6 +12,7 @@
 #include <getopt.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #define S_COMMAND "query"
 
@@ -95,21 +96,28 @@ cli_cmd_query (int argc, char **argv)
     char *line = malloc (FF_QUERY_LINE_MAX + 1);
     ff_buf_t answer;
     ff_buf_init (&answer, 0);
-    size_t number = 0, failed = 0, length = 0;
+    size_t number = 0, answered = 0, failed = 0, length = 0;
+    struct stat info;
+    bool interactive = fstat (fileno (in), &info) != 0 || !S_ISREG (info.st_mode);
     int got;
     while (line && (got = s_read_line (in, line, &length)) != 0) {
         number++;
         answer.length = 0;
         answer.failed = false;
         if (got == 2) {
-            ff_query_error_line (&answer, number, FF_EINVAL, "longer than the line limit");
+            ff_query_error_line (&answer, number, FF_ELIMIT, "longer than the 65536-byte line limit");
             failed++;
         }
         else if (ff_query_line_is_blank (line, length))
             continue;
         else if (ff_query_line_answer (grid, line, length, number, &answer))
             failed++;
+        answered++;
         fwrite (answer.data, 1, answer.length, out);
+        //  Someone at the other end of a pipe may be waiting for this answer
+        //  before asking the next question: do not sit on it.
+        if (interactive)
+            fflush (out);
     }
     bool write_failed = fflush (out) != 0 || ferror (out);
     if (out != stdout)
@@ -123,6 +131,6 @@ cli_cmd_query (int argc, char **argv)
         return cli_fail (CLI_CANTCREAT, "writing the answers failed: %s", strerror (errno));
     if (failed)
         return cli_fail (CLI_DATA, "%zu of %zu queries failed (see their error answers)", failed,
-                         number);
+                         answered);
     return CLI_OK;
 }

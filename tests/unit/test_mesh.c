@@ -454,6 +454,33 @@ test_mesh_import_is_deterministic (void)
     }
 }
 
+//  The content ids of four imports, recorded when the method was last
+//  changed on purpose: the same on every machine, compiler and flag set
+//  (-O0, -O2, -O3 -march=native, ASan checked). A change here is a change
+//  of every imported terrain's id: make it knowingly.
+void
+test_mesh_import_matches_its_golden_ids (void)
+{
+    static const char *golden[][2] = {
+        {"meshes/winding_mixed.obj",
+         "521fb647b1d50e984285591942aab2bef85141f971a73171cd227c085cff17d3"},
+        {"meshes/cube_inward.stl",
+         "5b8d7ce053f4fba0a78c408e35d89f95f5cf763cfa5239228f70947fe8f3317d"},
+        {"meshes/quad_nodes.gltf",
+         "3214b7a16e7cb6d516666febac4e3826b13ed59e9988a9f7008a3a5d1bf8638a"},
+        {"meshes/hill_down.ply",
+         "5440815e73d01cfe5718bf32cd3c20314b6030589a2d078522909178ef5c7338"},
+    };
+    for (size_t i = 0; i < sizeof golden / sizeof golden[0]; i++) {
+        ff_mesh_options_t options = {.separation = 0.3};
+        ff_terrain_t *t = s_import_ok (golden[i][0], &options);
+        char id[FF_TERRAIN_ID_HEX];
+        ff_terrain_id_hex (t, id);
+        FF_CHECK_MSG (strcmp (id, golden[i][1]) == 0, "%s: id %s", golden[i][0], id);
+        ff_terrain_destroy (&t);
+    }
+}
+
 typedef struct
 {
     const char *name;
