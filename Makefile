@@ -136,7 +136,7 @@ format-check:
 	@clang-format --dry-run --Werror $(FORMAT_FILES) && echo "format: clean"
 
 docs: $(CLI)
-	tools/cli-reference.sh $(CLI) > docs/cli.md
+	tools/cli-reference.sh $(CLI) > docs/cli.md.tmp && mv docs/cli.md.tmp docs/cli.md
 
 clean:
 	rm -rf $(BUILD)
