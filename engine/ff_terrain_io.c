@@ -157,7 +157,12 @@ s_read_binary (s_input_t *input, const char *name, size_t max_points, long long 
     crypto_generichash_update (&state, header, sizeof header);
 
     enum { CHUNK = 4096 };
-    static _Thread_local uint8_t chunk[CHUNK * FF_BINARY_RECORD_SIZE];
+    uint8_t *chunk = malloc (CHUNK * FF_BINARY_RECORD_SIZE);
+    if (!chunk) {
+        ff_err_set (err, FF_ENOMEM, "%s: out of memory", name);
+        ff_terrain_destroy (&self);
+        return NULL;
+    }
     for (uint64_t done = 0; done < count;) {
         size_t want = count - done < CHUNK ? (size_t) (count - done) : CHUNK;
         size_t records = s_input_read (input, chunk, want * FF_BINARY_RECORD_SIZE)
@@ -166,6 +171,7 @@ s_read_binary (s_input_t *input, const char *name, size_t max_points, long long 
             ff_err_set (err, FF_EINVAL, "%s: truncated binary terrain: the header declares %llu "
                         "samples but the data ends after %llu", name, (unsigned long long) count,
                         (unsigned long long) (done + records));
+            free (chunk);
             ff_terrain_destroy (&self);
             return NULL;
         }
@@ -176,12 +182,14 @@ s_read_binary (s_input_t *input, const char *name, size_t max_points, long long 
             ff_vec3 n = ff_v3 (ff_get_f32le (r + 12), ff_get_f32le (r + 16), ff_get_f32le (r + 20));
             if (ff_terrain_append (self, p, n, err)) {
                 ff_err_prefix (err, "%s: sample %llu: ", name, (unsigned long long) (done + i));
+                free (chunk);
                 ff_terrain_destroy (&self);
                 return NULL;
             }
         }
         done += records;
     }
+    free (chunk);
     uint8_t expected[FF_BINARY_CHECKSUM_SIZE], stored[FF_BINARY_CHECKSUM_SIZE];
     crypto_generichash_final (&state, expected, sizeof expected);
     if (s_input_read (input, stored, sizeof stored) != sizeof stored) {
@@ -425,16 +433,21 @@ s_write_binary (const ff_terrain_t *self, FILE *stream)
     if (fwrite (header, sizeof header, 1, stream) != 1)
         return -1;
     enum { CHUNK = 4096 };
-    static _Thread_local uint8_t chunk[CHUNK * FF_BINARY_RECORD_SIZE];
+    uint8_t *chunk = malloc (CHUNK * FF_BINARY_RECORD_SIZE);
+    if (!chunk)
+        return -1;
     for (size_t done = 0; done < self->count;) {
         size_t n = self->count - done < CHUNK ? self->count - done : CHUNK;
         for (size_t i = 0; i < n; i++)
             ff__terrain_binary_record (chunk + i * FF_BINARY_RECORD_SIZE, self, done + i);
         crypto_generichash_update (&state, chunk, n * FF_BINARY_RECORD_SIZE);
-        if (fwrite (chunk, FF_BINARY_RECORD_SIZE, n, stream) != n)
+        if (fwrite (chunk, FF_BINARY_RECORD_SIZE, n, stream) != n) {
+            free (chunk);
             return -1;
+        }
         done += n;
     }
+    free (chunk);
     uint8_t checksum[FF_BINARY_CHECKSUM_SIZE];
     crypto_generichash_final (&state, checksum, sizeof checksum);
     return fwrite (checksum, sizeof checksum, 1, stream) == 1 ? 0 : -1;

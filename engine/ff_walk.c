@@ -36,6 +36,7 @@ typedef struct
     ff_vec3 body_offset;   //  pivot from the rest centroid (side, up, forward)
     ff_vec3 up;            //  the body's up now
     ff_vec3 heading;       //  the body's forward now, perpendicular to up
+    struct s_swing *swing; //  the clearance scan's working space (big: not on the stack)
     double drift;          //  where the planned track lies across the ground, from the centroid
     int waypoint;          //  the next waypoint of a path
     bool stop;             //  the walk ends after the current step
@@ -208,7 +209,7 @@ s_update_body (s_walker_t *self, ff_vec3 heading)
 //  -------------------------------------------------------------------------
 //  The swing: how high the mid point must be
 
-typedef struct
+typedef struct s_swing
 {
     ff_vec3 start, e1, e2, e3, lift;
     double chord, foot_radius, margin, b;
@@ -313,62 +314,62 @@ s_swing_mid (s_walker_t *self, int step, int foot, const ff_hit_t *from, const f
     if (length < 1e-9)
         return ff_v3_madd (middle, lift, self->height);
 
-    static _Thread_local s_swing_t swing;
-    swing.start = from->point;
-    swing.chord = length;
-    swing.e1 = ff_v3_scale (chord, 1.0 / length);
-    swing.e2 = ff_v3_normalize (ff_v3_reject (lift, swing.e1));
-    if (ff_v3_len2 (swing.e2) < 0.5)
-        swing.e2 = ff_frame_make (swing.e1, ground_up, self->up).forward;
-    swing.b = ff_v3_dot (lift, swing.e2);
-    if (swing.b < 0.3) {
+    s_swing_t *swing = self->swing;
+    swing->start = from->point;
+    swing->chord = length;
+    swing->e1 = ff_v3_scale (chord, 1.0 / length);
+    swing->e2 = ff_v3_normalize (ff_v3_reject (lift, swing->e1));
+    if (ff_v3_len2 (swing->e2) < 0.5)
+        swing->e2 = ff_frame_make (swing->e1, ground_up, self->up).forward;
+    swing->b = ff_v3_dot (lift, swing->e2);
+    if (swing->b < 0.3) {
         //  the normals point along the step (a step straight up a wall): lift
         //  square to the chord instead, or the arc would not rise at all
-        lift = swing.e2;
-        swing.b = 1;
+        lift = swing->e2;
+        swing->b = 1;
     }
-    swing.e3 = ff_v3_cross (swing.e1, swing.e2);
-    swing.lift = lift;
-    swing.foot_radius = rig->foot_radius;
-    swing.margin = rig->clearance;
-    swing.skip_a = from->index;
-    swing.skip_b = to->index;
+    swing->e3 = ff_v3_cross (swing->e1, swing->e2);
+    swing->lift = lift;
+    swing->foot_radius = rig->foot_radius;
+    swing->margin = rig->clearance;
+    swing->skip_a = from->index;
+    swing->skip_b = to->index;
 
-    double cap = self->height + 2 * length + 10 * swing.margin;
+    double cap = self->height + 2 * length + 10 * swing->margin;
     double height = self->height, need = 0, allow = INFINITY;
     for (int round = 0; round < 4; round++) {
         //  Only what lies over the chord, under the arc's top and within the
         //  foot's radius of its plane can need clearing: the box of that slab.
-        double top = height * swing.b + swing.margin, r = rig->foot_radius;
+        double top = height * swing->b + swing->margin, r = rig->foot_radius;
         ff_vec3 lo = ff_v3 (INFINITY, INFINITY, INFINITY);
         ff_vec3 hi = ff_v3 (-INFINITY, -INFINITY, -INFINITY);
         for (int corner = 0; corner < 8; corner++) {
             double u = (corner & 1 ? 1 - S_SWING_END_BAND : S_SWING_END_BAND) * length;
-            double v = corner & 2 ? top : -swing.margin;
+            double v = corner & 2 ? top : -swing->margin;
             double w = corner & 4 ? r : -r;
-            ff_vec3 c = ff_v3_add (ff_v3_madd (ff_v3_madd (from->point, swing.e1, u), swing.e2, v),
-                                   ff_v3_scale (swing.e3, w));
+            ff_vec3 c = ff_v3_add (ff_v3_madd (ff_v3_madd (from->point, swing->e1, u), swing->e2, v),
+                                   ff_v3_scale (swing->e3, w));
             lo = ff_v3 (fmin (lo.x, c.x), fmin (lo.y, c.y), fmin (lo.z, c.z));
             hi = ff_v3 (fmax (hi.x, c.x), fmax (hi.y, c.y), fmax (hi.z, c.z));
         }
-        swing.count = 0;
-        swing.overflow = false;
-        swing.second_pass = false;
-        swing.ceiling_v = swing.allow = INFINITY;
-        ff_grid_visit_cells (self->grid, lo, hi, s_swing_visit, &swing);
+        swing->count = 0;
+        swing->overflow = false;
+        swing->second_pass = false;
+        swing->ceiling_v = swing->allow = INFINITY;
+        ff_grid_visit_cells (self->grid, lo, hi, s_swing_visit, swing);
         need = 0;
-        for (int k = 0; k < swing.count; k++)
-            if (swing.v[k] < swing.ceiling_v)
-                need = fmax (need, (swing.v[k] + swing.margin) / (s_envelope (swing.t[k]) * swing.b));
-        if (swing.overflow) {
+        for (int k = 0; k < swing->count; k++)
+            if (swing->v[k] < swing->ceiling_v)
+                need = fmax (need, (swing->v[k] + swing->margin) / (s_envelope (swing->t[k]) * swing->b));
+        if (swing->overflow) {
             //  more samples than kept: go over them again, now that the lowest
             //  thing overhead is known
-            swing.second_pass = true;
-            swing.need = need;
-            ff_grid_visit_cells (self->grid, lo, hi, s_swing_visit, &swing);
-            need = swing.need;
+            swing->second_pass = true;
+            swing->need = need;
+            ff_grid_visit_cells (self->grid, lo, hi, s_swing_visit, swing);
+            need = swing->need;
         }
-        allow = swing.allow;
+        allow = swing->allow;
         double wanted = fmax (need, fmin (self->height, allow));
         if (wanted > cap) {
             s_warn (self, "step %d: foot %s: the swing would need to rise %.3g to clear the "
@@ -833,9 +834,11 @@ ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_para
         return NULL;
     ff_walk_t *walk = calloc (1, sizeof *walk);
     s_walker_t *self = calloc (1, sizeof *self);
-    if (!walk || !self) {
+    s_swing_t *swing = malloc (sizeof *swing);
+    if (!walk || !self || !swing) {
         free (walk);
         free (self);
+        free (swing);
         ff_err_set (err, FF_ENOMEM, "out of memory");
         return NULL;
     }
@@ -845,6 +848,7 @@ ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_para
     walk->start_frame = p.start_frame;
     walk->frames_per_step = p.frames_per_step;
     self->grid = grid;
+    self->swing = swing;
     self->rig = &walk->rig;
     self->params = p;
     self->walk = walk;
@@ -870,6 +874,7 @@ ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_para
     walk->end_frame = p.start_frame + (double) walk->steps_done * p.frames_per_step;
     if (rc == 0 && s_hold_to_end (self))
         rc = ff_err_set (err, FF_ENOMEM, "out of memory");
+    free (self->swing);
     free (self);
     if (rc) {
         ff_walk_destroy (&walk);
