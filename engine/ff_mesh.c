@@ -14,8 +14,10 @@
 #include <errno.h>
 #include <pthread.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/stat.h>
 
 //  Vertices closer than this fraction of the mesh's diagonal are one vertex.
@@ -304,6 +306,60 @@ s_resolve_options (s_mesh_t *self, const ff_mesh_options_t *options, ff_err_t *e
 //  -------------------------------------------------------------------------
 //  Reading the scene
 
+//  assimp 5.2's PLY reader loops for ever on a header without end_header,
+//  so a PLY file (named so, or starting with "ply") must have one within
+//  its first S_PLY_HEADER_MAX bytes before assimp sees it.
+#define S_PLY_HEADER_MAX (1 << 20)
+
+//  True when path names a PLY file by its extension.
+static bool
+s_named_ply (const char *path)
+{
+    size_t length = strlen (path);
+    return length >= 4 && strcasecmp (path + length - 4, ".ply") == 0;
+}
+
+//  0 when the file is not a PLY file or its header ends; -1 with FF_EINVAL
+//  (or FF_EIO) otherwise. Reads in chunks, keeping the tail of each so a
+//  keyword across two chunks is found; a NUL ends a chunk's search (a
+//  header is text).
+static int
+s_check_ply_header (const char *path, ff_err_t *err)
+{
+    enum
+    {
+        CHUNK = 4096,
+        KEEP = 9
+    };
+    FILE *file = fopen (path, "rb");
+    if (!file)
+        return ff_err_set (err, FF_EIO, "%s: cannot open: %s", path, strerror (errno));
+    char buffer[KEEP + CHUNK + 1];
+    size_t kept = 0, total = 0, got;
+    bool ply = s_named_ply (path), ended = false;
+    while (!ended && total < S_PLY_HEADER_MAX
+           && (got = fread (buffer + kept, 1, CHUNK, file)) > 0) {
+        if (total == 0 && got >= 4 && memcmp (buffer, "ply", 3) == 0
+            && (buffer[3] == '\n' || buffer[3] == '\r'))
+            ply = true;
+        if (!ply)
+            break;
+        total += got;
+        size_t length = kept + got;
+        buffer[length] = '\0';
+        ended = strstr (buffer, "end_header") != NULL;
+        kept = length < KEEP ? length : KEEP;
+        memmove (buffer, buffer + length - kept, kept);
+    }
+    fclose (file);
+    if (ply && !ended)
+        return ff_err_set (err, FF_EINVAL,
+                           "%s: not a PLY file assimp can read: no end_header "
+                           "line in its first %d bytes",
+                           path, S_PLY_HEADER_MAX);
+    return 0;
+}
+
 //  The scene assimp reads from path, triangulated and split by primitive
 //  type; NULL with err filled when the file cannot be opened (FF_EIO) or
 //  assimp cannot read it (FF_EINVAL, its message included). Release it
@@ -320,6 +376,8 @@ s_scene_read (const char *path, ff_err_t *err)
         ff_err_set (err, FF_EIO, "%s: cannot open: not a regular file", path);
         return NULL;
     }
+    if (s_check_ply_header (path, err))
+        return NULL;
     struct aiPropertyStore *store = aiCreatePropertyStore ();
     if (!store) {
         ff_err_set (err, FF_ENOMEM, "%s: out of memory", path);

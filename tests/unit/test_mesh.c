@@ -24,6 +24,13 @@ s_import (const char *name, double separation, ff_err_t *err)
 }
 
 static ff_terrain_t *
+s_import_path (const char *path, ff_err_t *err)
+{
+    ff_mesh_options_t options = {.separation = S_SEPARATION};
+    return ff_mesh_import (path, &options, err);
+}
+
+static ff_terrain_t *
 s_import_ok (const char *name, const ff_mesh_options_t *options)
 {
     ff_err_t err;
@@ -377,6 +384,31 @@ test_mesh_gltf_nodes_place_samples_in_world_space (void)
     ff_terrain_destroy (&t);
 }
 
+//  Binary glTF and Collada: the GLB holds the same floats as the .gltf and
+//  must give the same samples; the Collada quad lies where its node moved it.
+void
+test_mesh_glb_and_collada (void)
+{
+    ff_mesh_options_t options = {.separation = S_SEPARATION};
+    ff_terrain_t *text = s_import_ok ("meshes/quad_tilted.gltf", &options);
+    ff_terrain_t *binary = s_import_ok ("meshes/quad_tilted.glb", &options);
+    FF_CHECK (text->count == binary->count && text->count > 80);
+    FF_CHECK (memcmp (text->xyz, binary->xyz, text->count * 3 * sizeof (float)) == 0);
+    FF_CHECK (memcmp (text->nrm, binary->nrm, text->count * 3 * sizeof (float)) == 0);
+    ff_terrain_destroy (&text);
+    ff_terrain_destroy (&binary);
+
+    ff_terrain_t *t = s_import_ok ("meshes/quad_moved.dae", &options);
+    FF_CHECK (t->count > 40);
+    for (size_t i = 0; i < t->count; i++) {
+        ff_vec3 p = ff_terrain_point (t, i), n = ff_terrain_normal (t, i);
+        FF_CHECK_MSG (p.y == 3 && fabs (p.x - 10) <= 2 && fabs (p.z + 5) <= 2, "(%g %g %g)", p.x,
+                      p.y, p.z);
+        FF_CHECK (n.x == 0 && n.y == 1 && n.z == 0); //  wound down in the file, faces up
+    }
+    ff_terrain_destroy (&t);
+}
+
 //  A closed slab thinner than S: its top and its underside are both
 //  sampled in full, since samples facing more than 120 degrees apart do not
 //  exclude each other. (Near the rim a side sample may cover the top: it
@@ -608,6 +640,17 @@ test_mesh_bad_files_are_named (void)
     FF_CHECK (!s_import ("meshes/empty.obj", S_SEPARATION, &err));
     FF_CHECK_MSG (strlen (strstr (err.message, "can read: ")) > strlen ("can read: ") + 5, "%s",
                   err.message);
+    //  A PLY header that never ends sends assimp 5.2 into an endless loop;
+    //  it must be refused first, whatever the file is called.
+    static const char *unended[] = {"unended.ply", "unended.dat"};
+    for (int i = 0; i < 2; i++) {
+        const char *path = ff_test_path (unended[i]);
+        s_write_file (path, "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n0 0 0\n");
+        FF_CHECK (!s_import_path (path, &err));
+        FF_CHECK_INT (err.code, FF_EINVAL);
+        FF_CHECK_CONTAINS (err.message, path);
+        FF_CHECK_CONTAINS (err.message, "no end_header line");
+    }
     //  Random bytes under a mesh's name.
     const char *junk = ff_test_path ("junk.stl");
     FILE *file = fopen (junk, "wb");

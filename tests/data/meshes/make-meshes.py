@@ -211,3 +211,55 @@ for tri in tris:
 for tri in tris:
     lines.append('f %d %d %d' % tuple(verts[p] for p in tri))
 write('cube_holed.obj', '\n'.join(lines) + '\n')
+
+# The tilted quad again, as binary glTF: the same floats, so the same
+# samples, byte for byte.
+def glb(name, gltf_name):
+    doc = json.load(open(gltf_name))
+    uri = doc['buffers'][0].pop('uri')
+    data = base64.b64decode(uri.split(',', 1)[1])
+    text = json.dumps(doc, separators=(',', ':')).encode()
+    text += b' ' * (-len(text) % 4)
+    data += b'\0' * (-len(data) % 4)
+    body = (struct.pack('<I4s', len(text), b'JSON') + text
+            + struct.pack('<I4s', len(data), b'BIN\0') + data)
+    with open(name, 'wb') as f:
+        f.write(struct.pack('<4sII', b'glTF', 2, 12 + len(body)) + body)
+glb('quad_tilted.glb', 'quad_tilted.gltf')
+
+# A 4 x 4 quad in Collada, wound to face down, under a node that moves it
+# to (10, 3, -5).
+write('quad_moved.dae', '''<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <asset><unit name="meter" meter="1"/><up_axis>Y_UP</up_axis></asset>
+  <library_geometries>
+    <geometry id="quad" name="quad">
+      <mesh>
+        <source id="quad-positions">
+          <float_array id="quad-positions-array" count="12">-2 0 -2 2 0 -2 2 0 2 -2 0 2</float_array>
+          <technique_common>
+            <accessor source="#quad-positions-array" count="4" stride="3">
+              <param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>
+            </accessor>
+          </technique_common>
+        </source>
+        <vertices id="quad-vertices"><input semantic="POSITION" source="#quad-positions"/></vertices>
+        <polylist count="1">
+          <input semantic="VERTEX" source="#quad-vertices" offset="0"/>
+          <vcount>4</vcount>
+          <p>0 1 2 3</p>
+        </polylist>
+      </mesh>
+    </geometry>
+  </library_geometries>
+  <library_visual_scenes>
+    <visual_scene id="scene" name="scene">
+      <node id="moved" name="moved">
+        <translate>10 3 -5</translate>
+        <instance_geometry url="#quad"/>
+      </node>
+    </visual_scene>
+  </library_visual_scenes>
+  <scene><instance_visual_scene url="#scene"/></scene>
+</COLLADA>
+''')
