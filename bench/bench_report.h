@@ -30,43 +30,35 @@ typedef struct
 
 //  A new, empty report held to `targets` (count of them; the array is
 //  borrowed and must outlive the report). NULL when out of memory.
-bench_report_t *
-    bench_report_new (const bench_target_t *targets, size_t target_count);
+bench_report_t *bench_report_new (const bench_target_t *targets, size_t target_count);
 
 //  Free the report and set *self_p to NULL. Safe on NULL and twice.
-void
-    bench_report_destroy (bench_report_t **self_p);
+void bench_report_destroy (bench_report_t **self_p);
 
 //  Record a number under key (NAN: not measured). unit is a short label for
 //  the table ("q/s", "B/pt"), or "" for a plain count; it is borrowed and
 //  must be a literal. Setting a key again replaces its value.
-void
-    bench_report_number (bench_report_t *self, const char *key, double value, const char *unit);
+void bench_report_number (bench_report_t *self, const char *key, double value, const char *unit);
 
 //  Record a text value under key.
-void
-    bench_report_text (bench_report_t *self, const char *key, const char *text);
+void bench_report_text (bench_report_t *self, const char *key, const char *text);
 
 //  Record one member, name -> value, of the object under key (made on first
 //  use; members keep the order they were first set in).
-void
-    bench_report_member (bench_report_t *self, const char *key, const char *name, double value,
-                         const char *unit);
+void bench_report_member (bench_report_t *self, const char *key, const char *name, double value,
+                          const char *unit);
 
 //  The number under key, or NAN when there is none (or it is not a number).
-double
-    bench_report_get (const bench_report_t *self, const char *key);
+double bench_report_get (const bench_report_t *self, const char *key);
 
 //  Print the table: one line per value (and per member of an object), with
 //  the target each value is held to and PASS or MISS beside it.
-void
-    bench_report_print (const bench_report_t *self, FILE *out);
+void bench_report_print (const bench_report_t *self, FILE *out);
 
 //  Write the report as one JSON object, the values in the order recorded and
 //  then "targets": {name: true or false}. Writes to a temporary file beside
 //  path and renames it into place, so a reader never sees half a file.
 //  Returns 0, or -1 with errno set when the file cannot be written.
-int
-    bench_report_write_json (const bench_report_t *self, const char *path);
+int bench_report_write_json (const bench_report_t *self, const char *path);
 
 #endif

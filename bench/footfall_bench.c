@@ -850,12 +850,9 @@ s_bench_walk (s_report_t *report)
 }
 
 static const s_row_t s_rows[] = {
-    {"build", s_bench_build},
-    {"snap", s_bench_snap},
-    {"next", s_bench_next},
-    {"walk", s_bench_walk},
-    {"build_10m", s_bench_build_10m},
-    {"snap_by_points", s_bench_snap_by_points},
+    {"build", s_bench_build},         {"snap", s_bench_snap},
+    {"next", s_bench_next},           {"walk", s_bench_walk},
+    {"build_10m", s_bench_build_10m}, {"snap_by_points", s_bench_snap_by_points},
 };
 
 //  What the grid is held to. Missing one is printed and written, never fatal.

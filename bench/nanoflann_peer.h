@@ -22,26 +22,21 @@ typedef struct nanoflann_peer nanoflann_peer_t;
 //  Build a KD-tree over count points, xyz holding x y z of each. The array is
 //  borrowed, not copied: it must outlive the peer and stay unchanged. count
 //  must be at least 1 and below 2^32. Returns NULL when out of memory.
-nanoflann_peer_t *
-    nanoflann_peer_new (const float *xyz, size_t count);
+nanoflann_peer_t *nanoflann_peer_new (const float *xyz, size_t count);
 
 //  Free the tree and set *self_p to NULL. Safe on NULL and twice.
-void
-    nanoflann_peer_destroy (nanoflann_peer_t **self_p);
+void nanoflann_peer_destroy (nanoflann_peer_t **self_p);
 
 //  The index of the point nearest query (knnSearch with k = 1), and its
 //  squared distance as nanoflann computes it (in float) in *d2.
-uint32_t
-    nanoflann_peer_nearest (const nanoflann_peer_t *self, const float query[3], float *d2);
+uint32_t nanoflann_peer_nearest (const nanoflann_peer_t *self, const float query[3], float *d2);
 
 //  Bytes the tree holds (its node pool and index array, as nanoflann counts
 //  them), not counting the borrowed points.
-size_t
-    nanoflann_peer_memory (const nanoflann_peer_t *self);
+size_t nanoflann_peer_memory (const nanoflann_peer_t *self);
 
 //  The nanoflann version compiled in, such as "1.4.2".
-const char *
-    nanoflann_peer_version (void);
+const char *nanoflann_peer_version (void);
 
 #ifdef __cplusplus
 }

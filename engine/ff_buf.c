@@ -98,8 +98,7 @@ ff_buf_json_string (ff_buf_t *self, const char *text)
         if (*c == '"' || *c == '\\') {
             char escaped[2] = {'\\', (char) *c};
             ff_buf_append (self, escaped, 2);
-        }
-        else if (*c < 0x20)
+        } else if (*c < 0x20)
             ff_buf_printf (self, "\\u%04x", *c);
         else
             ff_buf_append (self, c, 1);

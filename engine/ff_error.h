@@ -14,14 +14,14 @@
 #include <stddef.h>
 
 //  X (constant, stable name, what it means)
-#define FF_STATUS_LIST(X)                                                  \
-    X (FF_OK, "ok", "success")                                             \
-    X (FF_EINVAL, "bad_request", "invalid input")                          \
-    X (FF_ELIMIT, "too_large", "a limit was exceeded")                     \
-    X (FF_ENOFOOTHOLD, "no_foothold", "no foothold within reach")          \
-    X (FF_EIO, "io_error", "a file could not be read or written")          \
-    X (FF_ENOMEM, "out_of_memory", "out of memory")                        \
-    X (FF_EUNSUPPORTED, "unsupported", "not supported by this build")      \
+#define FF_STATUS_LIST(X)                                                                          \
+    X (FF_OK, "ok", "success")                                                                     \
+    X (FF_EINVAL, "bad_request", "invalid input")                                                  \
+    X (FF_ELIMIT, "too_large", "a limit was exceeded")                                             \
+    X (FF_ENOFOOTHOLD, "no_foothold", "no foothold within reach")                                  \
+    X (FF_EIO, "io_error", "a file could not be read or written")                                  \
+    X (FF_ENOMEM, "out_of_memory", "out of memory")                                                \
+    X (FF_EUNSUPPORTED, "unsupported", "not supported by this build")                              \
     X (FF_EINTERNAL, "internal", "internal error")
 
 typedef enum
@@ -29,7 +29,7 @@ typedef enum
 #define FF__STATUS_ENUM(code, name, text) code,
     FF_STATUS_LIST (FF__STATUS_ENUM)
 #undef FF__STATUS_ENUM
-    FF_STATUS_COUNT
+        FF_STATUS_COUNT
 } ff_status_t;
 
 #define FF_ERR_MESSAGE_MAX 512
@@ -41,27 +41,21 @@ typedef struct
 } ff_err_t;
 
 //  The stable, machine-readable name of a code ("bad_request", ...).
-const char *
-    ff_status_name (ff_status_t code);
+const char *ff_status_name (ff_status_t code);
 
 //  A short human description of a code.
-const char *
-    ff_status_text (ff_status_t code);
+const char *ff_status_text (ff_status_t code);
 
 //  Fill err (when not NULL) with code and a printf-style message. Always
 //  returns -1, so a failing path can end with `return ff_err_set (...)`.
-int
-    ff_err_set (ff_err_t *err, ff_status_t code, const char *format, ...)
+int ff_err_set (ff_err_t *err, ff_status_t code, const char *format, ...)
     __attribute__ ((format (printf, 3, 4)));
 
 //  Put context in front of an existing message: "FILE: " + old message.
 //  Returns -1 like ff_err_set. A NULL err is ignored.
-int
-    ff_err_prefix (ff_err_t *err, const char *format, ...)
-    __attribute__ ((format (printf, 2, 3)));
+int ff_err_prefix (ff_err_t *err, const char *format, ...) __attribute__ ((format (printf, 2, 3)));
 
 //  Reset err to FF_OK with an empty message.
-void
-    ff_err_clear (ff_err_t *err);
+void ff_err_clear (ff_err_t *err);
 
 #endif

@@ -86,7 +86,11 @@ s_set_geometry (ff_grid_t *self, double cell)
 static int
 s_sort_by_key (uint64_t *keys, uint32_t *order, size_t count, int key_bits)
 {
-    enum { DIGIT = 11, BUCKETS = 1 << DIGIT };
+    enum
+    {
+        DIGIT = 11,
+        BUCKETS = 1 << DIGIT
+    };
     uint64_t *keys2 = malloc (count * sizeof *keys2);
     uint32_t *order2 = malloc (count * sizeof *order2);
     size_t *histogram = malloc (BUCKETS * sizeof *histogram);
@@ -136,7 +140,11 @@ s_sort_by_key (uint64_t *keys, uint32_t *order, size_t count, int key_bits)
 static int
 s_sort_packed (uint64_t *packed, size_t count, int low, int bits)
 {
-    enum { DIGIT = 11, BUCKETS = 1 << DIGIT };
+    enum
+    {
+        DIGIT = 11,
+        BUCKETS = 1 << DIGIT
+    };
     uint64_t *other = malloc (count * sizeof *other);
     size_t *histogram = malloc (BUCKETS * sizeof *histogram);
     if (!other || !histogram) {
@@ -180,9 +188,9 @@ s_key_and_sort (ff_grid_t *self, const ff_terrain_t *terrain, uint64_t *keys, ui
     bool packed = key_bits + index_bits <= 64;
     for (size_t i = 0; i < count; i++) {
         const float *p = terrain->xyz + 3 * i;
-        uint64_t key = ff__morton_key (ff__grid_axis_cell (self, 0, p[0]),
-                                       ff__grid_axis_cell (self, 1, p[1]),
-                                       ff__grid_axis_cell (self, 2, p[2]));
+        uint64_t key =
+            ff__morton_key (ff__grid_axis_cell (self, 0, p[0]), ff__grid_axis_cell (self, 1, p[1]),
+                            ff__grid_axis_cell (self, 2, p[2]));
         if (packed)
             keys[i] = key << index_bits | i; //  the index below: ties keep their order
         else {
@@ -200,8 +208,7 @@ s_key_and_sort (ff_grid_t *self, const ff_terrain_t *terrain, uint64_t *keys, ui
             order[i] = (uint32_t) (keys[i] & mask);
             keys[i] >>= index_bits;
         }
-    }
-    else if (s_sort_by_key (keys, order, count, key_bits))
+    } else if (s_sort_by_key (keys, order, count, key_bits))
         return 0;
     size_t cells = 1;
     for (size_t i = 1; i < count; i++)
@@ -456,8 +463,7 @@ ff_grid_new (ff_terrain_t **terrain_p, const char *id_hex, ff_err_t *err)
     return self;
 
 out_of_memory:
-    ff_err_set (err, FF_ENOMEM, "out of memory building the grid for %zu samples",
-                terrain->count);
+    ff_err_set (err, FF_ENOMEM, "out of memory building the grid for %zu samples", terrain->count);
 failed:
     free (keys);
     free (order);
@@ -529,8 +535,8 @@ ff_grid_memory (const ff_grid_t *self)
     for (int level = 0; level < self->box_levels; level++)
         boxes += self->box_count[level] * 6 * sizeof (float);
     return sizeof *self + self->count * (6 * sizeof (float) + sizeof (uint32_t))
-         + self->cell_count * (sizeof (uint64_t) + sizeof (uint32_t) + 6) + sizeof (uint32_t)
-         + (self->slot_mask + 1) * sizeof (uint32_t) + boxes;
+           + self->cell_count * (sizeof (uint64_t) + sizeof (uint32_t) + 6) + sizeof (uint32_t)
+           + (self->slot_mask + 1) * sizeof (uint32_t) + boxes;
 }
 
 ff_terrain_t *

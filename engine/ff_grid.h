@@ -35,7 +35,7 @@ typedef struct
     uint32_t index; //  the sample's 0-based place in the terrain as given
     ff_vec3 point;
     ff_vec3 normal;
-    uint32_t slot;  //  internal: where the sample sits inside the grid
+    uint32_t slot; //  internal: where the sample sits inside the grid
 } ff_hit_t;
 
 //  Options of a next-foothold query. Fields left NAN take the defaults.
@@ -56,45 +56,34 @@ typedef struct
 //  id_hex is the terrain's content id when the caller already knows it, or
 //  NULL to have it computed. The terrain must hold at least one sample and
 //  fewer than 2^32. Returns NULL on failure with err filled.
-ff_grid_t *
-    ff_grid_new (ff_terrain_t **terrain_p, const char *id_hex, ff_err_t *err);
+ff_grid_t *ff_grid_new (ff_terrain_t **terrain_p, const char *id_hex, ff_err_t *err);
 
 //  Free the grid and set *self_p to NULL. Safe on NULL and twice.
-void
-    ff_grid_destroy (ff_grid_t **self_p);
+void ff_grid_destroy (ff_grid_t **self_p);
 
 //  The samples held, the terrain's content id, its bounds.
-size_t
-    ff_grid_count (const ff_grid_t *self);
-const char *
-    ff_grid_terrain_id (const ff_grid_t *self);
-void
-    ff_grid_bounds (const ff_grid_t *self, ff_vec3 *min, ff_vec3 *max);
+size_t ff_grid_count (const ff_grid_t *self);
+const char *ff_grid_terrain_id (const ff_grid_t *self);
+void ff_grid_bounds (const ff_grid_t *self, ff_vec3 *min, ff_vec3 *max);
 
 //  The median distance from a sample to its nearest neighbour, estimated on
 //  up to 1024 samples at build: the terrain's point separation.
-double
-    ff_grid_separation (const ff_grid_t *self);
+double ff_grid_separation (const ff_grid_t *self);
 
 //  The grid's cell edge and occupied cell count (for diagnostics, tests).
-double
-    ff_grid_cell_size (const ff_grid_t *self);
-size_t
-    ff_grid_cell_count (const ff_grid_t *self);
+double ff_grid_cell_size (const ff_grid_t *self);
+size_t ff_grid_cell_count (const ff_grid_t *self);
 
 //  Bytes the grid holds, index included.
-size_t
-    ff_grid_memory (const ff_grid_t *self);
+size_t ff_grid_memory (const ff_grid_t *self);
 
 //  A copy of the terrain in its original order (to save or send it).
 //  NULL when out of memory.
-ff_terrain_t *
-    ff_grid_terrain (const ff_grid_t *self);
+ff_terrain_t *ff_grid_terrain (const ff_grid_t *self);
 
 //  The sample nearest to p, however far away p is. -1 with FF_EINVAL when p
 //  is not finite or beyond FF_QUERY_COORD_LIMIT.
-int
-    ff_grid_snap (const ff_grid_t *self, ff_vec3 p, ff_hit_t *hit, ff_err_t *err);
+int ff_grid_snap (const ff_grid_t *self, ff_vec3 p, ff_hit_t *hit, ff_err_t *err);
 
 //  The next foothold, the thesis' query generalised to any orientation.
 //  Let s be the sample nearest `from` and n its normal. dir is projected on
@@ -104,8 +93,7 @@ int
 //  within `max_angle` of n, the one nearest the ideal point.
 //  -1 with FF_ENOFOOTHOLD when no sample is eligible; -1 with FF_EINVAL for
 //  bad arguments, including a dir parallel to n. options may be NULL.
-int
-    ff_grid_next (const ff_grid_t *self, ff_vec3 from, ff_vec3 dir, double length,
+int ff_grid_next (const ff_grid_t *self, ff_vec3 from, ff_vec3 dir, double length,
                   const ff_next_options_t *options, ff_hit_t *hit, ff_err_t *err);
 
 //  The foothold nearest a given point: among the samples within `reach` of
@@ -114,38 +102,33 @@ int
 //  uses it directly where the target lies off the surface the foot is on
 //  (at the foot of a wall, the target is up the wall). options may be NULL;
 //  reach has no default here and must be given (NAN is an error).
-int
-    ff_grid_foothold_near (const ff_grid_t *self, const ff_hit_t *start, ff_vec3 ideal,
+int ff_grid_foothold_near (const ff_grid_t *self, const ff_hit_t *start, ff_vec3 ideal,
                            const ff_next_options_t *options, ff_hit_t *hit, ff_err_t *err);
 
 //  The ideal point of a next-foothold query from `start` (the point the
 //  answer is nearest to): start->point + length along dir projected on the
 //  tangent plane of start->normal. -1 with FF_EINVAL when dir is zero or
 //  parallel to the normal.
-int
-    ff_grid_next_ideal (const ff_hit_t *start, ff_vec3 dir, double length, ff_vec3 *ideal,
+int ff_grid_next_ideal (const ff_hit_t *start, ff_vec3 dir, double length, ff_vec3 *ideal,
                         ff_err_t *err);
 
 //  ff_grid_next from a sample already in hand (a previous answer), without
 //  snapping `from` again: from is start->point and n is start->normal.
-int
-    ff_grid_next_from (const ff_grid_t *self, const ff_hit_t *start, ff_vec3 dir, double length,
+int ff_grid_next_from (const ff_grid_t *self, const ff_hit_t *start, ff_vec3 dir, double length,
                        const ff_next_options_t *options, ff_hit_t *hit, ff_err_t *err);
 
 //  The smoothed normal at p: the normals of the samples within two point
 //  separations of the sample nearest p, blended with a smooth kernel that
 //  falls to zero at that radius; samples facing away (the far side of a thin
 //  sheet) are left out. hit's index and point are the nearest sample's.
-int
-    ff_grid_normal (const ff_grid_t *self, ff_vec3 p, ff_hit_t *hit, ff_err_t *err);
+int ff_grid_normal (const ff_grid_t *self, ff_vec3 p, ff_hit_t *hit, ff_err_t *err);
 
 //  Visit the samples whose points lie inside the axis-aligned box [lo, hi],
 //  in grid order. The visitor returns 0 to go on, non-zero to stop.
 //  Returns the number of samples visited.
 typedef int (ff_grid_visit_fn) (void *arg, const ff_hit_t *sample);
-size_t
-    ff_grid_visit_box (const ff_grid_t *self, ff_vec3 lo, ff_vec3 hi, ff_grid_visit_fn *visit,
-                       void *arg);
+size_t ff_grid_visit_box (const ff_grid_t *self, ff_vec3 lo, ff_vec3 hi, ff_grid_visit_fn *visit,
+                          void *arg);
 
 //  Visit the runs of samples in the grid cells that overlap the box [lo, hi]:
 //  for each occupied cell, the box its samples lie in (6 floats, lo xyz then
@@ -155,10 +138,9 @@ size_t
 //  by its box alone. This is the fast path for scans that look at many
 //  samples (a swing's clearance); ff_grid_visit_box is the convenient one.
 //  The visitor returns 0 to go on, non-zero to stop.
-typedef int (ff_grid_cells_fn) (void *arg, const float box[6], const float *xyz,
-                                const float *nrm, const uint32_t *index, uint32_t count);
-void
-    ff_grid_visit_cells (const ff_grid_t *self, ff_vec3 lo, ff_vec3 hi, ff_grid_cells_fn *visit,
-                         void *arg);
+typedef int (ff_grid_cells_fn) (void *arg, const float box[6], const float *xyz, const float *nrm,
+                                const uint32_t *index, uint32_t count);
+void ff_grid_visit_cells (const ff_grid_t *self, ff_vec3 lo, ff_vec3 hi, ff_grid_cells_fn *visit,
+                          void *arg);
 
 #endif

@@ -17,37 +17,37 @@
 
 struct ff_grid
 {
-    size_t count;        //  samples
-    float *xyz;          //  count * 3, sorted by cell
-    float *nrm;          //  count * 3, in the same order
-    uint32_t *index;     //  count: each slot's place in the terrain as given
+    size_t count;    //  samples
+    float *xyz;      //  count * 3, sorted by cell
+    float *nrm;      //  count * 3, in the same order
+    uint32_t *index; //  count: each slot's place in the terrain as given
 
-    size_t cell_count;   //  occupied cells
-    uint64_t *cell_key;  //  cell_count Morton keys, ascending
-    uint32_t *cell_start;//  cell_count + 1 offsets into the sample arrays
-    uint8_t *cell_box;   //  cell_count * 6: where the cell's samples lie inside it, lo xyz
-                         //  then hi xyz, in 255ths of the cell (rounded outwards)
-    uint32_t *slots;     //  hash of cell key -> cell number + 1 (0: empty)
-    uint64_t slot_mask;  //  slot count - 1 (a power of two)
+    size_t cell_count;    //  occupied cells
+    uint64_t *cell_key;   //  cell_count Morton keys, ascending
+    uint32_t *cell_start; //  cell_count + 1 offsets into the sample arrays
+    uint8_t *cell_box;    //  cell_count * 6: where the cell's samples lie inside it, lo xyz
+                          //  then hi xyz, in 255ths of the cell (rounded outwards)
+    uint32_t *slots;      //  hash of cell key -> cell number + 1 (0: empty)
+    uint64_t slot_mask;   //  slot count - 1 (a power of two)
 
-    double origin[3];    //  the corner of cell (0, 0, 0)
-    double cell;         //  cell edge
-    double inv_cell;     //  1 / cell, the one way coordinates become cells
-    double pad;          //  how far a sample may sit outside its cell's box by rounding
-    int dims[3];         //  cells per axis
-    int levels;          //  octree levels: 2^levels >= every dims[a]
+    double origin[3]; //  the corner of cell (0, 0, 0)
+    double cell;      //  cell edge
+    double inv_cell;  //  1 / cell, the one way coordinates become cells
+    double pad;       //  how far a sample may sit outside its cell's box by rounding
+    int dims[3];      //  cells per axis
+    int levels;       //  octree levels: 2^levels >= every dims[a]
 
     //  A box hierarchy over the cells in Morton order: level 0 node i bounds
     //  the samples of cells [8i, 8i + 8), and a node of level l > 0 bounds its
     //  eight children of level l - 1, nodes [8i, 8i + 8). Boxes are tight
     //  (the samples' own float extremes), so a far query prunes as well as a
     //  KD-tree does, and the tree needs no pointers: its shape is arithmetic.
-    int box_levels;              //  levels; the last holds the root alone
-    size_t box_count[FF__GRID_BOX_LEVELS_MAX];  //  nodes per level
-    float *boxes[FF__GRID_BOX_LEVELS_MAX];      //  6 floats a node: lo xyz, hi xyz
+    int box_levels;                            //  levels; the last holds the root alone
+    size_t box_count[FF__GRID_BOX_LEVELS_MAX]; //  nodes per level
+    float *boxes[FF__GRID_BOX_LEVELS_MAX];     //  6 floats a node: lo xyz, hi xyz
 
-    double separation;   //  estimated point separation
-    float lo[3], hi[3];  //  bounds of the points
+    double separation;  //  estimated point separation
+    float lo[3], hi[3]; //  bounds of the points
     char id[FF_TERRAIN_ID_HEX];
 };
 
@@ -81,7 +81,7 @@ static inline uint64_t
 ff__morton_key (int ix, int iy, int iz)
 {
     return ff__morton_spread ((uint64_t) ix) | ff__morton_spread ((uint64_t) iy) << 1
-         | ff__morton_spread ((uint64_t) iz) << 2;
+           | ff__morton_spread ((uint64_t) iz) << 2;
 }
 
 static inline int
@@ -120,7 +120,6 @@ ff__grid_find_cell (const ff_grid_t *self, uint64_t key)
 //  Nearest neighbour of sample slot `slot` among the others (used for the
 //  separation estimate at build). Returns the squared distance, or -1 when
 //  the grid holds one sample.
-double
-    ff__grid_nearest_other (const ff_grid_t *self, uint32_t slot);
+double ff__grid_nearest_other (const ff_grid_t *self, uint32_t slot);
 
 #endif

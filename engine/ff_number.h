@@ -17,13 +17,11 @@
 //  Write v as the shortest decimal whose float32 reading equals (float) v.
 //  -0 is written as 0. Non-finite values (never produced by the engine) are
 //  written as null so JSON stays parseable. Returns the length written.
-int
-    ff_format_number (char buf[FF_NUMBER_MAX], double v);
+int ff_format_number (char buf[FF_NUMBER_MAX], double v);
 
 //  Parse a whole token as a finite or non-finite double. Returns false when
 //  the token is not entirely a number (trailing bytes, empty, hex is allowed
 //  as strtod allows it).
-bool
-    ff_parse_double (const char *text, size_t length, double *value);
+bool ff_parse_double (const char *text, size_t length, double *value);
 
 #endif

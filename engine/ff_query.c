@@ -26,15 +26,15 @@
 typedef struct
 {
     const ff_grid_t *grid;
-    double p[3];          //  the target: the answer is the eligible sample nearest it
-    bool in_ball;         //  restrict to samples within sqrt(reach2) of from
+    double p[3];  //  the target: the answer is the eligible sample nearest it
+    bool in_ball; //  restrict to samples within sqrt(reach2) of from
     double from[3];
     double reach2;
-    bool facing;          //  restrict to normals with dot (normal, n) >= cos_min
+    bool facing; //  restrict to normals with dot (normal, n) >= cos_min
     double n[3];
     double cos_min;
-    int64_t exclude;      //  a slot to skip (a sample's own), or -1
-    double pad;           //  how far a sample may sit outside its cell's box by rounding
+    int64_t exclude; //  a slot to skip (a sample's own), or -1
+    double pad;      //  how far a sample may sit outside its cell's box by rounding
     double best_d2;
     int64_t best_slot;
     uint32_t best_index;
@@ -263,8 +263,8 @@ s_search_near (s_search_t *self, int centre[3])
         //  how far the block of 27 reaches on each side, where cells lie beyond it
         double corner = grid->origin[a] + c[a] * grid->cell;
         double below = c[a] >= 2 ? x - (corner - grid->cell) - self->pad : INFINITY;
-        double above = c[a] + 2 < grid->dims[a] ? corner + 2 * grid->cell - x - self->pad
-                                                : INFINITY;
+        double above =
+            c[a] + 2 < grid->dims[a] ? corner + 2 * grid->cell - x - self->pad : INFINITY;
         double reach = below < above ? below : above;
         reach = reach > 0 ? reach : 0;
         margin2 = reach * reach < margin2 ? reach * reach : margin2;
@@ -281,14 +281,38 @@ s_search_near (s_search_t *self, int centre[3])
     //  (faces, edges, the corner), then the rest: the nearer ones tighten the
     //  bound so that the farther ones fail its test without a lookup.
     static const unsigned char order[8][26][3] = {
-        {{1, 1, 0}, {1, 0, 1}, {0, 1, 1}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0, 0, 0}, {2, 1, 1}, {1, 2, 1}, {1, 1, 2}, {2, 1, 0}, {1, 2, 0}, {2, 0, 1}, {0, 2, 1}, {2, 2, 1}, {1, 0, 2}, {0, 1, 2}, {2, 1, 2}, {1, 2, 2}, {2, 0, 0}, {0, 2, 0}, {2, 2, 0}, {0, 0, 2}, {2, 0, 2}, {0, 2, 2}, {2, 2, 2}},
-        {{1, 1, 0}, {1, 0, 1}, {2, 1, 1}, {1, 0, 0}, {2, 1, 0}, {2, 0, 1}, {2, 0, 0}, {0, 1, 1}, {1, 2, 1}, {1, 1, 2}, {0, 1, 0}, {1, 2, 0}, {0, 0, 1}, {0, 2, 1}, {2, 2, 1}, {1, 0, 2}, {0, 1, 2}, {2, 1, 2}, {1, 2, 2}, {0, 0, 0}, {0, 2, 0}, {2, 2, 0}, {0, 0, 2}, {2, 0, 2}, {0, 2, 2}, {2, 2, 2}},
-        {{1, 1, 0}, {0, 1, 1}, {1, 2, 1}, {0, 1, 0}, {1, 2, 0}, {0, 2, 1}, {0, 2, 0}, {1, 0, 1}, {2, 1, 1}, {1, 1, 2}, {1, 0, 0}, {2, 1, 0}, {0, 0, 1}, {2, 0, 1}, {2, 2, 1}, {1, 0, 2}, {0, 1, 2}, {2, 1, 2}, {1, 2, 2}, {0, 0, 0}, {2, 0, 0}, {2, 2, 0}, {0, 0, 2}, {2, 0, 2}, {0, 2, 2}, {2, 2, 2}},
-        {{1, 1, 0}, {2, 1, 1}, {1, 2, 1}, {2, 1, 0}, {1, 2, 0}, {2, 2, 1}, {2, 2, 0}, {1, 0, 1}, {0, 1, 1}, {1, 1, 2}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {2, 0, 1}, {0, 2, 1}, {1, 0, 2}, {0, 1, 2}, {2, 1, 2}, {1, 2, 2}, {0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {0, 0, 2}, {2, 0, 2}, {0, 2, 2}, {2, 2, 2}},
-        {{1, 0, 1}, {0, 1, 1}, {1, 1, 2}, {0, 0, 1}, {1, 0, 2}, {0, 1, 2}, {0, 0, 2}, {1, 1, 0}, {2, 1, 1}, {1, 2, 1}, {1, 0, 0}, {0, 1, 0}, {2, 1, 0}, {1, 2, 0}, {2, 0, 1}, {0, 2, 1}, {2, 2, 1}, {2, 1, 2}, {1, 2, 2}, {0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {2, 2, 0}, {2, 0, 2}, {0, 2, 2}, {2, 2, 2}},
-        {{1, 0, 1}, {2, 1, 1}, {1, 1, 2}, {2, 0, 1}, {1, 0, 2}, {2, 1, 2}, {2, 0, 2}, {1, 1, 0}, {0, 1, 1}, {1, 2, 1}, {1, 0, 0}, {0, 1, 0}, {2, 1, 0}, {1, 2, 0}, {0, 0, 1}, {0, 2, 1}, {2, 2, 1}, {0, 1, 2}, {1, 2, 2}, {0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {2, 2, 0}, {0, 0, 2}, {0, 2, 2}, {2, 2, 2}},
-        {{0, 1, 1}, {1, 2, 1}, {1, 1, 2}, {0, 2, 1}, {0, 1, 2}, {1, 2, 2}, {0, 2, 2}, {1, 1, 0}, {1, 0, 1}, {2, 1, 1}, {1, 0, 0}, {0, 1, 0}, {2, 1, 0}, {1, 2, 0}, {0, 0, 1}, {2, 0, 1}, {2, 2, 1}, {1, 0, 2}, {2, 1, 2}, {0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {2, 2, 0}, {0, 0, 2}, {2, 0, 2}, {2, 2, 2}},
-        {{2, 1, 1}, {1, 2, 1}, {1, 1, 2}, {2, 2, 1}, {2, 1, 2}, {1, 2, 2}, {2, 2, 2}, {1, 1, 0}, {1, 0, 1}, {0, 1, 1}, {1, 0, 0}, {0, 1, 0}, {2, 1, 0}, {1, 2, 0}, {0, 0, 1}, {2, 0, 1}, {0, 2, 1}, {1, 0, 2}, {0, 1, 2}, {0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {2, 2, 0}, {0, 0, 2}, {2, 0, 2}, {0, 2, 2}},
+        {{1, 1, 0}, {1, 0, 1}, {0, 1, 1}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0, 0, 0},
+         {2, 1, 1}, {1, 2, 1}, {1, 1, 2}, {2, 1, 0}, {1, 2, 0}, {2, 0, 1}, {0, 2, 1},
+         {2, 2, 1}, {1, 0, 2}, {0, 1, 2}, {2, 1, 2}, {1, 2, 2}, {2, 0, 0}, {0, 2, 0},
+         {2, 2, 0}, {0, 0, 2}, {2, 0, 2}, {0, 2, 2}, {2, 2, 2}},
+        {{1, 1, 0}, {1, 0, 1}, {2, 1, 1}, {1, 0, 0}, {2, 1, 0}, {2, 0, 1}, {2, 0, 0},
+         {0, 1, 1}, {1, 2, 1}, {1, 1, 2}, {0, 1, 0}, {1, 2, 0}, {0, 0, 1}, {0, 2, 1},
+         {2, 2, 1}, {1, 0, 2}, {0, 1, 2}, {2, 1, 2}, {1, 2, 2}, {0, 0, 0}, {0, 2, 0},
+         {2, 2, 0}, {0, 0, 2}, {2, 0, 2}, {0, 2, 2}, {2, 2, 2}},
+        {{1, 1, 0}, {0, 1, 1}, {1, 2, 1}, {0, 1, 0}, {1, 2, 0}, {0, 2, 1}, {0, 2, 0},
+         {1, 0, 1}, {2, 1, 1}, {1, 1, 2}, {1, 0, 0}, {2, 1, 0}, {0, 0, 1}, {2, 0, 1},
+         {2, 2, 1}, {1, 0, 2}, {0, 1, 2}, {2, 1, 2}, {1, 2, 2}, {0, 0, 0}, {2, 0, 0},
+         {2, 2, 0}, {0, 0, 2}, {2, 0, 2}, {0, 2, 2}, {2, 2, 2}},
+        {{1, 1, 0}, {2, 1, 1}, {1, 2, 1}, {2, 1, 0}, {1, 2, 0}, {2, 2, 1}, {2, 2, 0},
+         {1, 0, 1}, {0, 1, 1}, {1, 1, 2}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {2, 0, 1},
+         {0, 2, 1}, {1, 0, 2}, {0, 1, 2}, {2, 1, 2}, {1, 2, 2}, {0, 0, 0}, {2, 0, 0},
+         {0, 2, 0}, {0, 0, 2}, {2, 0, 2}, {0, 2, 2}, {2, 2, 2}},
+        {{1, 0, 1}, {0, 1, 1}, {1, 1, 2}, {0, 0, 1}, {1, 0, 2}, {0, 1, 2}, {0, 0, 2},
+         {1, 1, 0}, {2, 1, 1}, {1, 2, 1}, {1, 0, 0}, {0, 1, 0}, {2, 1, 0}, {1, 2, 0},
+         {2, 0, 1}, {0, 2, 1}, {2, 2, 1}, {2, 1, 2}, {1, 2, 2}, {0, 0, 0}, {2, 0, 0},
+         {0, 2, 0}, {2, 2, 0}, {2, 0, 2}, {0, 2, 2}, {2, 2, 2}},
+        {{1, 0, 1}, {2, 1, 1}, {1, 1, 2}, {2, 0, 1}, {1, 0, 2}, {2, 1, 2}, {2, 0, 2},
+         {1, 1, 0}, {0, 1, 1}, {1, 2, 1}, {1, 0, 0}, {0, 1, 0}, {2, 1, 0}, {1, 2, 0},
+         {0, 0, 1}, {0, 2, 1}, {2, 2, 1}, {0, 1, 2}, {1, 2, 2}, {0, 0, 0}, {2, 0, 0},
+         {0, 2, 0}, {2, 2, 0}, {0, 0, 2}, {0, 2, 2}, {2, 2, 2}},
+        {{0, 1, 1}, {1, 2, 1}, {1, 1, 2}, {0, 2, 1}, {0, 1, 2}, {1, 2, 2}, {0, 2, 2},
+         {1, 1, 0}, {1, 0, 1}, {2, 1, 1}, {1, 0, 0}, {0, 1, 0}, {2, 1, 0}, {1, 2, 0},
+         {0, 0, 1}, {2, 0, 1}, {2, 2, 1}, {1, 0, 2}, {2, 1, 2}, {0, 0, 0}, {2, 0, 0},
+         {0, 2, 0}, {2, 2, 0}, {0, 0, 2}, {2, 0, 2}, {2, 2, 2}},
+        {{2, 1, 1}, {1, 2, 1}, {1, 1, 2}, {2, 2, 1}, {2, 1, 2}, {1, 2, 2}, {2, 2, 2},
+         {1, 1, 0}, {1, 0, 1}, {0, 1, 1}, {1, 0, 0}, {0, 1, 0}, {2, 1, 0}, {1, 2, 0},
+         {0, 0, 1}, {2, 0, 1}, {0, 2, 1}, {1, 0, 2}, {0, 1, 2}, {0, 0, 0}, {2, 0, 0},
+         {0, 2, 0}, {2, 2, 0}, {0, 0, 2}, {2, 0, 2}, {0, 2, 2}},
     };
     for (int k = 0; k < 26; k++) {
         const unsigned char *o = order[octant][k];
@@ -298,7 +322,8 @@ s_search_near (s_search_t *self, int centre[3])
         int n[3] = {c[0] + o[0] - 1, c[1] + o[1] - 1, c[2] + o[2] - 1};
         if (self->in_ball && s_box_d2 (self, n, 1, self->from) > self->reach2)
             continue;
-        int64_t cell = ff__grid_find_cell (grid, spread[0][o[0]] | spread[1][o[1]] | spread[2][o[2]]);
+        int64_t cell =
+            ff__grid_find_cell (grid, spread[0][o[0]] | spread[1][o[1]] | spread[2][o[2]]);
         if (cell >= 0)
             s_scan_cell_at (self, (size_t) cell, n);
     }
@@ -362,9 +387,9 @@ s_search (s_search_t *self)
             for (c[2] = lo[2]; c[2] <= hi[2]; c[2]++)
                 for (c[1] = lo[1]; c[1] <= hi[1]; c[1]++)
                     for (c[0] = lo[0]; c[0] <= hi[0]; c[0]++) {
-                        bool seen = c[0] >= prev_lo[0] && c[0] <= prev_hi[0]
-                                 && c[1] >= prev_lo[1] && c[1] <= prev_hi[1]
-                                 && c[2] >= prev_lo[2] && c[2] <= prev_hi[2];
+                        bool seen = c[0] >= prev_lo[0] && c[0] <= prev_hi[0] && c[1] >= prev_lo[1]
+                                    && c[1] <= prev_hi[1] && c[2] >= prev_lo[2]
+                                    && c[2] <= prev_hi[2];
                         if (seen || !s_box_worth (self, c, 1))
                             continue;
                         int64_t cell = ff__grid_find_cell (grid, ff__morton_key (c[0], c[1], c[2]));
@@ -422,8 +447,8 @@ s_check_point (ff_vec3 p, const char *what, ff_err_t *err)
         return ff_err_set (err, FF_EINVAL, "%s (%g %g %g) is not finite", what, p.x, p.y, p.z);
     if (fabs (p.x) > FF_QUERY_COORD_LIMIT || fabs (p.y) > FF_QUERY_COORD_LIMIT
         || fabs (p.z) > FF_QUERY_COORD_LIMIT)
-        return ff_err_set (err, FF_EINVAL, "%s (%g %g %g) is beyond the query limit of +/-%g",
-                           what, p.x, p.y, p.z, FF_QUERY_COORD_LIMIT);
+        return ff_err_set (err, FF_EINVAL, "%s (%g %g %g) is beyond the query limit of +/-%g", what,
+                           p.x, p.y, p.z, FF_QUERY_COORD_LIMIT);
     return 0;
 }
 
@@ -452,7 +477,8 @@ ff_grid_next_ideal (const ff_hit_t *start, ff_vec3 dir, double length, ff_vec3 *
     ff_vec3 tangent = ff_v3_reject (ff_v3_scale (dir, 1.0 / dir_length), n);
     double tangent_length = ff_v3_len (tangent);
     if (!(tangent_length > 1e-9))
-        return ff_err_set (err, FF_EINVAL, "dir (%g %g %g) is parallel to the surface normal at "
+        return ff_err_set (err, FF_EINVAL,
+                           "dir (%g %g %g) is parallel to the surface normal at "
                            "sample %u: there is no direction along the surface to step in",
                            dir.x, dir.y, dir.z, start->index);
     *ideal = ff_v3_madd (start->point, tangent, length / tangent_length);
@@ -490,8 +516,8 @@ ff_grid_foothold_near (const ff_grid_t *self, const ff_hit_t *start, ff_vec3 ide
                        const ff_next_options_t *options, ff_hit_t *hit, ff_err_t *err)
 {
     double reach = options ? options->reach : NAN;
-    double max_angle = options && !isnan (options->max_angle) ? options->max_angle
-                                                              : FF_NEXT_DEFAULT_MAX_ANGLE;
+    double max_angle =
+        options && !isnan (options->max_angle) ? options->max_angle : FF_NEXT_DEFAULT_MAX_ANGLE;
     if (s_check_point (ideal, "ideal", err) || s_check_point (start->point, "from", err))
         return -1;
     if (!(isfinite (reach) && reach > 0 && reach <= FF_QUERY_COORD_LIMIT))
@@ -610,8 +636,8 @@ s_visit_cell (s_visit_t *self, size_t cell)
         self->visited += count;
         return;
     }
-    for (uint32_t slot = grid->cell_start[cell]; slot < grid->cell_start[cell + 1] && !self->stopped;
-         slot++) {
+    for (uint32_t slot = grid->cell_start[cell];
+         slot < grid->cell_start[cell + 1] && !self->stopped; slot++) {
         const float *q = grid->xyz + 3 * (size_t) slot;
         if (q[0] < self->lo[0] || q[0] > self->hi[0] || q[1] < self->lo[1] || q[1] > self->hi[1]
             || q[2] < self->lo[2] || q[2] > self->hi[2])

@@ -43,7 +43,8 @@ s_known (json_t *root, const char *const *known, ff_err_t *err)
 {
     const char *key;
     json_t *value;
-    json_object_foreach (root, key, value) {
+    json_object_foreach (root, key, value)
+    {
         bool found = false;
         for (int i = 0; known[i] && !found; i++)
             found = strcmp (key, known[i]) == 0;
@@ -57,8 +58,8 @@ int
 ff_query_parse (const char *line, size_t length, ff_query_t *query, ff_err_t *err)
 {
     static const char *const point_fields[] = {"op", "p", NULL};
-    static const char *const next_fields[] = {"op", "from", "dir", "length", "reach", "max_angle",
-                                              NULL};
+    static const char *const next_fields[] = {"op",    "from",      "dir", "length",
+                                              "reach", "max_angle", NULL};
     if (length > FF_QUERY_LINE_MAX)
         return ff_err_set (err, FF_ELIMIT, "longer than %d bytes", FF_QUERY_LINE_MAX);
     json_error_t parse_error;
@@ -79,8 +80,7 @@ ff_query_parse (const char *line, size_t length, ff_query_t *query, ff_err_t *er
         query->op = name[0] == 's' ? FF_QUERY_SNAP : FF_QUERY_NORMAL;
         if (s_known (root, point_fields, err) == 0 && s_vector (root, "p", &query->p, err) == 0)
             rc = 0;
-    }
-    else if (strcmp (name, "next") == 0) {
+    } else if (strcmp (name, "next") == 0) {
         query->op = FF_QUERY_NEXT;
         if (s_known (root, next_fields, err) == 0 && s_vector (root, "from", &query->p, err) == 0
             && s_vector (root, "dir", &query->dir, err) == 0
@@ -88,8 +88,7 @@ ff_query_parse (const char *line, size_t length, ff_query_t *query, ff_err_t *er
             && s_number (root, "reach", false, &query->options.reach, err) == 0
             && s_number (root, "max_angle", false, &query->options.max_angle, err) == 0)
             rc = 0;
-    }
-    else
+    } else
         ff_err_set (err, FF_EINVAL, "\"op\": '%.40s' is not one of snap, next, normal", name);
     json_decref (root);
     return rc;

@@ -28,36 +28,30 @@ typedef enum
 typedef struct
 {
     ff_query_op_t op;
-    ff_vec3 p;      //  snap, normal: the point; next: `from`
-    ff_vec3 dir;    //  next only
-    double length;  //  next only
+    ff_vec3 p;                 //  snap, normal: the point; next: `from`
+    ff_vec3 dir;               //  next only
+    double length;             //  next only
     ff_next_options_t options; //  next only; NAN fields take the defaults
 } ff_query_t;
 
 //  Parse one line (not NUL-terminated; length bytes). -1 with err naming the
 //  field when it is not a query.
-int
-    ff_query_parse (const char *line, size_t length, ff_query_t *query, ff_err_t *err);
+int ff_query_parse (const char *line, size_t length, ff_query_t *query, ff_err_t *err);
 
 //  Answer a parsed query on a grid.
-int
-    ff_query_run (const ff_grid_t *grid, const ff_query_t *query, ff_hit_t *hit, ff_err_t *err);
+int ff_query_run (const ff_grid_t *grid, const ff_query_t *query, ff_hit_t *hit, ff_err_t *err);
 
 //  Write an answer line, and an error line ("line N: message" when number
 //  is not 0), each ending in a newline.
-void
-    ff_query_write_hit (ff_buf_t *out, const ff_hit_t *hit);
-void
-    ff_query_error_line (ff_buf_t *out, size_t number, ff_status_t code, const char *message);
+void ff_query_write_hit (ff_buf_t *out, const ff_hit_t *hit);
+void ff_query_error_line (ff_buf_t *out, size_t number, ff_status_t code, const char *message);
 
 //  Parse, run and write the answer to one line. 0 for an answer, -1 when the
 //  answer written is an error.
-int
-    ff_query_line_answer (const ff_grid_t *grid, const char *line, size_t length, size_t number,
+int ff_query_line_answer (const ff_grid_t *grid, const char *line, size_t length, size_t number,
                           ff_buf_t *out);
 
 //  True for a line of only white space: it is skipped, not answered.
-bool
-    ff_query_line_is_blank (const char *line, size_t length);
+bool ff_query_line_is_blank (const char *line, size_t length);
 
 #endif

@@ -81,9 +81,10 @@ s_name (json_t *value, const char *field, char out[FF_RIG_NAME_MAX], ff_err_t *e
         return ff_err_set (err, FF_EINVAL, "%s: expected a string", field);
     const char *text = json_string_value (value);
     if (!ff_rig_name_is_valid (text))
-        return ff_err_set (err, FF_EINVAL, "%s: '%.80s' is not a valid name (1 to %d letters, "
-                           "digits, '_', ':' or '|', not starting with a digit)", field, text,
-                           FF_RIG_NAME_MAX - 1);
+        return ff_err_set (err, FF_EINVAL,
+                           "%s: '%.80s' is not a valid name (1 to %d letters, "
+                           "digits, '_', ':' or '|', not starting with a digit)",
+                           field, text, FF_RIG_NAME_MAX - 1);
     snprintf (out, FF_RIG_NAME_MAX, "%s", text);
     return 0;
 }
@@ -94,7 +95,8 @@ s_known_keys (json_t *object, const char *const *known, const char *where, ff_er
 {
     const char *key;
     json_t *value;
-    json_object_foreach (object, key, value) {
+    json_object_foreach (object, key, value)
+    {
         bool found = false;
         for (int i = 0; known[i] && !found; i++)
             found = strcmp (key, known[i]) == 0;
@@ -183,10 +185,10 @@ s_parse_gait (ff_rig_t *rig, json_t *gait, char (*foot_groups)[FF_RIG_NAME_MAX],
 int
 ff_rig_parse (ff_rig_t *rig, const char *text, size_t length, const char *name, ff_err_t *err)
 {
-    static const char *const known[] = {"format",    "version",     "name",      "body",
-                                        "forward",   "up",          "feet",      "gait",
+    static const char *const known[] = {"format",      "version",     "name",        "body",
+                                        "forward",     "up",          "feet",        "gait",
                                         "step_length", "step_height", "foot_radius", "clearance",
-                                        "max_angle", "body_mode",   NULL};
+                                        "max_angle",   "body_mode",   NULL};
     memset (rig, 0, sizeof *rig);
     json_error_t parse_error;
     json_t *root = json_loadb (text, length, JSON_REJECT_DUPLICATES, &parse_error);
@@ -228,14 +230,16 @@ ff_rig_parse (ff_rig_t *rig, const char *text, size_t length, const char *name, 
     if (s_known_keys (body, body_keys, "body", err))
         goto done;
     snprintf (rig->body_name, sizeof rig->body_name, "body");
-    if ((value = json_object_get (body, "name")) && s_name (value, "body.name", rig->body_name, err))
+    if ((value = json_object_get (body, "name"))
+        && s_name (value, "body.name", rig->body_name, err))
         goto done;
     if (s_vector (json_object_get (body, "pivot"), "body.pivot", &rig->pivot, err))
         goto done;
 
     rig->forward = ff_v3 (0, 0, 1);
     rig->up = ff_v3 (0, 1, 0);
-    if ((value = json_object_get (root, "forward")) && s_vector (value, "forward", &rig->forward, err))
+    if ((value = json_object_get (root, "forward"))
+        && s_vector (value, "forward", &rig->forward, err))
         goto done;
     if ((value = json_object_get (root, "up")) && s_vector (value, "up", &rig->up, err))
         goto done;
@@ -389,7 +393,7 @@ ff_rig_load (ff_rig_t *rig, const char *path, ff_err_t *err)
 //  Templates
 
 static const char *s_template_names[FF_RIG_TEMPLATE_COUNT] = {"biped", "quadruped", "hexapod",
-                                                               "spider"};
+                                                              "spider"};
 
 int
 ff_rig_template_from_name (const char *name, ff_rig_template_t *kind)

@@ -18,7 +18,7 @@
 #include "ff_error.h"
 #include "ff_vec.h"
 
-#define FF_RIG_NAME_MAX 64     //  bytes of a name, with the terminator
+#define FF_RIG_NAME_MAX 64 //  bytes of a name, with the terminator
 #define FF_RIG_MAX_FEET 64
 #define FF_RIG_MAX_FILE (1 << 20)
 
@@ -31,8 +31,8 @@ typedef enum
 typedef struct
 {
     char name[FF_RIG_NAME_MAX];
-    ff_vec3 rest;  //  rest position, in the rig's own coordinates
-    int group;     //  index into the rig's groups
+    ff_vec3 rest; //  rest position, in the rig's own coordinates
+    int group;    //  index into the rig's groups
 } ff_foot_t;
 
 typedef struct
@@ -43,14 +43,14 @@ typedef struct
     ff_vec3 forward, up; //  unit, perpendicular (normalised on load)
     int foot_count;
     ff_foot_t feet[FF_RIG_MAX_FEET];
-    int group_count;     //  groups, in gait order: group 0 steps first
+    int group_count; //  groups, in gait order: group 0 steps first
     char groups[FF_RIG_MAX_FEET][FF_RIG_NAME_MAX];
-    double step_length;  //  how far a foot travels each time it steps
-    double step_height;  //  how high the swing rises at mid-step
-    double foot_radius;  //  half the width of the swing's clearance check
-    double clearance;    //  the least gap between a swinging foot and the ground, over the
-                         //  middle 80% of the swing (the ends are lift-off and landing)
-    double max_angle;    //  the most a landing's normal may turn from the lift's (degrees)
+    double step_length; //  how far a foot travels each time it steps
+    double step_height; //  how high the swing rises at mid-step
+    double foot_radius; //  half the width of the swing's clearance check
+    double clearance;   //  the least gap between a swinging foot and the ground, over the
+                        //  middle 80% of the swing (the ends are lift-off and landing)
+    double max_angle;   //  the most a landing's normal may turn from the lift's (degrees)
     ff_body_mode_t body_mode;
 } ff_rig_t;
 
@@ -66,33 +66,26 @@ typedef enum
 //  Parse a rig from JSON text; name is used in messages (the file's path).
 //  Every field is validated and a bad one named ("feet[2].rest: ...").
 //  Returns 0 or -1.
-int
-    ff_rig_parse (ff_rig_t *rig, const char *text, size_t length, const char *name, ff_err_t *err);
+int ff_rig_parse (ff_rig_t *rig, const char *text, size_t length, const char *name, ff_err_t *err);
 
 //  Read and parse a rig file (at most FF_RIG_MAX_FILE bytes).
-int
-    ff_rig_load (ff_rig_t *rig, const char *path, ff_err_t *err);
+int ff_rig_load (ff_rig_t *rig, const char *path, ff_err_t *err);
 
 //  One of the templates, sized in metres and multiplied by scale: a biped with
 //  hips about 1 m up, a quadruped about 1 m long, a hexapod and a spider about
 //  0.3 m across. -1 when scale is not positive and finite.
-int
-    ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *err);
+int ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *err);
 
 //  The template for a name ("biped", ...); -1 when there is none.
-int
-    ff_rig_template_from_name (const char *name, ff_rig_template_t *kind);
+int ff_rig_template_from_name (const char *name, ff_rig_template_t *kind);
 
 //  Write the rig as JSON, in the form ff_rig_parse reads.
-int
-    ff_rig_write_json (const ff_rig_t *rig, ff_buf_t *out);
+int ff_rig_write_json (const ff_rig_t *rig, ff_buf_t *out);
 
 //  Check a rig built in code (the same rules the parser applies).
-int
-    ff_rig_validate (ff_rig_t *rig, const char *name, ff_err_t *err);
+int ff_rig_validate (ff_rig_t *rig, const char *name, ff_err_t *err);
 
 //  True when text is an acceptable node name.
-bool
-    ff_rig_name_is_valid (const char *text);
+bool ff_rig_name_is_valid (const char *text);
 
 #endif

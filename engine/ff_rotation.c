@@ -37,22 +37,19 @@ s_quat_from_columns (ff_vec3 c0, ff_vec3 c1, ff_vec3 c2)
         q.x = (m21 - m12) / s;
         q.y = (m02 - m20) / s;
         q.z = (m10 - m01) / s;
-    }
-    else if (m00 > m11 && m00 > m22) {
+    } else if (m00 > m11 && m00 > m22) {
         double s = sqrt (1.0 + m00 - m11 - m22) * 2;
         q.w = (m21 - m12) / s;
         q.x = 0.25 * s;
         q.y = (m01 + m10) / s;
         q.z = (m02 + m20) / s;
-    }
-    else if (m11 > m22) {
+    } else if (m11 > m22) {
         double s = sqrt (1.0 + m11 - m00 - m22) * 2;
         q.w = (m02 - m20) / s;
         q.x = (m01 + m10) / s;
         q.y = 0.25 * s;
         q.z = (m12 + m21) / s;
-    }
-    else {
+    } else {
         double s = sqrt (1.0 + m22 - m00 - m11) * 2;
         q.w = (m10 - m01) / s;
         q.x = (m02 + m20) / s;
@@ -93,8 +90,7 @@ ff_quat_slerp (ff_quat_t a, ff_quat_t b, double t)
     if (dot > 0.9995) {
         wa = 1 - t;
         wb = t;
-    }
-    else {
+    } else {
         double theta = acos (dot), s = sin (theta);
         wa = sin ((1 - t) * theta) / s;
         wb = sin (t * theta) / s;
@@ -135,8 +131,7 @@ ff_quat_to_euler_xyz (ff_quat_t q, const ff_vec3 *previous)
         b = asin (-r20);
         a = atan2 (r21, r22);
         c = atan2 (r10, r00);
-    }
-    else {
+    } else {
         //  gimbal lock: only a - c (or a + c) is defined; keep c at zero
         b = r20 < 0 ? FF_PI / 2 : -FF_PI / 2;
         c = 0;
@@ -148,8 +143,8 @@ ff_quat_to_euler_xyz (ff_quat_t q, const ff_vec3 *previous)
     //  The same rotation is also (a + 180, 180 - b, c + 180); take whichever
     //  lies nearer the previous key, each angle unwrapped towards it.
     ff_vec3 p = *previous;
-    ff_vec3 one = ff_v3 (s_nearest_turn (e.x, p.x), s_nearest_turn (e.y, p.y),
-                         s_nearest_turn (e.z, p.z));
+    ff_vec3 one =
+        ff_v3 (s_nearest_turn (e.x, p.x), s_nearest_turn (e.y, p.y), s_nearest_turn (e.z, p.z));
     ff_vec3 two = ff_v3 (s_nearest_turn (e.x + 180, p.x), s_nearest_turn (180 - e.y, p.y),
                          s_nearest_turn (e.z + 180, p.z));
     return ff_v3_dist2 (one, p) <= ff_v3_dist2 (two, p) ? one : two;

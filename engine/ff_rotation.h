@@ -23,29 +23,23 @@ typedef struct
 //  The frame whose up is `up` and whose forward is `forward` made
 //  perpendicular to it. When forward is (nearly) parallel to up, `fallback`
 //  is used instead, and when that fails too, any perpendicular.
-ff_frame_t
-    ff_frame_make (ff_vec3 up, ff_vec3 forward, ff_vec3 fallback);
+ff_frame_t ff_frame_make (ff_vec3 up, ff_vec3 forward, ff_vec3 fallback);
 
 //  The rotation taking frame `from` onto frame `to`, as a quaternion.
-ff_quat_t
-    ff_frame_rotation (const ff_frame_t *from, const ff_frame_t *to);
+ff_quat_t ff_frame_rotation (const ff_frame_t *from, const ff_frame_t *to);
 
 //  Spherical interpolation, shortest way round.
-ff_quat_t
-    ff_quat_slerp (ff_quat_t a, ff_quat_t b, double t);
+ff_quat_t ff_quat_slerp (ff_quat_t a, ff_quat_t b, double t);
 
 //  Rotate v by q.
-ff_vec3
-    ff_quat_apply (ff_quat_t q, ff_vec3 v);
+ff_vec3 ff_quat_apply (ff_quat_t q, ff_vec3 v);
 
 //  Euler XYZ in degrees. `previous` (may be NULL) picks, among the angle
 //  triples giving this rotation, the one nearest the previous key's, so that
 //  curves never jump by 360 degrees or flip (Maya's Euler filter).
-ff_vec3
-    ff_quat_to_euler_xyz (ff_quat_t q, const ff_vec3 *previous);
+ff_vec3 ff_quat_to_euler_xyz (ff_quat_t q, const ff_vec3 *previous);
 
 //  The quaternion for Euler XYZ angles in degrees.
-ff_quat_t
-    ff_euler_xyz_to_quat (ff_vec3 degrees);
+ff_quat_t ff_euler_xyz_to_quat (ff_vec3 degrees);
 
 #endif

@@ -59,8 +59,8 @@ s_check_coordinate (double v, const char *what, ff_err_t *err)
     if (!isfinite (v))
         return ff_err_set (err, FF_EINVAL, "%s is not finite (%g)", what, v);
     if (fabs (v) > FF_COORD_LIMIT)
-        return ff_err_set (err, FF_EINVAL, "%s %g is beyond the coordinate limit of +/-%g", what,
-                           v, FF_COORD_LIMIT);
+        return ff_err_set (err, FF_EINVAL, "%s %g is beyond the coordinate limit of +/-%g", what, v,
+                           FF_COORD_LIMIT);
     return 0;
 }
 
@@ -77,8 +77,8 @@ ff_terrain_append (ff_terrain_t *self, ff_vec3 point, ff_vec3 normal, ff_err_t *
             return ff_err_set (err, FF_EINVAL, "normal %s is not finite (%g)", names[i], values[i]);
     double length = ff_v3_len (normal);
     if (!(length > 1e-12))
-        return ff_err_set (err, FF_EINVAL, "normal (%g %g %g) has zero length", normal.x,
-                           normal.y, normal.z);
+        return ff_err_set (err, FF_EINVAL, "normal (%g %g %g) has zero length", normal.x, normal.y,
+                           normal.z);
     if (fabs (length - 1.0) > S_UNIT_TOLERANCE)
         normal = ff_v3_scale (normal, 1.0 / length);
 
@@ -156,7 +156,10 @@ ff_terrain_id (const ff_terrain_t *self, uint8_t id[FF_TERRAIN_ID_SIZE])
     ff__terrain_binary_header (header, self->count);
     crypto_generichash_update (&state, header, sizeof header);
 
-    enum { CHUNK = 2048 };
+    enum
+    {
+        CHUNK = 2048
+    };
     uint8_t records[CHUNK * FF_BINARY_RECORD_SIZE];
     for (size_t done = 0; done < self->count;) {
         size_t n = self->count - done < CHUNK ? self->count - done : CHUNK;

@@ -41,46 +41,36 @@ typedef struct
 
 //  A new, empty terrain that will refuse to grow past max_points samples
 //  (0 means FF_DEFAULT_MAX_POINTS). Returns NULL when out of memory.
-ff_terrain_t *
-    ff_terrain_new (size_t max_points);
+ff_terrain_t *ff_terrain_new (size_t max_points);
 
 //  Free the terrain and set *self_p to NULL. Safe on NULL and twice.
-void
-    ff_terrain_destroy (ff_terrain_t **self_p);
+void ff_terrain_destroy (ff_terrain_t **self_p);
 
 //  Make room for at least `count` samples in all. -1 with FF_ELIMIT past the
 //  terrain's limit, FF_ENOMEM when the allocation fails.
-int
-    ff_terrain_reserve (ff_terrain_t *self, size_t count, ff_err_t *err);
+int ff_terrain_reserve (ff_terrain_t *self, size_t count, ff_err_t *err);
 
 //  Append one sample after validating it: every coordinate finite and within
 //  FF_COORD_LIMIT, the normal finite and of non-zero length (normalised when
 //  it is not already unit). The error message names the bad value; callers
 //  put the file and line in front of it with ff_err_prefix.
-int
-    ff_terrain_append (ff_terrain_t *self, ff_vec3 point, ff_vec3 normal, ff_err_t *err);
+int ff_terrain_append (ff_terrain_t *self, ff_vec3 point, ff_vec3 normal, ff_err_t *err);
 
 //  Sample i's point and normal, in double. i must be < count.
-ff_vec3
-    ff_terrain_point (const ff_terrain_t *self, size_t i);
-ff_vec3
-    ff_terrain_normal (const ff_terrain_t *self, size_t i);
+ff_vec3 ff_terrain_point (const ff_terrain_t *self, size_t i);
+ff_vec3 ff_terrain_normal (const ff_terrain_t *self, size_t i);
 
 //  The axis-aligned bounds of the points. Zero vectors for an empty terrain.
-void
-    ff_terrain_bounds (const ff_terrain_t *self, ff_vec3 *min, ff_vec3 *max);
+void ff_terrain_bounds (const ff_terrain_t *self, ff_vec3 *min, ff_vec3 *max);
 
 //  The content id: BLAKE2b-256 of the canonical encoding.
-void
-    ff_terrain_id (const ff_terrain_t *self, uint8_t id[FF_TERRAIN_ID_SIZE]);
+void ff_terrain_id (const ff_terrain_t *self, uint8_t id[FF_TERRAIN_ID_SIZE]);
 
 //  The content id as 64 lowercase hex digits.
-void
-    ff_terrain_id_hex (const ff_terrain_t *self, char hex[FF_TERRAIN_ID_HEX]);
+void ff_terrain_id_hex (const ff_terrain_t *self, char hex[FF_TERRAIN_ID_HEX]);
 
 //  True when text is a well-formed id: exactly 64 lowercase hex digits.
 //  Used before an id is ever turned into a file name.
-bool
-    ff_terrain_id_is_valid (const char *text);
+bool ff_terrain_id_is_valid (const char *text);
 
 #endif

@@ -3,7 +3,7 @@
 
 #include <string.h>
 
-static const char *s_names[FF_GEN_KIND_COUNT] = {"plane", "hills",  "stairs", "wall",
+static const char *s_names[FF_GEN_KIND_COUNT] = {"plane",  "hills",  "stairs", "wall",
                                                  "sphere", "tilted", "bridge"};
 
 //  The stair tread depth: a real staircase's, whatever the terrain's size.
@@ -120,8 +120,8 @@ s_steps (double a, double b, double s)
 //  (lu, lv), all samples facing `normal`. Lattice points are centred in their
 //  cells, so two rectangles sharing an edge never duplicate samples.
 static int
-s_rectangle (ff_terrain_t *t, ff_vec3 origin, ff_vec3 u, double lu, ff_vec3 v, double lv,
-             double s, ff_vec3 normal, ff_err_t *err)
+s_rectangle (ff_terrain_t *t, ff_vec3 origin, ff_vec3 u, double lu, ff_vec3 v, double lv, double s,
+             ff_vec3 normal, ff_err_t *err)
 {
     long nu = s_steps (0, lu, s), nv = s_steps (0, lv, s);
     double su = lu / (double) nu, sv = lv / (double) nv;
@@ -211,8 +211,8 @@ s_generate (ff_terrain_t *t, ff_gen_kind_t kind, const ff_gen_options_t *o, doub
             if (s_floor (t, -half, half, -half, 0, 0, s, err)
                 || s_floor (t, -half, half, thickness, half, 0, s, err))
                 return -1;
-            if (s_rectangle (t, ff_v3 (-half, 0, 0), s_x, o->size, s_y, height, s,
-                             ff_v3 (0, 0, -1), err)
+            if (s_rectangle (t, ff_v3 (-half, 0, 0), s_x, o->size, s_y, height, s, ff_v3 (0, 0, -1),
+                             err)
                 || s_floor (t, -half, half, 0, thickness, height, s, err)
                 || s_rectangle (t, ff_v3 (-half, 0, thickness), s_x, o->size, s_y, height, s,
                                 ff_v3 (0, 0, 1), err))
@@ -296,9 +296,10 @@ ff_terrain_generate (ff_gen_kind_t kind, const ff_gen_options_t *options, ff_err
     size_t limit = o.max_points ? o.max_points : FF_DEFAULT_MAX_POINTS;
     double estimate = s_estimate (kind, &o, height);
     if (estimate > (double) limit * 1.25) {
-        ff_err_set (err, FF_ELIMIT, "%s of size %g at separation %g would need about %.0f samples, "
-                    "more than the limit of %zu", ff_gen_kind_name (kind), o.size, o.separation,
-                    estimate, limit);
+        ff_err_set (err, FF_ELIMIT,
+                    "%s of size %g at separation %g would need about %.0f samples, "
+                    "more than the limit of %zu",
+                    ff_gen_kind_name (kind), o.size, o.separation, estimate, limit);
         return NULL;
     }
     ff_terrain_t *t = ff_terrain_new (limit);

@@ -40,23 +40,19 @@ typedef struct
 } ff_gen_options_t;
 
 //  Defaults for every option.
-ff_gen_options_t
-    ff_gen_options_default (void);
+ff_gen_options_t ff_gen_options_default (void);
 
 //  The kind for a name ("plane", "hills", ...); -1 when there is none.
-int
-    ff_gen_kind_from_name (const char *name, ff_gen_kind_t *kind);
-const char *
-    ff_gen_kind_name (ff_gen_kind_t kind);
+int ff_gen_kind_from_name (const char *name, ff_gen_kind_t *kind);
+const char *ff_gen_kind_name (ff_gen_kind_t kind);
 
 //  Generate a terrain. The sample count is estimated and checked against
 //  max_points before anything is generated. NULL on error.
-ff_terrain_t *
-    ff_terrain_generate (ff_gen_kind_t kind, const ff_gen_options_t *options, ff_err_t *err);
+ff_terrain_t *ff_terrain_generate (ff_gen_kind_t kind, const ff_gen_options_t *options,
+                                   ff_err_t *err);
 
 //  The hills' height at (x, z), and its normal: exact, for tests that check
 //  that feet land on the surface.
-double
-    ff_gen_hills_height (const ff_gen_options_t *options, double x, double z);
+double ff_gen_hills_height (const ff_gen_options_t *options, double x, double z);
 
 #endif

@@ -116,8 +116,10 @@ s_read_binary (s_input_t *input, const char *name, size_t max_points, long long 
     uint16_t flags = ff_get_u16le (header + 6);
     uint64_t count = ff_get_u64le (header + 8);
     if (version != FF_BINARY_VERSION) {
-        ff_err_set (err, FF_EINVAL, "%s: binary terrain version %u is not supported (this build "
-                    "reads version %d)", name, version, FF_BINARY_VERSION);
+        ff_err_set (err, FF_EINVAL,
+                    "%s: binary terrain version %u is not supported (this build "
+                    "reads version %d)",
+                    name, version, FF_BINARY_VERSION);
         return NULL;
     }
     if (flags != 0) {
@@ -138,9 +140,10 @@ s_read_binary (s_input_t *input, const char *name, size_t max_points, long long 
     if (known_size >= 0) {
         unsigned long long want = ff_terrain_binary_size ((size_t) count);
         if ((unsigned long long) known_size != want) {
-            ff_err_set (err, FF_EINVAL, "%s: %s binary terrain: the header declares %llu samples "
-                        "(%llu bytes) but the input has %lld bytes", name,
-                        (unsigned long long) known_size < want ? "truncated" : "oversized",
+            ff_err_set (err, FF_EINVAL,
+                        "%s: %s binary terrain: the header declares %llu samples "
+                        "(%llu bytes) but the input has %lld bytes",
+                        name, (unsigned long long) known_size < want ? "truncated" : "oversized",
                         (unsigned long long) count, want, known_size);
             return NULL;
         }
@@ -156,7 +159,10 @@ s_read_binary (s_input_t *input, const char *name, size_t max_points, long long 
     crypto_generichash_init (&state, NULL, 0, FF_BINARY_CHECKSUM_SIZE);
     crypto_generichash_update (&state, header, sizeof header);
 
-    enum { CHUNK = 4096 };
+    enum
+    {
+        CHUNK = 4096
+    };
     uint8_t *chunk = malloc (CHUNK * FF_BINARY_RECORD_SIZE);
     if (!chunk) {
         ff_err_set (err, FF_ENOMEM, "%s: out of memory", name);
@@ -165,12 +171,13 @@ s_read_binary (s_input_t *input, const char *name, size_t max_points, long long 
     }
     for (uint64_t done = 0; done < count;) {
         size_t want = count - done < CHUNK ? (size_t) (count - done) : CHUNK;
-        size_t records = s_input_read (input, chunk, want * FF_BINARY_RECORD_SIZE)
-                       / FF_BINARY_RECORD_SIZE;
+        size_t records =
+            s_input_read (input, chunk, want * FF_BINARY_RECORD_SIZE) / FF_BINARY_RECORD_SIZE;
         if (records < want) {
-            ff_err_set (err, FF_EINVAL, "%s: truncated binary terrain: the header declares %llu "
-                        "samples but the data ends after %llu", name, (unsigned long long) count,
-                        (unsigned long long) (done + records));
+            ff_err_set (err, FF_EINVAL,
+                        "%s: truncated binary terrain: the header declares %llu "
+                        "samples but the data ends after %llu",
+                        name, (unsigned long long) count, (unsigned long long) (done + records));
             free (chunk);
             ff_terrain_destroy (&self);
             return NULL;
@@ -432,7 +439,10 @@ s_write_binary (const ff_terrain_t *self, FILE *stream)
     crypto_generichash_update (&state, header, sizeof header);
     if (fwrite (header, sizeof header, 1, stream) != 1)
         return -1;
-    enum { CHUNK = 4096 };
+    enum
+    {
+        CHUNK = 4096
+    };
     uint8_t *chunk = malloc (CHUNK * FF_BINARY_RECORD_SIZE);
     if (!chunk)
         return -1;
@@ -457,8 +467,8 @@ int
 ff_terrain_write_stream (const ff_terrain_t *self, FILE *stream, ff_terrain_format_t format,
                          ff_err_t *err)
 {
-    int rc = format == FF_TERRAIN_BINARY ? s_write_binary (self, stream)
-                                         : s_write_ascii (self, stream);
+    int rc =
+        format == FF_TERRAIN_BINARY ? s_write_binary (self, stream) : s_write_ascii (self, stream);
     if (rc || fflush (stream))
         return ff_err_set (err, FF_EIO, "write failed: %s", strerror (errno));
     return 0;

@@ -34,48 +34,39 @@ typedef enum
 //  path); max_points bounds the samples (0: FF_DEFAULT_MAX_POINTS) and is
 //  checked before anything is allocated for a binary file's declared count.
 //  An empty cloud is an error. Returns NULL on error.
-ff_terrain_t *
-    ff_terrain_read (const char *path, size_t max_points, ff_err_t *err);
+ff_terrain_t *ff_terrain_read (const char *path, size_t max_points, ff_err_t *err);
 
 //  The same from an open stream (e.g. stdin); name is used in messages.
-ff_terrain_t *
-    ff_terrain_read_stream (FILE *stream, const char *name, size_t max_points, ff_err_t *err);
+ff_terrain_t *ff_terrain_read_stream (FILE *stream, const char *name, size_t max_points,
+                                      ff_err_t *err);
 
 //  The same from bytes in memory (an upload, a cache entry).
-ff_terrain_t *
-    ff_terrain_read_buffer (const void *data, size_t size, const char *name, size_t max_points,
-                            ff_err_t *err);
+ff_terrain_t *ff_terrain_read_buffer (const void *data, size_t size, const char *name,
+                                      size_t max_points, ff_err_t *err);
 
 //  Write the terrain to path in the given format ("-" writes to stdout).
-int
-    ff_terrain_write (const ff_terrain_t *self, const char *path, ff_terrain_format_t format,
+int ff_terrain_write (const ff_terrain_t *self, const char *path, ff_terrain_format_t format,
                       ff_err_t *err);
 
 //  Write to an open stream.
-int
-    ff_terrain_write_stream (const ff_terrain_t *self, FILE *stream, ff_terrain_format_t format,
+int ff_terrain_write_stream (const ff_terrain_t *self, FILE *stream, ff_terrain_format_t format,
                              ff_err_t *err);
 
 //  The exact size of the binary encoding of a terrain of `count` samples.
-size_t
-    ff_terrain_binary_size (size_t count);
+size_t ff_terrain_binary_size (size_t count);
 
 //  Encode the terrain in the binary format into a new buffer of
 //  ff_terrain_binary_size (count) bytes, which the caller frees.
 //  NULL when out of memory.
-uint8_t *
-    ff_terrain_encode_binary (const ff_terrain_t *self, size_t *size);
+uint8_t *ff_terrain_encode_binary (const ff_terrain_t *self, size_t *size);
 
 //  The format a path's name suggests: ".ffb" is binary, anything else ASCII.
-ff_terrain_format_t
-    ff_terrain_format_for_path (const char *path);
+ff_terrain_format_t ff_terrain_format_for_path (const char *path);
 
 //  Internal: the canonical header and one canonical record, shared with the
 //  content id so that both always hash the same bytes.
-void
-    ff__terrain_binary_header (uint8_t header[FF_BINARY_HEADER_SIZE], size_t count);
-void
-    ff__terrain_binary_record (uint8_t record[FF_BINARY_RECORD_SIZE], const ff_terrain_t *self,
-                               size_t i);
+void ff__terrain_binary_header (uint8_t header[FF_BINARY_HEADER_SIZE], size_t count);
+void ff__terrain_binary_record (uint8_t record[FF_BINARY_RECORD_SIZE], const ff_terrain_t *self,
+                                size_t i);
 
 #endif

@@ -72,8 +72,8 @@ ff_walk_destroy (ff_walk_t **self_p)
 //  -------------------------------------------------------------------------
 //  Small helpers
 
-static void
-s_warn (s_walker_t *self, const char *format, ...) __attribute__ ((format (printf, 2, 3)));
+static void s_warn (s_walker_t *self, const char *format, ...)
+    __attribute__ ((format (printf, 2, 3)));
 
 static void
 s_warn (s_walker_t *self, const char *format, ...)
@@ -238,24 +238,25 @@ s_swing_visit (void *arg, const float box[6], const float *xyz, const float *nrm
     //  Skip the cell at once when its samples' box misses the slab: beside the
     //  swing's plane, before or after the chord, or wholly under the ground
     //  the foot could touch.
-    ff_vec3 centre = ff_v3 ((box[0] + box[3]) * 0.5 - swing->start.x,
-                            (box[1] + box[4]) * 0.5 - swing->start.y,
-                            (box[2] + box[5]) * 0.5 - swing->start.z);
-    ff_vec3 half = ff_v3 ((box[3] - box[0]) * 0.5, (box[4] - box[1]) * 0.5, (box[5] - box[2]) * 0.5);
+    ff_vec3 centre =
+        ff_v3 ((box[0] + box[3]) * 0.5 - swing->start.x, (box[1] + box[4]) * 0.5 - swing->start.y,
+               (box[2] + box[5]) * 0.5 - swing->start.z);
+    ff_vec3 half =
+        ff_v3 ((box[3] - box[0]) * 0.5, (box[4] - box[1]) * 0.5, (box[5] - box[2]) * 0.5);
     const ff_vec3 *axes[3] = {&swing->e1, &swing->e2, &swing->e3};
     double mid[3], spread[3];
     for (int k = 0; k < 3; k++) {
         mid[k] = ff_v3_dot (centre, *axes[k]);
-        spread[k] = fabs (axes[k]->x) * half.x + fabs (axes[k]->y) * half.y
-                  + fabs (axes[k]->z) * half.z;
+        spread[k] =
+            fabs (axes[k]->x) * half.x + fabs (axes[k]->y) * half.y + fabs (axes[k]->z) * half.z;
     }
     double t_lo = S_SWING_END_BAND * swing->chord, t_hi = (1 - S_SWING_END_BAND) * swing->chord;
     if (mid[0] + spread[0] < t_lo || mid[0] - spread[0] > t_hi
         || fabs (mid[2]) - spread[2] > swing->foot_radius || mid[1] + spread[1] < -swing->margin)
         return 0;
     for (uint32_t k = 0; k < count; k++, xyz += 3, nrm += 3) {
-        ff_vec3 r = ff_v3 (xyz[0] - swing->start.x, xyz[1] - swing->start.y,
-                           xyz[2] - swing->start.z);
+        ff_vec3 r =
+            ff_v3 (xyz[0] - swing->start.x, xyz[1] - swing->start.y, xyz[2] - swing->start.z);
         double t = ff_v3_dot (r, swing->e1) / swing->chord;
         if (t <= S_SWING_END_BAND || t >= 1 - S_SWING_END_BAND)
             continue;
@@ -264,8 +265,8 @@ s_swing_visit (void *arg, const float box[6], const float *xyz, const float *nrm
         if (index[k] == swing->skip_a || index[k] == swing->skip_b)
             continue;
         double v = ff_v3_dot (r, swing->e2);
-        bool ceiling = nrm[0] * swing->lift.x + nrm[1] * swing->lift.y + nrm[2] * swing->lift.z
-                     < -0.3;
+        bool ceiling =
+            nrm[0] * swing->lift.x + nrm[1] * swing->lift.y + nrm[2] * swing->lift.z < -0.3;
         double envelope = s_envelope (t) * swing->b;
         if (ceiling) {
             //  facing down and above the chord: the swing must pass beneath it
@@ -280,13 +281,11 @@ s_swing_visit (void *arg, const float box[6], const float *xyz, const float *nrm
         if (swing->second_pass) {
             if (v < swing->ceiling_v)
                 swing->need = fmax (swing->need, (v + swing->margin) / envelope);
-        }
-        else if (swing->count < S_SWING_SAMPLES_MAX) {
+        } else if (swing->count < S_SWING_SAMPLES_MAX) {
             swing->t[swing->count] = t;
             swing->v[swing->count] = v;
             swing->count++;
-        }
-        else
+        } else
             swing->overflow = true;
     }
     return 0;
@@ -347,8 +346,9 @@ s_swing_mid (s_walker_t *self, int step, int foot, const ff_hit_t *from, const f
             double u = (corner & 1 ? 1 - S_SWING_END_BAND : S_SWING_END_BAND) * length;
             double v = corner & 2 ? top : -swing->margin;
             double w = corner & 4 ? r : -r;
-            ff_vec3 c = ff_v3_add (ff_v3_madd (ff_v3_madd (from->point, swing->e1, u), swing->e2, v),
-                                   ff_v3_scale (swing->e3, w));
+            ff_vec3 c =
+                ff_v3_add (ff_v3_madd (ff_v3_madd (from->point, swing->e1, u), swing->e2, v),
+                           ff_v3_scale (swing->e3, w));
             lo = ff_v3 (fmin (lo.x, c.x), fmin (lo.y, c.y), fmin (lo.z, c.z));
             hi = ff_v3 (fmax (hi.x, c.x), fmax (hi.y, c.y), fmax (hi.z, c.z));
         }
@@ -360,7 +360,8 @@ s_swing_mid (s_walker_t *self, int step, int foot, const ff_hit_t *from, const f
         need = 0;
         for (int k = 0; k < swing->count; k++)
             if (swing->v[k] < swing->ceiling_v)
-                need = fmax (need, (swing->v[k] + swing->margin) / (s_envelope (swing->t[k]) * swing->b));
+                need = fmax (need,
+                             (swing->v[k] + swing->margin) / (s_envelope (swing->t[k]) * swing->b));
         if (swing->overflow) {
             //  more samples than kept: go over them again, now that the lowest
             //  thing overhead is known
@@ -372,8 +373,10 @@ s_swing_mid (s_walker_t *self, int step, int foot, const ff_hit_t *from, const f
         allow = swing->allow;
         double wanted = fmax (need, fmin (self->height, allow));
         if (wanted > cap) {
-            s_warn (self, "step %d: foot %s: the swing would need to rise %.3g to clear the "
-                    "terrain; it was held to %.3g", step + 1, rig->feet[foot].name, wanted, cap);
+            s_warn (self,
+                    "step %d: foot %s: the swing would need to rise %.3g to clear the "
+                    "terrain; it was held to %.3g",
+                    step + 1, rig->feet[foot].name, wanted, cap);
             wanted = cap;
         }
         bool settled = wanted <= height * 1.0000001 || wanted >= cap;
@@ -382,8 +385,10 @@ s_swing_mid (s_walker_t *self, int step, int foot, const ff_hit_t *from, const f
             break;
     }
     if (need > allow)
-        s_warn (self, "step %d: foot %s: the swing cannot clear the ground without meeting the "
-                "surface above it", step + 1, rig->feet[foot].name);
+        s_warn (self,
+                "step %d: foot %s: the swing cannot clear the ground without meeting the "
+                "surface above it",
+                step + 1, rig->feet[foot].name);
     return ff_v3_madd (middle, lift, height);
 }
 
@@ -419,11 +424,11 @@ s_turn_for_step (s_walker_t *self, int step)
         return 0;
     }
     (void) step;
-    ff_vec3 desired = ff_v3_normalize (
-        ff_v3_reject (ff_v3_sub (p->path[self->waypoint], position), self->up));
+    ff_vec3 desired =
+        ff_v3_normalize (ff_v3_reject (ff_v3_sub (p->path[self->waypoint], position), self->up));
     double angle = atan2 (ff_v3_dot (ff_v3_cross (self->heading, desired), self->up),
                           ff_v3_dot (self->heading, desired))
-                 / FF_DEG;
+                   / FF_DEG;
     return fmax (-p->max_turn, fmin (p->max_turn, angle));
 }
 
@@ -446,17 +451,19 @@ s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *la
     //  floor at its foot) lies off the surface the foot is on: the next query
     //  would stretch the little of dir left along that surface to the full
     //  length and send the foot sideways. Go for the target itself instead.
-    double along = ff_v3_len (ff_v3_reject (ff_v3_scale (dir, 1.0 / length),
-                                            ff_v3_normalize (f->hit.normal)));
+    double along =
+        ff_v3_len (ff_v3_reject (ff_v3_scale (dir, 1.0 / length), ff_v3_normalize (f->hit.normal)));
     if (along < 0.5) {
         ff_next_options_t near = {FF_NEXT_DEFAULT_REACH_FACTOR * length, self->rig->max_angle};
         ff_err_t err;
         int rc = ff_grid_foothold_near (self->grid, &f->hit, target, &near, landing, &err);
         if (rc == 0)
             return 0;
-        s_warn (self, "step %d: foot %s found no foothold within reach %.3g of (%.4g %.4g %.4g); "
-                "the walk ends after %d steps", step + 1, self->rig->feet[foot].name, near.reach,
-                f->hit.point.x, f->hit.point.y, f->hit.point.z, step);
+        s_warn (self,
+                "step %d: foot %s found no foothold within reach %.3g of (%.4g %.4g %.4g); "
+                "the walk ends after %d steps",
+                step + 1, self->rig->feet[foot].name, near.reach, f->hit.point.x, f->hit.point.y,
+                f->hit.point.z, step);
         return -1;
     }
     ff_next_options_t options = {NAN, self->rig->max_angle};
@@ -507,9 +514,10 @@ s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *la
             rc = 1;
     }
     if (rc == 1) {
-        s_warn (self, "step %d: foot %s found no foothold near where it should land (%.4g %.4g "
-                "%.4g): the terrain ends or drops away; the walk ends after %d steps", step + 1,
-                self->rig->feet[foot].name, ideal.x, ideal.y, ideal.z, step);
+        s_warn (self,
+                "step %d: foot %s found no foothold near where it should land (%.4g %.4g "
+                "%.4g): the terrain ends or drops away; the walk ends after %d steps",
+                step + 1, self->rig->feet[foot].name, ideal.x, ideal.y, ideal.z, step);
         return -1;
     }
     if (rc == 0)
@@ -518,9 +526,10 @@ s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *la
         *landing = f->hit; //  the target is straight above or below: nothing to step along
         return 0;
     }
-    s_warn (self, "step %d: foot %s found no foothold within reach %.3g of (%.4g %.4g %.4g); the "
-            "walk ends after %d steps", step + 1, self->rig->feet[foot].name,
-            FF_NEXT_DEFAULT_REACH_FACTOR * aim,
+    s_warn (self,
+            "step %d: foot %s found no foothold within reach %.3g of (%.4g %.4g %.4g); the "
+            "walk ends after %d steps",
+            step + 1, self->rig->feet[foot].name, FF_NEXT_DEFAULT_REACH_FACTOR * aim,
             f->hit.point.x, f->hit.point.y, f->hit.point.z, step);
     return -1;
 }
@@ -542,8 +551,8 @@ s_report_odd_strides (s_walker_t *self, int step, const s_move_t *moves, int cou
         double got = ff_v3_len (ff_v3_sub (moves[m].landing.point, f->hit.point));
         double asked = stride * moves[m].shortened; //  slope adaptation asked for less
         //  Landings are samples: within a sample or two of the plan is the plan.
-        double tolerance = fmax (0.25 * asked, 1.5 * ff_grid_separation (self->grid))
-                         + sweep * fabs (f->rest.x);
+        double tolerance =
+            fmax (0.25 * asked, 1.5 * ff_grid_separation (self->grid)) + sweep * fabs (f->rest.x);
         if (!(asked > 0) || fabs (got - asked) <= tolerance)
             continue;
         int n = snprintf (list + used, sizeof list - used, "%s%s %.3g", odd ? ", " : "",
@@ -553,8 +562,10 @@ s_report_odd_strides (s_walker_t *self, int step, const s_move_t *moves, int cou
         odd++;
     }
     if (odd)
-        s_warn (self, "step %d: a stride of %.3g was asked but %s travelled: the ground "
-                "turns, rises or narrows here", step + 1, stride, list);
+        s_warn (self,
+                "step %d: a stride of %.3g was asked but %s travelled: the ground "
+                "turns, rises or narrows here",
+                step + 1, stride, list);
 }
 
 //  Key one foot's swing and record the step.
@@ -576,10 +587,14 @@ s_key_swing (s_walker_t *self, int step, const s_move_t *move, ff_vec3 heading, 
     if (s_push_key (track, (f0 + f1) / 2, mid, s_next_euler (apex, track))
         || s_push_key (track, f1, move->landing.point, s_next_euler (land, track)))
         return -1;
-    ff_step_t record = {move->foot,          self->rig->feet[move->foot].group,
-                        f->hit.point,        mid,
-                        move->landing.point, f->hit.normal,
-                        move->landing.normal, f0,
+    ff_step_t record = {move->foot,
+                        self->rig->feet[move->foot].group,
+                        f->hit.point,
+                        mid,
+                        move->landing.point,
+                        f->hit.normal,
+                        move->landing.normal,
+                        f0,
                         f1};
     if (s_push_step (walk, &record))
         return -1;
@@ -667,9 +682,10 @@ s_check_params (const ff_walk_params_t *p, ff_err_t *err)
     //  Frames are written at float32 precision, exact for halves up to 2^23.
     double last = p->start_frame + (double) p->steps * p->frames_per_step;
     if (last > FF_WALK_LAST_FRAME)
-        return ff_err_set (err, FF_ELIMIT, "the walk would end at frame %.0f, past the last frame "
-                           "a walk may reach (%d): fewer steps or frames per step", last,
-                           FF_WALK_LAST_FRAME);
+        return ff_err_set (err, FF_ELIMIT,
+                           "the walk would end at frame %.0f, past the last frame "
+                           "a walk may reach (%d): fewer steps or frames per step",
+                           last, FF_WALK_LAST_FRAME);
     if (!(fabs (p->turn) <= 180))
         return ff_err_set (err, FF_EINVAL, "turn: %g degrees per step is outside [-180, 180]",
                            p->turn);
@@ -689,8 +705,9 @@ s_check_params (const ff_walk_params_t *p, ff_err_t *err)
         if (!ff_v3_is_finite (p->path[w]) || fabs (p->path[w].x) > FF_COORD_LIMIT
             || fabs (p->path[w].y) > FF_COORD_LIMIT || fabs (p->path[w].z) > FF_COORD_LIMIT)
             return ff_err_set (err, FF_EINVAL, "path[%d]: not a finite point in range", w);
-    if (p->has_at && (!ff_v3_is_finite (p->at) || fabs (p->at.x) > FF_COORD_LIMIT
-                      || fabs (p->at.y) > FF_COORD_LIMIT || fabs (p->at.z) > FF_COORD_LIMIT))
+    if (p->has_at
+        && (!ff_v3_is_finite (p->at) || fabs (p->at.x) > FF_COORD_LIMIT
+            || fabs (p->at.y) > FF_COORD_LIMIT || fabs (p->at.z) > FF_COORD_LIMIT))
         return ff_err_set (err, FF_EINVAL, "at: not a finite point in range");
     if (p->has_facing && !(ff_v3_is_finite (p->facing) && ff_v3_len (p->facing) > 1e-9))
         return ff_err_set (err, FF_EINVAL, "facing: must be a finite, non-zero vector");
@@ -727,9 +744,9 @@ s_trace_visit (void *arg, const ff_hit_t *sample)
         return 0; //  off the line, or the underside of something: not to stand on
     along = fabs (along);
     bool better = !trace->found || along < trace->best_along
-               || (along == trace->best_along
-                   && (perp2 < trace->best_perp2
-                       || (perp2 == trace->best_perp2 && sample->index < trace->best_index)));
+                  || (along == trace->best_along
+                      && (perp2 < trace->best_perp2
+                          || (perp2 == trace->best_perp2 && sample->index < trace->best_index)));
     if (better) {
         trace->found = true;
         trace->best_along = along;
@@ -751,10 +768,10 @@ s_snap_foot (const s_walker_t *self, ff_vec3 rest, ff_vec3 up, ff_hit_t *hit, ff
     double radius = 1.5 * fmax (ff_grid_separation (self->grid), 1e-9);
     s_trace_t trace = {.origin = rest, .axis = up, .radius2 = radius * radius};
     ff_vec3 a = ff_v3_madd (rest, up, -reach), b = ff_v3_madd (rest, up, reach);
-    ff_vec3 box_lo = ff_v3 (fmin (a.x, b.x) - radius, fmin (a.y, b.y) - radius,
-                            fmin (a.z, b.z) - radius);
-    ff_vec3 box_hi = ff_v3 (fmax (a.x, b.x) + radius, fmax (a.y, b.y) + radius,
-                            fmax (a.z, b.z) + radius);
+    ff_vec3 box_lo =
+        ff_v3 (fmin (a.x, b.x) - radius, fmin (a.y, b.y) - radius, fmin (a.z, b.z) - radius);
+    ff_vec3 box_hi =
+        ff_v3 (fmax (a.x, b.x) + radius, fmax (a.y, b.y) + radius, fmax (a.z, b.z) + radius);
     ff_grid_visit_box (self->grid, box_lo, box_hi, s_trace_visit, &trace);
     if (trace.found)
         *hit = trace.best;
@@ -816,7 +833,8 @@ s_hold_to_end (s_walker_t *self)
     for (int i = 0; i < self->rig->foot_count; i++) {
         ff_track_t *track = &walk->feet[i];
         const ff_key_t *last = &track->keys[track->count - 1];
-        if (last->frame < walk->end_frame && s_push_key (track, walk->end_frame, last->pos, last->rot))
+        if (last->frame < walk->end_frame
+            && s_push_key (track, walk->end_frame, last->pos, last->rot))
             return -1;
     }
     return 0;
@@ -858,9 +876,10 @@ ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_para
     int rc = s_set_out (self, err);
     double separation = ff_grid_separation (grid);
     if (rc == 0 && p.steps > 0 && separation > self->length / 3)
-        s_warn (self, "the terrain's samples are %.3g apart, coarse for steps of %.3g: landings are "
-                "rounded to the nearest sample (sample the terrain at %.3g or finer)", separation,
-                self->length, self->length / 4);
+        s_warn (self,
+                "the terrain's samples are %.3g apart, coarse for steps of %.3g: landings are "
+                "rounded to the nearest sample (sample the terrain at %.3g or finer)",
+                separation, self->length, self->length / 4);
     for (int step = 0; rc == 0 && step < p.steps; step++) {
         int taken = s_take_step (self, step);
         if (taken < 0)
@@ -869,8 +888,10 @@ ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_para
             break;
     }
     if (rc == 0 && p.path && !self->stop && self->waypoint < p.path_count)
-        s_warn (self, "the path's last waypoint was not reached in %d steps (next: waypoint %d of "
-                "%d)", walk->steps_done, self->waypoint + 1, p.path_count);
+        s_warn (self,
+                "the path's last waypoint was not reached in %d steps (next: waypoint %d of "
+                "%d)",
+                walk->steps_done, self->waypoint + 1, p.path_count);
     walk->end_frame = p.start_frame + (double) walk->steps_done * p.frames_per_step;
     if (rc == 0 && s_hold_to_end (self))
         rc = ff_err_set (err, FF_ENOMEM, "out of memory");

@@ -41,21 +41,21 @@
 
 typedef struct
 {
-    int steps;               //  group moves to make (default 8); with a path, the most
-    double step_length;      //  NAN: the rig's
-    double step_height;      //  NAN: the rig's
-    int frames_per_step;     //  default 12
-    double start_frame;      //  default 1
-    double fps;              //  default 24
-    double turn;             //  degrees per step, about the body's up (default 0)
-    const ff_vec3 *path;     //  waypoints to follow (not owned), or NULL
+    int steps;           //  group moves to make (default 8); with a path, the most
+    double step_length;  //  NAN: the rig's
+    double step_height;  //  NAN: the rig's
+    int frames_per_step; //  default 12
+    double start_frame;  //  default 1
+    double fps;          //  default 24
+    double turn;         //  degrees per step, about the body's up (default 0)
+    const ff_vec3 *path; //  waypoints to follow (not owned), or NULL
     int path_count;
-    double max_turn;         //  with a path: the most the heading turns a step (default 30)
-    double slope_adapt;      //  0 off; k shortens a step by k x its gradient (at most by half)
+    double max_turn;    //  with a path: the most the heading turns a step (default 30)
+    double slope_adapt; //  0 off; k shortens a step by k x its gradient (at most by half)
     bool has_at, has_facing, has_up;
-    ff_vec3 at;              //  put the rig's body pivot here
-    ff_vec3 facing;          //  turn the rig to face this way
-    ff_vec3 up;              //  ... with this up
+    ff_vec3 at;     //  put the rig's body pivot here
+    ff_vec3 facing; //  turn the rig to face this way
+    ff_vec3 up;     //  ... with this up
 } ff_walk_params_t;
 
 //  One key: a frame, a position, and Euler XYZ rotation in degrees.
@@ -75,8 +75,8 @@ typedef struct
 //  One foot's step: where it lifted, its swing's mid point, where it landed.
 typedef struct
 {
-    int foot;    //  index into the rig's feet
-    int group;   //  index into the rig's groups
+    int foot;  //  index into the rig's feet
+    int group; //  index into the rig's groups
     ff_vec3 start, mid, end;
     ff_vec3 normal_start, normal_end;
     double start_frame, end_frame;
@@ -85,11 +85,11 @@ typedef struct
 typedef struct
 {
     char terrain[FF_TERRAIN_ID_HEX];
-    ff_rig_t rig;            //  a copy: the walk's names come from it
+    ff_rig_t rig; //  a copy: the walk's names come from it
     double fps, start_frame, end_frame;
     int frames_per_step;
-    int steps_done;          //  group moves made (fewer than asked when it ended early)
-    int step_count;          //  ff_step_t records: one per foot moved
+    int steps_done; //  group moves made (fewer than asked when it ended early)
+    int step_count; //  ff_step_t records: one per foot moved
     int step_capacity;
     ff_step_t *steps;
     ff_track_t feet[FF_RIG_MAX_FEET];
@@ -99,18 +99,15 @@ typedef struct
 } ff_walk_t;
 
 //  Defaults for every parameter.
-ff_walk_params_t
-    ff_walk_params_default (void);
+ff_walk_params_t ff_walk_params_default (void);
 
 //  Generate a walk. Returns the walk (free it with ff_walk_destroy) or NULL
 //  with err filled for invalid parameters. A step that cannot find a foothold
 //  is not an error: the walk ends early with a warning naming the step and
 //  the foot, and never keys a foot below or inside the surface.
-ff_walk_t *
-    ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_params_t *params,
-                      ff_err_t *err);
+ff_walk_t *ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig,
+                             const ff_walk_params_t *params, ff_err_t *err);
 
-void
-    ff_walk_destroy (ff_walk_t **self_p);
+void ff_walk_destroy (ff_walk_t **self_p);
 
 #endif

@@ -33,39 +33,31 @@
 
 //  Print "footfall: " + message to stderr. Returns code, so a command can end
 //  with `return cli_fail (CLI_DATA, ...)`.
-int
-    cli_fail (int code, const char *format, ...) __attribute__ ((format (printf, 2, 3)));
+int cli_fail (int code, const char *format, ...) __attribute__ ((format (printf, 2, 3)));
 
 //  The exit code for an engine error, and the message printed.
-int
-    cli_fail_err (const ff_err_t *err);
+int cli_fail_err (const ff_err_t *err);
 
-void
-    cli_warn (const char *format, ...) __attribute__ ((format (printf, 1, 2)));
+void cli_warn (const char *format, ...) __attribute__ ((format (printf, 1, 2)));
 
 //  Print the help page for a command ("walk", "terrain info", ...) to out.
 //  Returns 0 when the page exists.
-int
-    cli_help (const char *command, FILE *out);
+int cli_help (const char *command, FILE *out);
 
 //  A usage error: the message, then where to read more. Returns CLI_USAGE.
-int
-    cli_usage (const char *command, const char *format, ...) __attribute__ ((format (printf, 2, 3)));
+int cli_usage (const char *command, const char *format, ...)
+    __attribute__ ((format (printf, 2, 3)));
 
 //  Parse option values; each prints a usage error naming the option and
 //  returns -1 when the text is not what it should be.
-int
-    cli_parse_double (const char *command, const char *option, const char *text, double *value);
-int
-    cli_parse_int (const char *command, const char *option, const char *text, long lo, long hi,
+int cli_parse_double (const char *command, const char *option, const char *text, double *value);
+int cli_parse_int (const char *command, const char *option, const char *text, long lo, long hi,
                    long *value);
-int
-    cli_parse_vector (const char *command, const char *option, const char *text, ff_vec3 *value);
+int cli_parse_vector (const char *command, const char *option, const char *text, ff_vec3 *value);
 
 //  Write the buffer to path ("-" or NULL: stdout), atomically for files
 //  (beside it, then renamed). Returns 0, or CLI_CANTCREAT after printing why.
-int
-    cli_write_output (const char *path, const ff_buf_t *buf);
+int cli_write_output (const char *path, const ff_buf_t *buf);
 
 //  A progress bar on stderr, drawn only when stderr is a terminal.
 typedef struct
@@ -75,21 +67,14 @@ typedef struct
     int drawn; //  last percentage drawn
 } cli_progress_t;
 
-void
-    cli_progress_init (cli_progress_t *self, const char *label);
-void
-    cli_progress_update (cli_progress_t *self, double fraction);
-void
-    cli_progress_done (cli_progress_t *self);
+void cli_progress_init (cli_progress_t *self, const char *label);
+void cli_progress_update (cli_progress_t *self, double fraction);
+void cli_progress_done (cli_progress_t *self);
 
 //  The subcommands: argc/argv start at the subcommand's name.
-int
-    cli_cmd_walk (int argc, char **argv);
-int
-    cli_cmd_query (int argc, char **argv);
-int
-    cli_cmd_terrain (int argc, char **argv);
-int
-    cli_cmd_rig (int argc, char **argv);
+int cli_cmd_walk (int argc, char **argv);
+int cli_cmd_query (int argc, char **argv);
+int cli_cmd_terrain (int argc, char **argv);
+int cli_cmd_rig (int argc, char **argv);
 
 #endif

@@ -7,7 +7,6 @@
 
 //  Read the terrain at path (either format) and build its grid. NULL with
 //  err filled (naming the file) on failure.
-ff_grid_t *
-    cli_load_grid (const char *path, size_t max_points, ff_err_t *err);
+ff_grid_t *cli_load_grid (const char *path, size_t max_points, ff_err_t *err);
 
 #endif

@@ -43,12 +43,10 @@ s_read_line (FILE *in, char *line, size_t *length)
 int
 cli_cmd_query (int argc, char **argv)
 {
-    static const struct option options[] = {{"terrain", required_argument, 0, 't'},
-                                            {"input", required_argument, 0, 'i'},
-                                            {"output", required_argument, 0, 'o'},
-                                            {"max-points", required_argument, 0, 'm'},
-                                            {"help", no_argument, 0, 'h'},
-                                            {0, 0, 0, 0}};
+    static const struct option options[] = {
+        {"terrain", required_argument, 0, 't'}, {"input", required_argument, 0, 'i'},
+        {"output", required_argument, 0, 'o'},  {"max-points", required_argument, 0, 'm'},
+        {"help", no_argument, 0, 'h'},          {0, 0, 0, 0}};
     const char *terrain = NULL, *input = NULL, *output = NULL;
     long max_points = 0;
     int c;
@@ -56,9 +54,15 @@ cli_cmd_query (int argc, char **argv)
     optind = 1;
     while ((c = getopt_long (argc, argv, ":o:h", options, NULL)) != -1) {
         switch (c) {
-            case 't': terrain = optarg; break;
-            case 'i': input = optarg; break;
-            case 'o': output = optarg; break;
+            case 't':
+                terrain = optarg;
+                break;
+            case 'i':
+                input = optarg;
+                break;
+            case 'o':
+                output = optarg;
+                break;
             case 'm':
                 if (cli_parse_int (S_COMMAND, "--max-points", optarg, 1, 4000000000L, &max_points))
                     return CLI_USAGE;
@@ -105,10 +109,10 @@ cli_cmd_query (int argc, char **argv)
         answer.length = 0;
         answer.failed = false;
         if (got == 2) {
-            ff_query_error_line (&answer, number, FF_ELIMIT, "longer than the 65536-byte line limit");
+            ff_query_error_line (&answer, number, FF_ELIMIT,
+                                 "longer than the 65536-byte line limit");
             failed++;
-        }
-        else if (ff_query_line_is_blank (line, length))
+        } else if (ff_query_line_is_blank (line, length))
             continue;
         else if (ff_query_line_answer (grid, line, length, number, &answer))
             failed++;

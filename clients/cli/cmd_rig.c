@@ -23,7 +23,9 @@ s_template (int argc, char **argv)
                 if (cli_parse_double (command, "--scale", optarg, &scale))
                     return CLI_USAGE;
                 break;
-            case 'o': output = optarg; break;
+            case 'o':
+                output = optarg;
+                break;
             case 'h':
                 cli_help (command, stdout);
                 return CLI_OK;

@@ -21,7 +21,15 @@ typedef struct
 
 enum
 {
-    O_FORMAT = 1000, O_MAX_POINTS, O_SIZE, O_SEPARATION, O_HEIGHT, O_NORMAL, O_UP, O_SEED, O_HELP
+    O_FORMAT = 1000,
+    O_MAX_POINTS,
+    O_SIZE,
+    O_SEPARATION,
+    O_HEIGHT,
+    O_NORMAL,
+    O_UP,
+    O_SEED,
+    O_HELP
 };
 
 static const struct option s_long_options[] = {{"output", required_argument, 0, 'o'},
@@ -61,8 +69,12 @@ s_parse (const char *command, int argc, char **argv, const int *allowed, s_optio
         if (!ok)
             return cli_usage (command, "unknown option '%s'", name);
         switch (c) {
-            case 'o': o->output = optarg; break;
-            case O_FORMAT: o->format = optarg; break;
+            case 'o':
+                o->output = optarg;
+                break;
+            case O_FORMAT:
+                o->format = optarg;
+                break;
             case O_MAX_POINTS:
                 if (cli_parse_int (command, "--max-points", optarg, 1, 4000000000L, &o->max_points))
                     return CLI_USAGE;
@@ -184,19 +196,21 @@ s_info (int argc, char **argv)
 static int
 s_gen (int argc, char **argv)
 {
-    static const int allowed[] = {O_FORMAT, O_MAX_POINTS, O_SIZE, O_SEPARATION, O_HEIGHT,
-                                  O_NORMAL, O_SEED, 0};
+    static const int allowed[] = {O_FORMAT, O_MAX_POINTS, O_SIZE, O_SEPARATION,
+                                  O_HEIGHT, O_NORMAL,     O_SEED, 0};
     s_options_t o = {0};
     int rc = s_parse ("terrain gen", argc, argv, allowed, &o);
     if (rc)
         return rc < 0 ? CLI_OK : rc;
     if (optind + 1 != argc)
         return cli_usage ("terrain gen", "expected one KIND (plane, hills, stairs, wall, sphere, "
-                          "tilted, bridge)");
+                                         "tilted, bridge)");
     ff_gen_kind_t kind;
     if (ff_gen_kind_from_name (argv[optind], &kind))
-        return cli_usage ("terrain gen", "'%s' is not a kind (plane, hills, stairs, wall, sphere, "
-                          "tilted, bridge)", argv[optind]);
+        return cli_usage ("terrain gen",
+                          "'%s' is not a kind (plane, hills, stairs, wall, sphere, "
+                          "tilted, bridge)",
+                          argv[optind]);
     if (!o.output)
         return cli_usage ("terrain gen", "-o OUT is required");
     ff_gen_options_t options = ff_gen_options_default ();
@@ -285,7 +299,8 @@ cli_cmd_terrain (int argc, char **argv)
     {
         const char *name;
         int (*run) (int, char **);
-    } subcommands[] = {{"info", s_info}, {"gen", s_gen}, {"import", s_import}, {"convert", s_convert}};
+    } subcommands[] = {
+        {"info", s_info}, {"gen", s_gen}, {"import", s_import}, {"convert", s_convert}};
     if (argc < 2 || strcmp (argv[1], "--help") == 0 || strcmp (argv[1], "-h") == 0) {
         cli_help ("terrain", argc < 2 ? stderr : stdout);
         return argc < 2 ? CLI_USAGE : CLI_OK;

@@ -67,8 +67,8 @@ s_load_path (const char *file, ff_vec3 **points, int *count, ff_err_t *err)
         double v[3];
         for (int a = 0; a < 3; a++) {
             json_t *item = json_is_array (point) && json_array_size (point) == 3
-                             ? json_array_get (point, (size_t) a)
-                             : NULL;
+                               ? json_array_get (point, (size_t) a)
+                               : NULL;
             if (!json_is_number (item)) {
                 ff_err_set (err, FF_EINVAL, "%s: waypoint %d: expected [x, y, z] numbers", file, w);
                 goto done;
@@ -104,32 +104,47 @@ s_parse (int argc, char **argv, s_options_t *o)
 {
     enum
     {
-        O_TERRAIN = 1000, O_RIG, O_STEPS, O_LENGTH, O_HEIGHT, O_FRAMES, O_START, O_FPS, O_TURN,
-        O_PATH, O_MAX_TURN, O_SLOPE, O_AT, O_FACING, O_UP, O_FORMAT, O_MAX_POINTS, O_STRICT,
+        O_TERRAIN = 1000,
+        O_RIG,
+        O_STEPS,
+        O_LENGTH,
+        O_HEIGHT,
+        O_FRAMES,
+        O_START,
+        O_FPS,
+        O_TURN,
+        O_PATH,
+        O_MAX_TURN,
+        O_SLOPE,
+        O_AT,
+        O_FACING,
+        O_UP,
+        O_FORMAT,
+        O_MAX_POINTS,
+        O_STRICT,
         O_HELP
     };
-    static const struct option options[] = {
-        {"terrain", required_argument, 0, O_TERRAIN},
-        {"rig", required_argument, 0, O_RIG},
-        {"steps", required_argument, 0, O_STEPS},
-        {"step-length", required_argument, 0, O_LENGTH},
-        {"step-height", required_argument, 0, O_HEIGHT},
-        {"frames-per-step", required_argument, 0, O_FRAMES},
-        {"start-frame", required_argument, 0, O_START},
-        {"fps", required_argument, 0, O_FPS},
-        {"turn", required_argument, 0, O_TURN},
-        {"path", required_argument, 0, O_PATH},
-        {"max-turn", required_argument, 0, O_MAX_TURN},
-        {"slope-adapt", required_argument, 0, O_SLOPE},
-        {"at", required_argument, 0, O_AT},
-        {"facing", required_argument, 0, O_FACING},
-        {"up", required_argument, 0, O_UP},
-        {"format", required_argument, 0, O_FORMAT},
-        {"output", required_argument, 0, 'o'},
-        {"max-points", required_argument, 0, O_MAX_POINTS},
-        {"strict", no_argument, 0, O_STRICT},
-        {"help", no_argument, 0, O_HELP},
-        {0, 0, 0, 0}};
+    static const struct option options[] = {{"terrain", required_argument, 0, O_TERRAIN},
+                                            {"rig", required_argument, 0, O_RIG},
+                                            {"steps", required_argument, 0, O_STEPS},
+                                            {"step-length", required_argument, 0, O_LENGTH},
+                                            {"step-height", required_argument, 0, O_HEIGHT},
+                                            {"frames-per-step", required_argument, 0, O_FRAMES},
+                                            {"start-frame", required_argument, 0, O_START},
+                                            {"fps", required_argument, 0, O_FPS},
+                                            {"turn", required_argument, 0, O_TURN},
+                                            {"path", required_argument, 0, O_PATH},
+                                            {"max-turn", required_argument, 0, O_MAX_TURN},
+                                            {"slope-adapt", required_argument, 0, O_SLOPE},
+                                            {"at", required_argument, 0, O_AT},
+                                            {"facing", required_argument, 0, O_FACING},
+                                            {"up", required_argument, 0, O_UP},
+                                            {"format", required_argument, 0, O_FORMAT},
+                                            {"output", required_argument, 0, 'o'},
+                                            {"max-points", required_argument, 0, O_MAX_POINTS},
+                                            {"strict", no_argument, 0, O_STRICT},
+                                            {"help", no_argument, 0, O_HELP},
+                                            {0, 0, 0, 0}};
     ff_walk_params_t *p = &o->params;
     long value;
     int c;
@@ -138,12 +153,24 @@ s_parse (int argc, char **argv, s_options_t *o)
     while ((c = getopt_long (argc, argv, ":o:h", options, NULL)) != -1) {
         const char *name = optind > 0 && optind <= argc ? argv[optind - 1] : "";
         switch (c) {
-            case O_TERRAIN: o->terrain = optarg; break;
-            case O_RIG: o->rig = optarg; break;
-            case O_PATH: o->path = optarg; break;
-            case 'o': o->output = optarg; break;
-            case O_FORMAT: o->format = optarg; break;
-            case O_STRICT: o->strict = true; break;
+            case O_TERRAIN:
+                o->terrain = optarg;
+                break;
+            case O_RIG:
+                o->rig = optarg;
+                break;
+            case O_PATH:
+                o->path = optarg;
+                break;
+            case 'o':
+                o->output = optarg;
+                break;
+            case O_FORMAT:
+                o->format = optarg;
+                break;
+            case O_STRICT:
+                o->strict = true;
+                break;
             case O_STEPS:
                 if (cli_parse_int (S_COMMAND, "--steps", optarg, 0, FF_WALK_MAX_STEPS, &value))
                     return CLI_USAGE;

@@ -23,8 +23,8 @@ ff_walk_format_name (ff_walk_format_t format)
 }
 
 int
-ff_walk_write (const ff_walk_t *walk, ff_walk_format_t format, const ff_grid_t *grid,
-               ff_buf_t *out, ff_err_t *err)
+ff_walk_write (const ff_walk_t *walk, ff_walk_format_t format, const ff_grid_t *grid, ff_buf_t *out,
+               ff_err_t *err)
 {
     int rc;
     switch (format) {

@@ -31,27 +31,19 @@ typedef enum
 } ff_walk_format_t;
 
 //  The format for a name ("json", "mel", "anim", "csv", "svg"); -1 if none.
-int
-    ff_walk_format_from_name (const char *name, ff_walk_format_t *format);
-const char *
-    ff_walk_format_name (ff_walk_format_t format);
+int ff_walk_format_from_name (const char *name, ff_walk_format_t *format);
+const char *ff_walk_format_name (ff_walk_format_t format);
 
 //  Write the walk in a format. grid is the terrain the walk was made on; only
 //  svg uses it (to draw the samples) and it may be NULL (no terrain drawn).
-int
-    ff_walk_write (const ff_walk_t *walk, ff_walk_format_t format, const ff_grid_t *grid,
+int ff_walk_write (const ff_walk_t *walk, ff_walk_format_t format, const ff_grid_t *grid,
                    ff_buf_t *out, ff_err_t *err);
 
 //  The writers themselves.
-int
-    ff_write_json (const ff_walk_t *walk, ff_buf_t *out);
-int
-    ff_write_mel (const ff_walk_t *walk, ff_buf_t *out);
-int
-    ff_write_anim (const ff_walk_t *walk, ff_buf_t *out);
-int
-    ff_write_csv (const ff_walk_t *walk, ff_buf_t *out);
-int
-    ff_write_svg (const ff_walk_t *walk, const ff_grid_t *grid, ff_buf_t *out);
+int ff_write_json (const ff_walk_t *walk, ff_buf_t *out);
+int ff_write_mel (const ff_walk_t *walk, ff_buf_t *out);
+int ff_write_anim (const ff_walk_t *walk, ff_buf_t *out);
+int ff_write_csv (const ff_walk_t *walk, ff_buf_t *out);
+int ff_write_svg (const ff_walk_t *walk, const ff_grid_t *grid, ff_buf_t *out);
 
 #endif

@@ -21,23 +21,19 @@
 #undef FF_TEST
 
 //  Fail the running test: print where and why, end its process.
-void
-    ff_test_fail (const char *file, int line, const char *format, ...)
+void ff_test_fail (const char *file, int line, const char *format, ...)
     __attribute__ ((format (printf, 3, 4), noreturn));
 
 //  True when the runner was asked for a quick run (valgrind, --quick):
 //  tests use smaller sizes, never weaker checks.
-bool
-    ff_test_quick (void);
+bool ff_test_quick (void);
 
 //  A path under the run's scratch directory (removed by the runner). The
 //  text lives until eight more paths have been asked for.
-const char *
-    ff_test_path (const char *name);
+const char *ff_test_path (const char *name);
 
 //  The repository's tests/data directory.
-const char *
-    ff_test_data (const char *name);
+const char *ff_test_data (const char *name);
 
 //  A deterministic pseudo-random generator (splitmix64), so a failing case
 //  can be replayed exactly.
@@ -75,49 +71,48 @@ ff_rng_gauss (ff_rng_t *rng)
     return sqrt (-2 * log (1 - u)) * cos (2 * 3.14159265358979323846 * v);
 }
 
-#define FF_CHECK(cond)                                                          \
-    do {                                                                        \
-        if (!(cond))                                                            \
-            ff_test_fail (__FILE__, __LINE__, "check failed: %s", #cond);       \
+#define FF_CHECK(cond)                                                                             \
+    do {                                                                                           \
+        if (!(cond))                                                                               \
+            ff_test_fail (__FILE__, __LINE__, "check failed: %s", #cond);                          \
     } while (0)
 
-#define FF_CHECK_MSG(cond, ...)                                                 \
-    do {                                                                        \
-        if (!(cond))                                                            \
-            ff_test_fail (__FILE__, __LINE__, __VA_ARGS__);                     \
+#define FF_CHECK_MSG(cond, ...)                                                                    \
+    do {                                                                                           \
+        if (!(cond))                                                                               \
+            ff_test_fail (__FILE__, __LINE__, __VA_ARGS__);                                        \
     } while (0)
 
-#define FF_CHECK_INT(a, b)                                                      \
-    do {                                                                        \
-        long long ff__a = (long long) (a), ff__b = (long long) (b);             \
-        if (ff__a != ff__b)                                                     \
-            ff_test_fail (__FILE__, __LINE__, "%s == %s: %lld != %lld", #a, #b, \
-                          ff__a, ff__b);                                        \
+#define FF_CHECK_INT(a, b)                                                                         \
+    do {                                                                                           \
+        long long ff__a = (long long) (a), ff__b = (long long) (b);                                \
+        if (ff__a != ff__b)                                                                        \
+            ff_test_fail (__FILE__, __LINE__, "%s == %s: %lld != %lld", #a, #b, ff__a, ff__b);     \
     } while (0)
 
-#define FF_CHECK_NEAR(a, b, tolerance)                                          \
-    do {                                                                        \
-        double ff__a = (a), ff__b = (b);                                        \
-        if (!(fabs (ff__a - ff__b) <= (tolerance)))                             \
-            ff_test_fail (__FILE__, __LINE__, "%s ~ %s: %.9g vs %.9g (tolerance %g)", #a, \
-                          #b, ff__a, ff__b, (double) (tolerance));              \
+#define FF_CHECK_NEAR(a, b, tolerance)                                                             \
+    do {                                                                                           \
+        double ff__a = (a), ff__b = (b);                                                           \
+        if (!(fabs (ff__a - ff__b) <= (tolerance)))                                                \
+            ff_test_fail (__FILE__, __LINE__, "%s ~ %s: %.9g vs %.9g (tolerance %g)", #a, #b,      \
+                          ff__a, ff__b, (double) (tolerance));                                     \
     } while (0)
 
-#define FF_CHECK_STR(a, b)                                                      \
-    do {                                                                        \
-        const char *ff__a = (a), *ff__b = (b);                                  \
-        if (!ff__a || !ff__b || strcmp (ff__a, ff__b) != 0)                     \
-            ff_test_fail (__FILE__, __LINE__, "%s == %s: \"%s\" != \"%s\"", #a, #b, \
-                          ff__a ? ff__a : "(null)", ff__b ? ff__b : "(null)");  \
+#define FF_CHECK_STR(a, b)                                                                         \
+    do {                                                                                           \
+        const char *ff__a = (a), *ff__b = (b);                                                     \
+        if (!ff__a || !ff__b || strcmp (ff__a, ff__b) != 0)                                        \
+            ff_test_fail (__FILE__, __LINE__, "%s == %s: \"%s\" != \"%s\"", #a, #b,                \
+                          ff__a ? ff__a : "(null)", ff__b ? ff__b : "(null)");                     \
     } while (0)
 
 //  The message must contain the fragment (errors must name what was wrong).
-#define FF_CHECK_CONTAINS(text, fragment)                                       \
-    do {                                                                        \
-        const char *ff__t = (text), *ff__f = (fragment);                        \
-        if (!ff__t || !strstr (ff__t, ff__f))                                   \
-            ff_test_fail (__FILE__, __LINE__, "\"%s\" does not contain \"%s\"", \
-                          ff__t ? ff__t : "(null)", ff__f);                     \
+#define FF_CHECK_CONTAINS(text, fragment)                                                          \
+    do {                                                                                           \
+        const char *ff__t = (text), *ff__f = (fragment);                                           \
+        if (!ff__t || !strstr (ff__t, ff__f))                                                      \
+            ff_test_fail (__FILE__, __LINE__, "\"%s\" does not contain \"%s\"",                    \
+                          ff__t ? ff__t : "(null)", ff__f);                                        \
     } while (0)
 
 #endif

@@ -103,8 +103,8 @@ typedef enum
     CLOUD_COUNT
 } s_cloud_t;
 
-static const char *s_cloud_names[] = {"uniform", "clustered", "thin", "line",
-                                      "sparse", "huge", "duplicates", "heightfield"};
+static const char *s_cloud_names[] = {"uniform", "clustered", "thin",       "line",
+                                      "sparse",  "huge",      "duplicates", "heightfield"};
 
 static ff_vec3
 s_random_normal (ff_rng_t *rng)
@@ -206,15 +206,13 @@ s_build (const ff_terrain_t *t)
 }
 
 static void
-s_check_hit (const ff_terrain_t *t, const ff_hit_t *hit, long expect, const char *what,
-             ff_vec3 p)
+s_check_hit (const ff_terrain_t *t, const ff_hit_t *hit, long expect, const char *what, ff_vec3 p)
 {
     FF_CHECK_MSG ((long) hit->index == expect, "%s at (%.9g %.9g %.9g): grid %u, brute force %ld",
                   what, p.x, p.y, p.z, hit->index, expect);
     ff_vec3 point = ff_terrain_point (t, hit->index), normal = ff_terrain_normal (t, hit->index);
     FF_CHECK (hit->point.x == point.x && hit->point.y == point.y && hit->point.z == point.z);
-    FF_CHECK (hit->normal.x == normal.x && hit->normal.y == normal.y
-              && hit->normal.z == normal.z);
+    FF_CHECK (hit->normal.x == normal.x && hit->normal.y == normal.y && hit->normal.z == normal.z);
 }
 
 //  -------------------------------------------------------------------------
@@ -387,7 +385,8 @@ test_grid_next_on_a_wall_keeps_length (void)
     FF_CHECK_CONTAINS (err.message, "beyond the query limit");
     //  off the top of the wall there is nothing: no foothold, never a stale point
     FF_CHECK (ff_grid_next (grid, ff_v3 (0, 2, 0), ff_v3 (0, 1, 0), 0.5,
-                            &(ff_next_options_t){0.2, NAN}, &hit, &err) == 0);
+                            &(ff_next_options_t){0.2, NAN}, &hit, &err)
+              == 0);
     FF_CHECK (hit.point.y <= 2.0 + 1e-6);
     ff_next_options_t tiny = {0.001, NAN};
     FF_CHECK (ff_grid_next (grid, ff_v3 (0, 2.5, 0), ff_v3 (0, 1, 0), 0.5, &tiny, &hit, &err)
@@ -409,7 +408,8 @@ test_grid_next_never_lands_on_the_underside (void)
     ff_grid_t *grid = ff_grid_new (&t, NULL, NULL);
     ff_rng_t rng = {5};
     for (int k = 0; k < 500; k++) {
-        ff_vec3 from = ff_v3 (ff_rng_range (&rng, -0.5, 0.5), 0.001, ff_rng_range (&rng, -0.5, 0.5));
+        ff_vec3 from =
+            ff_v3 (ff_rng_range (&rng, -0.5, 0.5), 0.001, ff_rng_range (&rng, -0.5, 0.5));
         ff_vec3 dir = ff_v3 (ff_rng_gauss (&rng), ff_rng_gauss (&rng) - 1, ff_rng_gauss (&rng));
         ff_hit_t hit;
         if (ff_grid_next (grid, from, dir, 0.2, NULL, &hit, NULL) == 0)
@@ -518,7 +518,10 @@ test_grid_is_shared_by_threads_without_locks (void)
 {
     ff_terrain_t *t = s_make_cloud (CLOUD_HEIGHTFIELD, s_size (20000), 77);
     ff_grid_t *grid = s_build (t);
-    enum { THREADS = 8 };
+    enum
+    {
+        THREADS = 8
+    };
     pthread_t threads[THREADS];
     s_worker_t workers[THREADS];
     for (int i = 0; i < THREADS; i++) {
@@ -556,8 +559,8 @@ test_grid_visit_box_sees_exactly_the_box (void)
         size_t expect = 0;
         for (size_t i = 0; i < t->count; i++) {
             const float *q = t->xyz + 3 * i;
-            expect += q[0] >= lo.x && q[0] <= hi.x && q[1] >= lo.y && q[1] <= hi.y
-                   && q[2] >= lo.z && q[2] <= hi.z;
+            expect += q[0] >= lo.x && q[0] <= hi.x && q[1] >= lo.y && q[1] <= hi.y && q[2] >= lo.z
+                      && q[2] <= hi.z;
         }
         size_t seen = 0;
         size_t visited = ff_grid_visit_box (grid, lo, hi, s_count_visit, &seen);

@@ -34,8 +34,10 @@ test_query_lines_answer_and_refuse (void)
         {"{\"op\":\"next\",\"from\":[0,0,0],\"dir\":[0,1,0],\"length\":1}",
          "parallel to the surface normal"},
         {"{\"op\":\"next\",\"from\":[0,0,0],\"dir\":[1,0,0],\"length\":1,\"reach\":0.01,"
-         "\"max_angle\":0}", "\"code\":\"no_foothold\""},
-        {"{\"op\":\"next\",\"from\":[0,0,0],\"dir\":[1,0,0],\"length\":-3}", "length must be positive"},
+         "\"max_angle\":0}",
+         "\"code\":\"no_foothold\""},
+        {"{\"op\":\"next\",\"from\":[0,0,0],\"dir\":[1,0,0],\"length\":-3}",
+         "length must be positive"},
         {"{\"op\":\"snap\",\"p\":[1e300,0,0]}", "beyond the query limit"},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {

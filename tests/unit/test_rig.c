@@ -23,7 +23,8 @@ test_rig_templates_are_sized_and_round_trip (void)
         if (kind == FF_RIG_QUADRUPED)
             FF_CHECK (length > 0.7 && length < 1.1 && rig.foot_count == 4);
         if (kind == FF_RIG_HEXAPOD)
-            FF_CHECK (across > 0.25 && across < 0.35 && rig.foot_count == 6 && rig.group_count == 2);
+            FF_CHECK (across > 0.25 && across < 0.35 && rig.foot_count == 6
+                      && rig.group_count == 2);
         if (kind == FF_RIG_SPIDER)
             FF_CHECK (across > 0.2 && across < 0.35 && rig.foot_count == 8 && rig.group_count == 2);
         ff_buf_t out;
@@ -83,17 +84,23 @@ test_rig_errors_name_the_field (void)
         {"{\"body\": {\"pivot\": [0, 1, \"x\"]}}", "body.pivot[2]: expected a number"},
         {"{\"body\": {\"pivot\": [0,1,0]}, \"feet\": []}", "feet: expected a non-empty array"},
         {"{\"body\": {\"pivot\": [0,1,0]}, \"feet\": [{\"name\": \"1x\", \"rest\": [0,0,0], "
-         "\"group\": \"a\"}], \"step_length\": 1}", "feet[0].name: '1x' is not a valid name"},
+         "\"group\": \"a\"}], \"step_length\": 1}",
+         "feet[0].name: '1x' is not a valid name"},
         {"{\"body\": {\"pivot\": [0,1,0]}, \"feet\": [{\"name\": \"a;b\", \"rest\": [0,0,0], "
-         "\"group\": \"a\"}], \"step_length\": 1}", "feet[0].name: 'a;b' is not a valid name"},
+         "\"group\": \"a\"}], \"step_length\": 1}",
+         "feet[0].name: 'a;b' is not a valid name"},
         {"{\"body\": {\"pivot\": [0,1,0]}, \"feet\": [{\"name\": \"f\", \"rest\": [0,0,0], "
-         "\"group\": \"a\", \"size\": 3}], \"step_length\": 1}", "feet[0]: 'size' is not a rig field"},
+         "\"group\": \"a\", \"size\": 3}], \"step_length\": 1}",
+         "feet[0]: 'size' is not a rig field"},
         {"{\"body\": {\"pivot\": [0,1,0]}, \"feet\": [{\"name\": \"f\", \"rest\": [0,0,0], "
-         "\"group\": \"a\"}], \"step_lenght\": 1}", "'step_lenght' is not a rig field"},
+         "\"group\": \"a\"}], \"step_lenght\": 1}",
+         "'step_lenght' is not a rig field"},
         {"{\"body\": {\"pivot\": [0,1,0]}, \"feet\": [{\"name\": \"f\", \"rest\": [0,0,0], "
-         "\"group\": \"a\"}]}", "step_length: expected a number"},
+         "\"group\": \"a\"}]}",
+         "step_length: expected a number"},
         {"{\"body\": {\"pivot\": [0,1,0]}, \"feet\": [{\"name\": \"f\", \"rest\": [0,0,0], "
-         "\"group\": \"a\"}], \"step_length\": -1}", "step_length: -1 is outside"},
+         "\"group\": \"a\"}], \"step_length\": -1}",
+         "step_length: -1 is outside"},
         {"{\"body\": {\"pivot\": [0,1,0]}, \"feet\": [{\"name\": \"f\", \"rest\": [0,0,0], "
          "\"group\": \"a\"}], \"step_length\": 1, \"gait\": [\"b\"]}",
          "feet[0].group: 'a' is not in the gait"},
@@ -105,7 +112,8 @@ test_rig_errors_name_the_field (void)
          "gait: group 'z' has no feet"},
         {"{\"body\": {\"pivot\": [0,1,0]}, \"feet\": [{\"name\": \"f\", \"rest\": [0,0,0], "
          "\"group\": \"a\"}, {\"name\": \"f\", \"rest\": [1,0,0], \"group\": \"a\"}], "
-         "\"step_length\": 1}", "feet[1].name: 'f' is used twice"},
+         "\"step_length\": 1}",
+         "feet[1].name: 'f' is used twice"},
         {"{\"body\": {\"pivot\": [0,1,0]}, \"feet\": [{\"name\": \"f\", \"rest\": [0,0,0], "
          "\"group\": \"a\"}], \"step_length\": 1, \"forward\": [0, 2, 0]}",
          "forward: must not be zero or parallel to up"},
@@ -113,7 +121,8 @@ test_rig_errors_name_the_field (void)
          "\"group\": \"a\"}], \"step_length\": 1, \"body_mode\": \"floating\"}",
          "body_mode: expected \"upright\" or \"aligned\""},
         {"{\"body\": {\"pivot\": [0,1,0]}, \"feet\": [{\"name\": \"f\", \"rest\": [0,0,0], "
-         "\"group\": \"a\"}], \"step_length\": 1, \"version\": 2}", "version: this build reads"},
+         "\"group\": \"a\"}], \"step_length\": 1, \"version\": 2}",
+         "version: this build reads"},
         {"{\"body\": {\"pivot\": [0,1,1e12]}}", "body.pivot[2]: 1e+12 is out of range"},
         {"{\"name\": \"a\", \"name\": \"b\"}", "r.json:1:"},
     };

@@ -134,7 +134,7 @@ static bool
 s_same_samples (const ff_terrain_t *a, const ff_terrain_t *b)
 {
     return a->count == b->count && memcmp (a->xyz, b->xyz, a->count * 12) == 0
-        && memcmp (a->nrm, b->nrm, a->count * 12) == 0;
+           && memcmp (a->nrm, b->nrm, a->count * 12) == 0;
 }
 
 void
@@ -292,9 +292,9 @@ test_number_format_round_trips (void)
     {
         double v;
         const char *text;
-    } plain[] = {{10, "10"}, {120, "120"}, {1000, "1000"}, {-25, "-25"}, {1e-5, "0.00001"},
-                 {0.000123, "0.000123"}, {1234567, "1234567"}, {1e20, "1e+20"}, {1e-7, "1e-07"},
-                 {16777216, "16777216"}};
+    } plain[] = {{10, "10"},        {120, "120"},           {1000, "1000"},       {-25, "-25"},
+                 {1e-5, "0.00001"}, {0.000123, "0.000123"}, {1234567, "1234567"}, {1e20, "1e+20"},
+                 {1e-7, "1e-07"},   {16777216, "16777216"}};
     for (size_t i = 0; i < sizeof plain / sizeof plain[0]; i++) {
         ff_format_number (buf, plain[i].v);
         FF_CHECK_STR (buf, plain[i].text);

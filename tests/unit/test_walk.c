@@ -80,8 +80,10 @@ s_check_walk (const s_world_t *world, const ff_walk_t *walk, double step_length)
         //  landings are samples of the terrain
         ff_hit_t hit;
         FF_CHECK (ff_grid_snap (world->grid, step->end, &hit, NULL) == 0);
-        FF_CHECK_MSG (ff_v3_dist2 (hit.point, step->end) == 0, "step record %d lands off the "
-                      "terrain", s);
+        FF_CHECK_MSG (ff_v3_dist2 (hit.point, step->end) == 0,
+                      "step record %d lands off the "
+                      "terrain",
+                      s);
         //  the mid point is clear of the ground under it
         double clear = s_height_above (world, step->mid);
         FF_CHECK_MSG (clear > 0.5 * rig->clearance || ff_v3_dist2 (step->start, step->end) == 0,
@@ -167,7 +169,8 @@ test_walk_biped_on_hills (void)
     //  the walk goes forward (+Z) and keeps to its line
     FF_CHECK (walk->steps[13].end.z > -7 + 6);
     for (int s = 0; s < walk->step_count; s++)
-        FF_CHECK_MSG (fabs (walk->steps[s].end.x) < 0.35, "strayed to x = %g", walk->steps[s].end.x);
+        FF_CHECK_MSG (fabs (walk->steps[s].end.x) < 0.35, "strayed to x = %g",
+                      walk->steps[s].end.x);
     //  an upright body stays upright: no roll, no pitch
     for (int k = 0; k < walk->body.count; k++) {
         FF_CHECK_NEAR (walk->body.keys[k].rot.x, 0, 1e-6);
@@ -218,7 +221,8 @@ test_walk_biped_stays_on_the_bridge (void)
         FF_CHECK_MSG (fabs (walk->steps[s].end.y - 0.4) < 1e-6, "left the deck at step record %d",
                       s);
     for (int f = 0; f < 2; f++)
-        FF_CHECK_NEAR (walk->feet[f].keys[0].pos.y, 0.4, 1e-6); //  snapped to the deck, not the floor
+        FF_CHECK_NEAR (walk->feet[f].keys[0].pos.y, 0.4,
+                       1e-6); //  snapped to the deck, not the floor
     ff_walk_destroy (&walk);
     ff_grid_destroy (&world.grid);
 }
@@ -512,10 +516,10 @@ test_walk_rejects_bad_parameters (void)
     ff_rig_t rig = s_rig (FF_RIG_BIPED, 1);
     ff_walk_params_t p;
     ff_err_t err;
-#define S_BAD(field_assignment, fragment)                                    \
-    p = s_params (4);                                                        \
-    field_assignment;                                                        \
-    FF_CHECK (ff_walk_generate (world.grid, &rig, &p, &err) == NULL);        \
+#define S_BAD(field_assignment, fragment)                                                          \
+    p = s_params (4);                                                                              \
+    field_assignment;                                                                              \
+    FF_CHECK (ff_walk_generate (world.grid, &rig, &p, &err) == NULL);                              \
     FF_CHECK_CONTAINS (err.message, fragment)
     S_BAD (p.steps = -1, "steps: -1");
     S_BAD (p.steps = FF_WALK_MAX_STEPS + 1, "steps");
