@@ -10,6 +10,7 @@ codes, and no sanitizer report on stderr. So each test is a robustness test as
 well.
 """
 
+import functools
 import hashlib
 import json
 import os
@@ -74,6 +75,19 @@ def run_ok(args, input=None, cwd=None):
     code, out, err = run(args, input=input, cwd=cwd)
     assert code == 0, f"footfall {args} exited {code}:\n{err}"
     return out
+
+
+@functools.lru_cache(maxsize=None)
+def _run_ok_cached(binary, args):
+    return run_ok(list(args))
+
+
+def run_ok_cached(args):
+    """run_ok for a command that only writes stdout, run once per session:
+    the command is deterministic (tests check that separately), so tests
+    that read the same walk or template share one process, which keeps the
+    suite fast under the sanitizers."""
+    return _run_ok_cached(str(FOOTFALL), tuple(str(a) for a in args))
 
 
 # ---------------------------------------------------------------------------

@@ -1,9 +1,12 @@
 """Shared fixtures of the black-box tests of the `footfall` command (the
 helpers they use are in cli_helpers.py)."""
 
+import shutil
+
 import pytest
 
-from cli_helpers import FOOTFALL, run_ok
+import cli_helpers
+from cli_helpers import run_ok
 
 # ---------------------------------------------------------------------------
 # Fixtures
@@ -30,16 +33,23 @@ class TerrainFactory:
 
 
 @pytest.fixture(scope="session", autouse=True)
-def footfall_binary():
-    """The binary under test; the suite stops at once when it is missing."""
-    if not FOOTFALL.is_file():
-        pytest.exit(f"{FOOTFALL} does not exist: build it (make -j2 build/bin/footfall) "
+def footfall_binary(tmp_path_factory):
+    """The binary under test, copied once for the session: other engineers
+    rebuild build/ while the suite runs, and every test must see the same
+    binary. The suite stops at once when it is missing."""
+    source = cli_helpers.FOOTFALL
+    if not source.is_file():
+        pytest.exit(f"{source} does not exist: build it (make -j2 build/bin/footfall) "
                     "or set FOOTFALL_BIN", returncode=2)
-    return FOOTFALL
+    copy = tmp_path_factory.mktemp("bin") / "footfall"
+    shutil.copy2(source, copy)
+    cli_helpers.FOOTFALL = copy
+    yield copy
+    cli_helpers.FOOTFALL = source
 
 
 @pytest.fixture(scope="session")
-def terrain(tmp_path_factory):
+def terrain(tmp_path_factory, footfall_binary):
     """terrain(kind, size, separation, ext="ffb", *options) -> path."""
     return TerrainFactory(tmp_path_factory.mktemp("terrains"))
 
@@ -57,23 +67,15 @@ def small_plane_ascii(terrain):
 
 @pytest.fixture(scope="session")
 def biped_plane(terrain):
-    """A 16 m plane at 0.05 m (102,400 samples): a biped walks 8 steps from
+    """A 14 m plane at 0.05 m (78,400 samples): a biped walks 8 steps from
     the centre without reaching an edge."""
-    return terrain("plane", 16, 0.05)
+    return terrain("plane", 14, 0.05)
 
 
 @pytest.fixture(scope="session")
 def fine_plane(terrain):
     """A 4 m plane at 0.02 m (40,000 samples), for the small rigs."""
     return terrain("plane", 4, 0.02)
-
-
-@pytest.fixture(scope="session")
-def biped_file(tmp_path_factory):
-    """The biped template written to a file."""
-    path = tmp_path_factory.mktemp("rigs") / "biped.json"
-    run_ok(["rig", "template", "biped", "-o", path])
-    return path
 
 
 @pytest.fixture(autouse=True)

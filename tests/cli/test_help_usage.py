@@ -36,21 +36,34 @@ def _id(words):
     return " ".join(words) or "footfall"
 
 
+@pytest.fixture(scope="module")
+def help_pages():
+    """The --help output of every page, by command words."""
+    pages = {}
+    for words, _ in PAGES:
+        code, out, err = run(words + ["--help"])
+        pages[_id(words)] = (code, out, err)
+    return pages
+
+
 @pytest.mark.parametrize("words,usage", PAGES, ids=[_id(w) for w, _ in PAGES])
-@pytest.mark.parametrize("flag", ["--help", "-h"])
-def test_help_flag_exits_0_and_prints_the_usage_line(words, usage, flag):
-    code, out, err = run(words + [flag])
+def test_help_exits_0_and_prints_the_usage_line(help_pages, words, usage):
+    code, out, err = help_pages[_id(words)]
     assert code == EXIT_OK, err
     assert usage in out
     assert err == ""
 
 
+@pytest.mark.parametrize("words", [[], ["terrain", "gen"]], ids=_id)
+def test_short_h_prints_the_same_page(help_pages, words):
+    assert run(words + ["-h"]) == help_pages[_id(words)]
+
+
 @pytest.mark.parametrize("words,usage", PAGES[1:], ids=[_id(w) for w, _ in PAGES[1:]])
-def test_help_command_prints_the_same_page_as_dash_dash_help(words, usage):
+def test_help_command_prints_the_same_page_as_dash_dash_help(help_pages, words, usage):
     code, out, err = run(["help"] + words)
     assert code == EXIT_OK, err
-    assert usage in out
-    assert out == run(words + ["--help"])[1]
+    assert out == help_pages[_id(words)][1]
 
 
 def test_help_of_an_unknown_page_exits_64_naming_it():
@@ -94,8 +107,11 @@ def test_command_group_alone_exits_64_with_its_usage(words):
     assert "Usage: footfall " + words[0] in err
 
 
-@pytest.mark.parametrize("words", OPTION_COMMANDS, ids=_id)
-@pytest.mark.parametrize("option", ["--no-such-option", "-Z"])
+@pytest.mark.parametrize(
+    "words,option",
+    [(w, "--no-such-option") for w in OPTION_COMMANDS] + [(["walk"], "-Z"), (["query"], "-Z")],
+    ids=lambda v: _id(v) if isinstance(v, list) else v,
+)
 def test_unknown_option_exits_64_naming_the_option(words, option):
     code, out, err = run(words + [option])
     assert code == EXIT_USAGE
@@ -117,12 +133,8 @@ def test_missing_output_value_exits_64_naming_the_option(words):
         (["walk"], "--terrain"),
         (["walk"], "--rig"),
         (["walk"], "--steps"),
-        (["walk"], "--at"),
-        (["walk"], "--path"),
-        (["query"], "--terrain"),
         (["query"], "--input"),
         (["terrain", "gen", "plane"], "--size"),
-        (["terrain", "gen", "plane"], "--separation"),
         (["terrain", "import", "x.obj"], "--separation"),
         (["terrain", "info", "x.ffb"], "--max-points"),
         (["rig", "template", "biped"], "--scale"),

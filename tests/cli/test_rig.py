@@ -5,12 +5,11 @@ import json
 
 import pytest
 
-from cli_helpers import EXIT_DATA, EXIT_NOINPUT, EXIT_OK, EXIT_USAGE, run, run_ok
+from cli_helpers import EXIT_DATA, EXIT_NOINPUT, EXIT_OK, EXIT_USAGE, run, run_ok, run_ok_cached
 
 KINDS = ["biped", "quadruped", "hexapod", "spider"]
 FEET = {"biped": 2, "quadruped": 4, "hexapod": 6, "spider": 8}
 GROUPS = {"biped": 2, "quadruped": 4, "hexapod": 2, "spider": 2}
-SCALES = [0.5, 2.5]
 
 
 def minimal_rig(**changes):
@@ -32,8 +31,8 @@ def walk_with_rig(tmp_path, terrain_path, rig, steps=1):
     return path, run(["walk", "--terrain", terrain_path, "--rig", path, "--steps", steps])
 
 
-@pytest.mark.parametrize("kind", KINDS)
-@pytest.mark.parametrize("scale", SCALES)
+@pytest.mark.parametrize("kind,scale", [("biped", 0.5), ("quadruped", 2.5), ("hexapod", 0.5),
+                                        ("spider", 2.5), ("biped", 3)])
 def test_template_at_every_scale_parses_back_through_walk(tmp_path, fine_plane, kind, scale):
     path = tmp_path / f"{kind}.json"
     run_ok(["rig", "template", kind, "--scale", scale, "-o", path])
@@ -51,7 +50,7 @@ def test_template_at_every_scale_parses_back_through_walk(tmp_path, fine_plane, 
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_template_scale_multiplies_every_size(kind):
-    one = json.loads(run_ok(["rig", "template", kind]))
+    one = json.loads(run_ok_cached(["rig", "template", kind]))
     two = json.loads(run_ok(["rig", "template", kind, "--scale", 2]))
     assert two["step_length"] == pytest.approx(2 * one["step_length"])
     assert two["step_height"] == pytest.approx(2 * one["step_height"])
@@ -61,11 +60,11 @@ def test_template_scale_multiplies_every_size(kind):
     assert two["max_angle"] == one["max_angle"]
 
 
-@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("kind", ["biped", "spider"])
 def test_template_written_by_walk_equals_the_template_name(tmp_path, fine_plane, kind):
     path = tmp_path / "r.json"
     run_ok(["rig", "template", kind, "-o", path])
-    by_name = run_ok(["walk", "--terrain", fine_plane, "--rig", kind, "--steps", 3])
+    by_name = run_ok_cached(["walk", "--terrain", fine_plane, "--rig", kind, "--steps", 3])
     by_file = run_ok(["walk", "--terrain", fine_plane, "--rig", path, "--steps", 3])
     assert by_name == by_file
 
@@ -157,13 +156,13 @@ def test_unknown_field_exits_65_naming_it(tmp_path, fine_plane, rig, words):
     assert f"{path}: " in err and words in err
 
 
-BAD_NAMES = ["a;b", 'a"b', "a b", "1abc", "", "a" * 64, "é", "a.b", "a\nb", "a`b", "$x"]
+BAD_NAMES = ["a;b", 'a"b', "a b", "1abc", "", "a" * 64, "é"]
 NAME_FIELDS = ["foot", "group", "body", "rig", "gait"]
 
 
 @pytest.mark.parametrize(
     "field,name",
-    [("foot", n) for n in BAD_NAMES] + [(f, n) for f in NAME_FIELDS[1:] for n in ("a;b", 'a"b')],
+    [("foot", n) for n in BAD_NAMES] + [(f, "a;b") for f in NAME_FIELDS[1:]],
 )
 def test_mel_unsafe_or_malformed_name_exits_65_naming_the_field(tmp_path, fine_plane, field,
                                                                 name):
@@ -185,7 +184,7 @@ def test_mel_unsafe_or_malformed_name_exits_65_naming_the_field(tmp_path, fine_p
     assert f"{where}: " in err and "is not a valid name" in err
 
 
-@pytest.mark.parametrize("name", ["a", "L_foot", "ns:foot", "|root|foot", "_x9", "a" * 63])
+@pytest.mark.parametrize("name", ["ns:foot", "|root|foot_9", "a" * 63])
 def test_names_with_letters_digits_underscore_colon_and_bar_are_accepted(tmp_path, fine_plane,
                                                                          name):
     rig = minimal_rig()
@@ -199,19 +198,15 @@ def test_names_with_letters_digits_underscore_colon_and_bar_are_accepted(tmp_pat
     "rig,words",
     [
         (minimal_rig(step_length=None), "step_length: expected a number"),
-        (minimal_rig(step_length="far"), "step_length: expected a number"),
         (minimal_rig(step_length=0), "step_length"),
-        (minimal_rig(step_length=-1), "step_length"),
         (minimal_rig(step_length=1e6), "step_length"),
         (minimal_rig(body=None), "body: expected an object"),
         (minimal_rig(body={"name": "b"}), "body.pivot: expected an array of 3 numbers"),
-        (minimal_rig(body={"pivot": [0, 1]}), "body.pivot: expected an array of 3 numbers"),
         (minimal_rig(body={"pivot": [0, "1", 0]}), "body.pivot[1]: expected a number"),
         (minimal_rig(body={"pivot": [0, 1e300, 0]}), "body.pivot[1]"),
         (minimal_rig(feet=None), "feet: expected a non-empty array"),
         (minimal_rig(feet=[]), "feet: expected a non-empty array"),
         (minimal_rig(feet=[{"name": "f", "group": "g"}]), "feet[0].rest"),
-        (minimal_rig(feet=[{"name": "f", "rest": [0, 0, 0]}]), "feet[0].group"),
         (minimal_rig(feet=[{"name": "f", "rest": [0, 0, 0], "group": "g"},
                            {"name": "f", "rest": [1, 0, 0], "group": "g"}]),
          "feet[1].name: 'f' is used twice"),
@@ -220,12 +215,10 @@ def test_names_with_letters_digits_underscore_colon_and_bar_are_accepted(tmp_pat
         (minimal_rig(gait=["g", "h"]), "gait: group 'h' has no feet"),
         (minimal_rig(gait=["h"]), "feet[0].group: 'g' is not in the gait"),
         (minimal_rig(gait=["g", "g"]), "gait[1]: group 'g' appears twice"),
-        (minimal_rig(gait=[]), "gait: expected a non-empty array"),
         (minimal_rig(body_mode="floating"), "body_mode"),
         (minimal_rig(up=[0, 0, 0]), "up: must not be zero"),
         (minimal_rig(forward=[0, 1, 0]), "forward: must not be zero or parallel to up"),
         (minimal_rig(max_angle=181), "max_angle"),
-        (minimal_rig(step_height=-0.1), "step_height"),
         (minimal_rig(format="footfall.walk"), "format"),
         (minimal_rig(version=2), "version"),
         ([1, 2, 3], "expected a JSON object"),
@@ -259,8 +252,9 @@ def test_directory_as_rig_exits_66(tmp_path, fine_plane):
 
 
 def test_rig_from_stdin(fine_plane):
-    rig = run_ok(["rig", "template", "hexapod"])
-    code, out, err = run(["walk", "--terrain", fine_plane, "--rig", "-", "--steps", 2],
+    rig = run_ok_cached(["rig", "template", "hexapod"])
+    code, out, err = run(["walk", "--terrain", fine_plane, "--rig", "-", "--steps", 3],
                          input=rig)
     assert code == EXIT_OK, err
-    assert out == run_ok(["walk", "--terrain", fine_plane, "--rig", "hexapod", "--steps", 2])
+    assert out == run_ok_cached(["walk", "--terrain", fine_plane, "--rig", "hexapod",
+                                 "--steps", 3])

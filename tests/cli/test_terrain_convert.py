@@ -132,3 +132,17 @@ def test_large_coordinates_round_trip_exactly(tmp_path):
     assert read_binary_terrain(binary)[2] == canonical
     assert [tuple(f32(v) for v in s) for s in read_ascii_terrain(back)] == canonical
     assert terrain_info(back)["id"] == content_id(canonical)
+
+
+def test_negative_zero_is_the_same_cloud_as_zero(tmp_path):
+    positive = [(0, 0, 0, 0, 1, 0), (1, 0, 0, 0, 0, 1)]
+    ascii_path = tmp_path / "negative.txt"
+    ascii_path.write_text("-0 0 -0 0 1 -0\n1 -0 0 -0 0 1\n")
+    binary_path = tmp_path / "negative.ffb"
+    binary_path.write_bytes(binary_terrain_bytes([(-0.0, 0, -0.0, 0, 1, -0.0),
+                                                  (1, -0.0, 0, -0.0, 0, 1)]))
+    for path in (ascii_path, binary_path):
+        assert terrain_info(path)["id"] == content_id(positive)
+    out = tmp_path / "canonical.ffb"
+    run_ok(["terrain", "convert", ascii_path, out])
+    assert out.read_bytes() == binary_terrain_bytes(positive)

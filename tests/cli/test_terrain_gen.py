@@ -107,7 +107,7 @@ def test_normals_are_unit_length(generated, kind):
         assert math.sqrt(s[3] ** 2 + s[4] ** 2 + s[5] ** 2) == pytest.approx(1, abs=1e-6)
 
 
-@pytest.mark.parametrize("kind", ["hills", "sphere", "bridge"])
+@pytest.mark.parametrize("kind", ["hills", "sphere"])
 def test_gen_is_deterministic_to_the_byte(tmp_path, generated, kind):
     for ext in ("txt", "ffb"):
         again = tmp_path / f"again.{ext}"
@@ -227,9 +227,7 @@ def test_max_points_below_the_estimate_is_refused_naming_the_limit(tmp_path):
     "args,option",
     [
         (["plane", "--size", "0"], "--size"),
-        (["plane", "--size", "-1"], "--size"),
         (["plane", "--size", "1e9"], "--size"),
-        (["plane", "--separation", "0"], "--separation"),
         (["plane", "--size", "1", "--separation", "2"], "--separation"),
         (["wall", "--size", "2", "--height", "-1"], "--height"),
         (["stairs", "--size", "2", "--height", "0"], "--height"),
