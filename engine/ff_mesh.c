@@ -319,38 +319,48 @@ s_named_ply (const char *path)
     return length >= 4 && strcasecmp (path + length - 4, ".ply") == 0;
 }
 
+//  True when the line (of length n, its end of line not included) is
+//  assimp's end of a PLY header: the keyword first, after blanks, then a
+//  blank or nothing.
+static bool
+s_ends_ply_header (const char *line, size_t n)
+{
+    size_t i = 0;
+    while (i < n && (line[i] == ' ' || line[i] == '\t'))
+        i++;
+    if (n - i < 10 || memcmp (line + i, "end_header", 10) != 0)
+        return false;
+    return i + 10 == n || line[i + 10] == ' ' || line[i + 10] == '\t';
+}
+
 //  0 when the file is not a PLY file or its header ends; -1 with FF_EINVAL
-//  (or FF_EIO) otherwise. Reads in chunks, keeping the tail of each so a
-//  keyword across two chunks is found; a NUL ends a chunk's search (a
-//  header is text).
+//  (or FF_EIO) otherwise. Reads the file line by line, keeping only the
+//  start of each line (enough to see the keyword).
 static int
 s_check_ply_header (const char *path, ff_err_t *err)
 {
-    enum
-    {
-        CHUNK = 4096,
-        KEEP = 9
-    };
     FILE *file = fopen (path, "rb");
     if (!file)
         return ff_err_set (err, FF_EIO, "%s: cannot open: %s", path, strerror (errno));
-    char buffer[KEEP + CHUNK + 1];
-    size_t kept = 0, total = 0, got;
+    char line[32], magic[4] = {0};
+    size_t length = 0, total = 0;
     bool ply = s_named_ply (path), ended = false;
-    while (!ended && total < S_PLY_HEADER_MAX
-           && (got = fread (buffer + kept, 1, CHUNK, file)) > 0) {
-        if (total == 0 && got >= 4 && memcmp (buffer, "ply", 3) == 0
-            && (buffer[3] == '\n' || buffer[3] == '\r'))
-            ply = true;
-        if (!ply)
-            break;
-        total += got;
-        size_t length = kept + got;
-        buffer[length] = '\0';
-        ended = strstr (buffer, "end_header") != NULL;
-        kept = length < KEEP ? length : KEEP;
-        memmove (buffer, buffer + length - kept, kept);
+    int c;
+    while (!ended && total < S_PLY_HEADER_MAX && (c = getc (file)) != EOF) {
+        if (total < sizeof magic)
+            magic[total] = (char) c;
+        if (++total == sizeof magic) {
+            ply = ply || (memcmp (magic, "ply", 3) == 0 && (magic[3] == '\n' || magic[3] == '\r'));
+            if (!ply)
+                break; //  not PLY: nothing more to check
+        }
+        if (c == '\n' || c == '\r') {
+            ended = s_ends_ply_header (line, length);
+            length = 0;
+        } else if (length < sizeof line)
+            line[length++] = (char) c;
     }
+    ended = ended || s_ends_ply_header (line, length);
     fclose (file);
     if (ply && !ended)
         return ff_err_set (err, FF_EINVAL,

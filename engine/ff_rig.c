@@ -347,8 +347,9 @@ ff_rig_validate (ff_rig_t *rig, const char *name, ff_err_t *err)
             return ff_err_set (err, FF_EINVAL, "%s%sgait: group '%s' has no feet", name, colon,
                                rig->groups[g]);
     }
-    if (!(rig->step_length > 0 && rig->step_length <= 1000))
-        return ff_err_set (err, FF_EINVAL, "%s%sstep_length: must be positive", name, colon);
+    if (!(rig->step_length >= 1e-6 && rig->step_length <= 1000))
+        return ff_err_set (err, FF_EINVAL, "%s%sstep_length: %g is outside [1e-06, 1000]", name,
+                           colon, rig->step_length);
     if (isnan (rig->step_height))
         rig->step_height = 0.2 * rig->step_length;
     if (isnan (rig->foot_radius))

@@ -294,8 +294,10 @@ ff_terrain_generate (ff_gen_kind_t kind, const ff_gen_options_t *options, ff_err
         return NULL;
     }
     size_t limit = o.max_points ? o.max_points : FF_DEFAULT_MAX_POINTS;
+    //  The estimate is a fast refusal of the hopeless; the terrain's own
+    //  limit stops a generation that passes it by a little.
     double estimate = s_estimate (kind, &o, height);
-    if (estimate > (double) limit * 1.25) {
+    if (estimate > (double) limit * 2) {
         ff_err_set (err, FF_ELIMIT,
                     "%s of size %g at separation %g would need about %.0f samples, "
                     "more than the limit of %zu",
@@ -310,6 +312,8 @@ ff_terrain_generate (ff_gen_kind_t kind, const ff_gen_options_t *options, ff_err
     if (estimate < (double) limit)
         ff_terrain_reserve (t, (size_t) estimate + 16, NULL); //  a hint: growth still works
     if (s_generate (t, kind, &o, height, err)) {
+        ff_err_prefix (err, "%s of size %g at separation %g: ", ff_gen_kind_name (kind), o.size,
+                       o.separation);
         ff_terrain_destroy (&t);
         return NULL;
     }

@@ -674,8 +674,8 @@ s_check_params (const ff_walk_params_t *p, ff_err_t *err)
     if (p->frames_per_step < 1 || p->frames_per_step > 100000)
         return ff_err_set (err, FF_EINVAL, "frames_per_step: %d is outside [1, 100000]",
                            p->frames_per_step);
-    if (!(p->fps > 0 && p->fps <= 1000))
-        return ff_err_set (err, FF_EINVAL, "fps: %g is outside (0, 1000]", p->fps);
+    if (!(p->fps >= 1 && p->fps <= 1000))
+        return ff_err_set (err, FF_EINVAL, "fps: %g is outside [1, 1000]", p->fps);
     if (!(fabs (p->start_frame) <= 1e6))
         return ff_err_set (err, FF_EINVAL, "start_frame: %g is outside [-1e6, 1e6]",
                            p->start_frame);

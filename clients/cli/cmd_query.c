@@ -90,6 +90,13 @@ cli_cmd_query (int argc, char **argv)
         ff_grid_destroy (&grid);
         return cli_fail (CLI_NOINPUT, "%s: %s", input, strerror (errno));
     }
+    struct stat input_info;
+    if (fstat (fileno (in), &input_info) == 0 && S_ISDIR (input_info.st_mode)) {
+        if (in != stdin)
+            fclose (in);
+        ff_grid_destroy (&grid);
+        return cli_fail (CLI_NOINPUT, "%s: is a directory", input ? input : "<stdin>");
+    }
     FILE *out = stdout;
     if (output && strcmp (output, "-") != 0 && !(out = fopen (output, "wb"))) {
         if (in != stdin)
@@ -123,6 +130,8 @@ cli_cmd_query (int argc, char **argv)
         if (interactive)
             fflush (out);
     }
+    bool read_failed = ferror (in);
+    int read_errno = errno;
     bool write_failed = fflush (out) != 0 || ferror (out);
     if (out != stdout)
         write_failed = fclose (out) != 0 || write_failed;
@@ -133,6 +142,9 @@ cli_cmd_query (int argc, char **argv)
     ff_grid_destroy (&grid);
     if (write_failed)
         return cli_fail (CLI_CANTCREAT, "writing the answers failed: %s", strerror (errno));
+    if (read_failed)
+        return cli_fail (CLI_NOINPUT, "%s: read error after %zu lines: %s",
+                         input ? input : "<stdin>", number, strerror (read_errno));
     if (failed)
         return cli_fail (CLI_DATA, "%zu of %zu queries failed (see their error answers)", failed,
                          answered);

@@ -220,8 +220,11 @@ s_gen (int argc, char **argv)
         options.separation = o.separation;
     if (o.has_height)
         options.height = o.height;
-    if (o.has_normal)
+    if (o.has_normal) {
+        if (ff_v3_len (o.normal) < 1e-12)
+            return cli_usage ("terrain gen", "--normal: the zero vector has no direction");
         options.normal = o.normal;
+    }
     options.seed = (uint64_t) o.seed;
     options.max_points = (size_t) o.max_points;
     ff_err_t err;

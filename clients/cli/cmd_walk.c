@@ -24,6 +24,22 @@ typedef struct
     ff_walk_params_t params;
 } s_options_t;
 
+//  A number option within [lo, hi] (open ends where the flags say), or a
+//  usage error naming the option.
+static int
+s_number_in (const char *option, const char *text, double lo, double hi, bool open_lo,
+             double *value)
+{
+    if (cli_parse_double (S_COMMAND, option, text, value))
+        return -1;
+    if (*value < lo || *value > hi || (open_lo && *value == lo)) {
+        cli_usage (S_COMMAND, "%s: %g is outside %s%g, %g]", option, *value, open_lo ? "(" : "[",
+                   lo, hi);
+        return -1;
+    }
+    return 0;
+}
+
 //  A rig file, or a template's name when no such file exists.
 static int
 s_load_rig (const char *spec, ff_rig_t *rig, ff_err_t *err)
@@ -39,6 +55,9 @@ s_load_rig (const char *spec, ff_rig_t *rig, ff_err_t *err)
 static int
 s_load_path (const char *file, ff_vec3 **points, int *count, ff_err_t *err)
 {
+    struct stat info;
+    if (stat (file, &info) == 0 && S_ISDIR (info.st_mode))
+        return ff_err_set (err, FF_EIO, "%s: is a directory", file);
     json_error_t parse_error;
     json_t *root = json_load_file (file, JSON_REJECT_DUPLICATES, &parse_error);
     if (!root)
@@ -188,31 +207,31 @@ s_parse (int argc, char **argv, s_options_t *o)
                 o->max_points = value;
                 break;
             case O_LENGTH:
-                if (cli_parse_double (S_COMMAND, "--step-length", optarg, &p->step_length))
+                if (s_number_in ("--step-length", optarg, 0, 1000, true, &p->step_length))
                     return CLI_USAGE;
                 break;
             case O_HEIGHT:
-                if (cli_parse_double (S_COMMAND, "--step-height", optarg, &p->step_height))
+                if (s_number_in ("--step-height", optarg, 0, 1000, false, &p->step_height))
                     return CLI_USAGE;
                 break;
             case O_START:
-                if (cli_parse_double (S_COMMAND, "--start-frame", optarg, &p->start_frame))
+                if (s_number_in ("--start-frame", optarg, -1e6, 1e6, false, &p->start_frame))
                     return CLI_USAGE;
                 break;
             case O_FPS:
-                if (cli_parse_double (S_COMMAND, "--fps", optarg, &p->fps))
+                if (s_number_in ("--fps", optarg, 1, 1000, false, &p->fps))
                     return CLI_USAGE;
                 break;
             case O_TURN:
-                if (cli_parse_double (S_COMMAND, "--turn", optarg, &p->turn))
+                if (s_number_in ("--turn", optarg, -180, 180, false, &p->turn))
                     return CLI_USAGE;
                 break;
             case O_MAX_TURN:
-                if (cli_parse_double (S_COMMAND, "--max-turn", optarg, &p->max_turn))
+                if (s_number_in ("--max-turn", optarg, 0, 180, true, &p->max_turn))
                     return CLI_USAGE;
                 break;
             case O_SLOPE:
-                if (cli_parse_double (S_COMMAND, "--slope-adapt", optarg, &p->slope_adapt))
+                if (s_number_in ("--slope-adapt", optarg, 0, 10, false, &p->slope_adapt))
                     return CLI_USAGE;
                 break;
             case O_AT:

@@ -21,8 +21,24 @@ static const s_command_t s_commands[] = {
     {"rig", cli_cmd_rig},
 };
 
+static int s_run (int argc, char **argv);
+
+//  Everything a command printed must reach its destination: a full disk or a
+//  closed pipe is an error (73), even for --help.
 int
 main (int argc, char **argv)
+{
+    int rc = s_run (argc, argv);
+    if (fflush (stdout) != 0 || ferror (stdout)) {
+        fprintf (stderr, "footfall: cannot write to stdout\n");
+        if (rc == CLI_OK)
+            rc = CLI_CANTCREAT;
+    }
+    return rc;
+}
+
+static int
+s_run (int argc, char **argv)
 {
     if (argc < 2) {
         cli_help ("footfall", stderr);
