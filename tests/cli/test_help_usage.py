@@ -3,7 +3,7 @@ options, missing values (exit 64, a message naming what was wrong)."""
 
 import pytest
 
-from cli_helpers import EXIT_OK, EXIT_USAGE, run
+from cli_helpers import EXIT_CANTCREAT, EXIT_OK, EXIT_USAGE, run, run_bytes
 
 # (command words, the page's usage line)
 PAGES = [
@@ -204,3 +204,12 @@ def test_malformed_option_value_exits_64_naming_it(words, option):
     code, out, err = run(words)
     assert code == EXIT_USAGE
     assert option in err
+
+
+@pytest.mark.xfail(strict=True, reason="footfall --help > /dev/full exits 0 although nothing "
+                   "could be written: cli_help's fputs result and the final fflush of stdout "
+                   "are never checked (every other output to a full stdout exits 73)")
+def test_help_to_a_full_stdout_exits_73():
+    with open("/dev/full", "wb") as full:
+        code, out, err = run_bytes(["walk", "--help"], stdout=full)
+    assert code == EXIT_CANTCREAT

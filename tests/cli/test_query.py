@@ -5,14 +5,19 @@ import json
 import math
 import random
 import re
+import select
+import subprocess
 
 import pytest
 
+import cli_helpers
 from cli_helpers import (
     EXIT_CANTCREAT,
     EXIT_DATA,
     EXIT_NOINPUT,
     EXIT_OK,
+    TIMEOUT,
+    check_outcome,
     read_ascii_terrain,
     run,
     run_bytes,
@@ -353,3 +358,27 @@ def test_max_points_below_the_terrain_is_refused_naming_the_limit(fine_plane):
     code, out, err = run(["query", "--terrain", fine_plane, "--max-points", 39999], input="")
     assert code == EXIT_DATA
     assert "39999" in err
+
+
+def test_answers_come_back_one_by_one_on_a_pipe(fine_plane):
+    # A program may write a query and wait for its answer before the next.
+    process = subprocess.Popen([str(cli_helpers.FOOTFALL), "query", "--terrain", str(fine_plane)],
+                               stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE)
+    try:
+        for p in ([0, 0, 0], [1, 0, 1]):
+            process.stdin.write((snap(p) + "\n").encode())
+            process.stdin.flush()
+            ready, _, _ = select.select([process.stdout], [], [], TIMEOUT)
+            assert ready, "no answer before the input was closed"
+            answer = process.stdout.readline().decode()
+            assert json.loads(answer)["point"] == pytest.approx([p[0], 0, p[2]], abs=0.011)
+        process.stdin.close()
+        code = process.wait(timeout=TIMEOUT)
+        err = process.stderr.read().decode()
+        check_outcome(["query"], code, err)
+        assert code == EXIT_OK
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()

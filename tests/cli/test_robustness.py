@@ -180,7 +180,8 @@ def test_degenerate_terrains_walk_and_answer_queries(tmp_path):
         assert code in (EXIT_OK, EXIT_DATA)
         assert len(out.splitlines()) == 4
         assert all("index" in json.loads(a) or "error" in json.loads(a) for a in out.splitlines())
-        for rig in ("biped", "spider") if name in ("one", "duplicates", "ceiling") else ("hexapod",):
+        rigs = ("biped", "spider") if name in ("one", "duplicates", "ceiling") else ("hexapod",)
+        for rig in rigs:
             code, out, err = run(["walk", "--terrain", path, "--rig", rig, "--steps", 4])
             assert code == EXIT_OK, err
             walk = json.loads(out)

@@ -266,8 +266,28 @@ def test_every_command_refuses_a_bad_terrain_the_same_way(tmp_path, command):
     assert not (tmp_path / "out.json").exists()
 
 
-@pytest.mark.parametrize("command", [["walk", "--rig", "biped", "--terrain"], ["query", "--terrain"]])
+@pytest.mark.parametrize("command", [["walk", "--rig", "biped", "--terrain"],
+                                     ["query", "--terrain"]])
 def test_every_command_exits_66_for_a_missing_terrain(tmp_path, command):
     code, out, err = run(command + [tmp_path / "absent.ffb"], input="")
     assert code == EXIT_NOINPUT
     assert "absent.ffb" in err
+
+
+def test_a_number_token_of_64_bytes_or_more_is_not_a_number(tmp_path):
+    long_zero = "0." + "0" * 61 + "1"  # 64 bytes
+    path = tmp_path / "token.txt"
+    path.write_text(GOOD + f"0 {long_zero} 0 0 1 0\n")
+    code, out, err = run(["terrain", "info", path])
+    assert code == EXIT_DATA
+    assert f"{path}:3: column 2: " in err and "is not a number" in err
+    path.write_text(GOOD + f"0 {long_zero[:-2]}1 0 0 1 0\n")  # 63 bytes
+    assert run(["terrain", "info", path])[0] == EXIT_OK
+
+
+def test_cr_only_line_ends_are_refused(tmp_path):
+    path = tmp_path / "mac.txt"
+    path.write_bytes(b"0 0 0 0 1 0\r1 0 0 0 1 0\r")
+    code, out, err = run(["terrain", "info", path])
+    assert code == EXIT_DATA
+    assert f"{path}:1: " in err

@@ -223,6 +223,27 @@ def test_max_points_below_the_estimate_is_refused_naming_the_limit(tmp_path):
     assert not (tmp_path / "p.ffb").exists()
 
 
+ESTIMATE_BUG = ("terrain gen stairs/wall/bridge --max-points N refuses to generate a terrain of "
+                "exactly N samples: the estimate checked before generating is far above the "
+                "real count (wall --size 2 --separation 0.05: 'would need about 4800 samples, "
+                "more than the limit of 2400', and it makes 2400; stairs 2560 for 1960, bridge "
+                "4608 for 3360)")
+
+
+@pytest.mark.parametrize("kind", ["plane", "hills", "sphere", "tilted",
+                                  pytest.param("stairs", marks=pytest.mark.xfail(
+                                      strict=True, reason=ESTIMATE_BUG)),
+                                  pytest.param("wall", marks=pytest.mark.xfail(
+                                      strict=True, reason=ESTIMATE_BUG)),
+                                  pytest.param("bridge", marks=pytest.mark.xfail(
+                                      strict=True, reason=ESTIMATE_BUG))])
+def test_max_points_equal_to_the_sample_count_is_enough(tmp_path, infos, kind):
+    count = infos[kind, "ffb"]["points"]
+    code, out, err = run(["terrain", "gen", kind, "--size", SIZE, "--separation", SEPARATION,
+                          "--max-points", count, "-o", tmp_path / "t.ffb"])
+    assert code == EXIT_OK, err
+
+
 @pytest.mark.parametrize(
     "args,option",
     [

@@ -1,0 +1,155 @@
+"""End-to-end walks through the command on generated terrains: a biped on hills
+and up stairs, a biped crossing a bridge over a floor, a spider up a wall and
+round a sphere.
+
+For each walk, read from the command's JSON and checked against the terrain
+file the command was given:
+- every landing is a sample of the terrain (so it lies on the surface);
+- every swing's mid point lies above the surface under it (its height along
+  the normal of the nearest sample exceeds half the rig's clearance);
+- after the first gait cycle every stride is the step length asked for,
+  within a quarter (or a sample or two), unless a warning names that step;
+- the groups step in gait order.
+"""
+
+import json
+import math
+import struct
+
+import pytest
+
+from cli_helpers import read_binary_terrain, run_ok
+
+
+class SampleIndex:
+    """The terrain's samples in a hash of cubes, for nearest-sample lookups in
+    Python (exact: it searches outwards until nothing nearer can remain)."""
+
+    def __init__(self, samples, cell):
+        self.samples = samples
+        self.cell = cell
+        self.cells = {}
+        for i, s in enumerate(samples):
+            self.cells.setdefault(self._key(s[:3]), []).append(i)
+
+    def _key(self, p):
+        return tuple(int(math.floor(v / self.cell)) for v in p)
+
+    def nearest(self, p):
+        cx, cy, cz = self._key(p)
+        best, best_d2 = None, math.inf
+        for ring in range(0, 64):
+            for dx in range(-ring, ring + 1):
+                for dy in range(-ring, ring + 1):
+                    for dz in range(-ring, ring + 1):
+                        if max(abs(dx), abs(dy), abs(dz)) != ring:
+                            continue
+                        for i in self.cells.get((cx + dx, cy + dy, cz + dz), ()):
+                            s = self.samples[i]
+                            d2 = sum((s[a] - p[a]) ** 2 for a in range(3))
+                            if d2 < best_d2:
+                                best, best_d2 = i, d2
+            if best is not None and math.sqrt(best_d2) <= ring * self.cell:
+                return best
+        return best
+
+
+def walk(terrain_path, rig, *options):
+    out = run_ok(["walk", "--terrain", terrain_path, "--rig", rig, *options])
+    return json.loads(out)
+
+
+def rig_values(rig, scale=1):
+    return json.loads(run_ok(["rig", "template", rig, "--scale", scale]))
+
+
+def f32(v):
+    """A JSON number (written as the shortest decimal of a float32) back to
+    that float32 value."""
+    return struct.unpack("<f", struct.pack("<f", v))[0]
+
+
+def check_walk(w, terrain_path, rig):
+    _, _, samples, _ = read_binary_terrain(terrain_path)
+    points = {tuple(s[:3]) for s in samples}
+    index = SampleIndex(samples, 0.2)
+    clearance = rig["clearance"]
+    length = rig["step_length"]
+    groups = rig["gait"]
+    warned = {int(text.split(":")[0].split()[1]) for text in w["warnings"]
+              if text.startswith("step ")}
+    # group moves in order: step records sharing a start frame are one move
+    frames = sorted({s["start_frame"] for s in w["steps"]})
+    for s in w["steps"]:
+        move = frames.index(s["start_frame"])
+        assert s["group"] == groups[move % len(groups)]
+        # the landing is a terrain sample
+        assert tuple(f32(v) for v in s["end"]) in points, (
+            f"landing {s['end']} is not a sample of the terrain")
+        # the mid point is above the surface under it
+        if s["start"] != s["end"]:
+            near = samples[index.nearest(s["mid"])]
+            height = sum((s["mid"][a] - near[a]) * near[3 + a] for a in range(3))
+            assert height > 0.5 * clearance, f"mid {s['mid']} is only {height:.4f} above the ground"
+        # strides as asked after the first cycle, or a warning says why
+        if move >= len(groups):
+            stride = math.dist(s["start"], s["end"])
+            if abs(stride - length) > max(0.25 * length, 0.1):
+                assert move + 1 in warned, (
+                    f"step {move + 1}: a stride of {stride:.3f} where {length} was asked, "
+                    f"with no warning")
+
+
+@pytest.fixture(scope="module")
+def hills(terrain):
+    return terrain("hills", 16, 0.05)
+
+
+def test_biped_on_hills(hills):
+    w = walk(hills, "biped", "--steps", 12, "--at", "0,1,-6")
+    check_walk(w, hills, rig_values("biped"))
+    assert w["steps_done"] == 12
+    assert w["steps"][-1]["end"][2] > 0  # it went forward, along +Z
+
+
+def test_biped_up_stairs(terrain):
+    stairs = terrain("stairs", 8, 0.05)
+    w = walk(stairs, "biped", "--steps", 10, "--at", "0,1,-2")
+    check_walk(w, stairs, rig_values("biped"))
+    heights = [s["end"][1] for s in w["steps"]]
+    assert max(heights) >= 0.9  # it climbed
+    for s in w["steps"]:
+        assert s["normal_end"][1] > 0.99, "a foot stood on a riser"
+
+
+def test_biped_crosses_the_bridge_and_stays_on_it(terrain):
+    bridge = terrain("bridge", 16, 0.05)
+    w = walk(bridge, "biped", "--steps", 20, "--at", "0,1.4,-6")
+    check_walk(w, bridge, rig_values("biped"))
+    assert w["steps_done"] == 20
+    assert all(abs(s["end"][1] - 0.4) < 1e-6 for s in w["steps"]), "a foot left the deck"
+    assert w["steps"][-1]["end"][2] > 4  # across, not round
+
+
+def test_spider_climbs_the_wall(terrain, tmp_path):
+    wall = terrain("wall", 8, 0.02)
+    rig_path = tmp_path / "spider.json"
+    run_ok(["rig", "template", "spider", "--scale", 3, "-o", rig_path])
+    w = walk(wall, rig_path, "--steps", 40, "--at", "0,0.18,-1.5")
+    check_walk(w, wall, rig_values("spider", 3))
+    assert w["steps_done"] == 40
+    assert max(s["end"][1] for s in w["steps"]) > 0.5  # up the wall's face
+    on_face = [s for s in w["steps"] if abs(s["end"][2]) < 1e-6 and s["end"][1] > 0.05]
+    assert on_face, "no foot landed on the wall"
+
+
+def test_spider_goes_round_the_sphere(terrain, tmp_path):
+    sphere = terrain("sphere", 4, 0.02)
+    rig_path = tmp_path / "spider.json"
+    run_ok(["rig", "template", "spider", "--scale", 2, "-o", rig_path])
+    w = walk(sphere, rig_path, "--steps", 60, "--at", "0,2.12,0")
+    check_walk(w, sphere, rig_values("spider", 2))
+    assert w["steps_done"] == 60
+    for s in w["steps"]:
+        assert abs(math.dist(s["end"], (0, 0, 0)) - 2) < 1e-5
+    assert min(s["end"][1] for s in w["steps"]) < 1.0  # well past the top
