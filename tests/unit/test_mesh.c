@@ -642,10 +642,15 @@ test_mesh_bad_files_are_named (void)
                   err.message);
     //  A PLY header that never ends sends assimp 5.2 into an endless loop;
     //  it must be refused first, whatever the file is called.
-    static const char *unended[] = {"unended.ply", "unended.dat"};
-    for (int i = 0; i < 2; i++) {
-        const char *path = ff_test_path (unended[i]);
-        s_write_file (path, "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n0 0 0\n");
+    static const char *unended[][2] = {
+        {"unended.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n0 0 0\n"},
+        {"unended.dat", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n0 0 0\n"},
+        {"joined.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float xend_header\n0\n"},
+        {"tiny.ply", "p"},
+    };
+    for (int i = 0; i < 4; i++) {
+        const char *path = ff_test_path (unended[i][0]);
+        s_write_file (path, unended[i][1]);
         FF_CHECK (!s_import_path (path, &err));
         FF_CHECK_INT (err.code, FF_EINVAL);
         FF_CHECK_CONTAINS (err.message, path);
