@@ -503,14 +503,18 @@ s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *la
     }
     //  Far from the ideal point and not because it lies behind the surface
     //  found (a wall met at its foot: a concave corner, where the foot goes
-    //  to the wall): then nothing lies ahead.
+    //  to the wall) nor because the ground turns over an edge: then nothing
+    //  lies ahead.
     ff_vec3 ideal;
     if (rc == 0 && ff_grid_next_ideal (&f->hit, dir, aim, &ideal, NULL) == 0) {
         ff_vec3 miss = ff_v3_sub (ideal, landing->point);
         double distance = ff_v3_len (miss);
         //  (landings are samples: a sample or two from the ideal is not far)
         double far = fmax (0.9 * aim, 2 * ff_grid_separation (self->grid));
-        if (distance > far && ff_v3_dot (miss, landing->normal) > -0.25 * distance)
+        //  ...and not at an edge the foot turns: over a convex edge the
+        //  nearest foothold is on the other face, facing another way
+        bool turns = ff_v3_dot (landing->normal, f->hit.normal) < cos (30 * FF_DEG);
+        if (distance > far && !turns && ff_v3_dot (miss, landing->normal) > -0.25 * distance)
             rc = 1;
     }
     if (rc == 1) {
