@@ -5,8 +5,9 @@ round a sphere.
 For each walk, read from the command's JSON and checked against the terrain
 file the command was given:
 - every landing is a sample of the terrain (so it lies on the surface);
-- every swing's mid point lies above the surface under it (its height along
-  the normal of the nearest sample exceeds half the rig's clearance);
+- every swing's mid point lies outside the surface under it (on the side the
+  nearest sample's normal faces) and more than half the rig's clearance from
+  every sample;
 - after the first gait cycle every stride is the step length asked for,
   within a quarter (or a sample or two), unless a warning names that step;
 - the groups step in gait order.
@@ -86,11 +87,15 @@ def check_walk(w, terrain_path, rig):
         # the landing is a terrain sample
         assert tuple(f32(v) for v in s["end"]) in points, (
             f"landing {s['end']} is not a sample of the terrain")
-        # the mid point is above the surface under it
+        # the mid point is outside the surface under it (on the side its
+        # normal faces) and at least half the clearance from every sample
+        # (over a convex edge "above" is along neither face's normal)
         if s["start"] != s["end"]:
             near = samples[index.nearest(s["mid"])]
             height = sum((s["mid"][a] - near[a]) * near[3 + a] for a in range(3))
-            assert height > 0.5 * clearance, f"mid {s['mid']} is only {height:.4f} above the ground"
+            gap = math.dist(s["mid"], near[:3])
+            assert height > 0 and gap > 0.5 * clearance, (
+                f"mid {s['mid']} is only {gap:.4f} from the ground ({height:.4f} along its normal)")
         # strides as asked after the first cycle, or a warning says why
         if move >= len(groups):
             stride = math.dist(s["start"], s["end"])
