@@ -52,18 +52,20 @@ s_write_file (const char *path, const char *text)
 typedef ff_vec3 (s_surface_fn) (ff_rng_t *rng);
 
 //  The farthest, over `count` random surface points, from a point to its
-//  nearest sample, in units of S.
+//  nearest sample, in units of S; *beyond* counts the points farther than S.
 static double
-s_coverage (const ff_terrain_t *t, s_surface_fn *surface, int count, double separation)
+s_coverage (const ff_terrain_t *t, s_surface_fn *surface, int count, double separation, int *beyond)
 {
     ff_rng_t rng = {20050601};
     double worst = 0;
+    *beyond = 0;
     for (int i = 0; i < count; i++) {
         ff_vec3 p = surface (&rng);
         double best = INFINITY;
         for (size_t j = 0; j < t->count; j++)
             best = fmin (best, ff_v3_dist2 (p, ff_terrain_point (t, j)));
         worst = fmax (worst, sqrt (best) / separation);
+        *beyond += sqrt (best) > separation;
     }
     return worst;
 }
@@ -84,14 +86,18 @@ s_spacing (const ff_terrain_t *t, double separation)
     return sqrt (least) / separation;
 }
 
-//  Checks coverage and spacing against the guarantees.
+//  Checks coverage and spacing against the guarantees, and that points
+//  beyond S (allowed, up to the guarantee) stay rare: docs/mesh-import.md
+//  measures 0.005%; a coarser candidate lattice would show here first.
 static void
 s_check_cover_and_space (const ff_terrain_t *t, s_surface_fn *surface, double separation)
 {
-    int points = ff_test_quick () ? 1500 : 20000;
-    double coverage = s_coverage (t, surface, points, separation);
+    int points = ff_test_quick () ? 1500 : 20000, beyond;
+    double coverage = s_coverage (t, surface, points, separation, &beyond);
     FF_CHECK_MSG (coverage <= FF_MESH_COVERAGE, "a surface point is %.4f S from every sample",
                   coverage);
+    FF_CHECK_MSG (beyond <= points / 100, "%d of %d surface points are farther than S", beyond,
+                  points);
     double spacing = s_spacing (t, separation);
     FF_CHECK_MSG (spacing >= 1 - 1e-9, "two samples are only %.9f S apart", spacing);
 }
