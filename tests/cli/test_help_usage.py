@@ -206,9 +206,6 @@ def test_malformed_option_value_exits_64_naming_it(words, option):
     assert option in err
 
 
-@pytest.mark.xfail(strict=True, reason="footfall --help > /dev/full exits 0 although nothing "
-                   "could be written: cli_help's fputs result and the final fflush of stdout "
-                   "are never checked (every other output to a full stdout exits 73)")
 def test_help_to_a_full_stdout_exits_73():
     with open("/dev/full", "wb") as full:
         code, out, err = run_bytes(["walk", "--help"], stdout=full)

@@ -268,9 +268,6 @@ def test_missing_input_file_exits_66(tmp_path, fine_plane):
     assert "none.jsonl" in err
 
 
-@pytest.mark.xfail(strict=True, reason="query --input DIRECTORY exits 0 with no answer and no "
-                   "message: cmd_query.c s_read_line treats the read error (EISDIR) as the end "
-                   "of the input and never checks ferror")
 def test_directory_as_input_exits_66(tmp_path, fine_plane):
     code, out, err = run(["query", "--terrain", fine_plane, "--input", tmp_path])
     assert code == EXIT_NOINPUT

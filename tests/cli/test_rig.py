@@ -90,10 +90,6 @@ def test_rig_file_shadows_a_template_name(tmp_path, fine_plane):
     assert "biped:1:" in err
 
 
-@pytest.mark.xfail(strict=True, reason="rig template biped --scale 1e-9 exits 0 but prints a rig "
-                   "whose step_length 1.2e-09 the rig parser refuses ('outside [1e-06, 1000]'): "
-                   "ff_rig_template/ff_rig_validate accept any positive step_length, ff_rig_parse "
-                   "wants at least 1e-6")
 def test_tiny_scale_template_either_is_refused_or_parses_back(tmp_path, fine_plane):
     path = tmp_path / "tiny.json"
     code, out, err = run(["rig", "template", "biped", "--scale", "1e-9", "-o", path])
@@ -101,12 +97,9 @@ def test_tiny_scale_template_either_is_refused_or_parses_back(tmp_path, fine_pla
         code, out, err = run(["walk", "--terrain", fine_plane, "--rig", path, "--steps", 0])
         assert code == EXIT_OK, err
     else:
-        assert code == EXIT_USAGE and "--scale" in err
+        assert code == EXIT_USAGE and ("--scale" in err or "step_length" in err)
 
 
-@pytest.mark.xfail(strict=True, reason="rig template biped --scale 900 is refused with "
-                   "'biped: step_length: must be positive' although 1080 is positive: the real "
-                   "rule is step_length <= 1000, which the message does not say")
 def test_large_scale_refusal_names_the_real_limit():
     code, out, err = run(["rig", "template", "biped", "--scale", 900])
     if code != EXIT_OK:

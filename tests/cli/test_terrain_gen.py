@@ -223,20 +223,7 @@ def test_max_points_below_the_estimate_is_refused_naming_the_limit(tmp_path):
     assert not (tmp_path / "p.ffb").exists()
 
 
-ESTIMATE_BUG = ("terrain gen stairs/wall/bridge --max-points N refuses to generate a terrain of "
-                "exactly N samples: the estimate checked before generating is far above the "
-                "real count (wall --size 2 --separation 0.05: 'would need about 4800 samples, "
-                "more than the limit of 2400', and it makes 2400; stairs 2560 for 1960, bridge "
-                "4608 for 3360)")
-
-
-@pytest.mark.parametrize("kind", ["plane", "hills", "sphere", "tilted",
-                                  pytest.param("stairs", marks=pytest.mark.xfail(
-                                      strict=True, reason=ESTIMATE_BUG)),
-                                  pytest.param("wall", marks=pytest.mark.xfail(
-                                      strict=True, reason=ESTIMATE_BUG)),
-                                  pytest.param("bridge", marks=pytest.mark.xfail(
-                                      strict=True, reason=ESTIMATE_BUG))])
+@pytest.mark.parametrize("kind", KINDS)
 def test_max_points_equal_to_the_sample_count_is_enough(tmp_path, infos, kind):
     count = infos[kind, "ffb"]["points"]
     code, out, err = run(["terrain", "gen", kind, "--size", SIZE, "--separation", SEPARATION,
@@ -263,6 +250,19 @@ def test_out_of_range_gen_options_are_refused_naming_the_option(tmp_path, args, 
     assert not (tmp_path / "x.ffb").exists()
 
 
+@pytest.mark.xfail(strict=True, reason="out-of-range terrain gen options exit 65 (bad data), "
+                   "e.g. 'terrain gen plane --size 0' ('--size must be positive...'), although "
+                   "the exit-code table calls a malformed argument 64 and walk's out-of-range "
+                   "options (--fps 0, --step-length 0) now exit 64: the range is checked in "
+                   "ff_terrain_generate and its FF_EINVAL maps to 65")
+@pytest.mark.parametrize("args", [["plane", "--size", "0"], ["plane", "--separation", "0"],
+                                  ["wall", "--size", "2", "--height", "-1"]],
+                         ids=lambda v: " ".join(v))
+def test_out_of_range_gen_option_exits_64_like_walk_options(tmp_path, args):
+    code, out, err = run(["terrain", "gen", *args, "-o", tmp_path / "x.ffb"])
+    assert code == EXIT_USAGE
+
+
 @pytest.mark.parametrize("value", ["nan", "inf", "1,2", "x"])
 def test_non_finite_or_malformed_gen_numbers_exit_64(tmp_path, value):
     option = "--normal" if "," in value else "--size"
@@ -272,9 +272,6 @@ def test_non_finite_or_malformed_gen_numbers_exit_64(tmp_path, value):
     assert option in err
 
 
-@pytest.mark.xfail(strict=True, reason="terrain gen tilted --normal 0,0,0 exits 0 and silently "
-                   "generates the default normal (0.35,0.8,-0.45) instead of refusing the zero "
-                   "normal it was given (ff_terrain_gen.c treats a zero --normal as 'unset')")
 def test_tilted_with_a_zero_normal_is_refused(tmp_path):
     code, out, err = run(["terrain", "gen", "tilted", "--size", 1, "--separation", 0.25,
                           "--normal", "0,0,0", "-o", tmp_path / "t.txt"])

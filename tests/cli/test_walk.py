@@ -408,10 +408,6 @@ def test_missing_path_file_exits_66(tmp_path, biped_plane):
     assert "none.json" in err
 
 
-@pytest.mark.xfail(strict=True, reason="walk --path DIRECTORY exits 65 with 'DIR:1:0: '[' or '{' "
-                   "expected near end of file' instead of 66: jansson's read error on a "
-                   "directory is reported as a parse error (cmd_walk.c s_load_path only maps "
-                   "'unable to open' to FF_EIO)")
 def test_directory_as_path_file_exits_66(tmp_path, biped_plane):
     code, out, err = run(["walk", "--terrain", biped_plane, "--rig", "biped", "--path", tmp_path])
     assert code == EXIT_NOINPUT
@@ -460,36 +456,19 @@ def test_malformed_number_option_exits_64_naming_it(small_plane, option, value):
 
 
 @pytest.mark.parametrize(
-    "option,value,words",
-    [("--fps", "0", "fps"), ("--fps", "1e6", "fps"), ("--step-length", "-1", "step_length"),
-     ("--step-height", "-1", "step_height"), ("--turn", "181", "turn"),
-     ("--max-turn", "0", "max_turn"), ("--slope-adapt", "-1", "slope_adapt"),
-     ("--start-frame", "1e300", "start_frame")],
+    "option,value",
+    [("--fps", "0"), ("--fps", "1e6"), ("--step-length", "0"), ("--step-length", "-1"),
+     ("--step-height", "-1"), ("--turn", "181"), ("--max-turn", "0"), ("--slope-adapt", "-1"),
+     ("--start-frame", "1e300")],
 )
-def test_out_of_range_option_is_refused_naming_it(small_plane, option, value, words):
+def test_out_of_range_option_exits_64_naming_it(small_plane, option, value):
+    # Like --steps -1: a value the option cannot take is a usage error.
     code, out, err = run(["walk", "--terrain", small_plane, "--rig", "biped", option, value])
-    assert code in (EXIT_USAGE, EXIT_DATA)
-    assert words in err
+    assert code == EXIT_USAGE
+    assert f"{option}: " in err and "outside" in err
     assert out == ""
 
 
-@pytest.mark.xfail(strict=True, reason="out-of-range walk options exit 65 (bad data) although "
-                   "the exit-code table says a malformed argument is 64, and --steps -1 and "
-                   "--frames-per-step 0 do exit 64: --fps 0, --step-length 0 and --turn 181 are "
-                   "checked by the engine (ff_walk_generate) after the inputs are loaded, and "
-                   "the message names 'fps' rather than the option '--fps'")
-@pytest.mark.parametrize("option,value", [("--fps", "0"), ("--step-length", "0"),
-                                          ("--turn", "181")])
-def test_out_of_range_option_exits_64_like_other_usage_errors(small_plane, option, value):
-    code, out, err = run(["walk", "--terrain", small_plane, "--rig", "biped", option, value])
-    assert code == EXIT_USAGE
-    assert option in err
-
-
-@pytest.mark.xfail(strict=True, reason="walk --fps 1e-300 is accepted (it is inside the "
-                   "engine's (0, 1000] range) but written as \"fps\": 0 in the JSON and "
-                   "'timeUnit 0fps;' in .anim: the value is rounded to float32 on output and "
-                   "underflows to zero")
 def test_accepted_fps_is_written_as_a_positive_rate(small_plane):
     code, out, err = run(["walk", "--terrain", small_plane, "--rig", "biped", "--steps", 1,
                           "--fps", "1e-300"])
