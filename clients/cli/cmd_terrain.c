@@ -44,6 +44,19 @@ static const struct option s_long_options[] = {{"output", required_argument, 0, 
                                                {"help", no_argument, 0, O_HELP},
                                                {0, 0, 0, 0}};
 
+//  A number in (0, most], or a usage error naming the option.
+static int
+s_positive (const char *command, const char *option, const char *text, double most, double *value)
+{
+    if (cli_parse_double (command, option, text, value))
+        return -1;
+    if (!(*value > 0 && *value <= most)) {
+        cli_usage (command, "%s: %g is outside (0, %.10g]", option, *value, most);
+        return -1;
+    }
+    return 0;
+}
+
 //  Parse the options; `allowed` lists the long options this subcommand takes
 //  (by value). Returns 0, -1 after --help, or CLI_USAGE.
 static int
@@ -80,18 +93,20 @@ s_parse (const char *command, int argc, char **argv, const int *allowed, s_optio
                     return CLI_USAGE;
                 break;
             case O_SIZE:
-                if (cli_parse_double (command, "--size", optarg, &o->size))
+                if (s_positive (command, "--size", optarg, 1e6, &o->size))
                     return CLI_USAGE;
                 o->has_size = true;
                 break;
             case O_SEPARATION:
-                if (cli_parse_double (command, "--separation", optarg, &o->separation))
+                if (s_positive (command, "--separation", optarg, 1e6, &o->separation))
                     return CLI_USAGE;
                 o->has_separation = true;
                 break;
             case O_HEIGHT:
                 if (cli_parse_double (command, "--height", optarg, &o->height))
                     return CLI_USAGE;
+                if (o->height < 0 || o->height > 1e6)
+                    return cli_usage (command, "--height: %g is outside [0, 1000000]", o->height);
                 o->has_height = true;
                 break;
             case O_NORMAL:
