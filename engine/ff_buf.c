@@ -89,19 +89,49 @@ ff_buf_number (ff_buf_t *self, double value)
     return ff_buf_append (self, text, (size_t) length);
 }
 
+//  The length of the valid UTF-8 sequence at c (1 to 4), or 0 when the bytes
+//  there are not one (a stray continuation byte, a sequence cut short, an
+//  overlong or surrogate form).
+static int
+s_utf8_length (const unsigned char *c)
+{
+    if (c[0] < 0x80)
+        return 1;
+    int length = c[0] >= 0xF0 ? 4 : c[0] >= 0xE0 ? 3 : c[0] >= 0xC2 ? 2 : 0;
+    if (length == 0 || c[0] > 0xF4)
+        return 0;
+    for (int i = 1; i < length; i++)
+        if ((c[i] & 0xC0) != 0x80)
+            return 0;
+    if ((c[0] == 0xE0 && c[1] < 0xA0) || (c[0] == 0xED && c[1] >= 0xA0)
+        || (c[0] == 0xF0 && c[1] < 0x90) || (c[0] == 0xF4 && c[1] >= 0x90))
+        return 0;
+    return length;
+}
+
 int
 ff_buf_json_string (ff_buf_t *self, const char *text)
 {
     if (ff_buf_append (self, "\"", 1))
         return -1;
-    for (const unsigned char *c = (const unsigned char *) text; *c; c++) {
+    for (const unsigned char *c = (const unsigned char *) text; *c;) {
         if (*c == '"' || *c == '\\') {
             char escaped[2] = {'\\', (char) *c};
             ff_buf_append (self, escaped, 2);
-        } else if (*c < 0x20)
+            c++;
+        } else if (*c < 0x20) {
             ff_buf_printf (self, "\\u%04x", *c);
-        else
-            ff_buf_append (self, c, 1);
+            c++;
+        } else {
+            //  JSON is UTF-8: bytes that are not (a message quoting bad input)
+            //  become U+FFFD, so the line stays parseable
+            int length = s_utf8_length (c);
+            if (length)
+                ff_buf_append (self, c, (size_t) length);
+            else
+                ff_buf_puts (self, "\xEF\xBF\xBD");
+            c += length ? length : 1;
+        }
     }
     return ff_buf_append (self, "\"", 1);
 }

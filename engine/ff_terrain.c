@@ -75,10 +75,15 @@ ff_terrain_append (ff_terrain_t *self, ff_vec3 point, ff_vec3 normal, ff_err_t *
     for (int i = 3; i < 6; i++)
         if (!isfinite (values[i]))
             return ff_err_set (err, FF_EINVAL, "normal %s is not finite (%g)", names[i], values[i]);
-    double length = ff_v3_len (normal);
-    if (!(length > 1e-12))
+    //  Scale by the largest component first: (1e200 1e200 0) is a fine
+    //  direction whose length a double cannot hold.
+    double largest = fmax (fabs (normal.x), fmax (fabs (normal.y), fabs (normal.z)));
+    if (!(largest > 1e-12))
         return ff_err_set (err, FF_EINVAL, "normal (%g %g %g) has zero length", normal.x, normal.y,
                            normal.z);
+    if (largest > 1e100)
+        normal = ff_v3_scale (normal, 1.0 / largest);
+    double length = ff_v3_len (normal);
     if (fabs (length - 1.0) > S_UNIT_TOLERANCE)
         normal = ff_v3_scale (normal, 1.0 / length);
 

@@ -271,6 +271,8 @@ s_import (int argc, char **argv)
         return cli_usage ("terrain import", "--separation S is required");
     if (!o.output)
         return cli_usage ("terrain import", "-o OUT is required");
+    if (o.has_up && ff_v3_len (o.up) < 1e-12)
+        return cli_usage ("terrain import", "--up: the zero vector has no direction");
     cli_progress_t progress;
     cli_progress_init (&progress, "importing");
     ff_mesh_options_t options = {.separation = o.separation,

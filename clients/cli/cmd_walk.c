@@ -3,6 +3,7 @@
 #include "cli_terrain_load.h"
 #include "ff_writers.h"
 
+#include <errno.h>
 #include <getopt.h>
 #include <jansson.h>
 #include <stdlib.h>
@@ -56,7 +57,9 @@ static int
 s_load_path (const char *file, ff_vec3 **points, int *count, ff_err_t *err)
 {
     struct stat info;
-    if (stat (file, &info) == 0 && S_ISDIR (info.st_mode))
+    if (stat (file, &info) != 0)
+        return ff_err_set (err, FF_EIO, "%s: %s", file, strerror (errno));
+    if (S_ISDIR (info.st_mode))
         return ff_err_set (err, FF_EIO, "%s: is a directory", file);
     json_error_t parse_error;
     json_t *root = json_load_file (file, JSON_REJECT_DUPLICATES, &parse_error);

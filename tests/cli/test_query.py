@@ -3,6 +3,7 @@ line; and snap checked against a brute-force nearest sample in Python."""
 
 import json
 import math
+import struct
 import random
 import re
 import select
@@ -76,12 +77,18 @@ def test_answer_index_names_the_sample_in_the_terrain_file(hills):
         assert tuple(hit["normal"]) == samples[i][3:]
 
 
+def _f32(v):
+    return struct.unpack("<f", struct.pack("<f", v))[0]
+
+
 def _nearest(samples, p):
     # The engine's arithmetic: double differences from float32 points,
-    # dx*dx + dy*dy + dz*dz; ties go to the lower index.
+    # dx*dx + dy*dy + dz*dz; ties go to the lower index. The ASCII file holds
+    # the shortest decimals of float32 values: read back as doubles they are
+    # not those values, so round them to float32 first, as the engine does.
     best, best_d2 = -1, math.inf
     for i, s in enumerate(samples):
-        dx, dy, dz = s[0] - p[0], s[1] - p[1], s[2] - p[2]
+        dx, dy, dz = _f32(s[0]) - p[0], _f32(s[1]) - p[1], _f32(s[2]) - p[2]
         d2 = dx * dx + dy * dy + dz * dz
         if d2 < best_d2:
             best, best_d2 = i, d2
@@ -104,11 +111,6 @@ def test_snap_equals_brute_force_nearest_sample(terrain, kind):
         assert json.loads(answer)["index"] == want, f"snap {p}"
 
 
-@pytest.mark.xfail(strict=True, reason="snap is not exact when many samples are nearly "
-                   "equidistant: at the centre of `terrain gen sphere --size 2 --separation 0.1` "
-                   "it answers sample 144 (squared distance 0.99999997) where a scan of every "
-                   "sample finds 429 (0.99999988); ff_query.c promises 'exact: equal to a scan "
-                   "of every sample, ties to the lower index'")
 def test_snap_at_the_centre_of_a_sphere_is_the_nearest_sample(terrain):
     path = terrain("sphere", 2, 0.1, "txt")
     samples = read_ascii_terrain(path)
@@ -314,9 +316,6 @@ def test_an_overlong_line_is_answered_too_large_naming_the_limit(fine_plane):
     assert "65536" in error["error"]
 
 
-@pytest.mark.xfail(strict=True, reason="error answers cut the echoed value at a byte count "
-                   "('%.40s' for op, '%.60s' for a key) that can split a UTF-8 character, so the "
-                   "answer line is not valid UTF-8 and not valid JSON")
 @pytest.mark.parametrize("line", ['{"op":"a%s","p":[0,0,0]}' % ("é" * 30),
                                   '{"a%s":1,"op":"snap","p":[0,0,0]}' % ("é" * 40)],
                          ids=["op", "key"])

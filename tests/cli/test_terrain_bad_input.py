@@ -86,11 +86,6 @@ def test_a_very_long_line_is_refused_quickly(tmp_path):
     assert f"{path}:1: line longer" in err
 
 
-@pytest.mark.xfail(strict=True, reason="a normal with finite components whose length overflows "
-                   "a double (1e200 1e200 0) is accepted and stored as the zero normal (0 0 0): "
-                   "ff_terrain_append's length check sees inf > 1e-12 and scales by 1/inf; the "
-                   "terrain then answers queries with normal [0,0,0] and converts to a file "
-                   "that cannot be read back")
 def test_normal_whose_length_overflows_is_normalised_or_refused(tmp_path):
     path = tmp_path / "overflow.txt"
     path.write_text("0 0 0 1e200 1e200 0\n1 0 0 0 1 0\n")

@@ -250,11 +250,6 @@ def test_out_of_range_gen_options_are_refused_naming_the_option(tmp_path, args, 
     assert not (tmp_path / "x.ffb").exists()
 
 
-@pytest.mark.xfail(strict=True, reason="out-of-range terrain gen options exit 65 (bad data), "
-                   "e.g. 'terrain gen plane --size 0' ('--size must be positive...'), although "
-                   "the exit-code table calls a malformed argument 64 and walk's out-of-range "
-                   "options (--fps 0, --step-length 0) now exit 64: the range is checked in "
-                   "ff_terrain_generate and its FF_EINVAL maps to 65")
 @pytest.mark.parametrize("args", [["plane", "--size", "0"], ["plane", "--separation", "0"],
                                   ["wall", "--size", "2", "--height", "-1"]],
                          ids=lambda v: " ".join(v))

@@ -227,9 +227,6 @@ def test_separation_that_is_not_positive_is_refused(meshes, tmp_path, value):
     assert not (tmp_path / "t.txt").exists()
 
 
-@pytest.mark.xfail(strict=True, reason="terrain import --separation 0 exits 65 (bad data, "
-                   "'MESH: separation 0 must be finite and > 0') although a malformed argument "
-                   "is 64 by the exit-code table, as walk's out-of-range options now are")
 def test_separation_zero_exits_64_like_walk_options(meshes, tmp_path):
     code, out, err = run(["terrain", "import", meshes["plane.obj"], "--separation", "0",
                           "-o", tmp_path / "t.txt"])
