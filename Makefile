@@ -18,6 +18,7 @@ BUILD   ?= build
 # flags suffice, and they do not depend on pkg-config having run before
 # `make deps` installed anything.
 ENGINE_LIBS := -lsodium -ljansson -lassimp
+FARM_LIBS   := -lczmq -lzmq -lmsgpackc
 
 WARN     := -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wmissing-prototypes -Wvla
 CFLAGS   ?= -O2 -g
@@ -27,12 +28,19 @@ CFLAGS   ?= -O2 -g
 # bytes everywhere. Keep that pass off until the compiler is fixed.
 NUMERIC  := -fno-tree-slp-vectorize
 ALL_CFLAGS = -std=c11 -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE $(WARN) $(NUMERIC) $(CFLAGS) \
-             -Iengine -Iengine/writers -Itests/unit -I$(BUILD)/gen -MMD -MP
-LDLIBS   := $(ENGINE_LIBS) -lm -lpthread
+             -Iengine -Iengine/writers -Iproto -Ibroker -Iworker -Itests/unit -I$(BUILD)/gen -MMD -MP
+LDLIBS   := $(ENGINE_LIBS) $(FARM_LIBS) -lm -lpthread
 
 SAN_FLAGS := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 
 ENGINE_SRC := $(sort $(wildcard engine/*.c engine/writers/*.c))
+# The farm: the protocol codec and client (proto/), the broker and the worker.
+# Each program's main.c stays out of its library, so tests can start the
+# broker and the worker in-process as actors.
+PROTO_SRC  := $(sort $(wildcard proto/*.c))
+BROKER_SRC := $(filter-out broker/main.c,$(sort $(wildcard broker/*.c)))
+WORKER_SRC := $(filter-out worker/main.c,$(sort $(wildcard worker/*.c)))
+FARM_SRC   := $(PROTO_SRC) $(BROKER_SRC) $(WORKER_SRC)
 CLI_SRC    := $(sort $(wildcard clients/cli/*.c))
 UNIT_SRC   := $(sort $(wildcard tests/unit/*.c))
 HELP_TXT   := $(sort $(wildcard clients/cli/help/*.txt))
@@ -43,8 +51,14 @@ san_obj = $(patsubst %.c,$(BUILD)/san/%.o,$(1))
 
 LIB     := $(BUILD)/lib/libfootfall.a
 SAN_LIB := $(BUILD)/san/libfootfall.a
+FARM_LIB     := $(BUILD)/lib/libfootfall-farm.a
+SAN_FARM_LIB := $(BUILD)/san/libfootfall-farm.a
 CLI     := $(BUILD)/bin/footfall
 SAN_CLI := $(BUILD)/san/bin/footfall
+BROKER  := $(BUILD)/bin/footfall-broker
+WORKER  := $(BUILD)/bin/footfall-worker
+SAN_BROKER := $(BUILD)/san/bin/footfall-broker
+SAN_WORKER := $(BUILD)/san/bin/footfall-worker
 UNIT    := $(BUILD)/bin/footfall-unit
 SAN_UNIT:= $(BUILD)/san/bin/footfall-unit
 HELP_H  := $(BUILD)/gen/ff_help_text.h
@@ -52,7 +66,8 @@ HELP_H  := $(BUILD)/gen/ff_help_text.h
 .PHONY: all deps demo test test-quick bench install format format-check docs clean
 .DEFAULT_GOAL := all
 
-all: $(LIB) $(CLI)
+all: $(LIB) $(CLI) $(if $(wildcard broker/main.c),$(BROKER)) $(if $(wildcard worker/main.c),$(WORKER))
+SAN_PROGRAMS = $(SAN_CLI) $(if $(wildcard broker/main.c),$(SAN_BROKER)) $(if $(wildcard worker/main.c),$(SAN_WORKER))
 
 deps:
 	@tools/deps.sh
@@ -77,19 +92,43 @@ $(SAN_LIB): $(call san_obj,$(ENGINE_SRC))
 	@mkdir -p $(dir $@)
 	$(AR) rcs $@ $^
 
-$(CLI): $(call obj,$(CLI_SRC)) $(LIB)
+$(FARM_LIB): $(call obj,$(FARM_SRC))
+	@mkdir -p $(dir $@)
+	rm -f $@ && $(AR) rcs $@ $^
+
+$(SAN_FARM_LIB): $(call san_obj,$(FARM_SRC))
+	@mkdir -p $(dir $@)
+	rm -f $@ && $(AR) rcs $@ $^
+
+$(CLI): $(call obj,$(CLI_SRC)) $(FARM_LIB) $(LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)
 
-$(SAN_CLI): $(call san_obj,$(CLI_SRC)) $(SAN_LIB)
+$(SAN_CLI): $(call san_obj,$(CLI_SRC)) $(SAN_FARM_LIB) $(SAN_LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(SAN_FLAGS) -o $@ $^ $(LDLIBS)
 
-$(UNIT): $(call obj,$(UNIT_SRC)) $(LIB)
+$(BROKER): $(call obj,broker/main.c) $(FARM_LIB) $(LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)
 
-$(SAN_UNIT): $(call san_obj,$(UNIT_SRC)) $(SAN_LIB)
+$(SAN_BROKER): $(call san_obj,broker/main.c) $(SAN_FARM_LIB) $(SAN_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(SAN_FLAGS) -o $@ $^ $(LDLIBS)
+
+$(WORKER): $(call obj,worker/main.c) $(FARM_LIB) $(LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)
+
+$(SAN_WORKER): $(call san_obj,worker/main.c) $(SAN_FARM_LIB) $(SAN_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(SAN_FLAGS) -o $@ $^ $(LDLIBS)
+
+$(UNIT): $(call obj,$(UNIT_SRC)) $(FARM_LIB) $(LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)
+
+$(SAN_UNIT): $(call san_obj,$(UNIT_SRC)) $(SAN_FARM_LIB) $(SAN_LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(SAN_FLAGS) -o $@ $^ $(LDLIBS)
 
@@ -101,7 +140,7 @@ demo: deps
 	@tools/demo.sh $(CLI)
 
 test: deps
-	@$(MAKE) --no-print-directory all $(UNIT) $(SAN_UNIT) $(SAN_CLI)
+	@$(MAKE) --no-print-directory all $(UNIT) $(SAN_UNIT) $(SAN_PROGRAMS)
 	@tests/run --build $(BUILD)
 
 test-quick: all $(UNIT)
@@ -114,7 +153,7 @@ BENCH     := $(BUILD)/bin/footfall-bench
 $(BUILD)/obj/bench/%.o: bench/%.cpp
 	@mkdir -p $(dir $@)
 	$(CXX) -std=c++14 -O3 -g -Wall -Wextra -Werror -Iengine -c $< -o $@
-$(BENCH): $(call obj,$(BENCH_SRC)) $(patsubst %.cpp,$(BUILD)/obj/%.o,$(BENCH_CXX)) $(LIB)
+$(BENCH): $(call obj,$(BENCH_SRC)) $(patsubst %.cpp,$(BUILD)/obj/%.o,$(BENCH_CXX)) $(FARM_LIB) $(LIB)
 	@mkdir -p $(dir $@)
 	$(CXX) -O2 -g -o $@ $^ $(LDLIBS)
 
@@ -125,7 +164,7 @@ bench: deps
 
 install: all
 	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib $(DESTDIR)$(PREFIX)/include/footfall
-	install -m 755 $(CLI) $(DESTDIR)$(PREFIX)/bin/
+	install -m 755 $(CLI) $(wildcard $(BROKER) $(WORKER)) $(DESTDIR)$(PREFIX)/bin/
 	install -m 644 $(LIB) $(DESTDIR)$(PREFIX)/lib/
 	install -m 644 engine/*.h engine/writers/*.h $(DESTDIR)$(PREFIX)/include/footfall/
 
