@@ -13,7 +13,7 @@ source_dir=$(cd "${1:?usage: build.sh SOURCE PREFIX [BUILD]}" && pwd)
 prefix=${2:?usage: build.sh SOURCE PREFIX [BUILD]}
 build=${3:-$source_dir/build}
 
-"$source_dir/tools/deps.sh"
+"$source_dir/tools/deps.sh" --build
 make -C "$source_dir" -j"$(nproc)" BUILD="$build" all
 make -C "$source_dir" BUILD="$build" install PREFIX="$prefix"
 for program in footfall footfall-broker footfall-worker; do

@@ -4,14 +4,20 @@
 # that has everything never touches the network.
 set -euo pipefail
 
+#   tools/deps.sh          everything: building, testing, benchmarking
+#   tools/deps.sh --build  only what building needs (the Docker images)
 packages=(
     build-essential pkg-config
     libsodium-dev libjansson-dev libassimp-dev      # the engine
     libczmq-dev libzmq3-dev libmsgpack-dev          # the farm
-    libnanoflann-dev                                # the benchmark's peer
-    valgrind clang-format
-    python3 python3-pytest python3-zmq python3-msgpack python3-numpy
 )
+if [ "${1:-}" != "--build" ]; then
+    packages+=(
+        libnanoflann-dev                            # the benchmark's peer
+        valgrind clang-format
+        python3 python3-pytest python3-zmq python3-msgpack python3-numpy python3-yaml
+    )
+fi
 
 missing=()
 for p in "${packages[@]}"; do
