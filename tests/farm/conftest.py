@@ -1,0 +1,131 @@
+"""Fixtures of the farm's integration tests: real footfall-broker and
+footfall-worker processes on loopback, on free ports, each test's own, and
+cleaned up whatever happens (killed at teardown, their data directories in
+pytest's tmp_path).
+
+Every wait has a deadline: `until (condition, seconds)` polls and fails the
+test with what it was waiting for. Nothing sleeps and hopes.
+"""
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+BUILD = Path(os.environ.get("FF_BUILD_DIR", REPO / "build"))
+BIN = Path(os.environ.get("FF_FARM_BIN", BUILD / "bin"))
+FOOTFALL = BIN / "footfall"
+BROKER = BIN / "footfall-broker"
+WORKER = BIN / "footfall-worker"
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def until(condition, seconds, what):
+    """Poll condition() until it is true; fail naming `what` after `seconds`."""
+    deadline = time.monotonic() + seconds
+    while True:
+        value = condition()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            pytest.fail(f"timed out after {seconds} s waiting for {what}")
+        time.sleep(0.05)
+
+
+def run(args, input=None, timeout=120, check=True):
+    result = subprocess.run([str(FOOTFALL)] + [str(a) for a in args], input=input,
+                            capture_output=True, timeout=timeout)
+    if check:
+        assert result.returncode == 0, (args, result.returncode, result.stderr.decode())
+    return result
+
+
+class Farm:
+    """A broker and its workers, as processes."""
+
+    def __init__(self, directory):
+        self.directory = Path(directory)
+        self.port = free_port()
+        self.endpoint = f"tcp://127.0.0.1:{self.port}"
+        self.data = self.directory / "store"
+        self.broker = None
+        self.workers = []
+        self.logs = []
+
+    def _spawn(self, program, args, name):
+        log = open(self.directory / f"{name}.log", "ab")
+        self.logs.append(log)
+        return subprocess.Popen([str(program)] + [str(a) for a in args], stdout=log,
+                                stderr=subprocess.STDOUT)
+
+    def start_broker(self, *extra):
+        self.broker = self._spawn(BROKER, ["--bind", self.endpoint, "--data", self.data,
+                                           "--heartbeat", 250, "--liveness", 4, *extra], "broker")
+        until(lambda: self.status(timeout=0.5) is not None, 20, "the broker to answer")
+        return self.broker
+
+    def start_worker(self, threads=1, *extra):
+        worker = self._spawn(WORKER, ["--connect", self.endpoint, "--threads", threads,
+                                      "--heartbeat", 250, "--liveness", 4, *extra],
+                             f"worker{len(self.workers)}")
+        self.workers.append(worker)
+        return worker
+
+    def status(self, timeout=2.0):
+        result = subprocess.run([str(FOOTFALL), "status", "--server", self.endpoint, "--json",
+                                 "--timeout", timeout, "--retries", 0],
+                                capture_output=True, timeout=30)
+        if result.returncode != 0:
+            return None
+        return json.loads(result.stdout)
+
+    def wait_for_workers(self, connections, seconds=20):
+        def ready():
+            s = self.status()
+            return s and sum(w["connections"] for w in s["workers"]) >= connections
+        until(ready, seconds, f"{connections} worker connections")
+
+    def stop(self):
+        for process in self.workers + ([self.broker] if self.broker else []):
+            if process.poll() is None:
+                process.kill()
+            process.wait(timeout=10)
+        for log in self.logs:
+            log.close()
+
+    def log(self, name):
+        return (self.directory / f"{name}.log").read_text(errors="replace")
+
+
+@pytest.fixture
+def farm(tmp_path):
+    if not (BROKER.is_file() and WORKER.is_file()):
+        pytest.fail(f"{BROKER} and {WORKER} must be built (make)")
+    f = Farm(tmp_path)
+    yield f
+    f.stop()
+
+
+@pytest.fixture(scope="session")
+def terrains(tmp_path_factory):
+    """A few generated terrains, shared by the session."""
+    directory = tmp_path_factory.mktemp("terrains")
+    made = {}
+    for name, args in {"hills": ["hills", "--size", 20, "--separation", 0.05],
+                       "plane": ["plane", "--size", 12, "--separation", 0.05],
+                       "small": ["plane", "--size", 4, "--separation", 0.1]}.items():
+        path = directory / f"{name}.ffb"
+        run(["terrain", "gen", *args, "-o", path])
+        made[name] = path
+    return made
