@@ -1,0 +1,145 @@
+/*  main.c - footfall-worker: parse the arguments, run the worker until
+    SIGTERM or SIGINT. Everything else is the worker object (worker.h), which
+    the tests run in-process.
+*/
+#include "worker.h"
+
+#include <czmq.h>
+#include <errno.h>
+#include <limits.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define S_EXIT_USAGE 64 //  sysexits(3), as the footfall command
+#define S_EXIT_SOFTWARE 70
+
+//  The help page; docs/worker.md quotes it.
+static const char s_help[] =
+    "footfall-worker - run Footfall's walks and queries for a broker\n"
+    "\n"
+    "Usage: footfall-worker [--connect ENDPOINT] [OPTIONS]\n"
+    "\n"
+    "Connects to a footfall-broker as --threads MDP/0.2 workers sharing one\n"
+    "cache of built grids, fetches the terrains its jobs name from the\n"
+    "broker's store, and serves until SIGTERM or SIGINT, when it says\n"
+    "DISCONNECT on every connection and exits 0.\n"
+    "\n"
+    "Options:\n"
+    "  --connect ENDPOINT     the broker (default tcp://127.0.0.1:5555)\n"
+    "  --threads N            connections, each running one job at a time,\n"
+    "                         1 to 256 (default: the cores)\n"
+    "  --cache-mb M           megabytes of built grids to keep, least recently\n"
+    "                         used out first (default 1024)\n"
+    "  --heartbeat MS         heartbeat interval, as the broker's --heartbeat,\n"
+    "                         10 to 3600000 (default 2500)\n"
+    "  --liveness N           the broker is gone after N silent intervals,\n"
+    "                         1 to 100 (default 3)\n"
+    "  --verbose              log every job, not only connections and builds\n"
+    "  --help                 this page\n"
+    "\n"
+    "Exit status: 0 after a signal, 64 for a usage error, 70 when the worker\n"
+    "cannot start.\n";
+
+static int
+s_usage (const char *format, const char *arg)
+{
+    fprintf (stderr, "footfall-worker: ");
+    fprintf (stderr, format, arg);
+    fprintf (stderr, "\nTry 'footfall-worker --help'.\n");
+    return S_EXIT_USAGE;
+}
+
+//  A whole decimal integer in [lo, hi]; -1 otherwise.
+static int
+s_integer (const char *text, long lo, long hi, long *value)
+{
+    char *end = NULL;
+    errno = 0;
+    long parsed = strtol (text, &end, 10);
+    if (errno || end == text || *end || parsed < lo || parsed > hi)
+        return -1;
+    *value = parsed;
+    return 0;
+}
+
+//  Options that take an integer, with their bounds.
+static int
+s_integer_option (const char *option, const char *text, worker_config_t *config)
+{
+    long value = 0;
+    if (streq (option, "--threads") && s_integer (text, 1, WORKER_MAX_THREADS, &value) == 0)
+        config->threads = (int) value;
+    else if (streq (option, "--cache-mb") && s_integer (text, 1, 1L << 24, &value) == 0)
+        config->cache_limit = (size_t) value << 20;
+    else if (streq (option, "--heartbeat")
+             && s_integer (text, WORKER_MIN_HEARTBEAT_MS, WORKER_MAX_HEARTBEAT_MS, &value) == 0)
+        config->heartbeat_ms = (int) value;
+    else if (streq (option, "--liveness") && s_integer (text, 1, WORKER_MAX_LIVENESS, &value) == 0)
+        config->liveness = (int) value;
+    else
+        return -1;
+    return 0;
+}
+
+//  0 to run, a exit status to exit with (-1: --help, exit 0).
+static int
+s_parse (int argc, char **argv, worker_config_t *config)
+{
+    for (int i = 1; i < argc; i++) {
+        const char *option = argv[i];
+        if (streq (option, "--help") || streq (option, "-h")) {
+            fputs (s_help, stdout);
+            return -1;
+        }
+        if (streq (option, "--verbose")) {
+            config->log_level = WORKER_LOG_VERBOSE;
+            continue;
+        }
+        bool takes_value = streq (option, "--connect") || streq (option, "--threads")
+                           || streq (option, "--cache-mb") || streq (option, "--heartbeat")
+                           || streq (option, "--liveness");
+        if (!takes_value)
+            return s_usage ("unknown option '%s'", option);
+        if (i + 1 >= argc)
+            return s_usage ("%s needs a value", option);
+        const char *text = argv[++i];
+        if (streq (option, "--connect"))
+            config->endpoint = text;
+        else if (s_integer_option (option, text, config))
+            return s_usage ("%s: out of range or not a whole number (see --help)", option);
+    }
+    return 0;
+}
+
+int
+main (int argc, char **argv)
+{
+    worker_config_t config = worker_config_default ();
+    int rc = s_parse (argc, argv, &config);
+    if (rc)
+        return rc < 0 ? 0 : rc;
+
+    //  Every thread inherits this mask, so the signals wait for sigwait below
+    //  instead of interrupting a thread in the middle of a job.
+    sigset_t signals;
+    sigemptyset (&signals);
+    sigaddset (&signals, SIGINT);
+    sigaddset (&signals, SIGTERM);
+    pthread_sigmask (SIG_BLOCK, &signals, NULL);
+    zsys_handler_set (NULL);
+
+    ff_err_t err;
+    worker_t *worker = worker_new (&config, &err);
+    if (!worker) {
+        fprintf (stderr, "footfall-worker: %s\n", err.message);
+        return err.code == FF_EINVAL ? S_EXIT_USAGE : S_EXIT_SOFTWARE;
+    }
+    int caught = 0;
+    while (sigwait (&signals, &caught) != 0)
+        ;
+    fprintf (stderr, "footfall-worker: %s: stopping\n", strsignal (caught));
+    worker_destroy (&worker);
+    return 0;
+}

@@ -1,0 +1,178 @@
+/*  worker.c - the worker process's object: its context, its connections. */
+#include "worker.h"
+
+#include "worker_context.h"
+#include "worker_slot.h"
+#include "worker_terrain.h"
+
+#include <czmq.h>
+#include <sodium.h>
+#include <stdarg.h>
+#include <unistd.h>
+
+struct worker
+{
+    worker_context_t ctx;
+    int threads;
+    zactor_t **slots; //  threads connections
+};
+
+worker_config_t
+worker_config_default (void)
+{
+    return (worker_config_t){
+        .endpoint = "tcp://127.0.0.1:5555",
+        .threads = 0,
+        .cache_limit = (size_t) WORKER_DEFAULT_CACHE_MB << 20,
+        .heartbeat_ms = FF_HEARTBEAT_INTERVAL_MS,
+        .liveness = FF_HEARTBEAT_LIVENESS,
+        .fetch_timeout_ms = 30000,
+        .max_points = 0,
+        .log_level = WORKER_LOG_NORMAL,
+    };
+}
+
+void
+worker_log (const worker_context_t *ctx, worker_log_level_t level, const char *format, ...)
+{
+    if (ctx->config.log_level < level)
+        return;
+    char line[1024];
+    va_list args;
+    va_start (args, format);
+    vsnprintf (line, sizeof line, format, args);
+    va_end (args);
+    fprintf (stderr, "footfall-worker: %s\n", line); //  one call: lines from threads do not mix
+}
+
+//  The cores, as the default thread count.
+static int
+s_cores (void)
+{
+    long cores = sysconf (_SC_NPROCESSORS_ONLN);
+    if (cores < 1)
+        return 1;
+    return cores > WORKER_MAX_THREADS ? WORKER_MAX_THREADS : (int) cores;
+}
+
+//  Bounds on every option, each refusal naming it. An endpoint is checked
+//  by connecting a throwaway socket to it: ZeroMQ knows best what it takes.
+static int
+s_check (const worker_config_t *config, ff_err_t *err)
+{
+    if (!config->endpoint || !*config->endpoint || strlen (config->endpoint) >= WORKER_ENDPOINT_MAX)
+        return ff_err_set (err, FF_EINVAL, "endpoint: 1 to %d characters", WORKER_ENDPOINT_MAX - 1);
+    if (config->threads < 0 || config->threads > WORKER_MAX_THREADS)
+        return ff_err_set (err, FF_EINVAL, "threads: 1 to %d (0: the cores)", WORKER_MAX_THREADS);
+    if (config->cache_limit == 0)
+        return ff_err_set (err, FF_EINVAL, "cache: at least 1 MB");
+    if (config->heartbeat_ms < WORKER_MIN_HEARTBEAT_MS
+        || config->heartbeat_ms > WORKER_MAX_HEARTBEAT_MS)
+        return ff_err_set (err, FF_EINVAL, "heartbeat: %d to %d ms", WORKER_MIN_HEARTBEAT_MS,
+                           WORKER_MAX_HEARTBEAT_MS);
+    if (config->liveness < 1 || config->liveness > WORKER_MAX_LIVENESS)
+        return ff_err_set (err, FF_EINVAL, "liveness: 1 to %d intervals", WORKER_MAX_LIVENESS);
+    if (config->fetch_timeout_ms < 1)
+        return ff_err_set (err, FF_EINVAL, "fetch timeout: at least 1 ms");
+    zsock_t *probe = zsock_new (ZMQ_DEALER);
+    int rc = probe ? zsock_connect (probe, "%s", config->endpoint) : -1;
+    zsock_destroy (&probe);
+    if (rc)
+        return ff_err_set (err, FF_EINVAL, "endpoint: \"%s\" is not a ZeroMQ endpoint",
+                           config->endpoint);
+    return 0;
+}
+
+//  The process's id: random, so that two workers on one host never share
+//  one, and made once, so that all its connections report the same.
+static int
+s_make_id (char id[WORKER_ID_HEX])
+{
+    unsigned char bytes[(WORKER_ID_HEX - 1) / 2];
+    if (sodium_init () < 0)
+        return -1;
+    randombytes_buf (bytes, sizeof bytes);
+    sodium_bin2hex (id, WORKER_ID_HEX, bytes, sizeof bytes);
+    return 0;
+}
+
+static void
+s_evicted (void *arg, const char *id, size_t bytes)
+{
+    worker_log (arg, WORKER_LOG_NORMAL, "terrain %s: evicted (%.1f MB)", id, worker_mb (bytes));
+}
+
+static int
+s_context_init (worker_context_t *ctx, const worker_config_t *config)
+{
+    ctx->config = *config;
+    snprintf (ctx->endpoint, sizeof ctx->endpoint, "%s", config->endpoint);
+    ctx->config.endpoint = ctx->endpoint;
+    ctx->config.threads = config->threads ? config->threads : s_cores ();
+    ctx->limits = ff_proto_limits_default ();
+    atomic_init (&ctx->stopping, false);
+    if (s_make_id (ctx->id))
+        return -1;
+    worker_cache_hooks_t hooks = {.load = worker_terrain_load, .evicted = s_evicted, .arg = ctx};
+    ctx->cache = worker_cache_new (config->cache_limit, &hooks);
+    return ctx->cache ? 0 : -1;
+}
+
+worker_t *
+worker_new (const worker_config_t *config, ff_err_t *err)
+{
+    if (s_check (config, err))
+        return NULL;
+    worker_t *self = calloc (1, sizeof *self);
+    if (!self || s_context_init (&self->ctx, config)) {
+        ff_err_set (err, FF_ENOMEM, "out of memory, or no source of random numbers");
+        worker_destroy (&self);
+        return NULL;
+    }
+    worker_context_t *ctx = &self->ctx;
+    self->slots = calloc ((size_t) ctx->config.threads, sizeof *self->slots);
+    for (int i = 0; self->slots && i < ctx->config.threads; i++, self->threads++)
+        if (!(self->slots[i] = worker_slot_new (ctx, i)))
+            break;
+    if (self->threads < ctx->config.threads) {
+        ff_err_set (err, FF_EINTERNAL, "cannot start %d connections", ctx->config.threads);
+        worker_destroy (&self);
+        return NULL;
+    }
+    worker_log (ctx, WORKER_LOG_NORMAL,
+                "worker %s: %d connections to %s, a %.0f MB cache, heartbeat %d ms x %d", ctx->id,
+                self->threads, ctx->endpoint, worker_mb (config->cache_limit),
+                ctx->config.heartbeat_ms, ctx->config.liveness);
+    return self;
+}
+
+void
+worker_destroy (worker_t **self_p)
+{
+    if (!self_p || !*self_p)
+        return;
+    worker_t *self = *self_p;
+    atomic_store (&self->ctx.stopping, true); //  fetches give up, so jobs end soon
+    for (int i = 0; i < self->threads; i++)
+        zstr_send (self->slots[i], "STOP"); //  every DISCONNECT goes out before any wait
+    for (int i = 0; i < self->threads; i++)
+        zactor_destroy (&self->slots[i]);
+    free (self->slots);
+    if (self->ctx.cache)
+        worker_log (&self->ctx, WORKER_LOG_NORMAL, "worker %s: stopped", self->ctx.id);
+    worker_cache_destroy (&self->ctx.cache);
+    free (self);
+    *self_p = NULL;
+}
+
+const char *
+worker_id (const worker_t *self)
+{
+    return self->ctx.id;
+}
+
+int
+worker_threads (const worker_t *self)
+{
+    return self->threads;
+}
