@@ -1,0 +1,357 @@
+/*  broker.c - the broker actor: start, the poll loop, ticks, the pipe's
+    commands, and the drain that ends it. */
+#include "broker_internal.h"
+#include "broker_log.h"
+
+#include "ff_version.h"
+
+#include <errno.h>
+#include <string.h>
+
+//  Per-peer queue bounds on the ROUTER, in messages. Replies to a client
+//  that reads slowly wait here until it reads (or the peer vanishes); a
+//  send past the bound fails at once (EAGAIN) rather than blocking.
+#define S_SEND_HWM 10000
+#define S_RECEIVE_HWM 1000
+//  How long the DISCONNECTs of a drain may take to leave after the end.
+#define S_LINGER_MS 1000
+//  Messages handled between two looks at the clock and the pipe.
+#define S_BURST 256
+
+void
+broker_config_defaults (broker_config_t *config)
+{
+    memset (config, 0, sizeof *config);
+    ff_proto_limits_t limits = ff_proto_limits_default ();
+    broker_jobs_config_t jobs = broker_jobs_config_default ();
+    broker_store_config_t store = broker_store_config_default ();
+    snprintf (config->endpoint, sizeof config->endpoint, "%s", BROKER_DEFAULT_ENDPOINT);
+    config->heartbeat_ms = FF_HEARTBEAT_INTERVAL_MS;
+    config->liveness = FF_HEARTBEAT_LIVENESS;
+    config->max_queue = jobs.max_queue;
+    config->max_per_client = jobs.max_per_client;
+    config->max_message = limits.max_message;
+    config->max_chunk = limits.max_chunk;
+    config->max_points = store.max_points;
+    config->store_limit = store.limit;
+    config->drain_timeout_ms = 30000;
+    config->results_cache = jobs.max_results;
+    config->max_queue_bytes = jobs.max_queue_bytes;
+    config->max_workers = 4096;
+    config->upload_timeout_ms = store.upload_timeout_ms;
+}
+
+int
+broker_config_check (const broker_config_t *config, char *error, size_t error_size)
+{
+    const char *why = NULL;
+    if (!config->endpoint[0])
+        why = "--bind: an endpoint is needed";
+    else if (!config->data_dir[0])
+        why = "--data: a directory is needed";
+    else if (config->heartbeat_ms < 10 || config->heartbeat_ms > 3600000)
+        why = "--heartbeat: from 10 to 3600000 ms";
+    else if (config->liveness < 1 || config->liveness > 1000)
+        why = "--liveness: from 1 to 1000 intervals";
+    else if (config->max_queue < 1 || config->max_per_client < 1)
+        why = "--max-queue, --max-per-client: at least 1";
+    else if (config->max_message < 1024 || config->max_message > ((size_t) 1 << 40))
+        why = "--max-message: from 1024 bytes to 1 TiB";
+    else if (config->max_chunk < 1 || config->max_chunk + 4096 > config->max_message)
+        why = "--max-chunk: at least 1, and 4 KiB less than --max-message";
+    else if (config->max_points < 1)
+        why = "--max-points: at least 1";
+    else if (config->drain_timeout_ms < 0)
+        why = "--drain-timeout: 0 or more ms";
+    else if (config->max_workers < 1)
+        why = "--max-workers: at least 1";
+    else if (config->upload_timeout_ms < 1)
+        why = "the upload timeout: at least 1 ms";
+    if (why)
+        snprintf (error, error_size, "%s", why);
+    return why ? -1 : 0;
+}
+
+//  -------------------------------------------------------------------------
+//  Start and stop
+
+static void s_broker_destroy (broker_t **self_p);
+
+//  Bind the ROUTER with the options that keep a vanished or hostile peer
+//  from blocking or bloating the broker.
+static int
+s_bind (broker_t *self, char *error, size_t error_size)
+{
+    self->router = zsock_new (ZMQ_ROUTER);
+    if (!self->router) {
+        snprintf (error, error_size, "cannot make a ROUTER socket");
+        return -1;
+    }
+    zsock_set_router_mandatory (self->router, 1);
+    zsock_set_sndtimeo (self->router, 0);
+    zsock_set_sndhwm (self->router, S_SEND_HWM);
+    zsock_set_rcvhwm (self->router, S_RECEIVE_HWM);
+    zsock_set_linger (self->router, S_LINGER_MS);
+    int64_t max_message = (int64_t) self->config.max_message;
+    zmq_setsockopt (zsock_resolve (self->router), ZMQ_MAXMSGSIZE, &max_message, sizeof max_message);
+    if (zsock_bind (self->router, "%s", self->config.endpoint) < 0) {
+        snprintf (error, error_size, "--bind %s: %s", self->config.endpoint,
+                  zmq_strerror (zmq_errno ()));
+        return -1;
+    }
+    char *endpoint = zsock_last_endpoint (self->router);
+    snprintf (self->endpoint, sizeof self->endpoint, "%s",
+              endpoint ? endpoint : self->config.endpoint);
+    free (endpoint);
+    return 0;
+}
+
+static broker_t *
+s_broker_new (const broker_config_t *config, char *error, size_t error_size)
+{
+    if (broker_config_check (config, error, error_size))
+        return NULL;
+    broker_t *self = calloc (1, sizeof *self);
+    if (!self) {
+        snprintf (error, error_size, "out of memory");
+        return NULL;
+    }
+    self->config = *config;
+    self->limits = ff_proto_limits_default ();
+    self->limits.max_message = config->max_message;
+    self->limits.max_chunk = config->max_chunk;
+
+    broker_store_config_t store = broker_store_config_default ();
+    store.limit = config->store_limit;
+    store.max_points = config->max_points;
+    store.max_chunk = config->max_chunk;
+    store.upload_timeout_ms = config->upload_timeout_ms;
+    store.verbose = config->verbose;
+    ff_err_t err;
+    ff_err_clear (&err);
+    self->store = broker_store_new (config->data_dir, &store, &err);
+    if (!self->store) {
+        snprintf (error, error_size, "--data %.200s: %.280s", config->data_dir, err.message);
+        s_broker_destroy (&self);
+        return NULL;
+    }
+    broker_jobs_config_t jobs = {config->max_queue, config->max_per_client, config->max_queue_bytes,
+                                 64, config->results_cache};
+    self->jobs = broker_jobs_new (&jobs);
+    self->workers = broker_workers_new (config->max_workers);
+    if (!self->jobs || !self->workers) {
+        snprintf (error, error_size, "out of memory");
+        s_broker_destroy (&self);
+        return NULL;
+    }
+    if (s_bind (self, error, error_size)) {
+        s_broker_destroy (&self);
+        return NULL;
+    }
+    self->started = zclock_mono ();
+    self->next_tick = self->started + config->heartbeat_ms;
+    return self;
+}
+
+static void
+s_broker_destroy (broker_t **self_p)
+{
+    if (self_p && *self_p) {
+        broker_t *self = *self_p;
+        zsock_destroy (&self->router);
+        broker_workers_destroy (&self->workers);
+        broker_jobs_destroy (&self->jobs);
+        broker_store_destroy (&self->store);
+        free (self);
+        *self_p = NULL;
+    }
+}
+
+//  -------------------------------------------------------------------------
+//  Draining
+
+static size_t
+s_running (broker_t *self)
+{
+    broker_jobs_stats_t stats;
+    broker_jobs_stats (self->jobs, &stats);
+    return stats.running;
+}
+
+//  $TERM: take no more work. Queued jobs will not run: their waiters are
+//  told at once, so they can retry elsewhere; running jobs may finish.
+static void
+s_begin_drain (broker_t *self)
+{
+    self->draining = true;
+    self->drain_deadline = zclock_mono () + self->config.drain_timeout_ms;
+    size_t queued = 0;
+    broker_job_t *job;
+    while ((job = broker_jobs_next (self->jobs))) {
+        broker_fail_waiters (self, job, FF_PROTO_SHUTTING_DOWN,
+                             "the broker is stopping: retry on another, or later");
+        broker_jobs_abandon (self->jobs, &job);
+        queued++;
+    }
+    broker_log ("stopping: %zu jobs running may finish (at most %d ms), %zu queued refused",
+                s_running (self), self->config.drain_timeout_ms, queued);
+}
+
+//  The end of a drain: what still runs is answered shutting_down, every
+//  worker gets DISCONNECT.
+static void
+s_end_drain (broker_t *self)
+{
+    size_t running = s_running (self), workers = broker_workers_count (self->workers);
+    broker_disconnect_all (self);
+    broker_log ("stopped: %zu workers disconnected, %zu jobs cut short", workers, running);
+}
+
+//  -------------------------------------------------------------------------
+//  The loop
+
+//  One message from the ROUTER: routing id, then a client's or a worker's
+//  MDP frames. Anything else is dropped with a log line.
+static void
+s_router_message (broker_t *self, broker_msg_t *msg)
+{
+    zframe_t *from = zframe_new (broker_msg_data (msg, 0), broker_msg_size (msg, 0));
+    if (!from)
+        return;
+    if (msg->total >= 2 && broker_msg_is (msg, 1, FF_MDP_CLIENT))
+        broker_client_message (self, from, msg);
+    else if (msg->total >= 2 && broker_msg_is (msg, 1, FF_MDP_WORKER))
+        broker_worker_message (self, from, msg);
+    else {
+        char *hex = zframe_strhex (from);
+        broker_log ("dropped a message from %.40s: no MDPC02 or MDPW02 header", hex ? hex : "?");
+        free (hex);
+    }
+    zframe_destroy (&from);
+}
+
+static void
+s_router_burst (broker_t *self)
+{
+    broker_msg_t msg;
+    for (int i = 0; i < S_BURST && broker_msg_recv (&msg, self->router) == 0; i++) {
+        s_router_message (self, &msg);
+        broker_msg_close (&msg);
+    }
+}
+
+//  A command on the pipe. Returns true for $TERM.
+static bool
+s_pipe_command (broker_t *self, zsock_t *pipe)
+{
+    zmsg_t *msg = zmsg_recv (pipe);
+    char *command = msg ? zmsg_popstr (msg) : NULL;
+    bool term = !msg || (command && streq (command, "$TERM"));
+    if (command && streq (command, "ENDPOINT"))
+        zstr_send (pipe, self->endpoint);
+    else if (command && streq (command, "PORT")) {
+        const char *colon = strrchr (self->endpoint, ':');
+        zstr_send (pipe, colon && strncmp (self->endpoint, "tcp://", 6) == 0 ? colon + 1 : "0");
+    } else if (!term)
+        broker_log ("unknown actor command '%.40s'", command ? command : "");
+    zstr_free (&command);
+    zmsg_destroy (&msg);
+    return term;
+}
+
+static void
+s_tick (broker_t *self, int64_t now)
+{
+    broker_tick_workers (self, now);
+    broker_store_expire (self->store, now);
+    self->next_tick = now + self->config.heartbeat_ms;
+}
+
+static void
+s_run (broker_t *self, zsock_t *pipe)
+{
+    while (true) {
+        int64_t now = zclock_mono ();
+        if (self->draining && (s_running (self) == 0 || now >= self->drain_deadline))
+            break;
+        int64_t wait = self->next_tick - now;
+        if (self->draining && self->drain_deadline - now < wait)
+            wait = self->drain_deadline - now;
+        zmq_pollitem_t items[] = {
+            {zsock_resolve (self->router), 0, ZMQ_POLLIN, 0},
+            {zsock_resolve (pipe), 0, ZMQ_POLLIN, 0},
+        };
+        //  After $TERM nothing more comes on the pipe: only the ROUTER.
+        int rc = zmq_poll (items, self->draining ? 1 : 2, wait > 0 ? (long) wait : 0);
+        if (rc < 0 && errno == EINTR)
+            continue;
+        if (rc < 0) {
+            broker_log ("poll failed: %s", zmq_strerror (errno));
+            break;
+        }
+        if (items[0].revents & ZMQ_POLLIN)
+            s_router_burst (self);
+        if (!self->draining && (items[1].revents & ZMQ_POLLIN) && s_pipe_command (self, pipe))
+            s_begin_drain (self);
+        now = zclock_mono ();
+        if (now >= self->next_tick)
+            s_tick (self, now);
+    }
+    s_end_drain (self);
+}
+
+//  A broker that could not start: answer every command with the reason
+//  until $TERM.
+static void
+s_refuse (zsock_t *pipe, const char *reason)
+{
+    while (true) {
+        zmsg_t *msg = zmsg_recv (pipe);
+        char *command = msg ? zmsg_popstr (msg) : NULL;
+        bool term = !msg || (command && streq (command, "$TERM"));
+        if (!term)
+            zstr_sendf (pipe, "!%s", reason);
+        zstr_free (&command);
+        zmsg_destroy (&msg);
+        if (term)
+            return;
+    }
+}
+
+void
+broker_actor (zsock_t *pipe, void *args)
+{
+    char error[512] = "";
+    broker_t *self = s_broker_new (args, error, sizeof error);
+    zsock_signal (pipe, 0);
+    if (!self) {
+        broker_log ("cannot start: %s", error);
+        s_refuse (pipe, error);
+        return;
+    }
+    broker_log ("footfall-broker %s on %s, store %s (%zu terrains, %llu bytes)", FF_VERSION,
+                self->endpoint, self->config.data_dir, broker_store_count (self->store),
+                (unsigned long long) broker_store_bytes (self->store));
+    s_run (self, pipe);
+    s_broker_destroy (&self);
+}
+
+zactor_t *
+broker_start (const broker_config_t *config, char *error, size_t error_size)
+{
+    zactor_t *actor = zactor_new (broker_actor, (void *) config);
+    if (!actor) {
+        snprintf (error, error_size, "cannot start the broker's thread");
+        return NULL;
+    }
+    zstr_send (actor, "ENDPOINT");
+    char *reply = zstr_recv (actor);
+    if (!reply || reply[0] == '!') {
+        snprintf (error, error_size, "%s", reply ? reply + 1 : "the broker did not answer");
+        zstr_free (&reply);
+        zactor_destroy (&actor);
+        return NULL;
+    }
+    zstr_free (&reply);
+    return actor;
+}

@@ -1,0 +1,356 @@
+/*  broker_clients.c - client requests: jobs for workers, the terrain store,
+    status and mmi.service. */
+#include "broker_internal.h"
+#include "broker_log.h"
+#include "broker_status.h"
+
+#include "ff_mp.h"
+
+#include <sodium.h>
+#include <stdlib.h>
+#include <string.h>
+
+//  A service name longer than this is not one (the frame is dropped).
+#define S_SERVICE_MAX 255
+
+//  The job id of a body, when it has a valid one: what an error reply
+//  names even when the rest of the body is broken. "" otherwise.
+static void
+s_peek_job (const void *body, size_t size, char job[FF_JOB_ID_MAX])
+{
+    job[0] = 0;
+    ff_mp_reader_t reader;
+    ff_mp_reader_init (&reader, body, size);
+    size_t count;
+    if (ff_mp_read_map (&reader, 64, &count, "body", NULL))
+        return;
+    for (size_t i = 0; i < count; i++) {
+        const char *key;
+        size_t length;
+        if (ff_mp_read_str (&reader, 64, &key, &length, "key", NULL))
+            return;
+        if (length == 3 && memcmp (key, "job", 3) == 0) {
+            if (ff_mp_read_cstr (&reader, job, FF_JOB_ID_MAX, "job", NULL) != 0
+                || !ff_proto_job_id_is_valid (job))
+                job[0] = 0;
+            return;
+        }
+        if (ff_mp_skip (&reader, NULL))
+            return;
+    }
+}
+
+//  -------------------------------------------------------------------------
+//  footfall.walk and footfall.query: jobs for workers
+
+//  What the broker needs of a job request: validated by the codec's own
+//  decoder (so a bad body is refused here, with the decoder's message,
+//  not by a worker later).
+typedef struct
+{
+    char job[FF_JOB_ID_MAX];
+    char client[FF_JOB_ID_MAX];
+    char terrain[FF_TERRAIN_ID_HEX];
+} s_job_head_t;
+
+static int
+s_decode_job (broker_t *self, const char *service, const void *body, size_t size,
+              s_job_head_t *head, ff_err_t *err)
+{
+    if (strcmp (service, FF_SERVICE_WALK) == 0) {
+        ff_proto_walk_request_t request;
+        memset (&request, 0, sizeof request);
+        if (ff_proto_walk_request_decode (&request, body, size, &self->limits, err)) {
+            ff_proto_walk_request_free (&request);
+            return -1;
+        }
+        memcpy (head->job, request.job, sizeof head->job);
+        memcpy (head->client, request.client, sizeof head->client);
+        memcpy (head->terrain, request.terrain, sizeof head->terrain);
+        ff_proto_walk_request_free (&request);
+    } else {
+        ff_proto_query_request_t request;
+        memset (&request, 0, sizeof request);
+        if (ff_proto_query_request_decode (&request, body, size, &self->limits, err)) {
+            ff_proto_query_request_free (&request);
+            return -1;
+        }
+        memcpy (head->job, request.job, sizeof head->job);
+        memcpy (head->client, request.client, sizeof head->client);
+        memcpy (head->terrain, request.terrain, sizeof head->terrain);
+        ff_proto_query_request_free (&request);
+    }
+    head->job[FF_JOB_ID_MAX - 1] = head->client[FF_JOB_ID_MAX - 1] = 0;
+    head->terrain[FF_TERRAIN_ID_HEX - 1] = 0;
+    return 0;
+}
+
+//  The hash that tells a retry (same bytes) from a conflict (same id,
+//  another request): BLAKE2b-256 of the service name, a zero, the body.
+static void
+s_request_hash (const char *service, const void *body, size_t size, uint8_t hash[32])
+{
+    crypto_generichash_state state;
+    crypto_generichash_init (&state, NULL, 0, 32);
+    crypto_generichash_update (&state, (const uint8_t *) service, strlen (service) + 1);
+    crypto_generichash_update (&state, body, size);
+    crypto_generichash_final (&state, hash, 32);
+}
+
+//  Act on what the job table said of a submitted request.
+static void
+s_answer_submit (broker_t *self, zframe_t *from, const char *service, const s_job_head_t *head,
+                 broker_submit_t outcome, zframe_t *reply, const char *why)
+{
+    switch (outcome) {
+        case BROKER_SUBMIT_QUEUED:
+            broker_dispatch (self);
+            break;
+        case BROKER_SUBMIT_JOINED:
+            if (self->config.verbose)
+                broker_log ("job %s: a retry joins it", head->job);
+            break;
+        case BROKER_SUBMIT_CACHED:
+            broker_send_client (self, from, FF_MDPC_FINAL, service, zframe_data (reply),
+                                zframe_size (reply));
+            if (self->config.verbose)
+                broker_log ("job %s: answered from the recent results", head->job);
+            break;
+        case BROKER_SUBMIT_CONFLICT:
+            broker_send_error (self, from, service, head->job, FF_PROTO_CONFLICT,
+                               "job: this job id was used for another request");
+            break;
+        case BROKER_SUBMIT_BUSY:
+            broker_send_error (self, from, service, head->job, FF_PROTO_BUSY, why);
+            break;
+    }
+}
+
+static void
+s_job_request (broker_t *self, zframe_t *from, const char *service, const void *body, size_t size)
+{
+    s_job_head_t head;
+    ff_err_t err;
+    ff_err_clear (&err);
+    if (self->draining) {
+        s_peek_job (body, size, head.job);
+        broker_send_error (self, from, service, head.job, FF_PROTO_SHUTTING_DOWN,
+                           "the broker is stopping: retry on another, or later");
+        return;
+    }
+    if (s_decode_job (self, service, body, size, &head, &err)) {
+        s_peek_job (body, size, head.job);
+        broker_send_error (self, from, service, head.job, ff_proto_error_from_status (err.code),
+                           err.message);
+        return;
+    }
+    if (!broker_store_has (self->store, head.terrain, NULL)) {
+        char message[160];
+        snprintf (message, sizeof message, "terrain: %s is not in the store: upload it first",
+                  head.terrain);
+        broker_send_error (self, from, service, head.job, FF_PROTO_UNKNOWN_TERRAIN, message);
+        return;
+    }
+    char key[BROKER_CLIENT_KEY_MAX];
+    if (head.client[0])
+        snprintf (key, sizeof key, "%s", head.client);
+    else
+        broker_connection_key (from, key);
+    broker_request_t request = {head.job, key, head.terrain, service, {0}};
+    s_request_hash (service, body, size, request.hash);
+    zframe_t *copy = zframe_new (body, size), *reply = NULL;
+    if (!copy) {
+        broker_send_error (self, from, service, head.job, FF_PROTO_BUSY,
+                           "out of memory: retry later");
+        return;
+    }
+    char why[256] = "";
+    broker_submit_t outcome =
+        broker_jobs_submit (self->jobs, &request, from, &copy, &reply, why, sizeof why);
+    if (self->config.verbose && outcome == BROKER_SUBMIT_QUEUED)
+        broker_log ("job %s (%s) queued for %s", head.job, service, key);
+    s_answer_submit (self, from, service, &head, outcome, reply, why);
+    zframe_destroy (&copy);
+    zframe_destroy (&reply);
+}
+
+void
+broker_fail_waiters (broker_t *self, broker_job_t *job, ff_proto_error_t code, const char *message)
+{
+    for (size_t i = 0; i < broker_job_waiters (job); i++)
+        broker_send_error (self, broker_job_waiter (job, i), broker_job_service (job),
+                           broker_job_id (job), code, message);
+}
+
+//  -------------------------------------------------------------------------
+//  footfall.terrain: the store
+
+static void
+s_send_terrain_reply (broker_t *self, zframe_t *from, const ff_proto_terrain_reply_t *reply)
+{
+    ff_buf_t out;
+    ff_buf_init (&out, self->config.max_message);
+    if (ff_proto_terrain_reply_encode (reply, &out) == 0 && !out.failed)
+        broker_send_client (self, from, FF_MDPC_FINAL, FF_SERVICE_TERRAIN, out.data, out.length);
+    else
+        broker_send_error (self, from, FF_SERVICE_TERRAIN, "", FF_PROTO_INTERNAL,
+                           "the reply could not be encoded");
+    ff_buf_free (&out);
+}
+
+static int
+s_terrain_op (broker_t *self, const char *uploader, const ff_proto_terrain_request_t *request,
+              ff_proto_terrain_reply_t *reply, uint8_t **chunk)
+{
+    ff_proto_failure_t *failure = &reply->failure;
+    uint64_t size = 0;
+    switch (request->op) {
+        case FF_TERRAIN_OP_HAS:
+            reply->has = broker_store_has (self->store, request->terrain, &reply->size);
+            return 0;
+        case FF_TERRAIN_OP_PUT:
+            if (self->draining) {
+                failure->code = FF_PROTO_SHUTTING_DOWN;
+                snprintf (failure->message, sizeof failure->message, "the broker is stopping");
+                return -1;
+            }
+            return broker_store_put (self->store, uploader, request->terrain, request->offset,
+                                     request->total, request->data, request->data_length,
+                                     zclock_mono (), &reply->received, &reply->complete, failure);
+        case FF_TERRAIN_OP_GET:
+            if (broker_store_get (self->store, request->terrain, request->offset, request->length,
+                                  chunk, &reply->data_length, &size, failure))
+                return -1;
+            reply->size = size;
+            reply->data = *chunk;
+            return 0;
+    }
+    failure->code = FF_PROTO_BAD_REQUEST;
+    snprintf (failure->message, sizeof failure->message, "op: unknown");
+    return -1;
+}
+
+static void
+s_terrain_request (broker_t *self, zframe_t *from, const void *body, size_t size)
+{
+    ff_proto_terrain_request_t request;
+    memset (&request, 0, sizeof request);
+    ff_err_t err;
+    ff_err_clear (&err);
+    if (ff_proto_terrain_request_decode (&request, body, size, &self->limits, &err)) {
+        broker_send_error (self, from, FF_SERVICE_TERRAIN, "",
+                           ff_proto_error_from_status (err.code), err.message);
+        return;
+    }
+    char uploader[BROKER_CLIENT_KEY_MAX];
+    if (request.client[0])
+        snprintf (uploader, sizeof uploader, "%s", request.client);
+    else
+        broker_connection_key (from, uploader);
+    ff_proto_terrain_reply_t reply;
+    memset (&reply, 0, sizeof reply);
+    uint8_t *chunk = NULL;
+    if (s_terrain_op (self, uploader, &request, &reply, &chunk) == 0) {
+        reply.ok = true;
+        s_send_terrain_reply (self, from, &reply);
+    } else
+        broker_send_error (self, from, FF_SERVICE_TERRAIN, "", reply.failure.code,
+                           reply.failure.message);
+    free (chunk);
+}
+
+//  -------------------------------------------------------------------------
+//  footfall.status and mmi.service
+
+static void
+s_status_request (broker_t *self, zframe_t *from, const void *body, size_t size)
+{
+    ff_proto_failure_t failure;
+    if (broker_status_check_request (body, size, &failure)) {
+        broker_send_error (self, from, FF_SERVICE_STATUS, "", failure.code, failure.message);
+        return;
+    }
+    broker_status_source_t source = {
+        .endpoint = self->endpoint,
+        .uptime_s = (double) (zclock_mono () - self->started) / 1000.0,
+        .shutting_down = self->draining,
+        .cache_hits = self->cache_hits,
+        .cache_misses = self->cache_misses,
+        .jobs = self->jobs,
+        .workers = self->workers,
+        .store = self->store,
+    };
+    ff_buf_t out;
+    ff_buf_init (&out, self->config.max_message);
+    if (broker_status_encode (&source, &out) == 0)
+        broker_send_client (self, from, FF_MDPC_FINAL, FF_SERVICE_STATUS, out.data, out.length);
+    else
+        broker_send_error (self, from, FF_SERVICE_STATUS, "", FF_PROTO_INTERNAL,
+                           "the status is larger than --max-message");
+    ff_buf_free (&out);
+}
+
+static void
+s_mmi_request (broker_t *self, zframe_t *from, const void *body, size_t size)
+{
+    const char *answer = broker_status_mmi (body, size, broker_workers_count (self->workers));
+    broker_send_client (self, from, FF_MDPC_FINAL, FF_SERVICE_MMI, answer, strlen (answer));
+}
+
+//  -------------------------------------------------------------------------
+//  Framing
+
+//  Log a dropped message: always (an operator wants to know a peer speaks
+//  nonsense), bounded to one line.
+static void
+s_drop (zframe_t *from, const char *why)
+{
+    char *hex = zframe_strhex (from);
+    broker_log ("dropped a client message from %.40s: %s", hex ? hex : "?", why);
+    free (hex);
+}
+
+void
+broker_client_message (broker_t *self, zframe_t *from, broker_msg_t *msg)
+{
+    //  routing id, "MDPC02", command, service, body
+    if (msg->total != 5) {
+        char why[64];
+        snprintf (why, sizeof why, "%zu frames, not 5", msg->total);
+        s_drop (from, why);
+        return;
+    }
+    if (broker_msg_size (msg, 2) != 1 || broker_msg_data (msg, 2)[0] != FF_MDPC_REQUEST) {
+        s_drop (from, "not a REQUEST (command 0x01)");
+        return;
+    }
+    size_t service_size = broker_msg_size (msg, 3);
+    const uint8_t *service_data = broker_msg_data (msg, 3);
+    if (service_size == 0 || service_size > S_SERVICE_MAX
+        || memchr (service_data, 0, service_size)) {
+        s_drop (from, "the service name is empty, too long or holds a NUL");
+        return;
+    }
+    char service[S_SERVICE_MAX + 1];
+    memcpy (service, service_data, service_size);
+    service[service_size] = 0;
+    const void *body = broker_msg_data (msg, 4);
+    size_t size = broker_msg_size (msg, 4);
+    if (self->config.verbose)
+        broker_log ("<- %s request, %zu bytes", service, size);
+
+    if (strcmp (service, FF_SERVICE_WALK) == 0 || strcmp (service, FF_SERVICE_QUERY) == 0)
+        s_job_request (self, from, service, body, size);
+    else if (strcmp (service, FF_SERVICE_TERRAIN) == 0)
+        s_terrain_request (self, from, body, size);
+    else if (strcmp (service, FF_SERVICE_STATUS) == 0)
+        s_status_request (self, from, body, size);
+    else if (strcmp (service, FF_SERVICE_MMI) == 0)
+        s_mmi_request (self, from, body, size);
+    else {
+        char job[FF_JOB_ID_MAX], message[320];
+        s_peek_job (body, size, job);
+        snprintf (message, sizeof message, "service: no service named '%.255s'", service);
+        broker_send_error (self, from, service, job, FF_PROTO_UNKNOWN_SERVICE, message);
+    }
+}

@@ -1,0 +1,306 @@
+/*  broker_dispatch.c - worker traffic (READY, heartbeats, PARTIAL, FINAL,
+    DISCONNECT) and the dispatch of queued jobs to idle workers. */
+#include "broker_internal.h"
+#include "broker_log.h"
+
+#include "ff_bytes.h"
+
+#include <errno.h>
+#include <string.h>
+
+//  The address frame of a REQUEST: the job's dispatch serial, 8 bytes LE.
+//  A FINAL must bring back the serial of the job its connection runs.
+#define S_ADDRESS_SIZE 8
+
+static void
+s_log_worker (zframe_t *routing_id, const char *what)
+{
+    char *hex = zframe_strhex (routing_id);
+    broker_log ("worker %.40s: %s", hex ? hex : "?", what);
+    free (hex);
+}
+
+void
+broker_requeue (broker_t *self, broker_job_t *job)
+{
+    if (!job)
+        return;
+    if (self->draining) {
+        broker_fail_waiters (self, job, FF_PROTO_SHUTTING_DOWN,
+                             "the broker stopped before the job could run again: retry");
+        broker_jobs_abandon (self->jobs, &job);
+        return;
+    }
+    if (self->config.verbose)
+        broker_log ("job %s requeued", broker_job_id (job));
+    broker_jobs_requeue (self->jobs, job);
+}
+
+//  Forget a worker that spoke nonsense or left: DISCONNECT it (when it is
+//  not leaving by itself), requeue its job.
+static void
+s_forget (broker_t *self, broker_worker_t *worker, bool disconnect, const char *why)
+{
+    zframe_t *routing_id = zframe_dup (broker_worker_routing_id (worker));
+    if (disconnect && routing_id)
+        broker_send_worker (self, routing_id, FF_MDPW_DISCONNECT);
+    if (routing_id && (disconnect || self->config.verbose))
+        s_log_worker (routing_id, why);
+    zframe_destroy (&routing_id);
+    broker_requeue (self, broker_workers_remove (self->workers, &worker));
+}
+
+//  Send a job to a worker: MDPW02, REQUEST, address, empty, service, body.
+static int
+s_send_request (broker_t *self, broker_worker_t *worker, broker_job_t *job)
+{
+    uint8_t command = FF_MDPW_REQUEST, address[S_ADDRESS_SIZE];
+    ff_put_u64le (address, broker_job_serial (job));
+    zframe_t *body = broker_job_body (job);
+    const char *service = broker_job_service (job);
+    broker_part_t parts[] = {
+        {FF_MDP_WORKER, strlen (FF_MDP_WORKER)},
+        {&command, 1},
+        {address, sizeof address},
+        {"", 0},
+        {service, strlen (service)},
+        {zframe_data (body), zframe_size (body)},
+    };
+    return broker_send (self, broker_worker_routing_id (worker), parts, 6);
+}
+
+void
+broker_dispatch (broker_t *self)
+{
+    if (self->draining)
+        return;
+    while (broker_workers_count (self->workers) > broker_workers_busy (self->workers)) {
+        broker_job_t *job = broker_jobs_next (self->jobs);
+        if (!job)
+            return;
+        bool holds = false;
+        broker_worker_t *worker =
+            broker_workers_choose (self->workers, broker_job_terrain (job), &holds);
+        if (holds)
+            self->cache_hits++;
+        else
+            self->cache_misses++;
+        broker_workers_assign (self->workers, worker, job);
+        if (s_send_request (self, worker, job) != 0) {
+            s_forget (self, worker, false, "gone before its job could be sent");
+            continue;
+        }
+        if (self->config.verbose)
+            broker_log ("job %s -> worker (%s)", broker_job_id (job),
+                        holds ? "holds the terrain" : "least loaded");
+    }
+}
+
+//  -------------------------------------------------------------------------
+//  Worker commands
+
+//  Forward a PARTIAL to every waiter of the job.
+static void
+s_partial (broker_t *self, broker_job_t *job, broker_msg_t *msg)
+{
+    for (size_t i = 0; i < broker_job_waiters (job); i++)
+        broker_send_client (self, broker_job_waiter (job, i), FF_MDPC_PARTIAL,
+                            broker_job_service (job), broker_msg_data (msg, 5),
+                            broker_msg_size (msg, 5));
+}
+
+//  A FINAL: the reply goes to every waiter (once each), the report to the
+//  worker's process, the job to the results; the worker is idle again.
+//  -1 when the message is not a valid FINAL (the caller drops the worker).
+static int
+s_final (broker_t *self, broker_worker_t *worker, broker_job_t *job, broker_msg_t *msg)
+{
+    const void *body = broker_msg_data (msg, 5), *report_data = broker_msg_data (msg, 6);
+    size_t size = broker_msg_size (msg, 5), report_size = broker_msg_size (msg, 6);
+    bool ok = false;
+    ff_proto_failure_t failure;
+    ff_proto_worker_report_t report;
+    memset (&report, 0, sizeof report);
+    ff_err_t err;
+    if (ff_proto_reply_peek (body, size, &ok, &failure, &err)
+        || ff_proto_worker_report_decode (&report, report_data, report_size, &self->limits, &err)) {
+        ff_proto_worker_report_free (&report);
+        s_log_worker (broker_worker_routing_id (worker), err.message);
+        return -1;
+    }
+    for (size_t i = 0; i < broker_job_waiters (job); i++)
+        broker_send_client (self, broker_job_waiter (job, i), FF_MDPC_FINAL,
+                            broker_job_service (job), body, size);
+    if (self->config.verbose)
+        broker_log ("job %s done (%s) by worker %s", broker_job_id (job), ok ? "ok" : "failed",
+                    report.worker);
+    broker_workers_report (self->workers, worker, &report);
+    ff_proto_worker_report_free (&report);
+    broker_workers_release (self->workers, worker);
+    zframe_t *reply = zframe_new (body, size);
+    if (reply)
+        broker_jobs_finish (self->jobs, &job, reply, ok);
+    else
+        broker_jobs_finish (self->jobs, &job, NULL, false);
+    zframe_destroy (&reply);
+    return 0;
+}
+
+//  Check the address and empty frames of a PARTIAL or FINAL against the job
+//  the worker runs. The job, or NULL when they do not match.
+static broker_job_t *
+s_addressed_job (broker_worker_t *worker, broker_msg_t *msg)
+{
+    broker_job_t *job = broker_worker_job (worker);
+    if (!job || broker_msg_size (msg, 3) != S_ADDRESS_SIZE || broker_msg_size (msg, 4) != 0)
+        return NULL;
+    if (ff_get_u64le (broker_msg_data (msg, 3)) != broker_job_serial (job))
+        return NULL;
+    return job;
+}
+
+//  A message from a worker the broker does not know: READY registers it;
+//  anything else is a late worker (from before a restart, or declared dead)
+//  and gets DISCONNECT; its stale FINAL is dropped.
+static void
+s_stranger (broker_t *self, zframe_t *from, uint8_t command, broker_msg_t *msg)
+{
+    if (command == FF_MDPW_READY && msg->total == 4 && broker_msg_is (msg, 3, FF_SERVICE_WORKER)) {
+        int64_t expiry =
+            zclock_mono () + (int64_t) self->config.heartbeat_ms * self->config.liveness;
+        if (!broker_workers_add (self->workers, from, expiry)) {
+            s_log_worker (from, "refused: --max-workers connections are registered");
+            broker_send_worker (self, from, FF_MDPW_DISCONNECT);
+            return;
+        }
+        if (self->config.verbose)
+            s_log_worker (from, "ready");
+        broker_dispatch (self);
+        return;
+    }
+    if (command == FF_MDPW_DISCONNECT)
+        return; //  leaving anyway
+    if (self->config.verbose || command == FF_MDPW_FINAL)
+        s_log_worker (from, command == FF_MDPW_FINAL
+                                ? "unknown (late, or declared dead): its FINAL is dropped"
+                                : "unknown: sent DISCONNECT");
+    broker_send_worker (self, from, FF_MDPW_DISCONNECT);
+}
+
+//  One command from a registered worker. 0, or -1 with why when the worker
+//  spoke nonsense.
+static int
+s_command (broker_t *self, broker_worker_t *worker, uint8_t command, broker_msg_t *msg,
+           const char **why)
+{
+    broker_job_t *job;
+    switch (command) {
+        case FF_MDPW_HEARTBEAT:
+            *why = "a HEARTBEAT with extra frames";
+            return msg->total == 3 ? 0 : -1;
+        case FF_MDPW_PARTIAL:
+            *why = "a PARTIAL for no job of its own";
+            if (msg->total != 6 || !(job = s_addressed_job (worker, msg)))
+                return -1;
+            s_partial (self, job, msg);
+            return 0;
+        case FF_MDPW_FINAL:
+            *why = "a FINAL for no job of its own, or malformed";
+            if (msg->total != 7 || !(job = s_addressed_job (worker, msg)))
+                return -1;
+            if (s_final (self, worker, job, msg))
+                return -1;
+            broker_dispatch (self);
+            return 0;
+        case FF_MDPW_READY:
+            *why = "READY twice";
+            return -1;
+        default:
+            *why = "an unknown command";
+            return -1;
+    }
+}
+
+void
+broker_worker_message (broker_t *self, zframe_t *from, broker_msg_t *msg)
+{
+    //  routing id, "MDPW02", command, ...
+    if (msg->total < 3 || broker_msg_size (msg, 2) != 1) {
+        s_log_worker (from, "a message without a command byte: sent DISCONNECT");
+        broker_worker_t *known = broker_workers_lookup (self->workers, from);
+        if (known)
+            s_forget (self, known, true, "forgotten");
+        else
+            broker_send_worker (self, from, FF_MDPW_DISCONNECT);
+        return;
+    }
+    uint8_t command = broker_msg_data (msg, 2)[0];
+    broker_worker_t *worker = broker_workers_lookup (self->workers, from);
+    if (!worker) {
+        s_stranger (self, from, command, msg);
+        return;
+    }
+    broker_workers_refresh (self->workers, worker,
+                            zclock_mono ()
+                                + (int64_t) self->config.heartbeat_ms * self->config.liveness);
+    if (command == FF_MDPW_DISCONNECT) {
+        s_forget (self, worker, false, "disconnected");
+        broker_dispatch (self);
+        return;
+    }
+    const char *why = "";
+    if (s_command (self, worker, command, msg, &why)) {
+        char text[128];
+        snprintf (text, sizeof text, "%s: sent DISCONNECT, forgotten", why);
+        s_forget (self, worker, true, text);
+        broker_dispatch (self);
+    }
+}
+
+//  -------------------------------------------------------------------------
+//  Liveness
+
+static void
+s_purged (void *arg, zframe_t *routing_id, broker_job_t *job)
+{
+    broker_t *self = arg;
+    s_log_worker (routing_id, job ? "silent too long: its job is requeued" : "silent too long");
+    //  It may only be stalled: if it comes back it must register again.
+    broker_send_worker (self, routing_id, FF_MDPW_DISCONNECT);
+    broker_requeue (self, job);
+}
+
+void
+broker_tick_workers (broker_t *self, int64_t now)
+{
+    broker_workers_purge (self->workers, now, s_purged, self);
+    //  Heartbeat the living; a send the socket refuses means the peer has
+    //  gone (its connection closed), so its job need not wait for expiry.
+    zlistx_t *gone = zlistx_new ();
+    if (!gone)
+        return;
+    for (broker_worker_t *w = broker_workers_first (self->workers); w;
+         w = broker_workers_next (self->workers))
+        if (broker_send_worker (self, broker_worker_routing_id (w), FF_MDPW_HEARTBEAT) != 0
+            && errno == EHOSTUNREACH)
+            zlistx_add_end (gone, w);
+    for (broker_worker_t *w = zlistx_first (gone); w; w = zlistx_next (gone))
+        s_forget (self, w, false, "its connection has closed");
+    zlistx_destroy (&gone);
+    broker_dispatch (self);
+}
+
+void
+broker_disconnect_all (broker_t *self)
+{
+    broker_worker_t *w;
+    while ((w = broker_workers_first (self->workers))) {
+        broker_send_worker (self, broker_worker_routing_id (w), FF_MDPW_DISCONNECT);
+        broker_job_t *job = broker_workers_remove (self->workers, &w);
+        if (job) {
+            broker_fail_waiters (self, job, FF_PROTO_SHUTTING_DOWN,
+                                 "the broker stopped before the job finished: retry");
+            broker_jobs_abandon (self->jobs, &job);
+        }
+    }
+}

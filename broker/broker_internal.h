@@ -1,0 +1,127 @@
+/*  broker_internal.h - what the broker's own files share: the actor's
+    state, the wire helpers, and the handlers of each kind of traffic.
+    Nothing outside broker/ includes this.
+
+    broker.c           the actor: start, the poll loop, ticks, the pipe, drain
+    broker_wire.c      a bounded receive, non-blocking sends, MDP replies
+    broker_clients.c   client requests: jobs, the store, status, mmi
+    broker_dispatch.c  worker traffic, and the dispatch of jobs to workers
+*/
+#ifndef BROKER_INTERNAL_H_INCLUDED
+#define BROKER_INTERNAL_H_INCLUDED
+
+#include "broker.h"
+#include "broker_jobs.h"
+#include "broker_store.h"
+#include "broker_workers.h"
+#include "ff_proto.h"
+
+#include <czmq.h>
+#include <stdbool.h>
+#include <stdint.h>
+
+typedef struct
+{
+    broker_config_t config;
+    ff_proto_limits_t limits;
+    zsock_t *router;
+    char endpoint[256];
+    broker_store_t *store;
+    broker_jobs_t *jobs;
+    broker_workers_t *workers;
+    int64_t started;
+    int64_t next_tick;
+    bool draining;
+    int64_t drain_deadline;
+    uint64_t cache_hits, cache_misses;
+} broker_t;
+
+//  -------------------------------------------------------------------------
+//  broker_wire.c
+
+//  A message read from the ROUTER, at most BROKER_FRAMES_MAX frames kept:
+//  a message with more is read to its end and its count noted, so a peer
+//  cannot make the broker hold a million frames.
+#define BROKER_FRAMES_MAX 8
+
+typedef struct
+{
+    zmq_msg_t frames[BROKER_FRAMES_MAX];
+    size_t kept;  //  frames held in `frames`
+    size_t total; //  frames the message had
+} broker_msg_t;
+
+//  Read one whole message without waiting. 0, or -1 when there was none
+//  (or the socket failed); the message is then empty.
+int broker_msg_recv (broker_msg_t *self, zsock_t *socket);
+
+//  Release the frames.
+void broker_msg_close (broker_msg_t *self);
+
+//  Frame i's bytes and size (i < kept).
+const uint8_t *broker_msg_data (broker_msg_t *self, size_t i);
+size_t broker_msg_size (broker_msg_t *self, size_t i);
+
+//  True when frame i is exactly `text` (no terminator on the wire).
+bool broker_msg_is (broker_msg_t *self, size_t i, const char *text);
+
+//  One frame to send.
+typedef struct
+{
+    const void *data;
+    size_t size;
+} broker_part_t;
+
+//  Send parts to the peer `to` (a routing id) without blocking. 0, or -1
+//  with errno EHOSTUNREACH when the peer is gone, EAGAIN when its queue is
+//  full: nothing was sent, and the broker carries on.
+int broker_send (broker_t *self, zframe_t *to, const broker_part_t *parts, size_t count);
+
+//  A PARTIAL or FINAL to a client: MDPC02, command, service, body.
+int broker_send_client (broker_t *self, zframe_t *to, uint8_t command, const char *service,
+                        const void *body, size_t size);
+
+//  A FINAL carrying an error body (ff_proto_error_encode).
+int broker_send_error (broker_t *self, zframe_t *to, const char *service, const char *job,
+                       ff_proto_error_t code, const char *message);
+
+//  A command without frames to a worker (HEARTBEAT, DISCONNECT).
+int broker_send_worker (broker_t *self, zframe_t *to, uint8_t command);
+
+//  The fairness and upload key of a connection that names no client: "@"
+//  and its routing id in hex (the hash of it, when long).
+void broker_connection_key (zframe_t *routing_id, char key[BROKER_CLIENT_KEY_MAX]);
+
+//  -------------------------------------------------------------------------
+//  broker_clients.c
+
+//  A message whose first frame after the routing id is "MDPC02". A
+//  malformed one is dropped with a log line; a REQUEST is answered.
+void broker_client_message (broker_t *self, zframe_t *from, broker_msg_t *msg);
+
+//  Answer every waiter of a job with an error FINAL.
+void broker_fail_waiters (broker_t *self, broker_job_t *job, ff_proto_error_t code,
+                          const char *message);
+
+//  -------------------------------------------------------------------------
+//  broker_dispatch.c
+
+//  A message whose first frame after the routing id is "MDPW02".
+void broker_worker_message (broker_t *self, zframe_t *from, broker_msg_t *msg);
+
+//  Give queued jobs to idle workers, while there are both (not when draining).
+void broker_dispatch (broker_t *self);
+
+//  A job whose worker is gone: back to the head of its queue, or, while
+//  draining, answered shutting_down and dropped.
+void broker_requeue (broker_t *self, broker_job_t *job);
+
+//  The heartbeat tick: purge every expired worker (their jobs requeued),
+//  heartbeat the rest (forgetting those the socket says are gone).
+void broker_tick_workers (broker_t *self, int64_t now);
+
+//  Send DISCONNECT to every worker and forget them (the end of a drain).
+//  Running jobs must have been ended first.
+void broker_disconnect_all (broker_t *self);
+
+#endif
