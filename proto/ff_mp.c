@@ -393,8 +393,8 @@ s_skip (ff_mp_reader_t *self, int depth, ff_err_t *err)
     uint64_t each = head.kind == FF_MP_MAP ? 2 : 1;
     if (head.length > left / each)
         return ff_err_set (err, FF_EINVAL,
-                           "a %s declares %" PRIu64 " elements but only %zu bytes follow",
-                           s_kind_name (head.kind), head.length, left);
+                           "%s declares %" PRIu64 " elements but only %zu bytes follow",
+                           head.kind == FF_MP_MAP ? "a map" : "an array", head.length, left);
     for (uint64_t i = 0; i < head.length * each; i++)
         if (s_skip (self, depth + 1, err))
             return -1;

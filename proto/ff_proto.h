@@ -20,8 +20,9 @@
       `job` keeps the body's job id when it had a valid one, so that the
       refusal can carry it;
     - limits may be NULL (the defaults);
-    - "v" is judged first, wherever it sits in the map: a body of another
-      version fails with FF_EUNSUPPORTED, whatever else is wrong with it;
+    - "v" is judged first, wherever it sits in the map (so long as the
+      entries before it can be read): a body of another version fails with
+      FF_EUNSUPPORTED, whatever else is wrong with it;
     - err->code is FF_ELIMIT for a limit exceeded, FF_EUNSUPPORTED for a
       version, FF_ENOMEM when out of memory, FF_EINVAL for anything else;
       ff_proto_decode_error_code turns it into the code to answer with;
