@@ -139,7 +139,6 @@ main (int argc, char **argv)
     int caught = 0;
     while (sigwait (&signals, &caught) != 0)
         ;
-    fprintf (stderr, "footfall-worker: %s: stopping\n", strsignal (caught));
     worker_destroy (&worker);
     return 0;
 }

@@ -8,6 +8,7 @@
 #include <czmq.h>
 #include <sodium.h>
 #include <stdarg.h>
+#include <time.h>
 #include <unistd.h>
 
 struct worker
@@ -32,17 +33,29 @@ worker_config_default (void)
     };
 }
 
+//  As the broker's log lines (broker_log.c): a UTC timestamp, the program,
+//  one line (a peer's bytes quoted in a message cannot break it).
 void
 worker_log (const worker_context_t *ctx, worker_log_level_t level, const char *format, ...)
 {
     if (ctx->config.log_level < level)
         return;
-    char line[1024];
+    char text[1024];
     va_list args;
     va_start (args, format);
-    vsnprintf (line, sizeof line, format, args);
+    vsnprintf (text, sizeof text, format, args);
     va_end (args);
-    fprintf (stderr, "footfall-worker: %s\n", line); //  one call: lines from threads do not mix
+    for (char *c = text; *c; c++)
+        if ((unsigned char) *c < 0x20 || *c == 0x7f)
+            *c = '?';
+    struct timespec now;
+    clock_gettime (CLOCK_REALTIME, &now);
+    struct tm utc;
+    gmtime_r (&now.tv_sec, &utc);
+    char stamp[32];
+    strftime (stamp, sizeof stamp, "%Y-%m-%dT%H:%M:%S", &utc);
+    //  One fprintf: lines from the threads do not mix.
+    fprintf (stderr, "%s.%03ldZ footfall-worker: %s\n", stamp, now.tv_nsec / 1000000L, text);
 }
 
 //  The cores, as the default thread count.
@@ -130,6 +143,10 @@ worker_new (const worker_config_t *config, ff_err_t *err)
         return NULL;
     }
     worker_context_t *ctx = &self->ctx;
+    worker_log (ctx, WORKER_LOG_NORMAL,
+                "worker %s: %d connections to %s, a %.0f MB cache, heartbeat %d ms x %d", ctx->id,
+                ctx->config.threads, ctx->endpoint, worker_mb (config->cache_limit),
+                ctx->config.heartbeat_ms, ctx->config.liveness);
     self->slots = calloc ((size_t) ctx->config.threads, sizeof *self->slots);
     for (int i = 0; self->slots && i < ctx->config.threads; i++, self->threads++)
         if (!(self->slots[i] = worker_slot_new (ctx, i)))
@@ -139,10 +156,6 @@ worker_new (const worker_config_t *config, ff_err_t *err)
         worker_destroy (&self);
         return NULL;
     }
-    worker_log (ctx, WORKER_LOG_NORMAL,
-                "worker %s: %d connections to %s, a %.0f MB cache, heartbeat %d ms x %d", ctx->id,
-                self->threads, ctx->endpoint, worker_mb (config->cache_limit),
-                ctx->config.heartbeat_ms, ctx->config.liveness);
     return self;
 }
 
@@ -152,6 +165,8 @@ worker_destroy (worker_t **self_p)
     if (!self_p || !*self_p)
         return;
     worker_t *self = *self_p;
+    if (self->ctx.cache)
+        worker_log (&self->ctx, WORKER_LOG_NORMAL, "worker %s: stopping", self->ctx.id);
     atomic_store (&self->ctx.stopping, true); //  fetches give up, so jobs end soon
     for (int i = 0; i < self->threads; i++)
         zstr_send (self->slots[i], "STOP"); //  every DISCONNECT goes out before any wait

@@ -110,7 +110,7 @@ s_connect (s_slot_t *self)
     s_send (self, FF_MDPW_READY, &service);
     self->connected_at = zclock_mono ();
     self->expiry = self->connected_at + (int64_t) s_interval (self) * ctx->config.liveness;
-    worker_log (ctx, WORKER_LOG_NORMAL, "connection %d: READY to %s", self->index, ctx->endpoint);
+    worker_log (ctx, WORKER_LOG_VERBOSE, "connection %d: READY to %s", self->index, ctx->endpoint);
 }
 
 //  Close the connection (saying DISCONNECT first when asked) and let the
