@@ -197,9 +197,10 @@ void ff_proto_walk_request_free (ff_proto_walk_request_t *self);
 
 //  A reply with ok false is written as ff_proto_error_encode writes it
 //  (job and failure). The decoder takes both forms; it copies the output
-//  (at most max_output bytes) into a NUL-terminated buffer it owns.
-//  Failure messages longer than FF_ERR_MESSAGE_MAX - 1 bytes are cut (at a
-//  character boundary), in every reply decoder.
+//  (at most max_output bytes) into a NUL-terminated buffer it owns. In
+//  every reply decoder, job may be "" in the error form (never in a
+//  success), and a failure message longer than FF_ERR_MESSAGE_MAX - 1
+//  bytes is cut (at a character boundary).
 int ff_proto_walk_reply_encode (const ff_proto_walk_reply_t *self, ff_buf_t *out);
 int ff_proto_walk_reply_decode (ff_proto_walk_reply_t *self, const void *data, size_t size,
                                 const ff_proto_limits_t *limits, ff_err_t *err);
