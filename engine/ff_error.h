@@ -22,6 +22,8 @@
     X (FF_EIO, "io_error", "a file could not be read or written")                                  \
     X (FF_ENOMEM, "out_of_memory", "out of memory")                                                \
     X (FF_EUNSUPPORTED, "unsupported", "not supported by this build")                              \
+    X (FF_EUNAVAILABLE, "unavailable", "the server could not be reached")                          \
+    X (FF_EREMOTE, "remote", "the server refused the request")                                     \
     X (FF_EINTERNAL, "internal", "internal error")
 
 typedef enum

@@ -76,5 +76,9 @@ int cli_cmd_walk (int argc, char **argv);
 int cli_cmd_query (int argc, char **argv);
 int cli_cmd_terrain (int argc, char **argv);
 int cli_cmd_rig (int argc, char **argv);
+int cli_cmd_upload (int argc, char **argv);
+int cli_cmd_status (int argc, char **argv);
+int cli_cmd_batch (int argc, char **argv);
+int cli_cmd_serve (int argc, char **argv);
 
 #endif

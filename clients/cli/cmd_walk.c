@@ -1,5 +1,6 @@
 /*  cmd_walk.c - footfall walk: generate a walk in-process and write it. */
 #include "cli.h"
+#include "cli_remote.h"
 #include "cli_terrain_load.h"
 #include "ff_writers.h"
 
@@ -23,6 +24,7 @@ typedef struct
     bool strict;
     bool steps_given;
     ff_walk_params_t params;
+    cli_server_t server;
 } s_options_t;
 
 //  A number option within [lo, hi] (open ends where the flags say), or a
@@ -144,6 +146,9 @@ s_parse (int argc, char **argv, s_options_t *o)
         O_FORMAT,
         O_MAX_POINTS,
         O_STRICT,
+        O_SERVER,
+        O_TIMEOUT,
+        O_RETRIES,
         O_HELP
     };
     static const struct option options[] = {{"terrain", required_argument, 0, O_TERRAIN},
@@ -165,6 +170,9 @@ s_parse (int argc, char **argv, s_options_t *o)
                                             {"output", required_argument, 0, 'o'},
                                             {"max-points", required_argument, 0, O_MAX_POINTS},
                                             {"strict", no_argument, 0, O_STRICT},
+                                            {"server", required_argument, 0, O_SERVER},
+                                            {"timeout", required_argument, 0, O_TIMEOUT},
+                                            {"retries", required_argument, 0, O_RETRIES},
                                             {"help", no_argument, 0, O_HELP},
                                             {0, 0, 0, 0}};
     ff_walk_params_t *p = &o->params;
@@ -189,6 +197,18 @@ s_parse (int argc, char **argv, s_options_t *o)
                 break;
             case O_FORMAT:
                 o->format = optarg;
+                break;
+            case O_SERVER:
+                o->server.endpoint = optarg;
+                break;
+            case O_TIMEOUT:
+                if (s_number_in ("--timeout", optarg, 0, 86400, true, &o->server.timeout))
+                    return CLI_USAGE;
+                break;
+            case O_RETRIES:
+                if (cli_parse_int (S_COMMAND, "--retries", optarg, 0, 100, &value))
+                    return CLI_USAGE;
+                o->server.attempts = (int) value + 1;
                 break;
             case O_STRICT:
                 o->strict = true;
@@ -274,7 +294,7 @@ s_parse (int argc, char **argv, s_options_t *o)
 int
 cli_cmd_walk (int argc, char **argv)
 {
-    s_options_t o = {.params = ff_walk_params_default ()};
+    s_options_t o = {.params = ff_walk_params_default (), .server = CLI_SERVER_DEFAULTS};
     int rc = s_parse (argc, argv, &o);
     if (rc)
         return rc < 0 ? CLI_OK : rc;
@@ -305,6 +325,22 @@ cli_cmd_walk (int argc, char **argv)
         o.params.path = waypoints;
         if (!o.steps_given)
             o.params.steps = 10000; //  with a path, walk until its end (or this many steps)
+    }
+    if (o.server.endpoint) {
+        //  the same walk on the farm: the same bytes come back
+        int warnings = 0;
+        ff_client_t *client = cli_connect (&o.server, &rc);
+        if (client)
+            rc = cli_remote_walk (client, o.terrain, (size_t) o.max_points, rig, &o.params, format,
+                                  &out, &warnings);
+        ff_client_destroy (&client);
+        if (rc == CLI_OK && warnings)
+            cli_warn ("the walk has %d warning(s): they are in its output", warnings);
+        if (rc == CLI_OK)
+            rc = cli_write_output (o.output, &out);
+        if (rc == CLI_OK && o.strict && warnings)
+            rc = cli_fail (CLI_DATA, "--strict: the walk has %d warning(s)", warnings);
+        goto done;
     }
     grid = cli_load_grid (o.terrain, (size_t) o.max_points, &err);
     if (!grid) {

@@ -19,6 +19,9 @@ static const s_command_t s_commands[] = {
     {"query", cli_cmd_query},
     {"terrain", cli_cmd_terrain},
     {"rig", cli_cmd_rig},
+    {"upload", cli_cmd_upload},
+    {"status", cli_cmd_status},
+    {"batch", cli_cmd_batch},
 };
 
 static int s_run (int argc, char **argv);

@@ -1,0 +1,119 @@
+/*  cli_remote.c - walks, queries and uploads on the farm. */
+#include "cli_remote.h"
+#include "cli.h"
+#include "ff_terrain_io.h"
+
+#include <czmq.h>
+#include <math.h>
+#include <string.h>
+
+ff_client_t *
+cli_connect (const cli_server_t *server, int *rc)
+{
+    //  A command-line client must stay killable with ^C: czmq's default
+    //  handler would only set a flag.
+    zsys_handler_set (NULL);
+    ff_client_options_t options = ff_client_options_default ();
+    options.endpoint = server->endpoint;
+    options.timeout_ms = (int) lround (server->timeout * 1000);
+    options.attempts = server->attempts;
+    ff_err_t err;
+    ff_client_t *client = ff_client_new (&options, &err);
+    if (!client)
+        *rc = cli_fail (CLI_USAGE, "--server: %s", err.message);
+    return client;
+}
+
+int
+cli_farm_fail (const ff_err_t *err)
+{
+    if (err->code == FF_EUNAVAILABLE)
+        return cli_fail (CLI_UNAVAILABLE, "%s", err->message);
+    if (err->code == FF_EREMOTE)
+        return cli_fail (strstr (err->message, "busy:") == err->message ? CLI_TEMPFAIL : CLI_DATA,
+                         "the farm refused: %s", err->message);
+    return cli_fail_err (err);
+}
+
+int
+cli_farm_refused (const ff_proto_failure_t *failure)
+{
+    int code = CLI_DATA;
+    if (failure->code == FF_PROTO_BUSY || failure->code == FF_PROTO_SHUTTING_DOWN)
+        code = CLI_TEMPFAIL;
+    else if (failure->code == FF_PROTO_INTERNAL)
+        code = CLI_INTERNAL;
+    return cli_fail (code, "the farm refused: %s: %s", ff_proto_error_name (failure->code),
+                     failure->message);
+}
+
+static void
+s_progress (void *arg, double fraction)
+{
+    cli_progress_update (arg, fraction);
+}
+
+int
+cli_remote_terrain (ff_client_t *client, const char *path, size_t max_points,
+                    char id[FF_TERRAIN_ID_HEX])
+{
+    bool uploaded;
+    return cli_remote_terrain_uploaded (client, path, max_points, id, &uploaded);
+}
+
+int
+cli_remote_terrain_uploaded (ff_client_t *client, const char *path, size_t max_points,
+                             char id[FF_TERRAIN_ID_HEX], bool *uploaded)
+{
+    ff_err_t err;
+    ff_terrain_t *terrain = ff_terrain_read (path, max_points, &err);
+    if (!terrain)
+        return cli_fail_err (&err);
+    ff_terrain_id_hex (terrain, id);
+    cli_progress_t progress;
+    cli_progress_init (&progress, "uploading");
+    int rc = ff_client_ensure_terrain (client, terrain, id, uploaded, s_progress, &progress, &err);
+    cli_progress_done (&progress);
+    ff_terrain_destroy (&terrain);
+    return rc ? cli_farm_fail (&err) : CLI_OK;
+}
+
+int
+cli_remote_walk (ff_client_t *client, const char *terrain_path, size_t max_points,
+                 const ff_rig_t *rig, const ff_walk_params_t *params, ff_walk_format_t format,
+                 ff_buf_t *out, int *warnings)
+{
+    ff_proto_walk_request_t request = {.params = *params, .format = format};
+    int rc = cli_remote_terrain (client, terrain_path, max_points, request.terrain);
+    if (rc)
+        return rc;
+    ff_buf_t rig_json, body, reply;
+    ff_buf_init (&rig_json, 0);
+    ff_buf_init (&body, 0);
+    ff_buf_init (&reply, 0);
+    ff_rig_write_json (rig, &rig_json);
+    request.rig = rig_json.data;
+    request.rig_length = rig_json.length;
+    request.path = (ff_vec3 *) params->path;
+    ff_client_new_job (request.job);
+    snprintf (request.client, sizeof request.client, "%s", ff_client_name (client));
+    ff_err_t err;
+    ff_proto_walk_reply_t answer = {0};
+    ff_proto_limits_t limits = ff_proto_limits_default ();
+    if (ff_proto_walk_request_encode (&request, &body)
+        || ff_client_call (client, FF_SERVICE_WALK, request.job, &body, &reply, &err))
+        rc = cli_farm_fail (&err);
+    else if (ff_proto_walk_reply_decode (&answer, reply.data, reply.length, &limits, &err))
+        rc = cli_fail (CLI_INTERNAL, "the farm's reply is malformed: %s", err.message);
+    else if (!answer.ok)
+        rc = cli_farm_refused (&answer.failure);
+    else {
+        ff_buf_append (out, answer.output, answer.output_length);
+        *warnings = answer.warnings;
+    }
+    ff_proto_walk_reply_free (&answer);
+    ff_buf_free (&rig_json);
+    ff_buf_free (&body);
+    ff_buf_free (&reply);
+    return rc;
+}

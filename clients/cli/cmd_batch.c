@@ -1,0 +1,565 @@
+/*  cmd_batch.c - footfall batch JOBS.jsonl --server E -o DIR.
+
+    One walk job a line:
+      {"terrain": "hills.ffb", "rig": "biped", "out": "a.mel", "steps": 12, "turn": 3}
+    keys: terrain (a file), rig (a file or a template name), out (the output's
+    name in DIR; default JOB.FORMAT), format (default: from out, else json),
+    job (an id; default: one derived from the line), and the walk's
+    parameters as in the protocol (steps, step_length, step_height,
+    frames_per_step, start_frame, fps, turn, max_turn, slope_adapt, at,
+    facing, up, path).
+
+    Many jobs are in flight at once; replies are matched by job id; a job
+    that gets no reply in time is sent again with the same id; `busy` puts
+    it back in the queue. Outputs are written whole (beside, then renamed),
+    so one that exists is complete, and a run again skips it.
+*/
+#include "cli.h"
+#include "cli_remote.h"
+#include "ff_rig.h"
+#include "ff_terrain_io.h"
+
+#include <czmq.h>
+#include <errno.h>
+#include <getopt.h>
+#include <jansson.h>
+#include <limits.h>
+#include <sodium.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#define S_COMMAND "batch"
+#define S_MAX_JOBS 1000000
+#define S_BUSY_DELAY_MS 500
+
+typedef enum
+{
+    S_PENDING,
+    S_IN_FLIGHT,
+    S_DONE,
+    S_SKIPPED,
+    S_FAILED
+} s_state_t;
+
+typedef struct
+{
+    size_t line;
+    char job[FF_JOB_ID_MAX];
+    char *out_path;
+    ff_buf_t body;       //  the encoded request
+    int attempts;        //  sends so far
+    int64_t deadline;    //  when an in-flight job is given up on this attempt
+    int64_t not_before;  //  a job the broker was too busy for waits until then
+    s_state_t state;
+    char error[FF_ERR_MESSAGE_MAX];
+} s_job_t;
+
+//  What the lines share: terrains read and uploaded once, rigs loaded once.
+typedef struct
+{
+    char path[PATH_MAX];
+    char id[FF_TERRAIN_ID_HEX];
+} s_terrain_t;
+
+typedef struct
+{
+    char spec[PATH_MAX];
+    char *json;
+    size_t length;
+} s_rig_t;
+
+typedef struct
+{
+    ff_client_t *client;
+    const char *directory;
+    s_job_t *jobs;
+    size_t count;
+    s_terrain_t *terrains;
+    size_t terrain_count;
+    s_rig_t *rigs;
+    size_t rig_count;
+    int attempts;
+    int timeout_ms;
+} s_batch_t;
+
+//  -------------------------------------------------------------------------
+//  Reading the jobs
+
+static int
+s_vector (json_t *value, const char *key, ff_vec3 *v, char *error)
+{
+    if (!json_is_array (value) || json_array_size (value) != 3) {
+        snprintf (error, FF_ERR_MESSAGE_MAX, "\"%s\" must be [x, y, z]", key);
+        return -1;
+    }
+    double c[3];
+    for (int a = 0; a < 3; a++) {
+        json_t *item = json_array_get (value, (size_t) a);
+        if (!json_is_number (item)) {
+            snprintf (error, FF_ERR_MESSAGE_MAX, "\"%s\"[%d] must be a number", key, a);
+            return -1;
+        }
+        c[a] = json_number_value (item);
+    }
+    *v = ff_v3 (c[0], c[1], c[2]);
+    return 0;
+}
+
+//  The terrain's id, reading and uploading the file the first time a line
+//  names it. A CLI exit code.
+static int
+s_terrain (s_batch_t *self, const char *path, char id[FF_TERRAIN_ID_HEX])
+{
+    for (size_t i = 0; i < self->terrain_count; i++)
+        if (strcmp (self->terrains[i].path, path) == 0) {
+            memcpy (id, self->terrains[i].id, FF_TERRAIN_ID_HEX);
+            return CLI_OK;
+        }
+    s_terrain_t *grown = realloc (self->terrains, (self->terrain_count + 1) * sizeof *grown);
+    if (!grown)
+        return cli_fail (CLI_INTERNAL, "out of memory");
+    self->terrains = grown;
+    int rc = cli_remote_terrain (self->client, path, 0, id);
+    if (rc == CLI_OK) {
+        s_terrain_t *t = &self->terrains[self->terrain_count++];
+        snprintf (t->path, sizeof t->path, "%s", path);
+        memcpy (t->id, id, FF_TERRAIN_ID_HEX);
+    }
+    return rc;
+}
+
+//  The rig's canonical JSON, loading it the first time a line names it.
+static const s_rig_t *
+s_rig (s_batch_t *self, const char *spec, char *error)
+{
+    for (size_t i = 0; i < self->rig_count; i++)
+        if (strcmp (self->rigs[i].spec, spec) == 0)
+            return &self->rigs[i];
+    ff_rig_t *rig = calloc (1, sizeof *rig);
+    s_rig_t *grown = realloc (self->rigs, (self->rig_count + 1) * sizeof *grown);
+    if (!rig || !grown) {
+        free (rig);
+        snprintf (error, FF_ERR_MESSAGE_MAX, "out of memory");
+        return NULL;
+    }
+    self->rigs = grown;
+    ff_err_t err;
+    struct stat info;
+    ff_rig_template_t kind;
+    int rc = stat (spec, &info) != 0 && ff_rig_template_from_name (spec, &kind) == 0
+               ? ff_rig_template (rig, kind, 1.0, &err)
+               : ff_rig_load (rig, spec, &err);
+    if (rc) {
+        snprintf (error, FF_ERR_MESSAGE_MAX, "%s", err.message);
+        free (rig);
+        return NULL;
+    }
+    ff_buf_t json;
+    ff_buf_init (&json, 0);
+    ff_rig_write_json (rig, &json);
+    free (rig);
+    s_rig_t *r = &self->rigs[self->rig_count++];
+    snprintf (r->spec, sizeof r->spec, "%s", spec);
+    r->json = ff_buf_take (&json, &r->length);
+    return r;
+}
+
+//  Fill a walk request's parameters from a line's keys. -1 with error naming
+//  the key.
+static int
+s_params (json_t *line, ff_proto_walk_request_t *request, ff_vec3 **path, char *error)
+{
+    ff_walk_params_t *p = &request->params;
+    const char *key;
+    json_t *value;
+    json_object_foreach (line, key, value) {
+        if (!strcmp (key, "terrain") || !strcmp (key, "rig") || !strcmp (key, "out")
+            || !strcmp (key, "format") || !strcmp (key, "job"))
+            continue;
+        bool number = json_is_number (value);
+        double v = number ? json_number_value (value) : 0;
+        if (!strcmp (key, "steps") && json_is_integer (value))
+            p->steps = (int) json_integer_value (value);
+        else if (!strcmp (key, "frames_per_step") && json_is_integer (value))
+            p->frames_per_step = (int) json_integer_value (value);
+        else if (number && !strcmp (key, "step_length"))
+            p->step_length = v;
+        else if (number && !strcmp (key, "step_height"))
+            p->step_height = v;
+        else if (number && !strcmp (key, "start_frame"))
+            p->start_frame = v;
+        else if (number && !strcmp (key, "fps"))
+            p->fps = v;
+        else if (number && !strcmp (key, "turn"))
+            p->turn = v;
+        else if (number && !strcmp (key, "max_turn"))
+            p->max_turn = v;
+        else if (number && !strcmp (key, "slope_adapt"))
+            p->slope_adapt = v;
+        else if (!strcmp (key, "at")) {
+            if (s_vector (value, key, &p->at, error))
+                return -1;
+            p->has_at = true;
+        } else if (!strcmp (key, "facing")) {
+            if (s_vector (value, key, &p->facing, error))
+                return -1;
+            p->has_facing = true;
+        } else if (!strcmp (key, "up")) {
+            if (s_vector (value, key, &p->up, error))
+                return -1;
+            p->has_up = true;
+        } else if (!strcmp (key, "path") && json_is_array (value)
+                   && json_array_size (value) <= FF_WALK_MAX_WAYPOINTS) {
+            size_t n = json_array_size (value);
+            *path = calloc (n ? n : 1, sizeof **path);
+            if (!*path) {
+                snprintf (error, FF_ERR_MESSAGE_MAX, "out of memory");
+                return -1;
+            }
+            for (size_t w = 0; w < n; w++)
+                if (s_vector (json_array_get (value, w), "path", &(*path)[w], error))
+                    return -1;
+            p->path = *path;
+            p->path_count = (int) n;
+            if (!json_object_get (line, "steps"))
+                p->steps = 10000;
+        } else {
+            snprintf (error, FF_ERR_MESSAGE_MAX, "\"%.60s\" is not a job key, or not of its type",
+                      key);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+static const char *
+s_string (json_t *line, const char *key)
+{
+    json_t *value = json_object_get (line, key);
+    return json_is_string (value) ? json_string_value (value) : NULL;
+}
+
+//  Turn one line into a job (or a failed job, with its error). A CLI exit
+//  code only for what stops the whole batch (the farm unreachable).
+static int
+s_read_job (s_batch_t *self, s_job_t *job, const char *text, size_t length)
+{
+    json_error_t parse_error;
+    json_t *line = json_loadb (text, length, JSON_REJECT_DUPLICATES, &parse_error);
+    ff_proto_walk_request_t request = {.params = ff_walk_params_default ()};
+    ff_vec3 *path = NULL;
+    int rc = CLI_OK;
+    const char *terrain = line ? s_string (line, "terrain") : NULL;
+    const char *rig_spec = line ? s_string (line, "rig") : NULL;
+    const char *format_name = line ? s_string (line, "format") : NULL;
+    const char *out = line ? s_string (line, "out") : NULL;
+    const char *given = line ? s_string (line, "job") : NULL;
+    const s_rig_t *rig = NULL;
+    job->state = S_FAILED;
+    if (!line)
+        snprintf (job->error, sizeof job->error, "not JSON: %s", parse_error.text);
+    else if (!json_is_object (line))
+        snprintf (job->error, sizeof job->error, "a job must be a JSON object");
+    else if (!terrain || !rig_spec)
+        snprintf (job->error, sizeof job->error, "\"terrain\" and \"rig\" (strings) are required");
+    else if (given && !ff_proto_job_id_is_valid (given))
+        snprintf (job->error, sizeof job->error, "\"job\": '%.64s' is not a job id", given);
+    else if (format_name && ff_walk_format_from_name (format_name, &request.format))
+        snprintf (job->error, sizeof job->error, "\"format\": '%.20s' is not json, mel, anim, csv "
+                  "or svg", format_name);
+    else if (out && (strchr (out, '/') || !strcmp (out, "..") || !*out))
+        snprintf (job->error, sizeof job->error, "\"out\": '%.60s' must be a plain file name", out);
+    else if (s_params (line, &request, &path, job->error) == 0
+             && (rig = s_rig (self, rig_spec, job->error))
+             && (rc = s_terrain (self, terrain, request.terrain)) == CLI_OK) {
+        if (!format_name && out) {
+            const char *dot = strrchr (out, '.');
+            if (!dot || ff_walk_format_from_name (dot + 1, &request.format))
+                request.format = FF_FORMAT_JSON;
+        }
+        //  the id: given, or the hash of what the job is, so a run again
+        //  asks for the same job and finds the broker's recent result
+        if (given)
+            snprintf (job->job, sizeof job->job, "%s", given);
+        else {
+            uint8_t digest[16];
+            crypto_generichash_state state;
+            crypto_generichash_init (&state, NULL, 0, sizeof digest);
+            crypto_generichash_update (&state, (const uint8_t *) text, length);
+            crypto_generichash_update (&state, (const uint8_t *) request.terrain, 64);
+            crypto_generichash_update (&state, (const uint8_t *) rig->json, rig->length);
+            crypto_generichash_final (&state, digest, sizeof digest);
+            sodium_bin2hex (job->job, sizeof job->job, digest, sizeof digest);
+        }
+        char name[PATH_MAX];
+        if (out)
+            snprintf (name, sizeof name, "%s/%s", self->directory, out);
+        else
+            snprintf (name, sizeof name, "%s/%s.%s", self->directory, job->job,
+                      ff_walk_format_name (request.format));
+        job->out_path = strdup (name);
+        memcpy (request.job, job->job, FF_JOB_ID_MAX);
+        snprintf (request.client, sizeof request.client, "%s", ff_client_name (self->client));
+        request.rig = rig->json;
+        request.rig_length = rig->length;
+        request.path = path;
+        ff_buf_init (&job->body, 0);
+        struct stat info;
+        if (!job->out_path)
+            snprintf (job->error, sizeof job->error, "out of memory");
+        else if (stat (job->out_path, &info) == 0)
+            job->state = S_SKIPPED;
+        else if (ff_proto_walk_request_encode (&request, &job->body))
+            snprintf (job->error, sizeof job->error, "the job is too large to send");
+        else
+            job->state = S_PENDING;
+    }
+    free (path);
+    json_decref (line);
+    return rc;
+}
+
+static int
+s_read_jobs (s_batch_t *self, const char *path)
+{
+    FILE *file = strcmp (path, "-") == 0 ? stdin : fopen (path, "rb");
+    if (!file)
+        return cli_fail (CLI_NOINPUT, "%s: %s", path, strerror (errno));
+    char *line = NULL;
+    size_t capacity = 0, number = 0;
+    ssize_t length;
+    int rc = CLI_OK;
+    while (rc == CLI_OK && (length = getline (&line, &capacity, file)) >= 0) {
+        number++;
+        if (strspn (line, " \t\r\n") == (size_t) length)
+            continue;
+        if (self->count == S_MAX_JOBS) {
+            rc = cli_fail (CLI_DATA, "%s: more than %d jobs", path, S_MAX_JOBS);
+            break;
+        }
+        if (self->count % 1024 == 0) {
+            s_job_t *grown = realloc (self->jobs, (self->count + 1024) * sizeof *grown);
+            if (!grown) {
+                rc = cli_fail (CLI_INTERNAL, "out of memory");
+                break;
+            }
+            self->jobs = grown;
+        }
+        s_job_t *job = &self->jobs[self->count++];
+        memset (job, 0, sizeof *job);
+        job->line = number;
+        rc = s_read_job (self, job, line, (size_t) length);
+    }
+    bool failed = ferror (file);
+    free (line);
+    if (file != stdin)
+        fclose (file);
+    if (rc == CLI_OK && failed)
+        rc = cli_fail (CLI_NOINPUT, "%s: read error", path);
+    return rc;
+}
+
+//  -------------------------------------------------------------------------
+//  Running them
+
+static s_job_t *
+s_find (s_batch_t *self, const char *id)
+{
+    for (size_t i = 0; i < self->count; i++)
+        if (self->jobs[i].state == S_IN_FLIGHT && strcmp (self->jobs[i].job, id) == 0)
+            return &self->jobs[i];
+    return NULL;
+}
+
+static void
+s_settle (s_batch_t *self, const ff_buf_t *reply)
+{
+    ff_proto_walk_reply_t answer = {0};
+    ff_proto_limits_t limits = ff_proto_limits_default ();
+    ff_err_t err;
+    if (ff_proto_walk_reply_decode (&answer, reply->data, reply->length, &limits, &err)) {
+        ff_proto_walk_reply_free (&answer);
+        return; //  not a walk reply we can read: its job will time out and be sent again
+    }
+    s_job_t *job = s_find (self, answer.job);
+    if (job && answer.ok) {
+        ff_buf_t output = {.data = answer.output, .length = answer.output_length};
+        if (cli_write_output (job->out_path, &output) == CLI_OK)
+            job->state = S_DONE;
+        else {
+            job->state = S_FAILED;
+            snprintf (job->error, sizeof job->error, "%s: cannot write", job->out_path);
+        }
+    } else if (job && (answer.failure.code == FF_PROTO_BUSY
+                       || answer.failure.code == FF_PROTO_SHUTTING_DOWN)) {
+        job->state = S_PENDING; //  again, a little later, with the same id
+        job->not_before = zclock_mono () + S_BUSY_DELAY_MS;
+        job->attempts = 0;
+    } else if (job) {
+        job->state = S_FAILED;
+        snprintf (job->error, sizeof job->error, "%.40s: %.400s",
+                  ff_proto_error_name (answer.failure.code), answer.failure.message);
+    }
+    ff_proto_walk_reply_free (&answer);
+}
+
+static size_t
+s_count (const s_batch_t *self, s_state_t state)
+{
+    size_t n = 0;
+    for (size_t i = 0; i < self->count; i++)
+        n += self->jobs[i].state == state;
+    return n;
+}
+
+//  Send what may be sent, take the replies that come, resend what timed
+//  out, until every job is done, skipped or failed.
+static int
+s_run (s_batch_t *self, size_t in_flight)
+{
+    cli_progress_t progress;
+    cli_progress_init (&progress, "batch");
+    ff_buf_t reply;
+    ff_buf_init (&reply, 0);
+    int rc = CLI_OK;
+    size_t total = self->count;
+    for (;;) {
+        int64_t now = zclock_mono ();
+        size_t flying = s_count (self, S_IN_FLIGHT), pending = 0;
+        bool silent = flying > 0;
+        for (size_t i = 0; i < self->count; i++) {
+            s_job_t *job = &self->jobs[i];
+            if (job->state == S_IN_FLIGHT && now >= job->deadline) {
+                if (job->attempts >= self->attempts) {
+                    job->state = S_FAILED;
+                    snprintf (job->error, sizeof job->error,
+                              "no reply after %d attempts of %.3g s", job->attempts,
+                              self->timeout_ms / 1000.0);
+                    flying--;
+                } else
+                    job->state = S_PENDING; //  sent again below
+            } else if (job->state == S_IN_FLIGHT)
+                silent = false;
+        }
+        if (silent && flying)
+            ff_client_reconnect (self->client); //  nothing came back at all: a new socket
+        for (size_t i = 0; i < self->count && flying < in_flight; i++) {
+            s_job_t *job = &self->jobs[i];
+            if (job->state != S_PENDING || job->not_before > now)
+                continue;
+            ff_err_t err;
+            if (ff_client_send (self->client, FF_SERVICE_WALK, &job->body, &err) == 0) {
+                job->state = S_IN_FLIGHT;
+                job->attempts++;
+                job->deadline = now + self->timeout_ms;
+                flying++;
+            }
+        }
+        for (size_t i = 0; i < self->count; i++)
+            pending += self->jobs[i].state == S_PENDING;
+        size_t settled = total - flying - pending;
+        cli_progress_update (&progress, total ? (double) settled / (double) total : 1);
+        if (flying == 0 && pending == 0)
+            break;
+        char service[64];
+        ff_err_t err;
+        int got = ff_client_recv (self->client, flying ? 100 : S_BUSY_DELAY_MS, &reply, service,
+                                  &err);
+        if (got == 0 && strcmp (service, FF_SERVICE_WALK) == 0)
+            s_settle (self, &reply);
+    }
+    cli_progress_done (&progress);
+    ff_buf_free (&reply);
+    return rc;
+}
+
+int
+cli_cmd_batch (int argc, char **argv)
+{
+    static const struct option options[] = {{"server", required_argument, 0, 's'},
+                                            {"timeout", required_argument, 0, 'T'},
+                                            {"retries", required_argument, 0, 'R'},
+                                            {"in-flight", required_argument, 0, 'n'},
+                                            {"output", required_argument, 0, 'o'},
+                                            {"help", no_argument, 0, 'h'},
+                                            {0, 0, 0, 0}};
+    cli_server_t server = CLI_SERVER_DEFAULTS;
+    const char *directory = NULL;
+    long in_flight = 16, retries = 2;
+    int c;
+    opterr = 0;
+    optind = 1;
+    while ((c = getopt_long (argc, argv, ":o:h", options, NULL)) != -1) {
+        switch (c) {
+            case 's':
+                server.endpoint = optarg;
+                break;
+            case 'T':
+                if (cli_parse_double (S_COMMAND, "--timeout", optarg, &server.timeout))
+                    return CLI_USAGE;
+                if (!(server.timeout > 0 && server.timeout <= 86400))
+                    return cli_usage (S_COMMAND, "--timeout: %g is outside (0, 86400]",
+                                      server.timeout);
+                break;
+            case 'R':
+                if (cli_parse_int (S_COMMAND, "--retries", optarg, 0, 100, &retries))
+                    return CLI_USAGE;
+                server.attempts = (int) retries + 1;
+                break;
+            case 'n':
+                if (cli_parse_int (S_COMMAND, "--in-flight", optarg, 1, 10000, &in_flight))
+                    return CLI_USAGE;
+                break;
+            case 'o':
+                directory = optarg;
+                break;
+            case 'h':
+                cli_help (S_COMMAND, stdout);
+                return CLI_OK;
+            case ':':
+                return cli_usage (S_COMMAND, "%s needs a value", argv[optind - 1]);
+            default:
+                return cli_usage (S_COMMAND, "unknown option '%s'", argv[optind - 1]);
+        }
+    }
+    if (optind + 1 != argc)
+        return cli_usage (S_COMMAND, "expected one JOBS.jsonl file");
+    if (!server.endpoint)
+        return cli_usage (S_COMMAND, "--server ENDPOINT is required");
+    if (!directory)
+        return cli_usage (S_COMMAND, "-o DIR is required");
+    if (mkdir (directory, 0777) != 0 && errno != EEXIST)
+        return cli_fail (CLI_CANTCREAT, "%s: %s", directory, strerror (errno));
+    int rc = CLI_OK;
+    s_batch_t batch = {.directory = directory,
+                       .attempts = server.attempts,
+                       .timeout_ms = (int) (server.timeout * 1000)};
+    batch.client = cli_connect (&server, &rc);
+    if (batch.client)
+        rc = s_read_jobs (&batch, argv[optind]);
+    if (batch.client && rc == CLI_OK)
+        rc = s_run (&batch, (size_t) in_flight);
+    size_t done = s_count (&batch, S_DONE), skipped = s_count (&batch, S_SKIPPED);
+    size_t failed = s_count (&batch, S_FAILED);
+    if (batch.client)
+        fprintf (stderr, "footfall batch: %zu job%s: %zu written, %zu skipped (already there), "
+                 "%zu failed\n", batch.count, batch.count == 1 ? "" : "s", done, skipped, failed);
+    for (size_t i = 0; i < batch.count; i++)
+        if (batch.jobs[i].state == S_FAILED)
+            fprintf (stderr, "  line %zu%s%s: %s\n", batch.jobs[i].line,
+                     batch.jobs[i].job[0] ? " job " : "", batch.jobs[i].job, batch.jobs[i].error);
+    for (size_t i = 0; i < batch.count; i++) {
+        free (batch.jobs[i].out_path);
+        ff_buf_free (&batch.jobs[i].body);
+    }
+    for (size_t i = 0; i < batch.rig_count; i++)
+        free (batch.rigs[i].json);
+    free (batch.jobs);
+    free (batch.rigs);
+    free (batch.terrains);
+    ff_client_destroy (&batch.client);
+    if (rc == CLI_OK && failed)
+        rc = CLI_DATA;
+    return rc;
+}

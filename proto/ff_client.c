@@ -1,0 +1,316 @@
+/*  ff_client.c - the MDP/0.2 client: deadlines, retries, reconnection. */
+#include "ff_client.h"
+#include "ff_mp.h"
+#include "ff_terrain_io.h"
+
+#include <czmq.h>
+#include <sodium.h>
+#include <string.h>
+#include <unistd.h>
+
+//  Bytes of terrain sent in one put: well under the protocol's chunk limit.
+#define S_CHUNK (1 << 20)
+
+struct ff_client
+{
+    ff_client_options_t options;
+    char endpoint[1024];
+    char name[FF_JOB_ID_MAX];
+    zsock_t *socket;
+};
+
+ff_client_options_t
+ff_client_options_default (void)
+{
+    ff_client_options_t options = {.endpoint = "tcp://127.0.0.1:5555",
+                                   .timeout_ms = 10000,
+                                   .attempts = 3};
+    return options;
+}
+
+//  A fairness key for this process: its host and pid, in the job id alphabet.
+static void
+s_default_name (char name[FF_JOB_ID_MAX])
+{
+    char host[64] = "host";
+    gethostname (host, sizeof host - 1);
+    host[sizeof host - 1] = '\0';
+    snprintf (name, FF_JOB_ID_MAX, "%.40s-%ld", host, (long) getpid ());
+    for (char *c = name; *c; c++)
+        if (!((*c >= 'a' && *c <= 'z') || (*c >= 'A' && *c <= 'Z') || (*c >= '0' && *c <= '9')
+              || *c == '-' || *c == '_' || *c == '.'))
+            *c = '_';
+}
+
+static int
+s_open (ff_client_t *self, ff_err_t *err)
+{
+    self->socket = zsock_new (ZMQ_DEALER);
+    if (!self->socket)
+        return ff_err_set (err, FF_EINTERNAL, "cannot create a socket");
+    zsock_set_linger (self->socket, 0);
+    zsock_set_maxmsgsize (self->socket, (int) self->options.max_message);
+    zsock_set_rcvhwm (self->socket, 100000);
+    zsock_set_sndhwm (self->socket, 100000);
+    if (zsock_connect (self->socket, "%s", self->endpoint) != 0) {
+        zsock_destroy (&self->socket);
+        return ff_err_set (err, FF_EINVAL, "cannot connect to '%s': not a ZeroMQ endpoint",
+                           self->endpoint);
+    }
+    return 0;
+}
+
+ff_client_t *
+ff_client_new (const ff_client_options_t *options, ff_err_t *err)
+{
+    ff_client_t *self = calloc (1, sizeof *self);
+    if (!self) {
+        ff_err_set (err, FF_ENOMEM, "out of memory");
+        return NULL;
+    }
+    self->options = options ? *options : ff_client_options_default ();
+    if (self->options.timeout_ms <= 0)
+        self->options.timeout_ms = 10000;
+    if (self->options.attempts <= 0)
+        self->options.attempts = 1;
+    if (!self->options.max_message)
+        self->options.max_message = ff_proto_limits_default ().max_message;
+    snprintf (self->endpoint, sizeof self->endpoint, "%s",
+              self->options.endpoint ? self->options.endpoint : "tcp://127.0.0.1:5555");
+    if (self->options.client && ff_proto_job_id_is_valid (self->options.client))
+        snprintf (self->name, sizeof self->name, "%s", self->options.client);
+    else
+        s_default_name (self->name);
+    self->options.endpoint = self->endpoint;
+    self->options.client = self->name;
+    if (s_open (self, err)) {
+        free (self);
+        return NULL;
+    }
+    return self;
+}
+
+void
+ff_client_destroy (ff_client_t **self_p)
+{
+    if (self_p && *self_p) {
+        ff_client_t *self = *self_p;
+        zsock_destroy (&self->socket);
+        free (self);
+        *self_p = NULL;
+    }
+}
+
+const char *
+ff_client_name (const ff_client_t *self)
+{
+    return self->name;
+}
+
+void
+ff_client_new_job (char job[FF_JOB_ID_MAX])
+{
+    if (sodium_init () < 0)
+        abort (); //  no randomness at all: nothing safe can be done
+    uint8_t random[16];
+    randombytes_buf (random, sizeof random);
+    sodium_bin2hex (job, FF_JOB_ID_MAX, random, sizeof random);
+}
+
+void
+ff_client_reconnect (ff_client_t *self)
+{
+    zsock_destroy (&self->socket);
+    s_open (self, NULL);
+}
+
+int
+ff_client_send (ff_client_t *self, const char *service, const ff_buf_t *body, ff_err_t *err)
+{
+    if (!self->socket && s_open (self, err))
+        return -1;
+    zmsg_t *msg = zmsg_new ();
+    zmsg_addstr (msg, FF_MDP_CLIENT);
+    uint8_t command = FF_MDPC_REQUEST;
+    zmsg_addmem (msg, &command, 1);
+    zmsg_addstr (msg, service);
+    zmsg_addmem (msg, body->data ? body->data : "", body->length);
+    //  a DEALER queues while the broker is away: the send itself never blocks
+    if (zmsg_send (&msg, self->socket) != 0) {
+        zmsg_destroy (&msg);
+        return ff_err_set (err, FF_EUNAVAILABLE, "cannot send to %s", self->endpoint);
+    }
+    return 0;
+}
+
+//  Wait up to timeout_ms for one message; a well-formed FINAL fills reply and
+//  service and returns 0; PARTIALs and malformed messages are skipped (and
+//  the wait goes on); 1 when the time ran out.
+int
+ff_client_recv (ff_client_t *self, int timeout_ms, ff_buf_t *reply, char service[64],
+                ff_err_t *err)
+{
+    (void) err;
+    int64_t deadline = zclock_mono () + timeout_ms;
+    for (;;) {
+        int64_t left = deadline - zclock_mono ();
+        if (left < 0)
+            return 1;
+        zmq_pollitem_t item = {zsock_resolve (self->socket), 0, ZMQ_POLLIN, 0};
+        int rc = zmq_poll (&item, 1, (long) left);
+        if (rc < 0 && errno != EINTR)
+            return 1;
+        if (rc <= 0 || !(item.revents & ZMQ_POLLIN))
+            continue;
+        zmsg_t *msg = zmsg_recv (self->socket);
+        if (!msg)
+            continue;
+        zframe_t *header = zmsg_first (msg), *command = zmsg_next (msg);
+        zframe_t *name = zmsg_next (msg), *body = zmsg_next (msg);
+        bool final = zmsg_size (msg) == 4 && zframe_streq (header, FF_MDP_CLIENT)
+                  && zframe_size (command) == 1 && zframe_data (command)[0] == FF_MDPC_FINAL
+                  && zframe_size (name) > 0 && zframe_size (name) < 64;
+        if (final) {
+            memcpy (service, zframe_data (name), zframe_size (name));
+            service[zframe_size (name)] = '\0';
+            reply->length = 0;
+            reply->failed = false;
+            ff_buf_append (reply, zframe_data (body), zframe_size (body));
+        }
+        zmsg_destroy (&msg);
+        if (final)
+            return reply->failed ? -1 : 0;
+    }
+}
+
+//  The "job" of a reply body, or "" when it has none.
+static void
+s_reply_job (const ff_buf_t *reply, char job[FF_JOB_ID_MAX])
+{
+    job[0] = '\0';
+    ff_mp_reader_t reader;
+    ff_mp_reader_init (&reader, reply->data, reply->length);
+    size_t count;
+    if (ff_mp_read_map (&reader, 64, &count, "reply", NULL))
+        return;
+    for (size_t i = 0; i < count; i++) {
+        const char *key;
+        size_t length;
+        if (ff_mp_read_str (&reader, 64, &key, &length, "key", NULL))
+            return;
+        if (length == 3 && memcmp (key, "job", 3) == 0) {
+            ff_mp_read_cstr (&reader, job, FF_JOB_ID_MAX, "job", NULL);
+            return;
+        }
+        if (ff_mp_skip (&reader, NULL))
+            return;
+    }
+}
+
+int
+ff_client_call (ff_client_t *self, const char *service, const char *job, const ff_buf_t *body,
+                ff_buf_t *reply, ff_err_t *err)
+{
+    for (int attempt = 1; attempt <= self->options.attempts; attempt++) {
+        if (ff_client_send (self, service, body, err))
+            return -1;
+        int64_t deadline = zclock_mono () + self->options.timeout_ms;
+        for (;;) {
+            int64_t left = deadline - zclock_mono ();
+            char answered[64];
+            int rc = left > 0 ? ff_client_recv (self, (int) left, reply, answered, err) : 1;
+            if (rc < 0)
+                return ff_err_set (err, FF_ENOMEM, "out of memory for a reply");
+            if (rc == 1)
+                break; //  silence: try again on a new socket
+            if (strcmp (answered, service) != 0)
+                continue; //  an old reply to something else
+            if (job) {
+                char replied[FF_JOB_ID_MAX];
+                s_reply_job (reply, replied);
+                if (strcmp (replied, job) != 0 && replied[0])
+                    continue;
+            }
+            return 0;
+        }
+        ff_client_reconnect (self);
+    }
+    return ff_err_set (err, FF_EUNAVAILABLE,
+                       "no reply from %s to %s after %d attempt%s of %.3g s each: is the broker "
+                       "running?",
+                       self->endpoint, service, self->options.attempts,
+                       self->options.attempts == 1 ? "" : "s", self->options.timeout_ms / 1000.0);
+}
+
+int
+ff_client_reply_status (const ff_buf_t *reply, bool *ok, ff_proto_failure_t *failure,
+                        ff_err_t *err)
+{
+    return ff_proto_reply_peek (reply->data, reply->length, ok, failure, err);
+}
+
+//  One footfall.terrain request and its decoded reply; -1 with FF_EREMOTE
+//  naming the broker's error when it refused.
+static int
+s_terrain_call (ff_client_t *self, const ff_proto_terrain_request_t *request,
+                ff_proto_terrain_reply_t *answer, ff_buf_t *reply, ff_err_t *err)
+{
+    ff_buf_t body;
+    ff_buf_init (&body, 0);
+    int rc = ff_proto_terrain_request_encode (request, &body);
+    if (rc == 0)
+        rc = ff_client_call (self, FF_SERVICE_TERRAIN, NULL, &body, reply, err);
+    ff_buf_free (&body);
+    if (rc)
+        return -1;
+    ff_proto_limits_t limits = ff_proto_limits_default ();
+    if (ff_proto_terrain_reply_decode (answer, reply->data, reply->length, &limits, err))
+        return ff_err_prefix (err, "the broker's reply: ");
+    if (!answer->ok)
+        return ff_err_set (err, FF_EREMOTE, "%s: %s", ff_proto_error_name (answer->failure.code),
+                           answer->failure.message);
+    return 0;
+}
+
+int
+ff_client_ensure_terrain (ff_client_t *self, const ff_terrain_t *terrain, const char *id,
+                          bool *uploaded, ff_client_progress_fn *progress, void *arg,
+                          ff_err_t *err)
+{
+    *uploaded = false;
+    ff_buf_t reply;
+    ff_buf_init (&reply, 0);
+    ff_proto_terrain_request_t request = {.op = FF_TERRAIN_OP_HAS};
+    snprintf (request.client, sizeof request.client, "%s", self->name);
+    snprintf (request.terrain, sizeof request.terrain, "%s", id);
+    ff_proto_terrain_reply_t answer;
+    int rc = s_terrain_call (self, &request, &answer, &reply, err);
+    if (rc || answer.has) {
+        ff_buf_free (&reply);
+        return rc;
+    }
+    size_t size;
+    uint8_t *bytes = ff_terrain_encode_binary (terrain, &size);
+    if (!bytes) {
+        ff_buf_free (&reply);
+        return ff_err_set (err, FF_ENOMEM, "out of memory encoding the terrain");
+    }
+    request.op = FF_TERRAIN_OP_PUT;
+    request.total = size;
+    for (size_t offset = 0; rc == 0 && offset < size; offset += S_CHUNK) {
+        request.offset = offset;
+        request.data = bytes + offset;
+        request.data_length = size - offset < S_CHUNK ? size - offset : S_CHUNK;
+        rc = s_terrain_call (self, &request, &answer, &reply, err);
+        if (progress)
+            progress (arg, (double) (offset + request.data_length) / (double) size);
+        if (rc == 0 && offset + request.data_length == size && !answer.complete)
+            rc = ff_err_set (err, FF_EREMOTE, "the broker took every byte of terrain %s but did "
+                             "not complete it", id);
+    }
+    free (bytes);
+    ff_buf_free (&reply);
+    if (rc == 0)
+        *uploaded = true;
+    return rc;
+}
