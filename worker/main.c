@@ -15,33 +15,6 @@
 #define S_EXIT_USAGE 64 //  sysexits(3), as the footfall command
 #define S_EXIT_SOFTWARE 70
 
-//  The help page; docs/worker.md quotes it.
-static const char s_help[] =
-    "footfall-worker - run Footfall's walks and queries for a broker\n"
-    "\n"
-    "Usage: footfall-worker [--connect ENDPOINT] [OPTIONS]\n"
-    "\n"
-    "Connects to a footfall-broker as --threads MDP/0.2 workers sharing one\n"
-    "cache of built grids, fetches the terrains its jobs name from the\n"
-    "broker's store, and serves until SIGTERM or SIGINT, when it says\n"
-    "DISCONNECT on every connection and exits 0.\n"
-    "\n"
-    "Options:\n"
-    "  --connect ENDPOINT     the broker (default tcp://127.0.0.1:5555)\n"
-    "  --threads N            connections, each running one job at a time,\n"
-    "                         1 to 256 (default: the cores)\n"
-    "  --cache-mb M           megabytes of built grids to keep, least recently\n"
-    "                         used out first (default 1024)\n"
-    "  --heartbeat MS         heartbeat interval, as the broker's --heartbeat,\n"
-    "                         10 to 3600000 (default 2500)\n"
-    "  --liveness N           the broker is gone after N silent intervals,\n"
-    "                         1 to 100 (default 3)\n"
-    "  --verbose              log every job, not only connections and builds\n"
-    "  --help                 this page\n"
-    "\n"
-    "Exit status: 0 after a signal, 64 for a usage error, 70 when the worker\n"
-    "cannot start.\n";
-
 static int
 s_usage (const char *format, const char *arg)
 {
@@ -90,7 +63,7 @@ s_parse (int argc, char **argv, worker_config_t *config)
     for (int i = 1; i < argc; i++) {
         const char *option = argv[i];
         if (streq (option, "--help") || streq (option, "-h")) {
-            fputs (s_help, stdout);
+            fputs (worker_help (), stdout);
             return -1;
         }
         if (streq (option, "--verbose")) {

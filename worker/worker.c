@@ -18,6 +18,39 @@ struct worker
     zactor_t **slots; //  threads connections
 };
 
+//  One text for --help and docs/worker.md (a unit test holds them together).
+static const char s_help[] =
+    "footfall-worker - run Footfall's walks and queries for a broker\n"
+    "\n"
+    "Usage: footfall-worker [--connect ENDPOINT] [OPTIONS]\n"
+    "\n"
+    "Connects to a footfall-broker as --threads MDP/0.2 workers sharing one\n"
+    "cache of built grids, fetches the terrains its jobs name from the\n"
+    "broker's store, and serves until SIGTERM or SIGINT, when it says\n"
+    "DISCONNECT on every connection and exits 0.\n"
+    "\n"
+    "Options:\n"
+    "  --connect ENDPOINT     the broker (default tcp://127.0.0.1:5555)\n"
+    "  --threads N            connections, each running one job at a time,\n"
+    "                         1 to 256 (default: the cores)\n"
+    "  --cache-mb M           megabytes of built grids to keep, least recently\n"
+    "                         used out first (default 1024)\n"
+    "  --heartbeat MS         heartbeat interval, as the broker's --heartbeat,\n"
+    "                         10 to 3600000 (default 2500)\n"
+    "  --liveness N           the broker is gone after N silent intervals,\n"
+    "                         1 to 100 (default 3)\n"
+    "  --verbose              log every job, not only connections and builds\n"
+    "  --help                 this page\n"
+    "\n"
+    "Exit status: 0 after a signal, 64 for a usage error, 70 when the worker\n"
+    "cannot start.\n";
+
+const char *
+worker_help (void)
+{
+    return s_help;
+}
+
 worker_config_t
 worker_config_default (void)
 {

@@ -66,6 +66,9 @@ worker_t *worker_new (const worker_config_t *config, ff_err_t *err);
 //  results are dropped, and free everything. Safe on NULL and twice.
 void worker_destroy (worker_t **self_p);
 
+//  footfall-worker's help page: its options, their bounds and defaults.
+const char *worker_help (void);
+
 //  The process's id (32 random hex digits, made once per worker), as every
 //  report to the broker carries it.
 const char *worker_id (const worker_t *self);

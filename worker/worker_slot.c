@@ -104,6 +104,7 @@ s_connect (s_slot_t *self)
         return;
     }
     zsock_set_maxmsgsize (self->broker, (int) ctx->limits.max_message);
+    zsock_set_sndtimeo (self->broker, 0); //  a full queue to a lost broker drops, never blocks
     zsock_connect (self->broker, "%s", ctx->endpoint); //  checked once by worker_new
     zmsg_t *service = zmsg_new ();
     zmsg_addstr (service, FF_SERVICE_WORKER);

@@ -633,6 +633,21 @@ test_worker_config_is_checked (void)
     zsys_shutdown ();
 }
 
+//  docs/worker.md quotes the help page whole, so the two cannot drift.
+void
+test_worker_help_is_the_documented_page (void)
+{
+    FILE *file = fopen (ff_test_data ("../../docs/worker.md"), "rb");
+    FF_CHECK (file);
+    static char doc[1 << 16];
+    size_t size = fread (doc, 1, sizeof doc - 1, file);
+    fclose (file);
+    doc[size] = 0;
+    FF_CHECK (size > 0 && size < sizeof doc - 1);
+    FF_CHECK_MSG (strstr (doc, worker_help ()), "docs/worker.md does not quote --help");
+    FF_CHECK_CONTAINS (worker_help (), "--cache-mb");
+}
+
 void
 test_worker_sends_ready_from_each_thread_and_heartbeats (void)
 {
