@@ -82,4 +82,4 @@ def test_the_images_build_steps_run_here(tmp_path):
         path = prefix / "bin" / program
         assert path.is_file()
         run = subprocess.run([str(path), "--help"], capture_output=True, text=True, timeout=30)
-        assert run.returncode == 0 and "Usage" in run.stdout, program
+        assert run.returncode == 0 and "usage" in run.stdout.lower(), program

@@ -84,7 +84,7 @@ class Farm:
 
     def status(self, timeout=2.0):
         result = subprocess.run([str(FOOTFALL), "status", "--server", self.endpoint, "--json",
-                                 "--timeout", timeout, "--retries", 0],
+                                 "--timeout", str(timeout), "--retries", "0"],
                                 capture_output=True, timeout=30)
         if result.returncode != 0:
             return None

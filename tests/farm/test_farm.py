@@ -145,7 +145,7 @@ def test_a_worker_killed_mid_job_has_its_job_done_elsewhere(farm, tmp_path):
     run(["upload", big, "--server", farm.endpoint])
     args = walk_args(big, "biped", 6)
     client = subprocess.Popen([str(FOOTFALL)] + [str(a) for a in args]
-                              + ["--server", farm.endpoint, "--timeout", 30],
+                              + ["--server", farm.endpoint, "--timeout", "30"],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     until(lambda: (farm.status() or {}).get("jobs", {}).get("running", 0) >= 1, 20,
           "the job to start on the first worker")
@@ -169,8 +169,8 @@ def test_the_broker_restarted_mid_batch_the_batch_completes(farm, terrains, tmp_
                               for i in range(40)) + "\n")
     out = tmp_path / "out"
     batch = subprocess.Popen([str(FOOTFALL), "batch", str(jobs), "--server", farm.endpoint,
-                              "-o", str(out), "--in-flight", 4, "--timeout", 2, "--retries",
-                              20], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                              "-o", str(out), "--in-flight", "4", "--timeout", "2", "--retries",
+                              "20"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     until(lambda: len(list(out.glob("*.json"))) >= 3 if out.exists() else False, 60,
           "the first outputs")
     farm.broker.send_signal(signal.SIGKILL)
