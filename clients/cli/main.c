@@ -22,6 +22,7 @@ static const s_command_t s_commands[] = {
     {"upload", cli_cmd_upload},
     {"status", cli_cmd_status},
     {"batch", cli_cmd_batch},
+    {"serve", cli_cmd_serve},
 };
 
 static int s_run (int argc, char **argv);
