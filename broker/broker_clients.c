@@ -61,6 +61,7 @@ s_decode_job (broker_t *self, const char *service, const void *body, size_t size
         ff_proto_walk_request_t request;
         memset (&request, 0, sizeof request);
         if (ff_proto_walk_request_decode (&request, body, size, &self->limits, err)) {
+            memcpy (head->job, request.job, sizeof head->job); //  kept for the refusal
             ff_proto_walk_request_free (&request);
             return -1;
         }
@@ -72,6 +73,7 @@ s_decode_job (broker_t *self, const char *service, const void *body, size_t size
         ff_proto_query_request_t request;
         memset (&request, 0, sizeof request);
         if (ff_proto_query_request_decode (&request, body, size, &self->limits, err)) {
+            memcpy (head->job, request.job, sizeof head->job); //  kept for the refusal
             ff_proto_query_request_free (&request);
             return -1;
         }
@@ -139,8 +141,8 @@ s_job_request (broker_t *self, zframe_t *from, const char *service, const void *
         return;
     }
     if (s_decode_job (self, service, body, size, &head, &err)) {
-        s_peek_job (body, size, head.job);
-        broker_send_error (self, from, service, head.job, ff_proto_error_from_status (err.code),
+        head.job[FF_JOB_ID_MAX - 1] = 0;
+        broker_send_error (self, from, service, head.job, ff_proto_decode_error_code (&err),
                            err.message);
         return;
     }
@@ -238,8 +240,8 @@ s_terrain_request (broker_t *self, zframe_t *from, const void *body, size_t size
     ff_err_t err;
     ff_err_clear (&err);
     if (ff_proto_terrain_request_decode (&request, body, size, &self->limits, &err)) {
-        broker_send_error (self, from, FF_SERVICE_TERRAIN, "",
-                           ff_proto_error_from_status (err.code), err.message);
+        broker_send_error (self, from, FF_SERVICE_TERRAIN, "", ff_proto_decode_error_code (&err),
+                           err.message);
         return;
     }
     char uploader[BROKER_CLIENT_KEY_MAX];
@@ -249,6 +251,7 @@ s_terrain_request (broker_t *self, zframe_t *from, const void *body, size_t size
         broker_connection_key (from, uploader);
     ff_proto_terrain_reply_t reply;
     memset (&reply, 0, sizeof reply);
+    reply.op = request.op;
     uint8_t *chunk = NULL;
     if (s_terrain_op (self, uploader, &request, &reply, &chunk) == 0) {
         reply.ok = true;
@@ -265,9 +268,11 @@ s_terrain_request (broker_t *self, zframe_t *from, const void *body, size_t size
 static void
 s_status_request (broker_t *self, zframe_t *from, const void *body, size_t size)
 {
-    ff_proto_failure_t failure;
-    if (broker_status_check_request (body, size, &failure)) {
-        broker_send_error (self, from, FF_SERVICE_STATUS, "", failure.code, failure.message);
+    ff_err_t err;
+    ff_err_clear (&err);
+    if (ff_proto_status_request_decode (body, size, &self->limits, &err)) {
+        broker_send_error (self, from, FF_SERVICE_STATUS, "", ff_proto_decode_error_code (&err),
+                           err.message);
         return;
     }
     broker_status_source_t source = {

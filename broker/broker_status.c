@@ -4,62 +4,8 @@
 #include "ff_mp.h"
 #include "ff_version.h"
 
-#include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
-
-static int s_fail (ff_proto_failure_t *failure, ff_proto_error_t code, const char *format, ...)
-    __attribute__ ((format (printf, 3, 4)));
-
-static int
-s_fail (ff_proto_failure_t *failure, ff_proto_error_t code, const char *format, ...)
-{
-    failure->code = code;
-    va_list args;
-    va_start (args, format);
-    vsnprintf (failure->message, sizeof failure->message, format, args);
-    va_end (args);
-    return -1;
-}
-
-int
-broker_status_check_request (const void *data, size_t size, ff_proto_failure_t *failure)
-{
-    ff_mp_reader_t reader;
-    ff_mp_reader_init (&reader, data, size);
-    ff_err_t err;
-    size_t count;
-    bool have_version = false;
-    if (ff_mp_read_map (&reader, 8, &count, "body", &err))
-        return s_fail (failure, FF_PROTO_BAD_REQUEST, "%s", err.message);
-    for (size_t i = 0; i < count; i++) {
-        char key[16], text[FF_JOB_ID_MAX];
-        int64_t version;
-        if (ff_mp_read_cstr (&reader, key, sizeof key, "a key", &err))
-            return s_fail (failure, FF_PROTO_BAD_REQUEST, "%s", err.message);
-        if (strcmp (key, "v") == 0) {
-            if (ff_mp_read_int (&reader, INT64_MIN, INT64_MAX, &version, "v", &err))
-                return s_fail (failure, FF_PROTO_BAD_REQUEST, "%s", err.message);
-            if (version != FF_PROTO_VERSION)
-                return s_fail (failure, FF_PROTO_UNSUPPORTED_VERSION,
-                               "v: %lld is not a version this broker speaks (1)",
-                               (long long) version);
-            have_version = true;
-        } else if (strcmp (key, "job") == 0 || strcmp (key, "client") == 0) {
-            if (ff_mp_read_cstr (&reader, text, sizeof text, key, &err))
-                return s_fail (failure, FF_PROTO_BAD_REQUEST, "%s", err.message);
-        } else
-            return s_fail (failure, FF_PROTO_BAD_REQUEST, "%s: not a key of a status request", key);
-    }
-    if (!have_version)
-        return s_fail (failure, FF_PROTO_BAD_REQUEST, "v: missing");
-    if (reader.at != reader.size)
-        return s_fail (failure, FF_PROTO_BAD_REQUEST, "body: bytes after the map");
-    return 0;
-}
-
-//  -------------------------------------------------------------------------
-//  The reply
 
 static void
 s_key_uint (ff_buf_t *out, const char *key, uint64_t value)

@@ -31,11 +31,6 @@ typedef struct
     broker_store_t *store;
 } broker_status_source_t;
 
-//  Check a footfall.status request: a map with "v": 1, and optionally
-//  "job" and "client" strings (which the reply ignores). 0 when it is one;
-//  -1 with failure naming the key (unsupported_version for another v).
-int broker_status_check_request (const void *data, size_t size, ff_proto_failure_t *failure);
-
 //  Write the status reply: v, ok, broker, jobs, cache, workers, clients.
 //  -1 when the buffer refused the bytes (its limit, or out of memory).
 int broker_status_encode (const broker_status_source_t *source, ff_buf_t *out);

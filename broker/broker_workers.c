@@ -369,8 +369,11 @@ broker_workers_each_process (broker_workers_t *self, broker_workers_process_fn *
         count++;
     }
     if (self->unreported) {
+        //  A worker process opens one connection per thread (PROTOCOL.md
+        //  §1), so until they report, each connection stands for a thread.
         broker_process_info_t info = {
             .worker = "",
+            .threads = (int) self->unreported,
             .connections = self->unreported,
             .busy = self->unreported_busy,
             .jobs_done = self->unreported_done,

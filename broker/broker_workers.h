@@ -92,7 +92,8 @@ broker_worker_t *broker_workers_first (broker_workers_t *self);
 broker_worker_t *broker_workers_next (broker_workers_t *self);
 
 //  What footfall.status shows of a worker process. Connections that have
-//  not sent a report yet are shown together as one process named "".
+//  not sent a report yet are shown together as one process named "", with
+//  a thread for each (a worker opens one connection per thread).
 typedef struct
 {
     const char *worker;
