@@ -62,11 +62,15 @@ worker_cache_destroy (worker_cache_t **self_p)
     if (!self_p || !*self_p)
         return;
     worker_cache_t *self = *self_p;
+    //  Taken like everywhere else, so the grids' last users (other threads)
+    //  visibly happen before their freeing, to a race detector too.
+    pthread_mutex_lock (&self->lock);
     for (s_entry_t *entry = self->head, *next; entry; entry = next) {
         next = entry->next;
         ff_grid_destroy (&entry->grid);
         free (entry);
     }
+    pthread_mutex_unlock (&self->lock);
     pthread_cond_destroy (&self->loaded);
     pthread_mutex_destroy (&self->lock);
     free (self);
