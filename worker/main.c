@@ -6,8 +6,8 @@
 
 #include <czmq.h>
 #include <errno.h>
-#include <limits.h>
 #include <signal.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -15,12 +15,17 @@
 #define S_EXIT_USAGE 64 //  sysexits(3), as the footfall command
 #define S_EXIT_SOFTWARE 70
 
+static int s_usage (const char *format, ...) __attribute__ ((format (printf, 1, 2)));
+
 static int
-s_usage (const char *format, const char *arg)
+s_usage (const char *format, ...)
 {
-    fprintf (stderr, "footfall-worker: ");
-    fprintf (stderr, format, arg);
-    fprintf (stderr, "\nTry 'footfall-worker --help'.\n");
+    char text[512];
+    va_list args;
+    va_start (args, format);
+    vsnprintf (text, sizeof text, format, args);
+    va_end (args);
+    fprintf (stderr, "footfall-worker: %s\nTry 'footfall-worker --help'.\n", text);
     return S_EXIT_USAGE;
 }
 

@@ -5,7 +5,6 @@
 #include "ff_rig.h"
 
 #include <czmq.h>
-#include <stdarg.h>
 
 //  A job's outcome while it runs: ok, or the failure to answer with.
 typedef struct
@@ -15,25 +14,12 @@ typedef struct
     int64_t start;
 } s_job_t;
 
-static int s_fail (s_job_t *self, ff_proto_error_t code, const char *format, ...)
-    __attribute__ ((format (printf, 3, 4)));
-
-static int
-s_fail (s_job_t *self, ff_proto_error_t code, const char *format, ...)
-{
-    self->failure.code = code;
-    va_list args;
-    va_start (args, format);
-    vsnprintf (self->failure.message, sizeof self->failure.message, format, args);
-    va_end (args);
-    return -1;
-}
-
 //  An engine or codec error, with the part of the request it concerns.
 static int
 s_fail_err (s_job_t *self, const ff_err_t *err, const char *part)
 {
-    return s_fail (self, ff_proto_error_from_status (err->code), "%s%s", part, err->message);
+    return worker_fail (&self->failure, ff_proto_error_from_status (err->code), "%s%s", part,
+                        err->message);
 }
 
 //  The job id of a body no decoder reads (a service we do not serve, a job
@@ -102,8 +88,8 @@ s_finish (const worker_context_t *ctx, s_job_t *self, const char *service, ff_bu
 {
     int64_t ms = zclock_mono () - self->start;
     if (self->failure.code == FF_PROTO_OK && reply->failed)
-        s_fail (self, FF_PROTO_TOO_LARGE, "the reply is more than the %zu-byte frame limit",
-                s_reply_limit (ctx));
+        worker_fail (&self->failure, FF_PROTO_TOO_LARGE,
+                     "the reply is more than the %zu-byte frame limit", s_reply_limit (ctx));
     if (self->failure.code == FF_PROTO_OK) {
         worker_log (ctx, WORKER_LOG_VERBOSE, "job %s: %s: ok, %zu bytes in %lld ms", self->job,
                     service, reply->length, (long long) ms);
@@ -125,11 +111,11 @@ s_walk_output (s_job_t *self, const ff_proto_walk_request_t *request, const ff_g
     ff_err_t err;
     ff_rig_t *rig = calloc (1, sizeof *rig);
     if (!rig)
-        return s_fail (self, FF_PROTO_INTERNAL, "out of memory for the rig");
+        return worker_fail (&self->failure, FF_PROTO_INTERNAL, "out of memory for the rig");
     int rc = -1;
     ff_walk_t *walk = NULL;
     if (ff_rig_parse (rig, request->rig, request->rig_length, "rig", &err))
-        s_fail (self, FF_PROTO_BAD_REQUEST, "%s", err.message);
+        worker_fail (&self->failure, FF_PROTO_BAD_REQUEST, "%s", err.message);
     else if (!(walk = ff_walk_generate (grid, rig, &request->params, &err)))
         s_fail_err (self, &err, "params: ");
     else if (ff_walk_write (walk, request->format, grid, output, &err))
@@ -150,7 +136,7 @@ s_walk (worker_context_t *ctx, s_job_t *self, const void *body, size_t size, ff_
     ff_err_t err;
     if (ff_proto_walk_request_decode (&request, body, size, &ctx->limits, &err)) {
         memcpy (self->job, request.job, sizeof self->job); //  kept when it was valid
-        s_fail (self, ff_proto_decode_error_code (&err), "%s", err.message);
+        worker_fail (&self->failure, ff_proto_decode_error_code (&err), "%s", err.message);
         return;
     }
     memcpy (self->job, request.job, sizeof self->job);
@@ -165,7 +151,8 @@ s_walk (worker_context_t *ctx, s_job_t *self, const void *body, size_t size, ff_
                                         .warnings = warnings};
         memcpy (answer.job, request.job, sizeof answer.job);
         if (ff_proto_walk_reply_encode (&answer, reply) && !reply->failed)
-            s_fail (self, FF_PROTO_INTERNAL, "the walk's reply could not be encoded");
+            worker_fail (&self->failure, FF_PROTO_INTERNAL,
+                         "the walk's reply could not be encoded");
     }
     worker_cache_release (ctx->cache, grid);
     ff_buf_free (&output);
@@ -193,7 +180,7 @@ s_query (worker_context_t *ctx, s_job_t *self, const void *body, size_t size, ff
     ff_err_t err;
     if (ff_proto_query_request_decode (&request, body, size, &ctx->limits, &err)) {
         memcpy (self->job, request.job, sizeof self->job); //  kept when it was valid
-        s_fail (self, ff_proto_decode_error_code (&err), "%s", err.message);
+        worker_fail (&self->failure, ff_proto_decode_error_code (&err), "%s", err.message);
         return;
     }
     memcpy (self->job, request.job, sizeof self->job);
@@ -201,12 +188,13 @@ s_query (worker_context_t *ctx, s_job_t *self, const void *body, size_t size, ff
     memcpy (answer.job, request.job, sizeof answer.job);
     const ff_grid_t *grid = worker_cache_acquire (ctx->cache, request.terrain, &self->failure);
     if (grid && !(answer.answers = calloc (request.count + 1, sizeof *answer.answers)))
-        s_fail (self, FF_PROTO_INTERNAL, "out of memory for %zu answers", request.count);
+        worker_fail (&self->failure, FF_PROTO_INTERNAL, "out of memory for %zu answers",
+                     request.count);
     if (grid && answer.answers) {
         for (size_t i = 0; i < request.count; i++)
             s_answer (grid, &request.queries[i], &answer.answers[i]);
         if (ff_proto_query_reply_encode (&answer, reply) && !reply->failed)
-            s_fail (self, FF_PROTO_INTERNAL, "the answers could not be encoded");
+            worker_fail (&self->failure, FF_PROTO_INTERNAL, "the answers could not be encoded");
     }
     worker_cache_release (ctx->cache, grid);
     free (answer.answers);
@@ -246,9 +234,10 @@ worker_job_run (worker_context_t *ctx, const void *service, size_t service_size,
         s_query (ctx, &self, body, size, reply);
     else {
         s_job_of (body, size, self.job);
-        s_fail (&self, FF_PROTO_UNKNOWN_SERVICE,
-                "unknown service \"%s\": a worker serves " FF_SERVICE_WALK " and " FF_SERVICE_QUERY,
-                name);
+        worker_fail (&self.failure, FF_PROTO_UNKNOWN_SERVICE,
+                     "unknown service \"%s\": a worker serves " FF_SERVICE_WALK
+                     " and " FF_SERVICE_QUERY,
+                     name);
     }
     s_finish (ctx, &self, name, reply);
 }

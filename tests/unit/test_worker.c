@@ -487,6 +487,20 @@ s_expect_error (s_event_t *final, ff_proto_error_t code)
     return failure.message;
 }
 
+//  A FINAL's reply must be a success.
+static void
+s_expect_ok (s_event_t *final)
+{
+    zframe_t *reply = s_final_frame (final, 2);
+    bool ok = false;
+    ff_proto_failure_t failure = {.code = FF_PROTO_OK};
+    ff_err_t err;
+    FF_CHECK_MSG (
+        ff_proto_reply_peek (zframe_data (reply), zframe_size (reply), &ok, &failure, &err) == 0,
+        "the reply: %s", err.message);
+    FF_CHECK_MSG (ok, "an error: %s: %s", ff_proto_error_name (failure.code), failure.message);
+}
+
 //  The "job" of a reply body, "" when there is none.
 static void
 s_reply_job (s_event_t *final, char job[FF_JOB_ID_MAX])
@@ -941,10 +955,7 @@ test_worker_unknown_terrain_is_an_error (void)
     ff_terrain_t *terrain = s_terrain (FF_GEN_PLANE, 1, 0.1);
     char id[FF_TERRAIN_ID_HEX];
     s_broker_store (broker, terrain, id);
-    zframe_t *frame = s_final_frame (s_snap_job (broker, identity, "found", id), 2);
-    bool ok = false;
-    FF_CHECK (ff_proto_reply_peek (zframe_data (frame), zframe_size (frame), &ok, NULL, NULL) == 0);
-    FF_CHECK (ok);
+    s_expect_ok (s_snap_job (broker, identity, "found", id));
     ff_terrain_destroy (&terrain);
     s_finish (&worker, &broker);
 }
@@ -1054,10 +1065,7 @@ test_worker_malformed_requests_get_errors (void)
     s_broker_send (broker, identity, "MDPW99", FF_MDPW_REQUEST, &frames, 0);
     s_broker_send (broker, identity, FF_MDP_WORKER, 0x7f, NULL, 0);
     //  And it still serves.
-    zframe_t *reply = s_final_frame (s_snap_job (broker, identity, "good", id), 2);
-    bool ok = false;
-    FF_CHECK (ff_proto_reply_peek (zframe_data (reply), zframe_size (reply), &ok, NULL, NULL) == 0);
-    FF_CHECK (ok);
+    s_expect_ok (s_snap_job (broker, identity, "good", id));
     FF_CHECK_INT (s_pending (broker, FF_MDPW_FINAL), 0);
     FF_CHECK_INT (s_pending (broker, FF_MDPW_READY), 0);
     ff_buf_free (&rig);
@@ -1085,10 +1093,7 @@ test_worker_heartbeats_during_a_slow_fetch (void)
     int heartbeats = peer->heartbeats;
     s_event_t *final = s_snap_job (broker, identity, "slow", id);
     int64_t took = zclock_mono () - start;
-    bool ok = false;
-    zframe_t *reply = s_final_frame (final, 2);
-    FF_CHECK (ff_proto_reply_peek (zframe_data (reply), zframe_size (reply), &ok, NULL, NULL) == 0);
-    FF_CHECK (ok);
+    s_expect_ok (final);
     FF_CHECK (took >= 2 * broker->get_delay_ms);
     FF_CHECK_MSG (peer->max_gap < s_heartbeat () * S_LIVENESS,
                   "silent for %lld ms during the fetch", (long long) peer->max_gap);
@@ -1120,10 +1125,7 @@ test_worker_reconnects_when_the_broker_is_silent (void)
     char id[FF_TERRAIN_ID_HEX];
     s_broker_store (broker, terrain, id);
     s_event_t *ready = &broker->events[broker->event_count - 1];
-    zframe_t *reply = s_final_frame (s_snap_job (broker, ready->identity, "after", id), 2);
-    bool ok = false;
-    FF_CHECK (ff_proto_reply_peek (zframe_data (reply), zframe_size (reply), &ok, NULL, NULL) == 0);
-    FF_CHECK (ok);
+    s_expect_ok (s_snap_job (broker, ready->identity, "after", id));
     ff_terrain_destroy (&terrain);
     s_finish (&worker, &broker);
 }
