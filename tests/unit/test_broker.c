@@ -639,6 +639,9 @@ s_teardown (s_setup_t *self)
     s_fake_count = 0;
     zactor_destroy (&self->broker);
     s_terrain_free (&self->terrain);
+    //  The runner ends a test with _exit: join libzmq's threads here, so
+    //  valgrind sees no thread left holding memory.
+    zsys_shutdown ();
 }
 
 //  -------------------------------------------------------------------------
@@ -1167,6 +1170,7 @@ test_broker_store_survives_a_restart (void)
     zactor_destroy (&broker);
     s_terrain_free (&terrain);
     s_terrain_free (&partial);
+    zsys_shutdown ();
 }
 
 //  Send raw frames from sock.
@@ -1370,6 +1374,7 @@ test_broker_start_fails_cleanly (void)
     FF_CHECK (port && strstr (endpoint, port) && atoi (port) > 0);
     zstr_free (&port);
     zactor_destroy (&broker);
+    zsys_shutdown ();
 }
 
 //  -------------------------------------------------------------------------
