@@ -222,11 +222,8 @@ s_router_message (broker_t *self, broker_msg_t *msg)
         broker_client_message (self, from, msg);
     else if (msg->total >= 2 && broker_msg_is (msg, 1, FF_MDP_WORKER))
         broker_worker_message (self, from, msg);
-    else {
-        char *hex = zframe_strhex (from);
-        broker_log ("dropped a message from %.40s: no MDPC02 or MDPW02 header", hex ? hex : "?");
-        free (hex);
-    }
+    else
+        broker_note (self, from, "message dropped: no MDPC02 or MDPW02 header");
     zframe_destroy (&from);
 }
 

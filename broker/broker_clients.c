@@ -305,16 +305,6 @@ s_mmi_request (broker_t *self, zframe_t *from, const void *body, size_t size)
 //  -------------------------------------------------------------------------
 //  Framing
 
-//  Log a dropped message: always (an operator wants to know a peer speaks
-//  nonsense), bounded to one line.
-static void
-s_drop (zframe_t *from, const char *why)
-{
-    char *hex = zframe_strhex (from);
-    broker_log ("dropped a client message from %.40s: %s", hex ? hex : "?", why);
-    free (hex);
-}
-
 void
 broker_client_message (broker_t *self, zframe_t *from, broker_msg_t *msg)
 {
@@ -322,18 +312,19 @@ broker_client_message (broker_t *self, zframe_t *from, broker_msg_t *msg)
     if (msg->total != 5) {
         char why[64];
         snprintf (why, sizeof why, "%zu frames, not 5", msg->total);
-        s_drop (from, why);
+        broker_note (self, from, "client message dropped: %s", why);
         return;
     }
     if (broker_msg_size (msg, 2) != 1 || broker_msg_data (msg, 2)[0] != FF_MDPC_REQUEST) {
-        s_drop (from, "not a REQUEST (command 0x01)");
+        broker_note (self, from, "client message dropped: not a REQUEST (command 0x01)");
         return;
     }
     size_t service_size = broker_msg_size (msg, 3);
     const uint8_t *service_data = broker_msg_data (msg, 3);
     if (service_size == 0 || service_size > S_SERVICE_MAX
         || memchr (service_data, 0, service_size)) {
-        s_drop (from, "the service name is empty, too long or holds a NUL");
+        broker_note (self, from,
+                     "client message dropped: the service name is empty, too long or holds a NUL");
         return;
     }
     char service[S_SERVICE_MAX + 1];

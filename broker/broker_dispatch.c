@@ -12,14 +12,6 @@
 //  A FINAL must bring back the serial of the job its connection runs.
 #define S_ADDRESS_SIZE 8
 
-static void
-s_log_worker (zframe_t *routing_id, const char *what)
-{
-    char *hex = zframe_strhex (routing_id);
-    broker_log ("worker %.40s: %s", hex ? hex : "?", what);
-    free (hex);
-}
-
 void
 broker_requeue (broker_t *self, broker_job_t *job)
 {
@@ -45,7 +37,7 @@ s_forget (broker_t *self, broker_worker_t *worker, bool disconnect, const char *
     if (disconnect && routing_id)
         broker_send_worker (self, routing_id, FF_MDPW_DISCONNECT);
     if (routing_id && (disconnect || self->config.verbose))
-        s_log_worker (routing_id, why);
+        broker_note (self, routing_id, "worker %s", why);
     zframe_destroy (&routing_id);
     broker_requeue (self, broker_workers_remove (self->workers, &worker));
 }
@@ -125,7 +117,7 @@ s_final (broker_t *self, broker_worker_t *worker, broker_job_t *job, broker_msg_
     if (ff_proto_reply_peek (body, size, &ok, &failure, &err)
         || ff_proto_worker_report_decode (&report, report_data, report_size, &self->limits, &err)) {
         ff_proto_worker_report_free (&report);
-        s_log_worker (broker_worker_routing_id (worker), err.message);
+        broker_note (self, broker_worker_routing_id (worker), "worker %s", err.message);
         return -1;
     }
     for (size_t i = 0; i < broker_job_waiters (job); i++)
@@ -169,21 +161,22 @@ s_stranger (broker_t *self, zframe_t *from, uint8_t command, broker_msg_t *msg)
         int64_t expiry =
             zclock_mono () + (int64_t) self->config.heartbeat_ms * self->config.liveness;
         if (!broker_workers_add (self->workers, from, expiry)) {
-            s_log_worker (from, "refused: --max-workers connections are registered");
+            broker_note (self, from, "worker refused: --max-workers connections are registered");
             broker_send_worker (self, from, FF_MDPW_DISCONNECT);
             return;
         }
         if (self->config.verbose)
-            s_log_worker (from, "ready");
+            broker_note (self, from, "worker ready");
         broker_dispatch (self);
         return;
     }
     if (command == FF_MDPW_DISCONNECT)
         return; //  leaving anyway
     if (self->config.verbose || command == FF_MDPW_FINAL)
-        s_log_worker (from, command == FF_MDPW_FINAL
-                                ? "unknown (late, or declared dead): its FINAL is dropped"
-                                : "unknown: sent DISCONNECT");
+        broker_note (self, from, "worker %s",
+                     command == FF_MDPW_FINAL
+                         ? "unknown (late, or declared dead): its FINAL is dropped"
+                         : "unknown: sent DISCONNECT");
     broker_send_worker (self, from, FF_MDPW_DISCONNECT);
 }
 
@@ -226,7 +219,7 @@ broker_worker_message (broker_t *self, zframe_t *from, broker_msg_t *msg)
 {
     //  routing id, "MDPW02", command, ...
     if (msg->total < 3 || broker_msg_size (msg, 2) != 1) {
-        s_log_worker (from, "a message without a command byte: sent DISCONNECT");
+        broker_note (self, from, "worker sent a message without a command byte: DISCONNECT");
         broker_worker_t *known = broker_workers_lookup (self->workers, from);
         if (known)
             s_forget (self, known, true, "forgotten");
@@ -264,7 +257,7 @@ static void
 s_purged (void *arg, zframe_t *routing_id, broker_job_t *job)
 {
     broker_t *self = arg;
-    s_log_worker (routing_id, job ? "silent too long: its job is requeued" : "silent too long");
+    broker_note (self, routing_id, "worker silent too long%s", job ? ": its job is requeued" : "");
     //  It may only be stalled: if it comes back it must register again.
     broker_send_worker (self, routing_id, FF_MDPW_DISCONNECT);
     broker_requeue (self, job);

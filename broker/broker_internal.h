@@ -34,6 +34,9 @@ typedef struct
     bool draining;
     int64_t drain_deadline;
     uint64_t cache_hits, cache_misses;
+    int64_t notes_second; //  broker_note's rate limit: the current second,
+    unsigned notes;       //  the lines written in it,
+    uint64_t notes_held;  //  and the lines held back since the last one written
 } broker_t;
 
 //  -------------------------------------------------------------------------
@@ -87,6 +90,14 @@ int broker_send_error (broker_t *self, zframe_t *to, const char *service, const 
 
 //  A command without frames to a worker (HEARTBEAT, DISCONNECT).
 int broker_send_worker (broker_t *self, zframe_t *to, uint8_t command);
+
+//  Log a line about a peer (its routing id in hex, then the text): a peer
+//  dropped, refused or declared dead. At most BROKER_NOTES_PER_SECOND lines
+//  a second, so a peer that floods nonsense cannot flood the log too; the
+//  next line written says how many were held back.
+#define BROKER_NOTES_PER_SECOND 20
+void broker_note (broker_t *self, zframe_t *peer, const char *format, ...)
+    __attribute__ ((format (printf, 3, 4)));
 
 //  The fairness and upload key of a connection that names no client: "@"
 //  and its routing id in hex (the hash of it, when long).

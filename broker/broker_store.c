@@ -490,6 +490,8 @@ static int
 s_upload_feed (broker_store_t *self, s_upload_t *upload, const uint8_t *data, size_t length,
                ff_proto_failure_t *failure)
 {
+    if (length == 0)
+        return 0;
     const uint64_t body_end = upload->total - FF_BINARY_CHECKSUM_SIZE;
     uint64_t at = upload->received;
     if (at < body_end)

@@ -5,6 +5,7 @@
 
 #include <errno.h>
 #include <sodium.h>
+#include <stdarg.h>
 #include <string.h>
 
 int
@@ -148,4 +149,32 @@ broker_connection_key (zframe_t *routing_id, char key[BROKER_CLIENT_KEY_MAX])
     }
     key[0] = '@';
     sodium_bin2hex (key + 1, BROKER_CLIENT_KEY_MAX - 1, bytes, size);
+}
+
+void
+broker_note (broker_t *self, zframe_t *peer, const char *format, ...)
+{
+    int64_t second = zclock_mono () / 1000;
+    if (second != self->notes_second) {
+        self->notes_second = second;
+        self->notes = 0;
+    }
+    if (self->notes >= BROKER_NOTES_PER_SECOND) {
+        self->notes_held++;
+        return;
+    }
+    self->notes++;
+    char text[512];
+    va_list args;
+    va_start (args, format);
+    vsnprintf (text, sizeof text, format, args);
+    va_end (args);
+    char *hex = zframe_strhex (peer);
+    if (self->notes_held)
+        broker_log ("%.40s: %s (and %llu lines like it held back)", hex ? hex : "?", text,
+                    (unsigned long long) self->notes_held);
+    else
+        broker_log ("%.40s: %s", hex ? hex : "?", text);
+    self->notes_held = 0;
+    free (hex);
 }
