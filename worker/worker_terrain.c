@@ -10,6 +10,9 @@
 //  long a fetch delays worker_destroy.
 #define S_POLL_SLICE_MS 50
 
+//  The smallest chunk asked for of a store that refuses the protocol's.
+#define S_MIN_CHUNK (64 * 1024)
+
 //  One fetch in progress.
 typedef struct
 {
@@ -19,6 +22,7 @@ typedef struct
     uint8_t *data; //  size bytes, once the first reply has said how many
     size_t size;
     size_t received;
+    bool refused; //  the store refused the last get as too_large: its chunks are smaller
     ff_proto_failure_t *failure;
 } s_fetch_t;
 
@@ -157,6 +161,7 @@ s_take (s_fetch_t *self, zmsg_t *msg, uint32_t asked)
     if (ff_proto_terrain_reply_decode (&reply, data, size, &self->ctx->limits, &err))
         return worker_fail (self->failure, FF_PROTO_INTERNAL, "terrain %s: the store's reply: %s",
                             self->id, err.message);
+    self->refused = !reply.ok && reply.failure.code == FF_PROTO_TOO_LARGE;
     if (!reply.ok)
         return worker_fail (self->failure, reply.failure.code, "terrain %s: %s", self->id,
                             reply.failure.message);
@@ -175,14 +180,17 @@ s_take (s_fetch_t *self, zmsg_t *msg, uint32_t asked)
     return 0;
 }
 
-//  The whole file, chunk after chunk. 0 with self->data holding it.
+//  The whole file, chunk after chunk. A store run with a smaller chunk
+//  limit (the broker's --max-chunk) refuses the protocol's 4 MiB as
+//  too_large: ask it for half as much, down to S_MIN_CHUNK. 0 with
+//  self->data holding the file.
 static int
 s_fetch_all (s_fetch_t *self)
 {
     size_t chunk = self->ctx->limits.max_chunk;
     if (chunk == 0 || chunk > UINT32_MAX)
         chunk = UINT32_MAX;
-    do {
+    while (!self->data || self->received < self->size) {
         size_t left = self->data ? self->size - self->received : chunk;
         uint32_t asked = (uint32_t) (left < chunk ? left : chunk);
         if (s_send_get (self, self->received, asked))
@@ -190,9 +198,11 @@ s_fetch_all (s_fetch_t *self)
         zmsg_t *msg = s_await (self);
         int rc = msg ? s_take (self, msg, asked) : -1;
         zmsg_destroy (&msg);
-        if (rc)
+        if (rc && self->refused && asked / 2 >= S_MIN_CHUNK)
+            chunk = asked / 2;
+        else if (rc)
             return -1;
-    } while (self->received < self->size);
+    }
     return 0;
 }
 

@@ -1377,6 +1377,92 @@ test_broker_start_fails_cleanly (void)
     zsys_shutdown ();
 }
 
+static void
+s_quick_uploads (broker_config_t *config)
+{
+    config->upload_timeout_ms = 300;
+    config->heartbeat_ms = 100;
+}
+
+void
+test_broker_store_drops_stale_uploads (void)
+{
+    s_setup_t setup;
+    s_setup (&setup, "stale", s_quick_uploads);
+    s_terrain_t terrain;
+    s_terrain_make (&terrain, 30, 7);
+    s_send_put (setup.client, terrain.id, terrain.bytes, 0, 100, terrain.size);
+    s_expect_code (setup.client, "", NULL);
+    char incoming[1200];
+    snprintf (incoming, sizeof incoming, "%s/incoming", setup.config.data_dir);
+    FF_CHECK_INT (s_files_in (incoming), 1);
+    //  No chunk for longer than the timeout: the upload is forgotten.
+    int64_t deadline = zclock_mono () + S_DEADLINE_MS;
+    while (s_files_in (incoming) > 0) {
+        FF_CHECK_MSG (zclock_mono () < deadline, "the stale upload is still there");
+        zclock_sleep (20);
+    }
+    s_send_put (setup.client, terrain.id, terrain.bytes, 100, 100, terrain.size);
+    s_expect_code (setup.client, "bad_request", "no upload");
+    s_terrain_free (&terrain);
+    s_teardown (&setup);
+}
+
+//  Lines in a file holding fragment.
+static int
+s_lines_with (const char *path, const char *fragment)
+{
+    FILE *file = fopen (path, "r");
+    FF_CHECK (file);
+    char line[2048];
+    int count = 0;
+    while (fgets (line, sizeof line, file))
+        if (strstr (line, fragment))
+            count++;
+    fclose (file);
+    return count;
+}
+
+void
+test_broker_survives_a_flood_of_nonsense (void)
+{
+    //  The broker's log goes to a file for this test: it must stay short.
+    const char *log = ff_test_path ("flood.log");
+    fflush (stderr);
+    int saved = dup (2);
+    FILE *file = fopen (log, "w");
+    FF_CHECK (file && saved >= 0);
+    dup2 (fileno (file), 2);
+    fclose (file);
+
+    s_setup_t setup;
+    s_setup (&setup, "flood", NULL);
+    zsock_t *bad = s_dealer (setup.endpoint);
+    int64_t started = zclock_mono ();
+    for (int i = 0; i < 2000; i++)
+        zstr_send (bad, "nonsense");
+    //  A good client is still answered, at once.
+    char *json = s_status_json (setup.client);
+    free (json);
+    zsock_t *other = s_dealer (setup.endpoint);
+    for (int i = 0; i < 2000; i++)
+        zsock_send (other, "ss", "MDPC02", "junk");
+    json = s_status_json (setup.client);
+    free (json);
+    s_status_number (setup.client, "jobs", "queued"); //  the flood has been read
+    double seconds = (double) (zclock_mono () - started) / 1000.0;
+    zsock_destroy (&other);
+    zsock_destroy (&bad);
+    s_teardown (&setup);
+
+    fflush (stderr);
+    dup2 (saved, 2);
+    close (saved);
+    int dropped = s_lines_with (log, "dropped");
+    FF_CHECK_MSG (dropped >= 1 && dropped <= 20 * ((int) seconds + 2),
+                  "%d lines about dropped messages in %.1f s", dropped, seconds);
+}
+
 //  -------------------------------------------------------------------------
 //  The modules alone
 

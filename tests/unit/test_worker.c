@@ -76,8 +76,10 @@ typedef struct
     bool heartbeats; //  send them (turn off to play a dead broker)
     int64_t heartbeat_at;
     size_t chunk;     //  the most bytes a get answers with
+    size_t max_get;   //  gets asking for more are refused (too_large); 0: none
     int get_delay_ms; //  how late a get is answered
     int gets;
+    int refused_gets;
     s_stored_t terrains[S_MAX_TERRAINS];
     int terrain_count;
     s_peer_t peers[S_MAX_PEERS];
@@ -202,7 +204,10 @@ s_serve_terrain (s_broker_t *self, zframe_t *identity, zmsg_t *frames)
     s_stored_t *stored = s_broker_find (self, request.terrain);
     ff_buf_t reply;
     ff_buf_init (&reply, 0);
-    if (!stored)
+    if (self->max_get && request.length > self->max_get) {
+        self->refused_gets++;
+        ff_proto_error_encode ("", FF_PROTO_TOO_LARGE, "length: exceeds --max-chunk", &reply);
+    } else if (!stored)
         ff_proto_error_encode ("", FF_PROTO_UNKNOWN_TERRAIN, "the store has no such terrain",
                                &reply);
     else {
@@ -854,6 +859,38 @@ test_worker_fetches_a_new_terrain_once_for_concurrent_jobs (void)
     }
     FF_CHECK_INT (stored->fetches, 1);
     FF_CHECK_INT (broker->gets, 3);
+    ff_terrain_destroy (&terrain);
+    s_finish (&worker, &broker);
+}
+
+void
+test_worker_fetch_asks_less_of_a_store_with_smaller_chunks (void)
+{
+    s_broker_t *broker = s_broker_new ();
+    ff_terrain_t *terrain = s_terrain (FF_GEN_PLANE, 10, 0.05);
+    char id[FF_TERRAIN_ID_HEX];
+    s_stored_t *stored = s_broker_store (broker, terrain, id);
+    broker->max_get = 300 * 1024; //  as a broker run with --max-chunk 300K
+    FF_CHECK (stored->size > 2 * broker->max_get);
+    zframe_t *identity;
+    worker_t *worker = s_worker_ready (broker, 1, 64 << 20, &identity);
+    s_expect_ok (s_snap_job (broker, identity, "small-chunks", id));
+    //  4 MiB, 2 MiB, 1 MiB and 512 KiB refused; then 256 KiB chunks.
+    FF_CHECK_INT (broker->refused_gets, 4);
+    FF_CHECK_INT (broker->gets - broker->refused_gets,
+                  (stored->size + 256 * 1024 - 1) / (256 * 1024));
+    FF_CHECK_INT (stored->fetches, 1);
+    //  A store that refuses even the smallest chunk is an error, not a loop.
+    broker->max_get = 1024;
+    ff_terrain_t *other = s_terrain (FF_GEN_PLANE, 2, 0.1);
+    char other_id[FF_TERRAIN_ID_HEX];
+    s_broker_store (broker, other, other_id);
+    int refused = broker->refused_gets;
+    FF_CHECK_CONTAINS (
+        s_expect_error (s_snap_job (broker, identity, "tiny", other_id), FF_PROTO_TOO_LARGE),
+        "--max-chunk");
+    FF_CHECK_INT (broker->refused_gets - refused, 7); //  4 MiB down to 64 KiB
+    ff_terrain_destroy (&other);
     ff_terrain_destroy (&terrain);
     s_finish (&worker, &broker);
 }
