@@ -130,3 +130,5 @@ FF_TEST (broker_jobs_round_robin_and_bounds)
 FF_TEST (broker_jobs_waiters_are_bounded)
 FF_TEST (broker_workers_purge_every_expired_one)
 FF_TEST (broker_workers_prefer_holders_then_the_least_loaded)
+/* worker */
+FF_TEST (worker_fetch_asks_less_of_a_store_with_smaller_chunks)
