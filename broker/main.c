@@ -180,10 +180,16 @@ s_set_number (broker_config_t *config, int option, const char *text)
 static int
 s_parse (int argc, char **argv, broker_config_t *config)
 {
-    int option;
+    int option, index = -1;
     opterr = 0;
-    while ((option = getopt_long (argc, argv, "", s_options, NULL)) != -1) {
-        const char *name = optind > 0 && optind <= argc ? argv[optind - 1] : "?";
+    while ((option = getopt_long (argc, argv, "", s_options, &index)) != -1) {
+        char name[40];
+        if (index >= 0)
+            snprintf (name, sizeof name, "--%s", s_options[index].name);
+        else
+            snprintf (name, sizeof name, "%.39s",
+                      optind > 0 && optind <= argc ? argv[optind - 1] : "?");
+        index = -1;
         if (option == S_HELP) {
             fputs (s_help, stdout);
             return fflush (stdout) == 0 ? 1 : -1;
