@@ -3,7 +3,8 @@
 
     The fetch is an MDP client of footfall.terrain (PROTOCOL.md §4.3) on a
     DEALER socket of its own, made for the fetch and closed after it: "get"
-    in chunks of at most the protocol's chunk size, one at a time, each
+    in chunks of the protocol's chunk size (halved, down to 64 KiB, while
+    the store refuses them as too_large), one at a time, each
     awaited with a deadline (fetch_timeout_ms) and given up as soon as the
     worker stops. The file's declared size is checked against the sample
     limit and against the cache (a grid takes at least 28 bytes a sample)
