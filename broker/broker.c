@@ -106,6 +106,8 @@ s_bind (broker_t *self, char *error, size_t error_size)
     return 0;
 }
 
+//  The broker's state from a checked configuration: the store opened and
+//  indexed, the tables made, the ROUTER bound. NULL with error saying why.
 static broker_t *
 s_broker_new (const broker_config_t *config, char *error, size_t error_size)
 {
@@ -264,6 +266,9 @@ s_tick (broker_t *self, int64_t now)
     self->next_tick = now + self->config.heartbeat_ms;
 }
 
+//  The poll loop: ROUTER traffic, the pipe's commands and the heartbeat
+//  tick, until a drain ends (no job running, or its deadline passed) or the
+//  context goes. The poll never waits past the next tick or the deadline.
 static void
 s_run (broker_t *self, zsock_t *pipe)
 {

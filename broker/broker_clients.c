@@ -53,6 +53,8 @@ typedef struct
     char terrain[FF_TERRAIN_ID_HEX];
 } s_job_head_t;
 
+//  Decode a walk or query body into head. 0, or -1 with err (head->job
+//  keeps the body's job id when it had a valid one).
 static int
 s_decode_job (broker_t *self, const char *service, const void *body, size_t size,
               s_job_head_t *head, ff_err_t *err)
@@ -128,6 +130,10 @@ s_answer_submit (broker_t *self, zframe_t *from, const char *service, const s_jo
     }
 }
 
+//  A footfall.walk or footfall.query request: refused at once while
+//  draining, for a bad body or an unknown terrain; otherwise submitted to
+//  the job table (queued, joined, answered from the results, or refused as
+//  a conflict or busy).
 static void
 s_job_request (broker_t *self, zframe_t *from, const char *service, const void *body, size_t size)
 {
@@ -200,6 +206,8 @@ s_send_terrain_reply (broker_t *self, zframe_t *from, const ff_proto_terrain_rep
     ff_buf_free (&out);
 }
 
+//  Run one store operation, filling reply (and *chunk, the bytes of a get,
+//  which the caller frees). 0, or -1 with reply->failure.
 static int
 s_terrain_op (broker_t *self, const char *uploader, const ff_proto_terrain_request_t *request,
               ff_proto_terrain_reply_t *reply, uint8_t **chunk)
@@ -232,6 +240,8 @@ s_terrain_op (broker_t *self, const char *uploader, const ff_proto_terrain_reque
     return -1;
 }
 
+//  A footfall.terrain request: has, put or get, answered with the codec's
+//  terrain reply or an error body (job "": terrain requests carry none).
 static void
 s_terrain_request (broker_t *self, zframe_t *from, const void *body, size_t size)
 {
@@ -265,6 +275,7 @@ s_terrain_request (broker_t *self, zframe_t *from, const void *body, size_t size
 //  -------------------------------------------------------------------------
 //  footfall.status and mmi.service
 
+//  footfall.status: {"v":1} in, the status map out.
 static void
 s_status_request (broker_t *self, zframe_t *from, const void *body, size_t size)
 {

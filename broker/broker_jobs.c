@@ -133,6 +133,8 @@ broker_jobs_destroy (broker_jobs_t **self_p)
 //  -------------------------------------------------------------------------
 //  The round of clients with queued work, and each client's queue
 
+//  The round is a doubly linked list of the clients with queued jobs;
+//  broker_jobs_next serves its head and moves it to the back.
 static void
 s_round_remove (broker_jobs_t *self, s_client_t *client)
 {
@@ -286,6 +288,8 @@ s_result_add (broker_jobs_t *self, const broker_job_t *job, zframe_t *reply)
 //  -------------------------------------------------------------------------
 //  Submitting
 
+//  Add a copy of a waiter's routing id to a job. -1 past max_waiters or
+//  when out of memory.
 static int
 s_add_waiter (broker_jobs_t *self, broker_job_t *job, zframe_t *waiter)
 {

@@ -273,6 +273,8 @@ s_index_add (broker_store_t *self, const char *id, uint64_t size)
     self->bytes += size;
 }
 
+//  Index every sound file of terrains/, logging the others. -1 with err
+//  only when the directory cannot be read.
 static int
 s_scan_terrains (broker_store_t *self, ff_err_t *err)
 {
