@@ -501,6 +501,13 @@ s_rescue (const void *data, size_t size, ff_err_t *err, char *job)
                     FF_PROTO_VERSION);
 }
 
+void
+ff_proto_peek_job (const void *data, size_t size, char job[FF_JOB_ID_MAX])
+{
+    job[0] = '\0';
+    s_rescue (data, size, NULL, job);
+}
+
 //  -------------------------------------------------------------------------
 //  Encoding helpers
 

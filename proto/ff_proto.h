@@ -151,6 +151,11 @@ ff_proto_limits_t ff_proto_limits_default (void);
 #define FF_JOB_ID_MAX 65
 bool ff_proto_job_id_is_valid (const char *text);
 
+//  The job id of a request body, read as far as the body can be read: what
+//  a refusal names when the rest of the body is broken or never decoded
+//  (busy, unknown_service). job is "" when the body has no valid one.
+void ff_proto_peek_job (const void *data, size_t size, char job[FF_JOB_ID_MAX]);
+
 //  A decoded error, in a reply.
 typedef struct
 {

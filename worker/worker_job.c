@@ -1,7 +1,6 @@
 /*  worker_job.c - walks and query batches, from body to body. */
 #include "worker_job.h"
 
-#include "ff_mp.h"
 #include "ff_rig.h"
 
 #include <czmq.h>
@@ -20,38 +19,6 @@ s_fail_err (s_job_t *self, const ff_err_t *err, const char *part)
 {
     return worker_fail (&self->failure, ff_proto_error_from_status (err->code), "%s%s", part,
                         err->message);
-}
-
-//  The job id of a body no decoder reads (a service we do not serve, a job
-//  refused unread), when it has a valid one, so that the error still names
-//  the job (PROTOCOL.md §3); "" otherwise. Only the top-level map's keys are
-//  read, each bounded, through the codec's cursor.
-static void
-s_job_of (const void *body, size_t size, char job[FF_JOB_ID_MAX])
-{
-    job[0] = 0;
-    ff_mp_reader_t reader;
-    ff_mp_reader_init (&reader, body, size);
-    ff_err_t err;
-    size_t count;
-    if (ff_mp_read_map (&reader, 64, &count, "body", &err))
-        return;
-    for (size_t i = 0; i < count; i++) {
-        const char *key;
-        size_t length;
-        if (ff_mp_read_str (&reader, 64, &key, &length, "key", &err))
-            return;
-        if (length == 3 && memcmp (key, "job", 3) == 0) {
-            char text[FF_JOB_ID_MAX];
-            if (ff_mp_peek (&reader) == FF_MP_STR
-                && ff_mp_read_cstr (&reader, text, sizeof text, "job", &err) == 0
-                && ff_proto_job_id_is_valid (text))
-                memcpy (job, text, sizeof text);
-            return;
-        }
-        if (ff_mp_skip (&reader, &err))
-            return;
-    }
 }
 
 static size_t
@@ -75,7 +42,7 @@ worker_job_refuse (const worker_context_t *ctx, const void *body, size_t size,
                    ff_proto_error_t code, const char *message, ff_buf_t *reply)
 {
     char job[FF_JOB_ID_MAX];
-    s_job_of (body, size, job);
+    ff_proto_peek_job (body, size, job);
     ff_proto_failure_t failure = {.code = code};
     snprintf (failure.message, sizeof failure.message, "%s", message);
     ff_buf_init (reply, s_reply_limit (ctx));
@@ -233,7 +200,7 @@ worker_job_run (worker_context_t *ctx, const void *service, size_t service_size,
     else if (s_is (service, service_size, FF_SERVICE_QUERY))
         s_query (ctx, &self, body, size, reply);
     else {
-        s_job_of (body, size, self.job);
+        ff_proto_peek_job (body, size, self.job);
         worker_fail (&self.failure, FF_PROTO_UNKNOWN_SERVICE,
                      "unknown service \"%s\": a worker serves " FF_SERVICE_WALK
                      " and " FF_SERVICE_QUERY,

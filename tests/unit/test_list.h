@@ -103,6 +103,7 @@ FF_TEST (proto_truncated_frames_fail_cleanly)
 FF_TEST (proto_mutation_fuzz)
 FF_TEST (proto_encoding_is_deterministic)
 FF_TEST (proto_examples_are_up_to_date)
+FF_TEST (proto_peek_job_reads_what_it_can)
 /* worker */
 FF_TEST (worker_help_is_the_documented_page)
 /* broker */

@@ -1807,3 +1807,41 @@ test_proto_examples_are_up_to_date (void)
     }
     ff_buf_free (&doc);
 }
+
+//  The job id a refusal names, read from bodies that never get decoded.
+void
+test_proto_peek_job_reads_what_it_can (void)
+{
+    static const struct
+    {
+        const char *body, *job;
+    } cases[] = {
+        {"{\"v\": 1, \"job\": \"a-1\", \"terrain\": 3}", "a-1"},
+        {"{\"steps\": [1, {\"x\": 2}], \"job\": \"late.key_9\"}", "late.key_9"},
+        {"{\"v\": 7, \"job\": \"old-peer\"}", "old-peer"},
+        {"{\"job\": \"has space\"}", ""},
+        {"{\"job\": 12}", ""},
+        {"{\"job\": \"@str:65\"}", ""},
+        {"{\"job\": \"@str:64\"}",
+         "xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx"},
+        {"[\"job\", \"x\"]", ""},
+        {"{\"@raw:c1\": 1, \"job\": \"after-bad-key\"}", ""},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        ff_buf_t body = s_pack (cases[i].body);
+        char job[FF_JOB_ID_MAX] = "junk";
+        ff_proto_peek_job (body.data, body.length, job);
+        FF_CHECK_MSG (strcmp (job, cases[i].job) == 0, "%s: got \"%s\", expected \"%s\"",
+                      cases[i].body, job, cases[i].job);
+        //  Every prefix is a body cut short: never read past it.
+        for (size_t n = 0; n < body.length; n++) {
+            uint8_t *copy = malloc (n ? n : 1);
+            FF_CHECK (copy);
+            memcpy (copy, body.data, n);
+            ff_proto_peek_job (copy, n, job);
+            FF_CHECK (strlen (job) < FF_JOB_ID_MAX);
+            free (copy);
+        }
+        ff_buf_free (&body);
+    }
+}
