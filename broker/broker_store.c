@@ -24,6 +24,10 @@
 //  sample limit. The header and checksum around the records.
 #define S_FRAME_BYTES (FF_BINARY_HEADER_SIZE + FF_BINARY_CHECKSUM_SIZE)
 #define S_NAME_MAX 160
+//  An upload's bytes are flushed to disk at least this often, so that the
+//  fdatasync before the final rename (on the poll loop) has little left to
+//  do, whatever the terrain's size.
+#define S_SYNC_EVERY ((uint64_t) 32 << 20)
 
 //  One upload in progress. The hash state must be 64-byte aligned
 //  (libsodium declares it so), hence aligned_alloc for the whole record.
@@ -37,6 +41,7 @@ typedef struct
     int fd;
     uint64_t total;
     uint64_t received;
+    uint64_t unsynced; //  bytes written since the last fdatasync
     uint8_t header[FF_BINARY_HEADER_SIZE];
     uint8_t record[FF_BINARY_RECORD_SIZE]; //  a record split across chunks
     size_t record_fill;
@@ -525,6 +530,9 @@ s_upload_feed (broker_store_t *self, s_upload_t *upload, const uint8_t *data, si
     if (s_write_all (upload->fd, data, length))
         return s_fail (failure, FF_PROTO_INTERNAL, "cannot write the upload: %s", strerror (errno));
     upload->received = at;
+    upload->unsynced += length;
+    if (upload->unsynced >= S_SYNC_EVERY && fdatasync (upload->fd) == 0)
+        upload->unsynced = 0;
     return 0;
 }
 
