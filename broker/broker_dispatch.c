@@ -23,6 +23,18 @@ broker_requeue (broker_t *self, broker_job_t *job)
         broker_jobs_abandon (self->jobs, &job);
         return;
     }
+    if (broker_job_requeues (job) + 1 >= BROKER_MAX_RUNS) {
+        //  A job that every worker dies on must not take the farm down one
+        //  worker after another.
+        char message[128];
+        snprintf (message, sizeof message,
+                  "the job's worker died or went silent %d times: it is not run again",
+                  BROKER_MAX_RUNS);
+        broker_log ("job %s: %s", broker_job_id (job), message);
+        broker_fail_waiters (self, job, FF_PROTO_INTERNAL, message);
+        broker_jobs_abandon (self->jobs, &job);
+        return;
+    }
     if (self->config.verbose)
         broker_log ("job %s requeued", broker_job_id (job));
     broker_jobs_requeue (self->jobs, job);

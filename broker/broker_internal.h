@@ -124,7 +124,9 @@ void broker_worker_message (broker_t *self, zframe_t *from, broker_msg_t *msg);
 void broker_dispatch (broker_t *self);
 
 //  A job whose worker is gone: back to the head of its queue, or, while
-//  draining, answered shutting_down and dropped.
+//  draining, answered shutting_down and dropped. A job whose workers died
+//  under it BROKER_MAX_RUNS times is answered `internal` and dropped.
+#define BROKER_MAX_RUNS 5
 void broker_requeue (broker_t *self, broker_job_t *job);
 
 //  The heartbeat tick: purge every expired worker (their jobs requeued),

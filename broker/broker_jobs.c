@@ -31,6 +31,7 @@ struct _broker_job_t
     size_t waiter_count, waiter_capacity;
     s_state_t state;
     uint64_t serial;
+    unsigned requeues; //  times its worker died under it
     s_client_t *client;
     broker_job_t *prev, *next; //  in the client's queue, while queued
 };
@@ -439,6 +440,7 @@ broker_jobs_requeue (broker_jobs_t *self, broker_job_t *job)
     if (job->state != S_RUNNING)
         return;
     job->state = S_QUEUED;
+    job->requeues++;
     job->prev = NULL;
     job->next = client->head;
     if (client->head)
@@ -535,6 +537,12 @@ uint64_t
 broker_job_serial (const broker_job_t *job)
 {
     return job->serial;
+}
+
+unsigned
+broker_job_requeues (const broker_job_t *job)
+{
+    return job->requeues;
 }
 
 size_t

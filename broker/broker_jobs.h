@@ -110,6 +110,8 @@ const char *broker_job_terrain (const broker_job_t *job);
 const char *broker_job_client (const broker_job_t *job);
 zframe_t *broker_job_body (const broker_job_t *job);
 uint64_t broker_job_serial (const broker_job_t *job);
+//  How many times the job was requeued (its worker died under it).
+unsigned broker_job_requeues (const broker_job_t *job);
 size_t broker_job_waiters (const broker_job_t *job);
 zframe_t *broker_job_waiter (const broker_job_t *job, size_t index);
 

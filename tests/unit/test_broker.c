@@ -1377,6 +1377,27 @@ test_broker_start_fails_cleanly (void)
     zsys_shutdown ();
 }
 
+void
+test_broker_gives_up_a_job_its_workers_die_on (void)
+{
+    s_setup_t setup;
+    s_setup (&setup, "poison", NULL);
+    s_send_query (setup.client, "poison", "", setup.terrain.id, 1);
+    for (int run = 0; run < 5; run++) {
+        zsock_t *worker = s_worker (setup.endpoint);
+        zmsg_t *request = s_worker_job (worker, FF_SERVICE_QUERY);
+        zmsg_destroy (&request);
+        zsock_send (worker, "sb", FF_MDP_WORKER, "\x06", (size_t) 1); //  DISCONNECT: it "dies"
+        if (run < 4)
+            s_expect_nothing (setup.client);
+    }
+    s_expect_code (setup.client, "internal", "5 times");
+    FF_CHECK_INT (s_status_number (setup.client, "jobs", "requeued"), 4);
+    FF_CHECK_INT (s_status_number (setup.client, "jobs", "running"), 0);
+    FF_CHECK_INT (s_status_number (setup.client, "jobs", "queued"), 0);
+    s_teardown (&setup);
+}
+
 static void
 s_quick_uploads (broker_config_t *config)
 {
