@@ -4,7 +4,9 @@
 #   make deps       install the missing Debian packages (apt-get, as root)
 #   make demo       walk a biped and a spider over generated hills
 #   make test       unit, sanitizer, valgrind and command tests
-#   make bench      the engine benchmark beside nanoflann (build/bench/engine.json)
+#   make bench      the engine benchmark beside nanoflann (build/bench/engine.json), then
+#                   the farm's beside a raw ZeroMQ round trip (build/bench/farm.json);
+#                   BENCH_FLAGS=--farm-only (or --engine-only, --quick) runs a part
 #   make install    PREFIX=/usr/local DESTDIR=
 #   make format-check, make docs
 
@@ -146,7 +148,8 @@ test: deps
 test-quick: all $(UNIT)
 	@tests/run --build $(BUILD) --quick
 
-# The benchmark and its peer (nanoflann) are built only here.
+# The benchmarks and their peers (nanoflann; the farm's raw ZeroMQ echo) are
+# built only here.
 BENCH_SRC := $(sort $(wildcard bench/*.c))
 BENCH_CXX := $(sort $(wildcard bench/*.cpp))
 BENCH     := $(BUILD)/bin/footfall-bench
@@ -157,10 +160,11 @@ $(BENCH): $(call obj,$(BENCH_SRC)) $(patsubst %.cpp,$(BUILD)/obj/%.o,$(BENCH_CXX
 	@mkdir -p $(dir $@)
 	$(CXX) -O2 -g -o $@ $^ $(LDLIBS)
 
+BENCH_FLAGS ?=
 bench: deps
 	@$(MAKE) --no-print-directory $(BENCH)
 	@mkdir -p $(BUILD)/bench
-	$(BENCH) --json $(BUILD)/bench/engine.json
+	$(BENCH) --json $(BUILD)/bench/engine.json --farm-json $(BUILD)/bench/farm.json $(BENCH_FLAGS)
 
 install: all
 	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib $(DESTDIR)$(PREFIX)/include/footfall

@@ -16,8 +16,13 @@
 
     Targets (the PASS/MISS column, "targets" in the JSON) never fail a run:
     the benchmark measures, it does not judge.
+
+    The farm's rows (farm_bench.c, --farm-json) run after the engine's, in
+    the same process once the engine's terrains are freed; --farm-only runs
+    them alone, --engine-only leaves them out.
 */
 #include "bench_report.h"
+#include "farm_bench.h"
 #include "nanoflann_peer.h"
 
 #include "ff_grid.h"
@@ -867,7 +872,8 @@ static const bench_target_t s_targets[] = {
 //  -------------------------------------------------------------------------
 
 static const char *s_usage =
-    "usage: footfall-bench [--json PATH] [--quick] [--skip-10m]\n"
+    "usage: footfall-bench [--json PATH] [--farm-json PATH] [--quick] [--skip-10m]\n"
+    "                      [--farm-only | --engine-only]\n"
     "\n"
     "The engine benchmark, measured beside nanoflann's KD-tree in the same run:\n"
     "index build rate and memory per point (1M and 10M points), snap and\n"
@@ -875,10 +881,19 @@ static const char *s_usage =
     "Prints a table; a correctness guard checks snap against nanoflann first\n"
     "and fails the run (exit 1) on any disagreement. Missed targets do not fail.\n"
     "\n"
-    "  --json PATH   also write the values as JSON to PATH\n"
-    "  --quick       small sizes (100k and 1M points): a smoke test of seconds\n"
-    "  --skip-10m    leave out the 10M-point terrain (for machines with little memory)\n"
-    "  --help        this text\n";
+    "Then the farm benchmark, beside a raw ZeroMQ round trip: a broker, workers\n"
+    "and clients in this process on loopback TCP (walk round trips, the thesis'\n"
+    "chatty queries, cold and warm terrains, jobs a second by worker count, the\n"
+    "broker's messages a second). A row that gets no reply or an error fails\n"
+    "(exit 1), its values null; the other rows still run.\n"
+    "\n"
+    "  --json PATH       also write the engine's values as JSON to PATH\n"
+    "  --farm-json PATH  also write the farm's values as JSON to PATH\n"
+    "  --quick           small sizes (100k and 1M points): a smoke test of seconds\n"
+    "  --skip-10m        leave out the 10M-point terrain (for machines with little memory)\n"
+    "  --farm-only       run the farm rows alone (under a minute)\n"
+    "  --engine-only     run the engine rows alone\n"
+    "  --help            this text\n";
 
 //  The plan for a full run or a quick one.
 static s_plan_t
@@ -907,27 +922,11 @@ s_plan (bool quick, bool skip_10m)
     return plan;
 }
 
-int
-main (int argc, char *argv[])
+//  The engine's rows, their table, and their JSON when json is not NULL.
+//  Returns the exit status: 0, or 1 when the run failed (no JSON then).
+static int
+s_engine_run (const char *json, bool quick, bool skip_10m)
 {
-    const char *json = NULL;
-    bool quick = false, skip_10m = false;
-    for (int i = 1; i < argc; i++) {
-        if (strcmp (argv[i], "--help") == 0 || strcmp (argv[i], "-h") == 0) {
-            fputs (s_usage, stdout);
-            return 0;
-        } else if (strcmp (argv[i], "--json") == 0 && i + 1 < argc)
-            json = argv[++i];
-        else if (strcmp (argv[i], "--quick") == 0)
-            quick = true;
-        else if (strcmp (argv[i], "--skip-10m") == 0)
-            skip_10m = true;
-        else {
-            fprintf (stderr, "footfall-bench: unknown or incomplete option '%s'\n\n%s", argv[i],
-                     s_usage);
-            return 2;
-        }
-    }
     s_report_t report = {.plan = s_plan (quick, skip_10m), .started = s_now ()};
     report.values = bench_report_new (s_targets, sizeof s_targets / sizeof s_targets[0]);
     if (!report.values) {
@@ -972,5 +971,43 @@ main (int argc, char *argv[])
     for (size_t i = 0; i < report.fixture_count; i++)
         s_fixture_destroy (&report.fixtures[i]);
     bench_report_destroy (&report.values);
+    return status;
+}
+
+int
+main (int argc, char *argv[])
+{
+    const char *json = NULL, *farm_json = NULL;
+    bool quick = false, skip_10m = false, engine = true, farm = true;
+    for (int i = 1; i < argc; i++) {
+        if (strcmp (argv[i], "--help") == 0 || strcmp (argv[i], "-h") == 0) {
+            fputs (s_usage, stdout);
+            return 0;
+        } else if (strcmp (argv[i], "--json") == 0 && i + 1 < argc)
+            json = argv[++i];
+        else if (strcmp (argv[i], "--farm-json") == 0 && i + 1 < argc)
+            farm_json = argv[++i];
+        else if (strcmp (argv[i], "--quick") == 0)
+            quick = true;
+        else if (strcmp (argv[i], "--skip-10m") == 0)
+            skip_10m = true;
+        else if (strcmp (argv[i], "--farm-only") == 0)
+            engine = false;
+        else if (strcmp (argv[i], "--engine-only") == 0)
+            farm = false;
+        else {
+            fprintf (stderr, "footfall-bench: unknown or incomplete option '%s'\n\n%s", argv[i],
+                     s_usage);
+            return 2;
+        }
+    }
+    if (!engine && !farm) {
+        fprintf (stderr, "footfall-bench: --farm-only and --engine-only leave nothing to run\n");
+        return 2;
+    }
+    //  The engine first, its terrains freed before the farm starts.
+    int status = engine ? s_engine_run (json, quick, skip_10m) : 0;
+    if (farm && farm_bench_run (farm_json, quick))
+        status = 1;
     return status;
 }
