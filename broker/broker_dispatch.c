@@ -169,14 +169,33 @@ s_addressed_job (broker_worker_t *worker, broker_msg_t *msg)
 static void
 s_stranger (broker_t *self, zframe_t *from, uint8_t command, broker_msg_t *msg)
 {
-    if (command == FF_MDPW_READY && msg->total == 4 && broker_msg_is (msg, 3, FF_SERVICE_WORKER)) {
+    if (command == FF_MDPW_READY && (msg->total == 4 || msg->total == 5)
+        && broker_msg_is (msg, 3, FF_SERVICE_WORKER)) {
+        //  After the service a worker report may follow (PROTOCOL.md §1):
+        //  the connection's process is then known before its first FINAL.
+        ff_proto_worker_report_t report;
+        memset (&report, 0, sizeof report);
+        ff_err_t err;
+        if (msg->total == 5
+            && ff_proto_worker_report_decode (&report, broker_msg_data (msg, 4),
+                                              broker_msg_size (msg, 4), &self->limits, &err)) {
+            ff_proto_worker_report_free (&report);
+            broker_note (self, from, "worker READY: %s: sent DISCONNECT", err.message);
+            broker_send_worker (self, from, FF_MDPW_DISCONNECT);
+            return;
+        }
         int64_t expiry =
             zclock_mono () + (int64_t) self->config.heartbeat_ms * self->config.liveness;
-        if (!broker_workers_add (self->workers, from, expiry)) {
+        broker_worker_t *worker = broker_workers_add (self->workers, from, expiry);
+        if (!worker) {
+            ff_proto_worker_report_free (&report);
             broker_note (self, from, "worker refused: --max-workers connections are registered");
             broker_send_worker (self, from, FF_MDPW_DISCONNECT);
             return;
         }
+        if (msg->total == 5)
+            broker_workers_report (self->workers, worker, &report);
+        ff_proto_worker_report_free (&report);
         if (self->config.verbose)
             broker_note (self, from, "worker ready");
         broker_dispatch (self);

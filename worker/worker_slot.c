@@ -106,9 +106,17 @@ s_connect (s_slot_t *self)
     zsock_set_maxmsgsize (self->broker, (int) ctx->limits.max_message);
     zsock_set_sndtimeo (self->broker, 0); //  a full queue to a lost broker drops, never blocks
     zsock_connect (self->broker, "%s", ctx->endpoint); //  checked once by worker_new
-    zmsg_t *service = zmsg_new ();
-    zmsg_addstr (service, FF_SERVICE_WORKER);
-    s_send (self, FF_MDPW_READY, &service);
+    //  READY carries a worker report after the service name (PROTOCOL.md
+    //  §1), so the broker knows this connection's process, its threads and
+    //  the grids it holds before its first job.
+    zmsg_t *ready = zmsg_new ();
+    zmsg_addstr (ready, FF_SERVICE_WORKER);
+    ff_buf_t report;
+    worker_job_report (ctx, &report);
+    if (!report.failed)
+        zmsg_addmem (ready, report.data, report.length);
+    ff_buf_free (&report);
+    s_send (self, FF_MDPW_READY, &ready);
     self->connected_at = zclock_mono ();
     self->expiry = self->connected_at + (int64_t) s_interval (self) * ctx->config.liveness;
     worker_log (ctx, WORKER_LOG_VERBOSE, "connection %d: READY to %s", self->index, ctx->endpoint);

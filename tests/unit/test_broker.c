@@ -382,19 +382,28 @@ s_files_in (const char *path)
 //  -------------------------------------------------------------------------
 //  Fake workers
 
-//  A fake worker: a DEALER that said READY and beats until silenced.
+//  A fake worker: a DEALER that said READY (with a report frame after the
+//  service when report is not NULL) and beats until silenced.
 static zsock_t *
-s_worker (const char *endpoint)
+s_worker_reporting (const char *endpoint, const void *report, size_t report_size)
 {
     zsock_t *sock = s_dealer (endpoint);
     zmsg_t *msg = zmsg_new ();
     zmsg_addstr (msg, FF_MDP_WORKER);
     zmsg_addmem (msg, "\x01", 1);
     zmsg_addstr (msg, FF_SERVICE_WORKER);
+    if (report)
+        zmsg_addmem (msg, report, report_size);
     FF_CHECK (zmsg_send (&msg, sock) == 0);
     FF_CHECK (s_fake_count < sizeof s_fakes / sizeof s_fakes[0]);
     s_fakes[s_fake_count++] = (s_fake_t){sock, true, 0};
     return sock;
+}
+
+static zsock_t *
+s_worker (const char *endpoint)
+{
+    return s_worker_reporting (endpoint, NULL, 0);
 }
 
 static void
@@ -707,6 +716,43 @@ test_broker_status_answers (void)
     ff_mp_write_str (&body, "red");
     s_request_buf (setup.client, FF_SERVICE_STATUS, &body);
     s_expect_code (setup.client, "bad_request", "colour");
+    s_teardown (&setup);
+}
+
+//  A READY carrying a report: the process, its threads and its grids are
+//  known before any job; a report that does not decode gets DISCONNECT.
+void
+test_broker_ready_with_a_report_names_the_process (void)
+{
+    s_setup_t setup;
+    s_setup (&setup, "ready-report", NULL);
+    char ids[1][FF_TERRAIN_ID_HEX];
+    snprintf (ids[0], sizeof ids[0], "%s", setup.terrain.id);
+    ff_proto_worker_report_t report = {.threads = 3,
+                                       .cache_bytes = 4096,
+                                       .cache_limit = 1 << 20,
+                                       .cached = ids,
+                                       .cached_count = 1};
+    snprintf (report.worker, sizeof report.worker, "process-a");
+    ff_buf_t body;
+    ff_buf_init (&body, 0);
+    FF_CHECK (ff_proto_worker_report_encode (&report, &body) == 0);
+    for (int i = 0; i < 3; i++)
+        s_worker_reporting (setup.endpoint, body.data, body.length);
+    s_workers_until (setup.client, 3);
+    char *json = s_status_json (setup.client);
+    FF_CHECK_CONTAINS (json, "\"worker\":\"process-a\"");
+    FF_CHECK_CONTAINS (json, "\"threads\":3");
+    FF_CHECK_CONTAINS (json, "\"connections\":3");
+    FF_CHECK_CONTAINS (json, setup.terrain.id);
+    FF_CHECK (!strstr (json, "\"worker\":\"\""));
+    free (json);
+    ff_buf_free (&body);
+
+    static const uint8_t garbage[] = {0x81, 0xa1, 'v', 0xc1};
+    zsock_t *bad = s_worker_reporting (setup.endpoint, garbage, sizeof garbage);
+    FF_CHECK_INT (s_worker_next (bad, S_DEADLINE_MS, NULL), FF_MDPW_DISCONNECT);
+    s_workers_until (setup.client, 3);
     s_teardown (&setup);
 }
 

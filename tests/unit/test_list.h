@@ -109,6 +109,7 @@ FF_TEST (worker_help_is_the_documented_page)
 /* broker */
 FF_TEST (broker_mmi_service_answers)
 FF_TEST (broker_status_answers)
+FF_TEST (broker_ready_with_a_report_names_the_process)
 FF_TEST (broker_job_reaches_worker_and_final_reaches_client)
 FF_TEST (broker_duplicate_job_runs_once)
 FF_TEST (broker_job_conflict)

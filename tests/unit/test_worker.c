@@ -580,8 +580,23 @@ s_worker_ready (s_broker_t *broker, int threads, size_t cache_limit, zframe_t **
     worker_t *worker = s_worker (broker, threads, cache_limit);
     for (int i = 0; i < threads; i++) {
         s_event_t *ready = s_expect (broker, FF_MDPW_READY);
-        FF_CHECK_INT (zmsg_size (ready->frames), 1);
+        FF_CHECK_INT (zmsg_size (ready->frames), 2);
         FF_CHECK (zframe_streq (zmsg_first (ready->frames), FF_SERVICE_WORKER));
+        //  The report after the service: the process and its threads, known
+        //  to the broker before any job.
+        zframe_t *frame = zmsg_next (ready->frames);
+        ff_proto_limits_t limits = ff_proto_limits_default ();
+        ff_proto_worker_report_t report;
+        ff_err_t err;
+        FF_CHECK_MSG (ff_proto_worker_report_decode (&report, zframe_data (frame),
+                                                     zframe_size (frame), &limits, &err)
+                          == 0,
+                      "%s", err.message);
+        FF_CHECK_INT (report.threads, threads);
+        if (cache_limit)
+            FF_CHECK_INT ((long long) report.cache_limit, (long long) cache_limit);
+        FF_CHECK (strlen (report.worker) == 32);
+        ff_proto_worker_report_free (&report);
         identities[i] = ready->identity;
     }
     return worker;
