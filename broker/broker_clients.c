@@ -13,33 +13,6 @@
 //  A service name longer than this is not one (the frame is dropped).
 #define S_SERVICE_MAX 255
 
-//  The job id of a body, when it has a valid one: what an error reply
-//  names even when the rest of the body is broken. "" otherwise.
-static void
-s_peek_job (const void *body, size_t size, char job[FF_JOB_ID_MAX])
-{
-    job[0] = 0;
-    ff_mp_reader_t reader;
-    ff_mp_reader_init (&reader, body, size);
-    size_t count;
-    if (ff_mp_read_map (&reader, 64, &count, "body", NULL))
-        return;
-    for (size_t i = 0; i < count; i++) {
-        const char *key;
-        size_t length;
-        if (ff_mp_read_str (&reader, 64, &key, &length, "key", NULL))
-            return;
-        if (length == 3 && memcmp (key, "job", 3) == 0) {
-            if (ff_mp_read_cstr (&reader, job, FF_JOB_ID_MAX, "job", NULL) != 0
-                || !ff_proto_job_id_is_valid (job))
-                job[0] = 0;
-            return;
-        }
-        if (ff_mp_skip (&reader, NULL))
-            return;
-    }
-}
-
 //  -------------------------------------------------------------------------
 //  footfall.walk and footfall.query: jobs for workers
 
@@ -141,7 +114,7 @@ s_job_request (broker_t *self, zframe_t *from, const char *service, const void *
     ff_err_t err;
     ff_err_clear (&err);
     if (self->draining) {
-        s_peek_job (body, size, head.job);
+        ff_proto_peek_job (body, size, head.job);
         broker_send_error (self, from, service, head.job, FF_PROTO_SHUTTING_DOWN,
                            "the broker is stopping: retry on another, or later");
         return;
@@ -356,7 +329,7 @@ broker_client_message (broker_t *self, zframe_t *from, broker_msg_t *msg)
         s_mmi_request (self, from, body, size);
     else {
         char job[FF_JOB_ID_MAX], message[320];
-        s_peek_job (body, size, job);
+        ff_proto_peek_job (body, size, job);
         snprintf (message, sizeof message, "service: no service named '%.255s'", service);
         broker_send_error (self, from, service, job, FF_PROTO_UNKNOWN_SERVICE, message);
     }
