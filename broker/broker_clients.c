@@ -4,8 +4,6 @@
 #include "broker_log.h"
 #include "broker_status.h"
 
-#include "ff_mp.h"
-
 #include <sodium.h>
 #include <stdlib.h>
 #include <string.h>
