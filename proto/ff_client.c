@@ -4,12 +4,15 @@
 #include "ff_terrain_io.h"
 
 #include <czmq.h>
+#include <errno.h>
 #include <sodium.h>
 #include <string.h>
 #include <unistd.h>
 
 //  Bytes of terrain sent in one put: well under the protocol's chunk limit.
 #define S_CHUNK (1 << 20)
+//  Messages a socket holds each way before a send fails (a batch in flight).
+#define S_QUEUE_MAX 100000
 
 struct ff_client
 {
@@ -22,9 +25,8 @@ struct ff_client
 ff_client_options_t
 ff_client_options_default (void)
 {
-    ff_client_options_t options = {.endpoint = "tcp://127.0.0.1:5555",
-                                   .timeout_ms = 10000,
-                                   .attempts = 3};
+    ff_client_options_t options = {
+        .endpoint = "tcp://127.0.0.1:5555", .timeout_ms = 10000, .attempts = 3};
     return options;
 }
 
@@ -50,8 +52,11 @@ s_open (ff_client_t *self, ff_err_t *err)
         return ff_err_set (err, FF_EINTERNAL, "cannot create a socket");
     zsock_set_linger (self->socket, 0);
     zsock_set_maxmsgsize (self->socket, (int) self->options.max_message);
-    zsock_set_rcvhwm (self->socket, 100000);
-    zsock_set_sndhwm (self->socket, 100000);
+    zsock_set_rcvhwm (self->socket, S_QUEUE_MAX);
+    zsock_set_sndhwm (self->socket, S_QUEUE_MAX);
+    //  A DEALER queues while the broker is away, up to its high-water mark;
+    //  past it a send would block for ever: fail at once instead.
+    zsock_set_sndtimeo (self->socket, 0);
     if (zsock_connect (self->socket, "%s", self->endpoint) != 0) {
         zsock_destroy (&self->socket);
         return ff_err_set (err, FF_EINVAL, "cannot connect to '%s': not a ZeroMQ endpoint",
@@ -135,10 +140,16 @@ ff_client_send (ff_client_t *self, const char *service, const ff_buf_t *body, ff
     zmsg_addmem (msg, &command, 1);
     zmsg_addstr (msg, service);
     zmsg_addmem (msg, body->data ? body->data : "", body->length);
-    //  a DEALER queues while the broker is away: the send itself never blocks
     if (zmsg_send (&msg, self->socket) != 0) {
+        int why = errno;
         zmsg_destroy (&msg);
-        return ff_err_set (err, FF_EUNAVAILABLE, "cannot send to %s", self->endpoint);
+        if (why == EAGAIN)
+            return ff_err_set (err, FF_EUNAVAILABLE,
+                               "%s: %d requests already wait to be sent: the broker is not "
+                               "taking them",
+                               self->endpoint, S_QUEUE_MAX);
+        return ff_err_set (err, FF_EUNAVAILABLE, "cannot send to %s: %s", self->endpoint,
+                           zmq_strerror (why));
     }
     return 0;
 }
@@ -147,8 +158,7 @@ ff_client_send (ff_client_t *self, const char *service, const ff_buf_t *body, ff
 //  service and returns 0; PARTIALs and malformed messages are skipped (and
 //  the wait goes on); 1 when the time ran out.
 int
-ff_client_recv (ff_client_t *self, int timeout_ms, ff_buf_t *reply, char service[64],
-                ff_err_t *err)
+ff_client_recv (ff_client_t *self, int timeout_ms, ff_buf_t *reply, char service[64], ff_err_t *err)
 {
     (void) err;
     int64_t deadline = zclock_mono () + timeout_ms;
@@ -168,8 +178,8 @@ ff_client_recv (ff_client_t *self, int timeout_ms, ff_buf_t *reply, char service
         zframe_t *header = zmsg_first (msg), *command = zmsg_next (msg);
         zframe_t *name = zmsg_next (msg), *body = zmsg_next (msg);
         bool final = zmsg_size (msg) == 4 && zframe_streq (header, FF_MDP_CLIENT)
-                  && zframe_size (command) == 1 && zframe_data (command)[0] == FF_MDPC_FINAL
-                  && zframe_size (name) > 0 && zframe_size (name) < 64;
+                     && zframe_size (command) == 1 && zframe_data (command)[0] == FF_MDPC_FINAL
+                     && zframe_size (name) > 0 && zframe_size (name) < 64;
         if (final) {
             memcpy (service, zframe_data (name), zframe_size (name));
             service[zframe_size (name)] = '\0';
@@ -243,8 +253,7 @@ ff_client_call (ff_client_t *self, const char *service, const char *job, const f
 }
 
 int
-ff_client_reply_status (const ff_buf_t *reply, bool *ok, ff_proto_failure_t *failure,
-                        ff_err_t *err)
+ff_client_reply_status (const ff_buf_t *reply, bool *ok, ff_proto_failure_t *failure, ff_err_t *err)
 {
     return ff_proto_reply_peek (reply->data, reply->length, ok, failure, err);
 }
@@ -274,8 +283,7 @@ s_terrain_call (ff_client_t *self, const ff_proto_terrain_request_t *request,
 
 int
 ff_client_ensure_terrain (ff_client_t *self, const ff_terrain_t *terrain, const char *id,
-                          bool *uploaded, ff_client_progress_fn *progress, void *arg,
-                          ff_err_t *err)
+                          bool *uploaded, ff_client_progress_fn *progress, void *arg, ff_err_t *err)
 {
     *uploaded = false;
     ff_buf_t reply;
@@ -305,8 +313,10 @@ ff_client_ensure_terrain (ff_client_t *self, const ff_terrain_t *terrain, const 
         if (progress)
             progress (arg, (double) (offset + request.data_length) / (double) size);
         if (rc == 0 && offset + request.data_length == size && !answer.complete)
-            rc = ff_err_set (err, FF_EREMOTE, "the broker took every byte of terrain %s but did "
-                             "not complete it", id);
+            rc = ff_err_set (err, FF_EREMOTE,
+                             "the broker took every byte of terrain %s but did "
+                             "not complete it",
+                             id);
     }
     free (bytes);
     ff_buf_free (&reply);

@@ -30,24 +30,19 @@ typedef struct
     const char *client;   //  the fairness key; NULL: one made for this process
 } ff_client_options_t;
 
-ff_client_options_t
-    ff_client_options_default (void);
+ff_client_options_t ff_client_options_default (void);
 
 //  A client connected (lazily: ZeroMQ connects in the background) to the
 //  broker. NULL with err filled when the endpoint is malformed.
-ff_client_t *
-    ff_client_new (const ff_client_options_t *options, ff_err_t *err);
+ff_client_t *ff_client_new (const ff_client_options_t *options, ff_err_t *err);
 
-void
-    ff_client_destroy (ff_client_t **self_p);
+void ff_client_destroy (ff_client_t **self_p);
 
 //  The fairness key this client sends ("client" in every body).
-const char *
-    ff_client_name (const ff_client_t *self);
+const char *ff_client_name (const ff_client_t *self);
 
 //  A fresh job id: 32 random hex digits.
-void
-    ff_client_new_job (char job[FF_JOB_ID_MAX]);
+void ff_client_new_job (char job[FF_JOB_ID_MAX]);
 
 //  Send `body` to `service` and wait for its FINAL, retrying as described
 //  above. job is the request's job id, or NULL for services without one
@@ -55,39 +50,33 @@ void
 //  is an old reply and is skipped. On success *reply holds the FINAL's body
 //  (which may itself be an error body: read it with the codec). -1 with
 //  FF_EUNAVAILABLE when no reply came in any attempt.
-int
-    ff_client_call (ff_client_t *self, const char *service, const char *job, const ff_buf_t *body,
+int ff_client_call (ff_client_t *self, const char *service, const char *job, const ff_buf_t *body,
                     ff_buf_t *reply, ff_err_t *err);
 
 //  Pipelining, for batches: send a request without waiting...
-int
-    ff_client_send (ff_client_t *self, const char *service, const ff_buf_t *body, ff_err_t *err);
+int ff_client_send (ff_client_t *self, const char *service, const ff_buf_t *body, ff_err_t *err);
 
 //  ...and take the next FINAL that arrives within timeout_ms: 0 with *reply
 //  and *service (the service it answers), 1 when nothing came, -1 on error.
-int
-    ff_client_recv (ff_client_t *self, int timeout_ms, ff_buf_t *reply,
-                    char service[64], ff_err_t *err);
+int ff_client_recv (ff_client_t *self, int timeout_ms, ff_buf_t *reply, char service[64],
+                    ff_err_t *err);
 
 //  Drop the socket and open a new one (after a silence: the broker may have
 //  restarted). Replies to requests sent on the old socket are lost: resend
 //  what is still pending.
-void
-    ff_client_reconnect (ff_client_t *self);
+void ff_client_reconnect (ff_client_t *self);
 
 //  Make sure the broker's store holds the terrain: ask, and when it does not,
 //  upload its canonical binary form in chunks. *uploaded tells which. A
 //  progress callback (may be NULL) sees the fraction sent.
 typedef void (ff_client_progress_fn) (void *arg, double fraction);
-int
-    ff_client_ensure_terrain (ff_client_t *self, const ff_terrain_t *terrain, const char *id,
+int ff_client_ensure_terrain (ff_client_t *self, const ff_terrain_t *terrain, const char *id,
                               bool *uploaded, ff_client_progress_fn *progress, void *arg,
                               ff_err_t *err);
 
 //  Read an error out of a reply body: 0 and *ok when the body is a reply,
 //  with the failure's code and message when !*ok.
-int
-    ff_client_reply_status (const ff_buf_t *reply, bool *ok, ff_proto_failure_t *failure,
+int ff_client_reply_status (const ff_buf_t *reply, bool *ok, ff_proto_failure_t *failure,
                             ff_err_t *err);
 
 #endif

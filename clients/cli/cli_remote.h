@@ -22,35 +22,32 @@ typedef struct
     int attempts;         //  --retries + 1 (default 3)
 } cli_server_t;
 
-#define CLI_SERVER_DEFAULTS {NULL, 10.0, 3}
+#define CLI_SERVER_DEFAULTS                                                                        \
+    {                                                                                              \
+        NULL, 10.0, 3                                                                              \
+    }
 
 //  A client for the farm, or NULL after printing why (exit code in *rc).
-ff_client_t *
-    cli_connect (const cli_server_t *server, int *rc);
+ff_client_t *cli_connect (const cli_server_t *server, int *rc);
 
 //  The exit code for a failed farm call, after printing its message:
 //  69 when the broker could not be reached, 75 when it was busy, 65 for a
 //  refused request, 70 for its internal errors.
-int
-    cli_farm_fail (const ff_err_t *err);
-int
-    cli_farm_refused (const ff_proto_failure_t *failure);
+int cli_farm_fail (const ff_err_t *err);
+int cli_farm_refused (const ff_proto_failure_t *failure);
 
 //  Read the terrain file and make sure the farm's store holds it; *id gets
 //  its content id. Returns a CLI exit code (0: done).
-int
-    cli_remote_terrain (ff_client_t *client, const char *path, size_t max_points,
+int cli_remote_terrain (ff_client_t *client, const char *path, size_t max_points,
                         char id[FF_TERRAIN_ID_HEX]);
 
 //  The same, saying whether it had to upload.
-int
-    cli_remote_terrain_uploaded (ff_client_t *client, const char *path, size_t max_points,
+int cli_remote_terrain_uploaded (ff_client_t *client, const char *path, size_t max_points,
                                  char id[FF_TERRAIN_ID_HEX], bool *uploaded);
 
 //  A walk on the farm, its output into *out and its warning count into
 //  *warnings. Returns a CLI exit code.
-int
-    cli_remote_walk (ff_client_t *client, const char *terrain_path, size_t max_points,
+int cli_remote_walk (ff_client_t *client, const char *terrain_path, size_t max_points,
                      const ff_rig_t *rig, const ff_walk_params_t *params, ff_walk_format_t format,
                      ff_buf_t *out, int *warnings);
 

@@ -47,10 +47,10 @@ typedef struct
     size_t line;
     char job[FF_JOB_ID_MAX];
     char *out_path;
-    ff_buf_t body;       //  the encoded request
-    int attempts;        //  sends so far
-    int64_t deadline;    //  when an in-flight job is given up on this attempt
-    int64_t not_before;  //  a job the broker was too busy for waits until then
+    ff_buf_t body;      //  the encoded request
+    int attempts;       //  sends so far
+    int64_t deadline;   //  when an in-flight job is given up on this attempt
+    int64_t not_before; //  a job the broker was too busy for waits until then
     s_state_t state;
     char error[FF_ERR_MESSAGE_MAX];
 } s_job_t;
@@ -148,8 +148,8 @@ s_rig (s_batch_t *self, const char *spec, char *error)
     struct stat info;
     ff_rig_template_t kind;
     int rc = stat (spec, &info) != 0 && ff_rig_template_from_name (spec, &kind) == 0
-               ? ff_rig_template (rig, kind, 1.0, &err)
-               : ff_rig_load (rig, spec, &err);
+                 ? ff_rig_template (rig, kind, 1.0, &err)
+                 : ff_rig_load (rig, spec, &err);
     if (rc) {
         snprintf (error, FF_ERR_MESSAGE_MAX, "%s", err.message);
         free (rig);
@@ -173,7 +173,8 @@ s_params (json_t *line, ff_proto_walk_request_t *request, ff_vec3 **path, char *
     ff_walk_params_t *p = &request->params;
     const char *key;
     json_t *value;
-    json_object_foreach (line, key, value) {
+    json_object_foreach (line, key, value)
+    {
         if (!strcmp (key, "terrain") || !strcmp (key, "rig") || !strcmp (key, "out")
             || !strcmp (key, "format") || !strcmp (key, "job"))
             continue;
@@ -266,8 +267,10 @@ s_read_job (s_batch_t *self, s_job_t *job, const char *text, size_t length)
     else if (given && !ff_proto_job_id_is_valid (given))
         snprintf (job->error, sizeof job->error, "\"job\": '%.64s' is not a job id", given);
     else if (format_name && ff_walk_format_from_name (format_name, &request.format))
-        snprintf (job->error, sizeof job->error, "\"format\": '%.20s' is not json, mel, anim, csv "
-                  "or svg", format_name);
+        snprintf (job->error, sizeof job->error,
+                  "\"format\": '%.20s' is not json, mel, anim, csv "
+                  "or svg",
+                  format_name);
     else if (out && (strchr (out, '/') || !strcmp (out, "..") || !*out))
         snprintf (job->error, sizeof job->error, "\"out\": '%.60s' must be a plain file name", out);
     else if (s_params (line, &request, &path, job->error) == 0
@@ -391,8 +394,9 @@ s_settle (s_batch_t *self, const ff_buf_t *reply)
             job->state = S_FAILED;
             snprintf (job->error, sizeof job->error, "%s: cannot write", job->out_path);
         }
-    } else if (job && (answer.failure.code == FF_PROTO_BUSY
-                       || answer.failure.code == FF_PROTO_SHUTTING_DOWN)) {
+    } else if (job
+               && (answer.failure.code == FF_PROTO_BUSY
+                   || answer.failure.code == FF_PROTO_SHUTTING_DOWN)) {
         job->state = S_PENDING; //  again, a little later, with the same id
         job->not_before = zclock_mono () + S_BUSY_DELAY_MS;
         job->attempts = 0;
@@ -433,9 +437,8 @@ s_run (s_batch_t *self, size_t in_flight)
             if (job->state == S_IN_FLIGHT && now >= job->deadline) {
                 if (job->attempts >= self->attempts) {
                     job->state = S_FAILED;
-                    snprintf (job->error, sizeof job->error,
-                              "no reply after %d attempts of %.3g s", job->attempts,
-                              self->timeout_ms / 1000.0);
+                    snprintf (job->error, sizeof job->error, "no reply after %d attempts of %.3g s",
+                              job->attempts, self->timeout_ms / 1000.0);
                     flying--;
                 } else
                     job->state = S_PENDING; //  sent again below
@@ -464,8 +467,8 @@ s_run (s_batch_t *self, size_t in_flight)
             break;
         char service[64];
         ff_err_t err;
-        int got = ff_client_recv (self->client, flying ? 100 : S_BUSY_DELAY_MS, &reply, service,
-                                  &err);
+        int got =
+            ff_client_recv (self->client, flying ? 100 : S_BUSY_DELAY_MS, &reply, service, &err);
         if (got == 0 && strcmp (service, FF_SERVICE_WALK) == 0)
             s_settle (self, &reply);
     }
@@ -543,8 +546,10 @@ cli_cmd_batch (int argc, char **argv)
     size_t done = s_count (&batch, S_DONE), skipped = s_count (&batch, S_SKIPPED);
     size_t failed = s_count (&batch, S_FAILED);
     if (batch.client)
-        fprintf (stderr, "footfall batch: %zu job%s: %zu written, %zu skipped (already there), "
-                 "%zu failed\n", batch.count, batch.count == 1 ? "" : "s", done, skipped, failed);
+        fprintf (stderr,
+                 "footfall batch: %zu job%s: %zu written, %zu skipped (already there), "
+                 "%zu failed\n",
+                 batch.count, batch.count == 1 ? "" : "s", done, skipped, failed);
     for (size_t i = 0; i < batch.count; i++)
         if (batch.jobs[i].state == S_FAILED)
             fprintf (stderr, "  line %zu%s%s: %s\n", batch.jobs[i].line,

@@ -35,7 +35,12 @@ typedef struct
 
 enum
 {
-    O_SERVER = 2000, O_TIMEOUT, O_RETRIES, O_JSON, O_IN_FLIGHT, O_HELP
+    O_SERVER = 2000,
+    O_TIMEOUT,
+    O_RETRIES,
+    O_JSON,
+    O_IN_FLIGHT,
+    O_HELP
 };
 
 static int
@@ -62,8 +67,8 @@ s_parse (int argc, char **argv, s_farm_options_t *o, const char *allowed)
         if (c == ':')
             return cli_usage (o->command, "%s needs a value", name);
         bool ok = (c == O_SERVER || c == O_TIMEOUT || c == O_RETRIES)
-               || (c == O_JSON && strchr (allowed, 'j')) || (c == 'o' && strchr (allowed, 'o'))
-               || (c == O_IN_FLIGHT && strchr (allowed, 'n'));
+                  || (c == O_JSON && strchr (allowed, 'j')) || (c == 'o' && strchr (allowed, 'o'))
+                  || (c == O_IN_FLIGHT && strchr (allowed, 'n'));
         if (!ok)
             return cli_usage (o->command, "unknown option '%s'", name);
         switch (c) {
@@ -154,15 +159,16 @@ s_print_status (json_t *status)
             (long long) s_int (jobs, "done"), (long long) s_int (jobs, "failed"),
             (long long) s_int (jobs, "requeued"), (long long) s_int (jobs, "rejected_busy"));
     json_t *rate = json_object_get (cache, "hit_rate");
-    printf ("cache     %lld hits, %lld misses (hit rate %.1f%%)\n", (long long) s_int (cache, "hits"),
-            (long long) s_int (cache, "misses"),
+    printf ("cache     %lld hits, %lld misses (hit rate %.1f%%)\n",
+            (long long) s_int (cache, "hits"), (long long) s_int (cache, "misses"),
             json_is_number (rate) ? 100 * json_number_value (rate) : 0.0);
     json_t *workers = json_object_get (status, "workers");
     printf ("\n%-34s %7s %5s %5s %9s %15s  %s\n", "worker", "threads", "conns", "busy", "jobs",
             "cache MB", "cached terrains");
     size_t i;
     json_t *w;
-    json_array_foreach (workers, i, w) {
+    json_array_foreach (workers, i, w)
+    {
         json_t *id = json_object_get (w, "worker");
         json_t *cached = json_object_get (w, "cached");
         char mb[32];
@@ -174,7 +180,8 @@ s_print_status (json_t *status)
                 (long long) s_int (w, "busy"), (long long) s_int (w, "jobs_done"), mb);
         size_t k;
         json_t *t;
-        json_array_foreach (cached, k, t) {
+        json_array_foreach (cached, k, t)
+        {
             if (k == 3) {
                 printf ("+%zu more", json_array_size (cached) - 3);
                 break;
@@ -189,9 +196,11 @@ s_print_status (json_t *status)
     if (json_array_size (clients)) {
         printf ("\n%-40s %8s %8s\n", "client", "queued", "running");
         json_t *c;
-        json_array_foreach (clients, i, c) {
+        json_array_foreach (clients, i, c)
+        {
             json_t *name = json_object_get (c, "client");
-            printf ("%-40.40s %8lld %8lld\n", json_is_string (name) ? json_string_value (name) : "?",
+            printf ("%-40.40s %8lld %8lld\n",
+                    json_is_string (name) ? json_string_value (name) : "?",
                     (long long) s_int (c, "queued"), (long long) s_int (c, "running"));
         }
     }

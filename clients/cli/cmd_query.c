@@ -165,8 +165,8 @@ s_remote_loop (ff_client_t *client, const char *terrain, FILE *in, FILE *out, bo
         }
         *answered += count;
         if (count)
-            rc = s_remote_batch (client, terrain, pending, count, queries, query_count, out,
-                                 failed);
+            rc =
+                s_remote_batch (client, terrain, pending, count, queries, query_count, out, failed);
         for (size_t i = 0; i < count; i++)
             free (pending[i].text);
     }
@@ -178,12 +178,15 @@ s_remote_loop (ff_client_t *client, const char *terrain, FILE *in, FILE *out, bo
 int
 cli_cmd_query (int argc, char **argv)
 {
-    static const struct option options[] = {
-        {"terrain", required_argument, 0, 't'}, {"input", required_argument, 0, 'i'},
-        {"output", required_argument, 0, 'o'},  {"max-points", required_argument, 0, 'm'},
-        {"server", required_argument, 0, 's'},  {"timeout", required_argument, 0, 'T'},
-        {"retries", required_argument, 0, 'R'}, {"help", no_argument, 0, 'h'},
-        {0, 0, 0, 0}};
+    static const struct option options[] = {{"terrain", required_argument, 0, 't'},
+                                            {"input", required_argument, 0, 'i'},
+                                            {"output", required_argument, 0, 'o'},
+                                            {"max-points", required_argument, 0, 'm'},
+                                            {"server", required_argument, 0, 's'},
+                                            {"timeout", required_argument, 0, 'T'},
+                                            {"retries", required_argument, 0, 'R'},
+                                            {"help", no_argument, 0, 'h'},
+                                            {0, 0, 0, 0}};
     const char *terrain = NULL, *input = NULL, *output = NULL;
     long max_points = 0, retries = 2;
     cli_server_t server = CLI_SERVER_DEFAULTS;

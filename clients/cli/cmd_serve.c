@@ -121,9 +121,11 @@ cli_cmd_serve (int argc, char **argv)
         return cli_fail (CLI_USAGE, "the workers cannot start: %s", err.message);
     }
     int threads = worker_threads (pool);
-    fprintf (stderr, "footfall serve: broker on %s (store %s), %d worker thread%s sharing %zu MB "
-             "of grids; use --server %s; ^C stops\n", endpoint, config.data_dir, threads,
-             threads == 1 ? "" : "s", workers.cache_limit >> 20, endpoint);
+    fprintf (stderr,
+             "footfall serve: broker on %s (store %s), %d worker thread%s sharing %zu MB "
+             "of grids; use --server %s; ^C stops\n",
+             endpoint, config.data_dir, threads, threads == 1 ? "" : "s", workers.cache_limit >> 20,
+             endpoint);
     int signal_number = 0;
     sigwait (&stop, &signal_number);
     fprintf (stderr, "footfall serve: stopping (%s)\n", strsignal (signal_number));
