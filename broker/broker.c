@@ -6,6 +6,7 @@
 #include "ff_version.h"
 
 #include <errno.h>
+#include <poll.h>
 #include <string.h>
 
 //  Per-peer queue bounds on the ROUTER, in messages. Replies to a client
@@ -229,14 +230,21 @@ s_router_message (broker_t *self, broker_msg_t *msg)
     zframe_destroy (&from);
 }
 
-static void
+//  Read and handle what the ROUTER holds, at most S_BURST messages. 1 when
+//  it may hold more (the burst ran out, or a signal cut a read short), 0
+//  when a read came up empty, -1 when the socket failed (the context is
+//  gone).
+static int
 s_router_burst (broker_t *self)
 {
     broker_msg_t msg;
-    for (int i = 0; i < S_BURST && broker_msg_recv (&msg, self->router) == 0; i++) {
+    for (int i = 0; i < S_BURST; i++) {
+        if (broker_msg_recv (&msg, self->router) != 0)
+            return errno == EAGAIN ? 0 : errno == EINTR ? 1 : -1;
         s_router_message (self, &msg);
         broker_msg_close (&msg);
     }
+    return 1;
 }
 
 //  A command on the pipe. Returns true for $TERM.
@@ -266,12 +274,42 @@ s_tick (broker_t *self, int64_t now)
     self->next_tick = now + self->config.heartbeat_ms;
 }
 
+//  The commands waiting on the pipe, until a look at it (ZMQ_EVENTS) finds
+//  none, or $TERM. 0, or -1 when the pipe failed (the context is gone).
+static int
+s_pipe_commands (broker_t *self, zsock_t *pipe)
+{
+    while (!self->draining) {
+        int events = 0;
+        size_t size = sizeof events;
+        if (zmq_getsockopt (zsock_resolve (pipe), ZMQ_EVENTS, &events, &size))
+            return -1;
+        if (!(events & ZMQ_POLLIN))
+            break;
+        if (s_pipe_command (self, pipe))
+            s_begin_drain (self);
+    }
+    return 0;
+}
+
 //  The poll loop: ROUTER traffic, the pipe's commands and the heartbeat
 //  tick, until a drain ends (no job running, or its deadline passed) or the
 //  context goes. The poll never waits past the next tick or the deadline.
+//
+//  It waits with poll(2) on the sockets' ZMQ_FD descriptors, not with
+//  zmq_poll, which asks every socket for ZMQ_EVENTS once before it waits
+//  and again after, whether or not it has anything: a system call or two a
+//  socket each time, measured as a third of the broker's calls a job. What
+//  keeps it correct (zmq_getsockopt(3), ZMQ_FD): a socket's descriptor
+//  signals only what changed since the socket was last used, so before each
+//  wait every socket was last used by a look that found nothing: a receive
+//  that failed (the ROUTER, read last, after the tick's sends) or a
+//  ZMQ_EVENTS without ZMQ_POLLIN (the pipe).
 static void
 s_run (broker_t *self, zsock_t *pipe)
 {
+    int router_more = 1;   //  unknown at the start: look
+    bool pipe_more = true; //  likewise
     while (true) {
         int64_t now = zclock_mono ();
         if (self->draining && (s_running (self) == 0 || now >= self->drain_deadline))
@@ -279,25 +317,32 @@ s_run (broker_t *self, zsock_t *pipe)
         int64_t wait = self->next_tick - now;
         if (self->draining && self->drain_deadline - now < wait)
             wait = self->drain_deadline - now;
-        zmq_pollitem_t items[] = {
-            {zsock_resolve (self->router), 0, ZMQ_POLLIN, 0},
-            {zsock_resolve (pipe), 0, ZMQ_POLLIN, 0},
-        };
+        if (router_more || pipe_more)
+            wait = 0;
         //  After $TERM nothing more comes on the pipe: only the ROUTER.
-        int rc = zmq_poll (items, self->draining ? 1 : 2, wait > 0 ? (long) wait : 0);
-        if (rc < 0 && errno == EINTR)
-            continue;
-        if (rc < 0) {
-            broker_log ("poll failed: %s", zmq_strerror (errno));
+        struct pollfd fds[] = {
+            {.fd = zsock_fd (self->router), .events = POLLIN},
+            {.fd = zsock_fd (pipe), .events = POLLIN},
+        };
+        int rc = poll (fds, self->draining ? 1 : 2, wait > 0 ? (int) wait : 0);
+        if (rc < 0 && errno != EINTR) {
+            broker_log ("poll failed: %s", strerror (errno));
             break;
         }
-        if (items[0].revents & ZMQ_POLLIN)
-            s_router_burst (self);
-        if (!self->draining && (items[1].revents & ZMQ_POLLIN) && s_pipe_command (self, pipe))
-            s_begin_drain (self);
+        bool look = pipe_more || (rc > 0 && !self->draining && (fds[1].revents & POLLIN));
+        if (look && s_pipe_commands (self, pipe)) {
+            broker_log ("the pipe failed: %s", zmq_strerror (zmq_errno ()));
+            break;
+        }
+        pipe_more = false;
         now = zclock_mono ();
         if (now >= self->next_tick)
             s_tick (self, now);
+        router_more = s_router_burst (self);
+        if (router_more < 0) {
+            broker_log ("the ROUTER failed: %s", zmq_strerror (zmq_errno ()));
+            break;
+        }
     }
     s_end_drain (self);
 }

@@ -108,9 +108,8 @@ static void
 s_partial (broker_t *self, broker_job_t *job, broker_msg_t *msg)
 {
     for (size_t i = 0; i < broker_job_waiters (job); i++)
-        broker_send_client (self, broker_job_waiter (job, i), FF_MDPC_PARTIAL,
-                            broker_job_service (job), broker_msg_data (msg, 5),
-                            broker_msg_size (msg, 5));
+        broker_forward_client (self, broker_job_waiter (job, i), FF_MDPC_PARTIAL,
+                               broker_job_service (job), &msg->frames[5]);
 }
 
 //  A FINAL: the reply goes to every waiter (once each), the report to the
@@ -133,20 +132,17 @@ s_final (broker_t *self, broker_worker_t *worker, broker_job_t *job, broker_msg_
         return -1;
     }
     for (size_t i = 0; i < broker_job_waiters (job); i++)
-        broker_send_client (self, broker_job_waiter (job, i), FF_MDPC_FINAL,
-                            broker_job_service (job), body, size);
+        broker_forward_client (self, broker_job_waiter (job, i), FF_MDPC_FINAL,
+                               broker_job_service (job), &msg->frames[5]);
     if (self->config.verbose)
         broker_log ("job %s done (%s) by worker %s", broker_job_id (job), ok ? "ok" : "failed",
                     report.worker);
     broker_workers_report (self->workers, worker, &report);
     ff_proto_worker_report_free (&report);
     broker_workers_release (self->workers, worker);
-    zframe_t *reply = zframe_new (body, size);
-    if (reply)
-        broker_jobs_finish (self->jobs, &job, reply, ok);
-    else
-        broker_jobs_finish (self->jobs, &job, NULL, false);
-    zframe_destroy (&reply);
+    //  The results cache keeps its own copy, of exactly the reply's size.
+    zframe_t *reply = ok ? zframe_new (body, size) : NULL;
+    broker_jobs_finish_taking (self->jobs, &job, &reply, ok);
     return 0;
 }
 

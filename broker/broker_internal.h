@@ -54,8 +54,9 @@ typedef struct
     size_t total; //  frames the message had
 } broker_msg_t;
 
-//  Read one whole message without waiting. 0, or -1 when there was none
-//  (or the socket failed); the message is then empty.
+//  Read one whole message without waiting. 0, or -1 with errno EAGAIN when
+//  there was none (another errno when the socket failed, EINTR when a
+//  signal cut the read short); the message is then empty.
 int broker_msg_recv (broker_msg_t *self, zsock_t *socket);
 
 //  Release the frames.
@@ -83,6 +84,12 @@ int broker_send (broker_t *self, zframe_t *to, const broker_part_t *parts, size_
 //  A PARTIAL or FINAL to a client: MDPC02, command, service, body.
 int broker_send_client (broker_t *self, zframe_t *to, uint8_t command, const char *service,
                         const void *body, size_t size);
+
+//  The same with a body received from a worker (a frame of a broker_msg_t),
+//  sent on without copying it: a walk's output is tens of kilobytes, and
+//  every waiter of the job gets it.
+int broker_forward_client (broker_t *self, zframe_t *to, uint8_t command, const char *service,
+                           zmq_msg_t *body);
 
 //  A FINAL carrying an error body (ff_proto_error_encode).
 int broker_send_error (broker_t *self, zframe_t *to, const char *service, const char *job,

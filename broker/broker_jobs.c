@@ -260,24 +260,28 @@ s_result_drop (broker_jobs_t *self, s_result_t *result)
     free (result);
 }
 
-//  Keep a copy of a finished job's reply, evicting the oldest results until
-//  it fits. A reply larger than the whole cache is not kept.
+//  Keep a finished job's reply (taken, and nulled), evicting the oldest
+//  results until it fits. A reply larger than the whole cache is not kept.
 static void
-s_result_add (broker_jobs_t *self, const broker_job_t *job, zframe_t *reply)
+s_result_add (broker_jobs_t *self, const broker_job_t *job, zframe_t **reply_p)
 {
-    uint64_t bytes = zframe_size (reply) + S_RESULT_OVERHEAD;
-    if (bytes > self->config.max_results)
+    uint64_t bytes = zframe_size (*reply_p) + S_RESULT_OVERHEAD;
+    if (bytes > self->config.max_results) {
+        zframe_destroy (reply_p);
         return;
+    }
     s_result_t *stale = zhashx_lookup (self->results, job->id);
     if (stale)
         s_result_drop (self, stale);
     while (self->oldest && self->results_bytes + bytes > self->config.max_results)
         s_result_drop (self, self->oldest);
     s_result_t *result = calloc (1, sizeof *result);
-    if (!result || !(result->reply = zframe_dup (reply))) {
-        free (result);
+    if (!result) {
+        zframe_destroy (reply_p);
         return;
     }
+    result->reply = *reply_p;
+    *reply_p = NULL;
     memcpy (result->id, job->id, sizeof result->id);
     memcpy (result->hash, job->hash, sizeof result->hash);
     result->bytes = bytes;
@@ -477,17 +481,26 @@ s_job_remove (broker_jobs_t *self, broker_job_t *job)
 }
 
 void
-broker_jobs_finish (broker_jobs_t *self, broker_job_t **job_p, zframe_t *reply, bool ok)
+broker_jobs_finish_taking (broker_jobs_t *self, broker_job_t **job_p, zframe_t **reply_p, bool ok)
 {
     broker_job_t *job = *job_p;
-    if (ok) {
-        s_result_add (self, job, reply);
+    if (ok && *reply_p)
+        s_result_add (self, job, reply_p);
+    if (ok)
         self->stats.done++;
-    } else
+    else
         self->stats.failed++;
+    zframe_destroy (reply_p);
     s_job_remove (self, job);
     s_job_free (job);
     *job_p = NULL;
+}
+
+void
+broker_jobs_finish (broker_jobs_t *self, broker_job_t **job_p, zframe_t *reply, bool ok)
+{
+    zframe_t *copy = ok ? zframe_dup (reply) : NULL;
+    broker_jobs_finish_taking (self, job_p, &copy, ok);
 }
 
 void

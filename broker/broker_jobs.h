@@ -98,6 +98,11 @@ void broker_jobs_requeue (broker_jobs_t *self, broker_job_t *job);
 //  sent the reply to every waiter first.
 void broker_jobs_finish (broker_jobs_t *self, broker_job_t **job_p, zframe_t *reply, bool ok);
 
+//  The same, taking the reply (and nulling *reply_p; it may be NULL: then
+//  nothing is cached) instead of copying it.
+void broker_jobs_finish_taking (broker_jobs_t *self, broker_job_t **job_p, zframe_t **reply_p,
+                                bool ok);
+
 //  A job (queued or running) that will never run: the caller has answered
 //  its waiters with an error. Counted failed; freed, the pointer nulled.
 //  A queued job is unlinked from its queue.

@@ -25,6 +25,7 @@ broker_msg_recv (broker_msg_t *self, zsock_t *socket)
             if (self->total > 0 && error == EINTR)
                 continue;
             broker_msg_close (self);
+            errno = error; //  EAGAIN: nothing waits, and the socket will signal the next
             return -1;
         }
         more = zmq_msg_more (frame);
@@ -65,8 +66,11 @@ broker_msg_is (broker_msg_t *self, size_t i, const char *text)
            && memcmp (broker_msg_data (self, i), text, length) == 0;
 }
 
-int
-broker_send (broker_t *self, zframe_t *to, const broker_part_t *parts, size_t count)
+//  Send parts to `to`, and after them `shared` unless it is NULL: a frame
+//  received earlier, sent again by reference (zmq_msg_copy shares its bytes
+//  instead of copying them).
+static int
+s_send (broker_t *self, zframe_t *to, const broker_part_t *parts, size_t count, zmq_msg_t *shared)
 {
     void *handle = zsock_resolve (self->router);
     //  ROUTER_MANDATORY and DONTWAIT: an unknown peer is EHOSTUNREACH and a
@@ -87,12 +91,28 @@ broker_send (broker_t *self, zframe_t *to, const broker_part_t *parts, size_t co
         return -1;
     }
     for (size_t i = 0; i < count; i++) {
-        int flags = ZMQ_DONTWAIT | (i + 1 < count ? ZMQ_SNDMORE : 0);
+        int flags = ZMQ_DONTWAIT | (i + 1 < count || shared ? ZMQ_SNDMORE : 0);
         do
             rc = zmq_send (handle, parts[i].data, parts[i].size, flags);
         while (rc < 0 && errno == EINTR);
     }
+    if (shared) {
+        zmq_msg_t copy;
+        zmq_msg_init (&copy);
+        zmq_msg_copy (&copy, shared);
+        do
+            rc = zmq_msg_send (&copy, handle, ZMQ_DONTWAIT);
+        while (rc < 0 && errno == EINTR);
+        if (rc < 0)
+            zmq_msg_close (&copy);
+    }
     return 0;
+}
+
+int
+broker_send (broker_t *self, zframe_t *to, const broker_part_t *parts, size_t count)
+{
+    return s_send (self, to, parts, count, NULL);
 }
 
 int
@@ -105,7 +125,19 @@ broker_send_client (broker_t *self, zframe_t *to, uint8_t command, const char *s
         {service, strlen (service)},
         {body, size},
     };
-    return broker_send (self, to, parts, 4);
+    return s_send (self, to, parts, 4, NULL);
+}
+
+int
+broker_forward_client (broker_t *self, zframe_t *to, uint8_t command, const char *service,
+                       zmq_msg_t *body)
+{
+    broker_part_t parts[] = {
+        {FF_MDP_CLIENT, strlen (FF_MDP_CLIENT)},
+        {&command, 1},
+        {service, strlen (service)},
+    };
+    return s_send (self, to, parts, 3, body);
 }
 
 int

@@ -157,6 +157,10 @@ ff_client_send (ff_client_t *self, const char *service, const ff_buf_t *body, ff
 //  Wait up to timeout_ms for one message; a well-formed FINAL fills reply and
 //  service and returns 0; PARTIALs and malformed messages are skipped (and
 //  the wait goes on); 1 when the time ran out.
+//
+//  It waits inside the receive (a receive timeout), not in zmq_poll and then
+//  a receive: zmq_poll asks the socket for ZMQ_EVENTS before and after it
+//  waits, two system calls each, and the receive then finds what it found.
 int
 ff_client_recv (ff_client_t *self, int timeout_ms, ff_buf_t *reply, char service[64], ff_err_t *err)
 {
@@ -166,15 +170,12 @@ ff_client_recv (ff_client_t *self, int timeout_ms, ff_buf_t *reply, char service
         int64_t left = deadline - zclock_mono ();
         if (left < 0)
             return 1;
-        zmq_pollitem_t item = {zsock_resolve (self->socket), 0, ZMQ_POLLIN, 0};
-        int rc = zmq_poll (&item, 1, (long) left);
-        if (rc < 0 && errno != EINTR)
-            return 1;
-        if (rc <= 0 || !(item.revents & ZMQ_POLLIN))
-            continue;
+        zsock_set_rcvtimeo (self->socket, (int) left);
         zmsg_t *msg = zmsg_recv (self->socket);
+        if (!msg && errno != EAGAIN && errno != EINTR)
+            return 1; //  the context is gone
         if (!msg)
-            continue;
+            continue; //  the time ran out (the loop's next look says so), or a signal
         zframe_t *header = zmsg_first (msg), *command = zmsg_next (msg);
         zframe_t *name = zmsg_next (msg), *body = zmsg_next (msg);
         bool final = zmsg_size (msg) == 4 && zframe_streq (header, FF_MDP_CLIENT)

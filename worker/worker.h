@@ -7,11 +7,13 @@
     broker's store, checked against its id and built once, however many jobs
     ask for it at the same moment.
 
-    Each connection is two threads: a socket thread that heartbeats, watches
-    the broker's liveness and reconnects, and a compute thread that runs the
-    jobs, so a long fetch or walk never makes the broker think the worker is
-    dead. worker_new returns with every thread running; worker_destroy says
-    DISCONNECT on every connection, waits for the running jobs and frees it all.
+    Each connection is two threads: one that runs the jobs as they arrive
+    and sends their replies, and a watch thread that, while a job runs,
+    heartbeats, watches the broker's liveness and answers the pipe, so a long
+    fetch or walk never makes the broker think the worker is dead
+    (worker_slot.h). worker_new returns with every thread running;
+    worker_destroy says DISCONNECT on every connection, waits for the running
+    jobs and frees it all.
 */
 #ifndef WORKER_H_INCLUDED
 #define WORKER_H_INCLUDED
