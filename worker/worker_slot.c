@@ -42,8 +42,10 @@ typedef struct
 
     pthread_t watch;
     pthread_mutex_t lock;
-    int wake[2]; //  a pipe: a byte in it wakes the watch thread to look at busy
-    bool ending; //  the watch thread ends (under lock)
+    uint64_t jobs;      //  started on this slot (under lock): tells the watch whose job it woke in
+    bool broker_unread; //  messages waited on the broker as the job began (under lock)
+    int wake[2];        //  a pipe: a byte in it wakes the watch thread to look at busy
+    bool ending;        //  the watch thread ends (under lock)
 } s_slot_t;
 
 //  -------------------------------------------------------------------------
@@ -184,6 +186,21 @@ s_disconnect (s_slot_t *self, bool say_disconnect)
     self->connect_at = brief ? now + s_interval (self) : now;
 }
 
+//  True when the socket holds a message (ZMQ_EVENTS). When it cannot say,
+//  the context is gone: nothing more can be done, and the actor ends.
+static bool
+s_holds_message (s_slot_t *self, zsock_t *socket)
+{
+    int events = 0;
+    size_t size = sizeof events;
+    if (zmq_getsockopt (zsock_resolve (socket), ZMQ_EVENTS, &events, &size) == 0)
+        return (events & ZMQ_POLLIN) != 0;
+    worker_log (self->ctx, WORKER_LOG_QUIET, "connection %d: %s", self->index,
+                zmq_strerror (zmq_errno ()));
+    self->terminated = true;
+    return false;
+}
+
 //  -------------------------------------------------------------------------
 //  Jobs
 
@@ -233,8 +250,15 @@ s_run_job (s_slot_t *self, zmsg_t *request)
     zframe_destroy (&empty);
     uint32_t asked_on = self->generation;
 
+    //  One look at the broker before the watch takes over, so that it can
+    //  wait on the socket's descriptor at once (ZMQ_FD signals only what
+    //  comes after a look) and touch the socket only when something comes:
+    //  it holds the lock for moments, and this thread never waits on it.
+    bool unread = s_holds_message (self, self->broker);
     pthread_mutex_lock (&self->lock);
     self->busy = true;
+    self->jobs++;
+    self->broker_unread = unread;
     pthread_mutex_unlock (&self->lock);
     s_wake_watch (self);
 
@@ -357,21 +381,6 @@ s_timeout (const s_slot_t *self)
     return left <= 0 ? 0 : left < INT_MAX ? (int) left : INT_MAX;
 }
 
-//  True when the socket holds a message (ZMQ_EVENTS). When it cannot say,
-//  the context is gone: nothing more can be done, and the actor ends.
-static bool
-s_holds_message (s_slot_t *self, zsock_t *socket)
-{
-    int events = 0;
-    size_t size = sizeof events;
-    if (zmq_getsockopt (zsock_resolve (socket), ZMQ_EVENTS, &events, &size) == 0)
-        return (events & ZMQ_POLLIN) != 0;
-    worker_log (self->ctx, WORKER_LOG_QUIET, "connection %d: %s", self->index,
-                zmq_strerror (zmq_errno ()));
-    self->terminated = true;
-    return false;
-}
-
 //  -------------------------------------------------------------------------
 //  The watch thread
 
@@ -390,11 +399,13 @@ s_watch_turn (s_slot_t *self)
 }
 
 //  The watch thread runs at the lowest priority (nice 19; Linux gives each
-//  thread its own). At the default one, the wake-up at each job's start
-//  made it preempt the job's own thread on the same core (measured: 15-20
-//  us a job on two cores). A heartbeat every few seconds still finds the
-//  CPU within milliseconds, however busy the jobs keep the cores. Failing
-//  to lower it only costs that time back.
+//  thread its own): the wake-up at each job's start then does not preempt
+//  the job's own thread on its core (measured on two cores: 15-20 us a job
+//  while the watch's first turn used the sockets, 5-10 us since). Its work
+//  is a heartbeat every few seconds, which still finds a CPU within
+//  milliseconds however busy the jobs keep the cores; the lock it holds
+//  meanwhile is held for a few system calls. Failing to lower it only
+//  costs that time back.
 static void
 s_lowest_priority (void)
 {
@@ -413,24 +424,29 @@ s_drain_wake (s_slot_t *self)
                     strerror (errno));
 }
 
-//  Asleep on the wake pipe while no job runs. While one runs, a turn
-//  whenever the pipe, the broker or a timer calls for one: it waits on the
-//  sockets' file descriptors, without the lock, and never inside ZeroMQ,
-//  which is the connection thread's until the job is over. A descriptor
-//  from before a job ended may wake it once more for nothing: it only ever
-//  acts on what it finds under the lock.
+//  Asleep on the wake pipe while no job runs. While one runs, it waits on
+//  the sockets' file descriptors and its timers, without the lock and never
+//  inside ZeroMQ, and takes a turn when one of them (or a message left
+//  unread as the job began) calls for it. A descriptor from an earlier job
+//  may wake it for nothing (the job's thread has used the socket since):
+//  such a wake-up is not a reason for a turn.
 static void *
 s_watch (void *args)
 {
     s_slot_t *self = args;
     s_lowest_priority ();
+    uint64_t polled_for = 0; //  the job whose descriptors and timers the last poll waited on
+    bool woken = false;      //  that poll ended for a descriptor or a timer
     pthread_mutex_lock (&self->lock);
     while (!self->ending) {
         struct pollfd fds[3] = {{.fd = self->wake[0], .events = POLLIN}};
         nfds_t count = 1;
         int timeout = -1;
         if (self->busy) {
-            s_watch_turn (self);
+            if (self->broker_unread || (woken && polled_for == self->jobs))
+                s_watch_turn (self);
+            self->broker_unread = false;
+            polled_for = self->jobs;
             if (!self->terminated)
                 fds[count++] = (struct pollfd){.fd = zsock_fd (self->pipe), .events = POLLIN};
             if (self->broker)
@@ -438,7 +454,10 @@ s_watch (void *args)
             timeout = s_timeout (self);
         }
         pthread_mutex_unlock (&self->lock);
-        if (poll (fds, count, timeout) > 0 && (fds[0].revents & POLLIN))
+        int rc = poll (fds, count, timeout);
+        woken =
+            rc == 0 || (rc > 0 && count > 1 && (fds[1].revents || (count > 2 && fds[2].revents)));
+        if (rc > 0 && (fds[0].revents & POLLIN))
             s_drain_wake (self);
         pthread_mutex_lock (&self->lock);
     }
