@@ -150,7 +150,11 @@ s_curve (ff_buf_t *out, const char *node, const ff_track_t *track, int channel)
         ff_buf_number (out, track->keys[k].frame);
         ff_buf_puts (out, " ");
         ff_buf_number (out, s_channel (&track->keys[k], channel));
-        ff_buf_printf (out, " %s %s %d 1 0;\n", in, outside, strcmp (in, outside) == 0);
+        ff_buf_puts (out, " ");
+        ff_buf_puts (out, in);
+        ff_buf_puts (out, " ");
+        ff_buf_puts (out, outside);
+        ff_buf_puts (out, strcmp (in, outside) == 0 ? " 1 1 0;\n" : " 0 1 0;\n");
     }
     ff_buf_puts (out, "  }\n}\n");
 }

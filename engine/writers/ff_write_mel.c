@@ -256,7 +256,9 @@ s_key (ff_buf_t *out, const char *node, const ff_key_t *key)
     for (int c = 0; c < 6; c++) {
         ff_buf_puts (out, "    setKeyframe -time ");
         s_number (out, key->frame);
-        ff_buf_printf (out, " -attribute \"%s\" -value ", s_channels[c]);
+        ff_buf_puts (out, " -attribute \"");
+        ff_buf_puts (out, s_channels[c]);
+        ff_buf_puts (out, "\" -value ");
         s_number (out, s_channel (key, c));
         ff_buf_puts (out, " -inTangentType spline -outTangentType spline ");
         s_string (out, node);
@@ -270,9 +272,14 @@ s_linear_side (ff_buf_t *out, const char *node, double frame, const char *side)
 {
     ff_buf_puts (out, "    keyTangent -edit -time ");
     s_number (out, frame);
-    for (int c = 0; c < 6; c++)
-        ff_buf_printf (out, " -attribute \"%s\"", s_channels[c]);
-    ff_buf_printf (out, " -lock false -%sTangentType linear ", side);
+    for (int c = 0; c < 6; c++) {
+        ff_buf_puts (out, " -attribute \"");
+        ff_buf_puts (out, s_channels[c]);
+        ff_buf_puts (out, "\"");
+    }
+    ff_buf_puts (out, " -lock false -");
+    ff_buf_puts (out, side);
+    ff_buf_puts (out, "TangentType linear ");
     s_string (out, node);
     ff_buf_puts (out, ";\n");
 }

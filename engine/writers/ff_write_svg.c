@@ -80,13 +80,22 @@ s_px (ff_buf_t *out, double v)
         v = 0;
     v = fmax (-1e7, fmin (1e7, v));
     long tenths = lround (v * 10);
-    if (tenths < 0) {
-        ff_buf_puts (out, "-");
-        tenths = -tenths;
+    //  the digits written back to front: a page has tens of thousands of
+    //  these, and printf was most of the writer's time
+    char text[24], *p = text + sizeof text;
+    unsigned long magnitude = (unsigned long) (tenths < 0 ? -tenths : tenths);
+    if (magnitude % 10) {
+        *--p = (char) ('0' + magnitude % 10);
+        *--p = '.';
     }
-    ff_buf_printf (out, "%ld", tenths / 10);
-    if (tenths % 10)
-        ff_buf_printf (out, ".%ld", tenths % 10);
+    unsigned long whole = magnitude / 10;
+    do {
+        *--p = (char) ('0' + whole % 10);
+        whole /= 10;
+    } while (whole);
+    if (tenths < 0)
+        *--p = '-';
+    ff_buf_append (out, p, (size_t) (text + sizeof text - p));
 }
 
 //  Text escaped for XML content and attribute values; control characters

@@ -1,6 +1,10 @@
 /*  test_list.h - every unit test, in the order the runner runs them.
     Add a test here and define `void test_NAME (void)` in its module's file. */
 FF_TEST (number_format_round_trips)
+/* numbers */
+FF_TEST (number_format_equals_libc_on_edge_cases)
+FF_TEST (number_format_equals_libc_on_random_bits)
+FF_TEST (number_format_equals_libc_everywhere)
 FF_TEST (terrain_ascii_reads_thesis_format)
 FF_TEST (terrain_ascii_errors_name_file_and_line)
 FF_TEST (terrain_ascii_rejects_long_lines_and_nul)
