@@ -21,7 +21,11 @@
 //  no job runs. While one runs (busy), the watch thread owns the sockets and
 //  every field but the job's own, and uses them only with `lock` held; the
 //  connection thread sets and clears busy under the same lock, and touches
-//  nothing else until the job is over. ZeroMQ sockets are not thread-safe,
+//  nothing else until the job is over. Nothing wakes the watch as a job
+//  begins (a thread wake-up a job, measured at a fifth of a small job's
+//  round trip): it looks at busy whenever its timer says a heartbeat may be
+//  due, so a job that outlasts that gets its heartbeats, and a short one
+//  never meets the watch. ZeroMQ sockets are not thread-safe,
 //  but may pass from one thread to another across a full memory barrier:
 //  the lock is that barrier, and no two threads ever use a socket at once.
 typedef struct
@@ -42,10 +46,9 @@ typedef struct
 
     pthread_t watch;
     pthread_mutex_t lock;
-    uint64_t jobs;      //  started on this slot (under lock): tells the watch whose job it woke in
-    bool broker_unread; //  messages waited on the broker as the job began (under lock)
-    int wake[2];        //  a pipe: a byte in it wakes the watch thread to look at busy
-    bool ending;        //  the watch thread ends (under lock)
+    uint64_t jobs; //  started on this slot (under lock): tells the watch which job it looked in
+    int wake[2];   //  a pipe: a byte in it wakes the watch thread to end
+    bool ending;   //  the watch thread ends (under lock)
 } s_slot_t;
 
 //  -------------------------------------------------------------------------
@@ -204,16 +207,6 @@ s_holds_message (s_slot_t *self, zsock_t *socket)
 //  -------------------------------------------------------------------------
 //  Jobs
 
-static void
-s_wake_watch (s_slot_t *self)
-{
-    ssize_t rc;
-    do
-        rc = write (self->wake[1], "", 1);
-    while (rc < 0 && errno == EINTR);
-    //  EAGAIN: the pipe is full of wake-ups already, and one is enough.
-}
-
 //  A second REQUEST while a job runs breaks MDP's one job a connection; it
 //  gets an error FINAL at once rather than waiting unseen. (The watch
 //  thread is the one that sees it.)
@@ -250,17 +243,10 @@ s_run_job (s_slot_t *self, zmsg_t *request)
     zframe_destroy (&empty);
     uint32_t asked_on = self->generation;
 
-    //  One look at the broker before the watch takes over, so that it can
-    //  wait on the socket's descriptor at once (ZMQ_FD signals only what
-    //  comes after a look) and touch the socket only when something comes:
-    //  it holds the lock for moments, and this thread never waits on it.
-    bool unread = s_holds_message (self, self->broker);
     pthread_mutex_lock (&self->lock);
     self->busy = true;
     self->jobs++;
-    self->broker_unread = unread;
     pthread_mutex_unlock (&self->lock);
-    s_wake_watch (self);
 
     ff_buf_t reply, report;
     worker_job_run (self->ctx, zframe_data (service), zframe_size (service), zframe_data (body),
@@ -399,13 +385,11 @@ s_watch_turn (s_slot_t *self)
 }
 
 //  The watch thread runs at the lowest priority (nice 19; Linux gives each
-//  thread its own): the wake-up at each job's start then does not preempt
-//  the job's own thread on its core (measured on two cores: 15-20 us a job
-//  while the watch's first turn used the sockets, 5-10 us since). Its work
-//  is a heartbeat every few seconds, which still finds a CPU within
+//  thread its own), so that its wake-ups never preempt a job's thread. Its
+//  work is a heartbeat every few seconds, which still finds a CPU within
 //  milliseconds however busy the jobs keep the cores; the lock it holds
-//  meanwhile is held for a few system calls. Failing to lower it only
-//  costs that time back.
+//  meanwhile is held for a few system calls. Failing to lower it costs
+//  nothing but that.
 static void
 s_lowest_priority (void)
 {
@@ -424,38 +408,55 @@ s_drain_wake (s_slot_t *self)
                     strerror (errno));
 }
 
-//  Asleep on the wake pipe while no job runs. While one runs, it waits on
-//  the sockets' file descriptors and its timers, without the lock and never
-//  inside ZeroMQ, and takes a turn when one of them (or a message left
-//  unread as the job began) calls for it. A descriptor from an earlier job
-//  may wake it for nothing (the job's thread has used the socket since):
-//  such a wake-up is not a reason for a turn.
+//  When the watch next looks at the slot, in milliseconds (-1: only when
+//  woken). While a job runs, at the connection's timers. Otherwise at the
+//  next heartbeat, by when a job begun meanwhile may need one; when that
+//  time has come the connection thread is about to send it, and the watch
+//  looks an interval later.
+static int
+s_watch_timeout (const s_slot_t *self)
+{
+    if (self->busy)
+        return self->broker ? s_timeout (self) : -1;
+    int64_t left = self->broker ? self->heartbeat_at - zclock_mono () : 0;
+    if (left <= 0)
+        left = s_interval (self);
+    return left < INT_MAX ? (int) left : INT_MAX;
+}
+
+//  Asleep on its timer (and the wake pipe, which says only: end). When the
+//  timer finds a job running, a turn: the heartbeat, the broker's messages,
+//  the pipe's commands. After that first look at the sockets during the job
+//  it waits on their file descriptors too, without the lock and never
+//  inside ZeroMQ, and takes a turn whenever one of them or a timer calls.
+//  Before that look it must not wait on them: ZMQ_FD signals only what
+//  comes after a look by the thread waiting on it, and the connection
+//  thread's last use may have left messages unsignalled.
 static void *
 s_watch (void *args)
 {
     s_slot_t *self = args;
     s_lowest_priority ();
-    uint64_t polled_for = 0; //  the job whose descriptors and timers the last poll waited on
-    bool woken = false;      //  that poll ended for a descriptor or a timer
+    uint64_t looked_in = 0; //  the job (self->jobs) during which the watch last took a turn
+    bool called = false;    //  the last poll ended for a socket or the timer
     pthread_mutex_lock (&self->lock);
     while (!self->ending) {
+        if (self->busy && called) {
+            s_watch_turn (self);
+            looked_in = self->jobs;
+        }
         struct pollfd fds[3] = {{.fd = self->wake[0], .events = POLLIN}};
         nfds_t count = 1;
-        int timeout = -1;
-        if (self->busy) {
-            if (self->broker_unread || (woken && polled_for == self->jobs))
-                s_watch_turn (self);
-            self->broker_unread = false;
-            polled_for = self->jobs;
+        if (self->busy && looked_in == self->jobs) {
             if (!self->terminated)
                 fds[count++] = (struct pollfd){.fd = zsock_fd (self->pipe), .events = POLLIN};
             if (self->broker)
                 fds[count++] = (struct pollfd){.fd = zsock_fd (self->broker), .events = POLLIN};
-            timeout = s_timeout (self);
         }
+        int timeout = s_watch_timeout (self);
         pthread_mutex_unlock (&self->lock);
         int rc = poll (fds, count, timeout);
-        woken =
+        called =
             rc == 0 || (rc > 0 && count > 1 && (fds[1].revents || (count > 2 && fds[2].revents)));
         if (rc > 0 && (fds[0].revents & POLLIN))
             s_drain_wake (self);
@@ -500,6 +501,17 @@ s_poll (s_slot_t *self)
         s_on_timers (self);
     while (!self->terminated && self->broker && s_on_broker (self))
         ; //  a REQUEST runs its job to its end here
+}
+
+//  Wake the watch thread (to end).
+static void
+s_wake_watch (s_slot_t *self)
+{
+    ssize_t rc;
+    do
+        rc = write (self->wake[1], "", 1);
+    while (rc < 0 && errno == EINTR);
+    //  EAGAIN: the pipe is full of wake-ups already, and one is enough.
 }
 
 static void
