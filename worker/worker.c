@@ -6,6 +6,7 @@
 #include "worker_terrain.h"
 
 #include <czmq.h>
+#include <errno.h>
 #include <sodium.h>
 #include <stdarg.h>
 #include <time.h>
@@ -162,13 +163,14 @@ s_evicted (void *arg, const char *id, size_t bytes)
 static int
 s_context_init (worker_context_t *ctx, const worker_config_t *config)
 {
+    ctx->stop_signal[0] = ctx->stop_signal[1] = -1;
     ctx->config = *config;
     snprintf (ctx->endpoint, sizeof ctx->endpoint, "%s", config->endpoint);
     ctx->config.endpoint = ctx->endpoint;
     ctx->config.threads = config->threads ? config->threads : s_cores ();
     ctx->limits = ff_proto_limits_default ();
     atomic_init (&ctx->stopping, false);
-    if (s_make_id (ctx->id))
+    if (pipe (ctx->stop_signal) || s_make_id (ctx->id))
         return -1;
     worker_cache_hooks_t hooks = {.load = worker_terrain_load, .evicted = s_evicted, .arg = ctx};
     ctx->cache = worker_cache_new (config->cache_limit, &hooks);
@@ -214,9 +216,20 @@ worker_destroy (worker_t **self_p)
     atomic_store (&self->ctx.stopping, true); //  fetches give up, so jobs end soon
     for (int i = 0; i < self->threads; i++)
         zstr_send (self->slots[i], "STOP"); //  every DISCONNECT goes out before any wait
+    //  A connection running a job hears STOP through its watch thread, which
+    //  follows the connection's sockets only once a job has run a while.
+    ssize_t written = -1;
+    while (self->ctx.stop_signal[1] >= 0 && written < 0) {
+        written = write (self->ctx.stop_signal[1], "", 1);
+        if (written < 0 && errno != EINTR)
+            break;
+    }
     for (int i = 0; i < self->threads; i++)
         zactor_destroy (&self->slots[i]);
     free (self->slots);
+    for (int i = 0; i < 2; i++)
+        if (self->ctx.stop_signal[i] >= 0)
+            close (self->ctx.stop_signal[i]);
     if (self->ctx.cache)
         worker_log (&self->ctx, WORKER_LOG_NORMAL, "worker %s: stopped", self->ctx.id);
     worker_cache_destroy (&self->ctx.cache);

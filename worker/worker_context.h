@@ -2,7 +2,8 @@
 
     The context is made by worker_new before any thread starts and freed by
     worker_destroy after every thread has stopped; in between its fields are
-    read-only except `stopping` (atomic) and the cache (which locks itself).
+    read-only except `stopping` (atomic), the stop signal's pipe (written
+    once, by worker_destroy) and the cache (which locks itself).
 */
 #ifndef WORKER_CONTEXT_H_INCLUDED
 #define WORKER_CONTEXT_H_INCLUDED
@@ -23,6 +24,7 @@ typedef struct
     ff_proto_limits_t limits;
     worker_cache_t *cache;
     atomic_bool stopping; //  set first by worker_destroy: long waits give up on it
+    int stop_signal[2];   //  a pipe, readable once the connections have been told to stop
 } worker_context_t;
 
 //  Print "footfall-worker: " + the message to stderr when the context's log

@@ -227,6 +227,21 @@ s_refuse_job (s_slot_t *self, zmsg_t *request)
                 self->index);
 }
 
+//  True when the job failed only because this worker is stopping (a fetch
+//  gives up then). That is no answer for the client: the FINAL is not sent,
+//  the DISCONNECT that follows has the broker requeue the job elsewhere.
+static bool
+s_cut_short_by_stop (s_slot_t *self, const ff_buf_t *reply)
+{
+    if (!atomic_load (&self->ctx->stopping))
+        return false;
+    bool ok = true;
+    ff_proto_failure_t failure;
+    ff_err_t err;
+    return ff_proto_reply_peek (reply->data, reply->length, &ok, &failure, &err) == 0 && !ok
+           && failure.code == FF_PROTO_SHUTTING_DOWN;
+}
+
 //  A well-formed REQUEST, [address, empty, service, body] once the header
 //  and command are off, runs here, on the thread that received it: handing
 //  it to another thread and its result back would cost two thread wake-ups
@@ -259,7 +274,11 @@ s_run_job (s_slot_t *self, zmsg_t *request)
     self->busy = false;
     pthread_mutex_unlock (&self->lock);
 
-    if (self->broker && asked_on == self->generation)
+    if (s_cut_short_by_stop (self, &reply))
+        worker_log (self->ctx, WORKER_LOG_VERBOSE,
+                    "connection %d: a job cut short by the stop: left for the broker to requeue",
+                    self->index);
+    else if (self->broker && asked_on == self->generation)
         s_send_final (self, address, &reply, &report);
     else
         worker_log (self->ctx, WORKER_LOG_VERBOSE,
@@ -408,56 +427,66 @@ s_drain_wake (s_slot_t *self)
                     strerror (errno));
 }
 
-//  When the watch next looks at the slot, in milliseconds (-1: only when
-//  woken). While a job runs, at the connection's timers. Otherwise at the
-//  next heartbeat, by when a job begun meanwhile may need one; when that
-//  time has come the connection thread is about to send it, and the watch
-//  looks an interval later.
+//  When the watch next looks at the slot, in milliseconds. While it follows
+//  a job's connection, at the connection's timers. Otherwise it cannot know
+//  better: nothing wakes it as a job begins, and until then the
+//  connection's fields are the connection thread's, not to be read. Half an
+//  interval, so a job begun meanwhile has its heartbeat at most half an
+//  interval late (and an idle connection costs two wake-ups an interval).
 static int
-s_watch_timeout (const s_slot_t *self)
+s_watch_timeout (const s_slot_t *self, bool following)
 {
-    if (self->busy)
-        return self->broker ? s_timeout (self) : -1;
-    int64_t left = self->broker ? self->heartbeat_at - zclock_mono () : 0;
-    if (left <= 0)
-        left = s_interval (self);
-    return left < INT_MAX ? (int) left : INT_MAX;
+    if (self->busy && following && self->broker)
+        return s_timeout (self);
+    int half = s_interval (self) / 2;
+    return half > 0 ? half : 1;
 }
 
-//  Asleep on its timer (and the wake pipe, which says only: end). When the
-//  timer finds a job running, a turn: the heartbeat, the broker's messages,
-//  the pipe's commands. After that first look at the sockets during the job
-//  it waits on their file descriptors too, without the lock and never
-//  inside ZeroMQ, and takes a turn whenever one of them or a timer calls.
-//  Before that look it must not wait on them: ZMQ_FD signals only what
-//  comes after a look by the thread waiting on it, and the connection
-//  thread's last use may have left messages unsignalled.
+//  Asleep on its timer, the wake pipe (which says only: end) and, until it
+//  has seen it once, the worker's stop signal. It reads nothing but busy,
+//  jobs and ending until it finds a job running. Then a turn: the
+//  heartbeat, the broker's messages, the pipe's commands (a STOP says
+//  DISCONNECT at once, so the broker requeues the job). After that first
+//  look at the sockets during the job it waits on their file descriptors
+//  too, without the lock and never inside ZeroMQ, and takes a turn whenever
+//  one of them, the stop signal or a timer calls. Before that look it must
+//  not wait on them: ZMQ_FD signals only what comes after a look, and the
+//  connection thread's last use may have left messages unsignalled.
 static void *
 s_watch (void *args)
 {
     s_slot_t *self = args;
     s_lowest_priority ();
     uint64_t looked_in = 0; //  the job (self->jobs) during which the watch last took a turn
-    bool called = false;    //  the last poll ended for a socket or the timer
+    bool called = false;    //  the last poll ended for a socket, the stop signal or the timer
+    bool stop_seen = false; //  the stop signal was readable (it stays so: no more waits on it)
     pthread_mutex_lock (&self->lock);
     while (!self->ending) {
         if (self->busy && called) {
             s_watch_turn (self);
             looked_in = self->jobs;
         }
-        struct pollfd fds[3] = {{.fd = self->wake[0], .events = POLLIN}};
-        nfds_t count = 1;
-        if (self->busy && looked_in == self->jobs) {
+        struct pollfd fds[4] = {{.fd = self->wake[0], .events = POLLIN}};
+        nfds_t count = 1, stop_at = 0;
+        if (!stop_seen) {
+            stop_at = count;
+            fds[count++] = (struct pollfd){.fd = self->ctx->stop_signal[0], .events = POLLIN};
+        }
+        bool following = self->busy && looked_in == self->jobs;
+        if (following) {
             if (!self->terminated)
                 fds[count++] = (struct pollfd){.fd = zsock_fd (self->pipe), .events = POLLIN};
             if (self->broker)
                 fds[count++] = (struct pollfd){.fd = zsock_fd (self->broker), .events = POLLIN};
         }
-        int timeout = s_watch_timeout (self);
+        int timeout = s_watch_timeout (self, following);
         pthread_mutex_unlock (&self->lock);
         int rc = poll (fds, count, timeout);
-        called =
-            rc == 0 || (rc > 0 && count > 1 && (fds[1].revents || (count > 2 && fds[2].revents)));
+        called = rc == 0;
+        for (nfds_t i = 1; rc > 0 && i < count; i++)
+            called = called || fds[i].revents != 0;
+        if (rc > 0 && stop_at && fds[stop_at].revents)
+            stop_seen = true;
         if (rc > 0 && (fds[0].revents & POLLIN))
             s_drain_wake (self);
         pthread_mutex_lock (&self->lock);

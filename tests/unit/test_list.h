@@ -88,6 +88,8 @@ FF_TEST (worker_heartbeats_during_a_slow_fetch)
 FF_TEST (worker_reconnects_when_the_broker_is_silent)
 FF_TEST (worker_reconnects_on_disconnect_and_drops_stale_results)
 FF_TEST (worker_destroy_sends_disconnect)
+FF_TEST (worker_heartbeats_during_a_job_after_reconnecting)
+FF_TEST (worker_stopped_during_a_job_says_disconnect_and_no_final)
 /* farm protocol */
 FF_TEST (mp_reader_reads_every_format)
 FF_TEST (mp_reader_typed_values)

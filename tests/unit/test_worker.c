@@ -1245,6 +1245,89 @@ test_worker_destroy_sends_disconnect (void)
     s_finish (NULL, &broker);
 }
 
+void
+test_worker_heartbeats_during_a_job_after_reconnecting (void)
+{
+    s_broker_t *broker = s_broker_new ();
+    zframe_t *identity;
+    worker_t *worker = s_worker_ready (broker, 1, 64 << 20, &identity);
+    ff_terrain_t *first = s_terrain (FF_GEN_PLANE, 3, 0.1);
+    ff_terrain_t *second = s_terrain (FF_GEN_PLANE, 4, 0.1);
+    char first_id[FF_TERRAIN_ID_HEX], second_id[FF_TERRAIN_ID_HEX];
+    s_broker_store (broker, first, first_id);
+    s_stored_t *stored = s_broker_store (broker, second, second_id);
+
+    //  The broker drops the connection while its job runs (a restart).
+    broker->get_delay_ms = 3 * s_heartbeat ();
+    ff_query_t query = s_snap (0, 0, 0);
+    ff_buf_t body;
+    s_query_body ("dropped", first_id, &query, 1, &body);
+    s_request (broker, identity, "dropped", FF_SERVICE_QUERY, body.data, body.length);
+    ff_buf_free (&body);
+    s_expect_gets (broker, 1);
+    s_forget_peer (broker, identity);
+    s_broker_send (broker, identity, FF_MDP_WORKER, FF_MDPW_DISCONNECT, NULL, 0);
+    s_event_t *ready = s_expect (broker, FF_MDPW_READY);
+
+    //  A job on the new connection that outlasts the liveness window twice
+    //  over still has its heartbeats.
+    broker->chunk = stored->size / 2 + 1;
+    broker->get_delay_ms = s_heartbeat () * S_LIVENESS * 3 / 2;
+    s_peer_t *peer = s_peer (broker, ready->identity);
+    FF_CHECK (peer);
+    peer->max_gap = 0;
+    int64_t start = zclock_mono ();
+    s_event_t *final = s_snap_job (broker, ready->identity, "long", second_id);
+    s_expect_ok (final);
+    FF_CHECK (zclock_mono () - start >= 2 * broker->get_delay_ms);
+    FF_CHECK_MSG (peer->max_gap < s_heartbeat () * S_LIVENESS, "silent for %lld ms during the job",
+                  (long long) peer->max_gap);
+    FF_CHECK_INT (s_pending (broker, FF_MDPW_READY), 0); //  it never reconnected
+    FF_CHECK_INT (s_pending (broker, FF_MDPW_FINAL), 0); //  the dropped job's result was dropped
+    ff_terrain_destroy (&first);
+    ff_terrain_destroy (&second);
+    s_finish (&worker, &broker);
+}
+
+static void *
+s_destroy_worker (void *arg)
+{
+    worker_destroy ((worker_t **) arg);
+    return NULL;
+}
+
+void
+test_worker_stopped_during_a_job_says_disconnect_and_no_final (void)
+{
+    s_broker_t *broker = s_broker_new ();
+    zframe_t *identity;
+    worker_t *worker = s_worker_ready (broker, 1, 64 << 20, &identity);
+    ff_terrain_t *terrain = s_terrain (FF_GEN_PLANE, 3, 0.1);
+    char id[FF_TERRAIN_ID_HEX];
+    s_broker_store (broker, terrain, id);
+    broker->get_delay_ms = S_WAIT_MS; //  the fetch would wait past every deadline here
+    ff_query_t query = s_snap (0, 0, 0);
+    ff_buf_t body;
+    s_query_body ("cut", id, &query, 1, &body);
+    s_request (broker, identity, "cut", FF_SERVICE_QUERY, body.data, body.length);
+    ff_buf_free (&body);
+    s_expect_gets (broker, 1); //  the job is waiting on its fetch
+    //  worker_destroy waits for the job, so another thread calls it while
+    //  this one plays the broker.
+    pthread_t destroyer;
+    FF_CHECK (pthread_create (&destroyer, NULL, s_destroy_worker, &worker) == 0);
+    s_event_t *disconnect = s_expect (broker, FF_MDPW_DISCONNECT);
+    FF_CHECK (zframe_eq (disconnect->identity, identity));
+    FF_CHECK (pthread_join (destroyer, NULL) == 0);
+    FF_CHECK (!worker);
+    s_pump (broker, 2 * s_heartbeat ());
+    //  The job the stop cut short is the broker's to requeue: no FINAL for
+    //  it (a shutting_down error would reach the client).
+    FF_CHECK_INT (s_pending (broker, FF_MDPW_FINAL), 0);
+    ff_terrain_destroy (&terrain);
+    s_finish (NULL, &broker);
+}
+
 //  -------------------------------------------------------------------------
 //  The cache alone, with a loader that builds planes and counts its calls
 
