@@ -4,8 +4,16 @@
 #include "ff_terrain_io.h"
 
 #include <czmq.h>
+#include <limits.h>
 #include <math.h>
 #include <string.h>
+
+int
+cli_timeout_ms (const cli_server_t *server)
+{
+    double ms = ceil (server->timeout * 1000);
+    return ms < 1 ? 1 : ms > INT_MAX ? INT_MAX : (int) ms;
+}
 
 ff_client_t *
 cli_connect (const cli_server_t *server, int *rc)
@@ -15,7 +23,7 @@ cli_connect (const cli_server_t *server, int *rc)
     zsys_handler_set (NULL);
     ff_client_options_t options = ff_client_options_default ();
     options.endpoint = server->endpoint;
-    options.timeout_ms = (int) lround (server->timeout * 1000);
+    options.timeout_ms = cli_timeout_ms (server);
     options.attempts = server->attempts;
     ff_err_t err;
     ff_client_t *client = ff_client_new (&options, &err);

@@ -30,6 +30,10 @@ typedef struct
 //  A client for the farm, or NULL after printing why (exit code in *rc).
 ff_client_t *cli_connect (const cli_server_t *server, int *rc);
 
+//  --timeout in milliseconds, rounded up: never 0 (which ff_client would
+//  read as "the default"), however small the seconds given.
+int cli_timeout_ms (const cli_server_t *server);
+
 //  The exit code for a failed farm call, after printing its message:
 //  69 when the broker could not be reached, 75 when it was busy, 65 for a
 //  refused request, 70 for its internal errors.

@@ -537,7 +537,7 @@ cli_cmd_batch (int argc, char **argv)
     int rc = CLI_OK;
     s_batch_t batch = {.directory = directory,
                        .attempts = server.attempts,
-                       .timeout_ms = (int) (server.timeout * 1000)};
+                       .timeout_ms = cli_timeout_ms (&server)};
     batch.client = cli_connect (&server, &rc);
     if (batch.client)
         rc = s_read_jobs (&batch, argv[optind]);

@@ -199,6 +199,17 @@ def test_a_broker_that_is_gone_is_a_clear_error_after_the_timeout(terrains, tmp_
     assert took < 10
 
 
+def test_a_timeout_below_a_millisecond_is_not_the_default(terrains):
+    # 0.0004 s rounds up to 1 ms; rounding to 0 once meant ff_client's 10 s default.
+    from conftest import free_port
+    endpoint = f"tcp://127.0.0.1:{free_port()}"
+    started = time.monotonic()
+    result = run(walk_args(terrains["small"]) + ["--server", endpoint, "--timeout", 0.0004,
+                                                 "--retries", 0], check=False)
+    assert result.returncode == 69
+    assert time.monotonic() - started < 5
+
+
 # ---------------------------------------------------------------------------
 # Affinity and status
 
