@@ -177,11 +177,15 @@ s_send_terrain_reply (broker_t *self, zframe_t *from, const ff_proto_terrain_rep
     ff_buf_free (&out);
 }
 
+_Static_assert(BROKER_STORE_CONNECTION_MAX >= BROKER_CLIENT_KEY_MAX,
+               "the store keeps whole connection keys");
+
 //  Run one store operation, filling reply (and *chunk, the bytes of a get,
 //  which the caller frees). 0, or -1 with reply->failure.
 static int
-s_terrain_op (broker_t *self, const char *uploader, const ff_proto_terrain_request_t *request,
-              ff_proto_terrain_reply_t *reply, uint8_t **chunk)
+s_terrain_op (broker_t *self, const char *uploader, const char *connection,
+              const ff_proto_terrain_request_t *request, ff_proto_terrain_reply_t *reply,
+              uint8_t **chunk)
 {
     ff_proto_failure_t *failure = &reply->failure;
     uint64_t size = 0;
@@ -195,9 +199,10 @@ s_terrain_op (broker_t *self, const char *uploader, const ff_proto_terrain_reque
                 snprintf (failure->message, sizeof failure->message, "the broker is stopping");
                 return -1;
             }
-            return broker_store_put (self->store, uploader, request->terrain, request->offset,
-                                     request->total, request->data, request->data_length,
-                                     zclock_mono (), &reply->received, &reply->complete, failure);
+            return broker_store_put (self->store, uploader, connection, request->terrain,
+                                     request->offset, request->total, request->data,
+                                     request->data_length, zclock_mono (), &reply->received,
+                                     &reply->complete, failure);
         case FF_TERRAIN_OP_GET:
             if (broker_store_get (self->store, request->terrain, request->offset, request->length,
                                   chunk, &reply->data_length, &size, failure))
@@ -225,21 +230,26 @@ s_terrain_request (broker_t *self, zframe_t *from, const void *body, size_t size
                            err.message);
         return;
     }
-    char uploader[BROKER_CLIENT_KEY_MAX];
+    char uploader[BROKER_CLIENT_KEY_MAX], connection[BROKER_CLIENT_KEY_MAX];
+    broker_connection_key (from, connection);
     if (request.client[0])
         snprintf (uploader, sizeof uploader, "%s", request.client);
     else
-        broker_connection_key (from, uploader);
+        snprintf (uploader, sizeof uploader, "%s", connection);
     ff_proto_terrain_reply_t reply;
     memset (&reply, 0, sizeof reply);
     reply.op = request.op;
     uint8_t *chunk = NULL;
-    if (s_terrain_op (self, uploader, &request, &reply, &chunk) == 0) {
+    if (s_terrain_op (self, uploader, connection, &request, &reply, &chunk) == 0) {
         reply.ok = true;
         s_send_terrain_reply (self, from, &reply);
-    } else
+    } else {
+        if (request.op == FF_TERRAIN_OP_PUT) //  a bad upload is worth a line, a flood of them not
+            broker_note (self, from, "upload of %s by %s refused: %s", request.terrain, uploader,
+                         reply.failure.message);
         broker_send_error (self, from, FF_SERVICE_TERRAIN, "", reply.failure.code,
                            reply.failure.message);
+    }
     free (chunk);
 }
 

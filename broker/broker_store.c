@@ -47,7 +47,8 @@ typedef struct
     size_t record_fill;
     uint64_t record_index;
     uint8_t trailer[FF_BINARY_CHECKSUM_SIZE];
-    int64_t touched;
+    int64_t touched; //  when a chunk last brought bytes (an empty one does not count)
+    char connection[BROKER_STORE_CONNECTION_MAX]; //  the connection that started it
 } s_upload_t;
 
 struct _broker_store_t
@@ -392,14 +393,15 @@ s_upload_drop (broker_store_t *self, s_upload_t *upload)
     zhashx_delete (self->uploads, upload->key);
 }
 
+//  Uploads started on one connection. Counted by connection, not by the
+//  client name a request carries, which its sender chooses freely.
 static size_t
-s_uploads_of (broker_store_t *self, const char *uploader)
+s_uploads_on (broker_store_t *self, const char *connection)
 {
-    size_t count = 0, length = strlen (uploader);
+    size_t count = 0;
     for (s_upload_t *upload = zhashx_first (self->uploads); upload;
          upload = zhashx_next (self->uploads))
-        if (strncmp (upload->key, uploader, length) == 0 && upload->key[length] == '/')
-            count++;
+        count += strcmp (upload->connection, connection) == 0;
     return count;
 }
 
@@ -602,7 +604,7 @@ s_check_chunk (const s_upload_t *upload, uint64_t offset, uint64_t total, size_t
 
 //  Find the upload a chunk belongs to, starting one for a chunk at offset 0.
 static s_upload_t *
-s_upload_for (broker_store_t *self, const char *uploader, const char *key, const char *id,
+s_upload_for (broker_store_t *self, const char *connection, const char *key, const char *id,
               uint64_t offset, uint64_t total, ff_proto_failure_t *failure)
 {
     s_upload_t *upload = zhashx_lookup (self->uploads, key);
@@ -619,17 +621,21 @@ s_upload_for (broker_store_t *self, const char *uploader, const char *key, const
     if (upload)
         s_upload_drop (self, upload);
     else if (zhashx_size (self->uploads) >= self->config.max_uploads
-             || s_uploads_of (self, uploader) >= self->config.max_uploads_each) {
+             || s_uploads_on (self, connection) >= self->config.max_uploads_each) {
         s_fail (failure, FF_PROTO_BUSY, "too many uploads in progress: retry later");
         return NULL;
     }
-    return s_upload_start (self, key, id, total, failure);
+    s_upload_t *started = s_upload_start (self, key, id, total, failure);
+    if (started)
+        snprintf (started->connection, sizeof started->connection, "%s", connection);
+    return started;
 }
 
 int
-broker_store_put (broker_store_t *self, const char *uploader, const char *id, uint64_t offset,
-                  uint64_t total, const uint8_t *data, size_t length, int64_t now,
-                  uint64_t *received, bool *complete, ff_proto_failure_t *failure)
+broker_store_put (broker_store_t *self, const char *uploader, const char *connection,
+                  const char *id, uint64_t offset, uint64_t total, const uint8_t *data,
+                  size_t length, int64_t now, uint64_t *received, bool *complete,
+                  ff_proto_failure_t *failure)
 {
     if (!ff_terrain_id_is_valid (id))
         return s_fail (failure, FF_PROTO_BAD_REQUEST, "terrain: not 64 lowercase hex digits");
@@ -647,14 +653,14 @@ broker_store_put (broker_store_t *self, const char *uploader, const char *id, ui
         *complete = true;
         return 0;
     }
-    s_upload_t *upload = s_upload_for (self, uploader, key, id, offset, total, failure);
+    s_upload_t *upload = s_upload_for (self, connection, key, id, offset, total, failure);
     if (!upload || s_check_chunk (upload, offset, total, length, failure))
         return -1;
-    upload->touched = now;
+    if (length > 0 || offset == 0)
+        upload->touched = now; //  empty chunks cannot hold an upload open
     if (s_upload_feed (self, upload, data, length, failure)
         || (upload->received == upload->total && s_upload_finish (self, upload, failure))) {
-        broker_log ("store: upload of %s by %s refused: %s", id, uploader, failure->message);
-        s_upload_drop (self, upload);
+        s_upload_drop (self, upload); //  the caller logs the refusal, rate-limited
         return -1;
     }
     *received = upload->received;

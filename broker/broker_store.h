@@ -34,6 +34,9 @@
 #include <stddef.h>
 #include <stdint.h>
 
+//  The longest connection key broker_store_put keeps (BROKER_CLIENT_KEY_MAX).
+#define BROKER_STORE_CONNECTION_MAX 80
+
 typedef struct _broker_store_t broker_store_t;
 
 typedef struct
@@ -42,8 +45,8 @@ typedef struct
     size_t max_points;         //  samples in one terrain
     size_t max_chunk;          //  bytes of one put or get chunk
     size_t max_uploads;        //  uploads in progress, in all
-    size_t max_uploads_each;   //  uploads in progress for one uploader
-    int64_t upload_timeout_ms; //  an upload without a chunk this long is dropped
+    size_t max_uploads_each;   //  uploads in progress started on one connection
+    int64_t upload_timeout_ms; //  an upload without a chunk of bytes this long is dropped
     bool verbose;              //  log every chunk
 } broker_store_config_t;
 
@@ -70,7 +73,11 @@ void broker_store_destroy (broker_store_t **self_p);
 bool broker_store_has (broker_store_t *self, const char *id, uint64_t *size);
 
 //  Take one chunk of an upload. uploader names who uploads (a client name,
-//  or a connection), so two clients uploading the same id do not mix; an
+//  or a connection), so two clients uploading the same id do not mix;
+//  connection is the connection's own key, by which uploads in progress
+//  are counted against max_uploads_each (a client name is the sender's to
+//  choose, so it cannot be what a limit counts). An upload stays open while
+//  chunks bring bytes, upload_timeout_ms at most without. An
 //  upload is the chunks of one file in order from offset 0 (a chunk at
 //  offset 0 starts the upload again). Returns 0 with *received and
 //  *complete filled (complete at once, received = size, when the store
@@ -79,9 +86,10 @@ bool broker_store_has (broker_store_t *self, const char *id, uint64_t *size);
 //  count or a total past the limits; busy when too many uploads are in
 //  progress. A refused upload whose bytes were wrong is deleted; one that
 //  was only sent a chunk at the wrong offset is kept.
-int broker_store_put (broker_store_t *self, const char *uploader, const char *id, uint64_t offset,
-                      uint64_t total, const uint8_t *data, size_t length, int64_t now,
-                      uint64_t *received, bool *complete, ff_proto_failure_t *failure);
+int broker_store_put (broker_store_t *self, const char *uploader, const char *connection,
+                      const char *id, uint64_t offset, uint64_t total, const uint8_t *data,
+                      size_t length, int64_t now, uint64_t *received, bool *complete,
+                      ff_proto_failure_t *failure);
 
 //  Read up to length bytes of a terrain from offset (fewer at its end).
 //  Returns 0 with *data (the caller frees it; NULL when no byte was read),
@@ -92,7 +100,7 @@ int broker_store_get (broker_store_t *self, const char *id, uint64_t offset, uin
                       uint8_t **data, size_t *data_length, uint64_t *size,
                       ff_proto_failure_t *failure);
 
-//  Drop every upload that has had no chunk since now - upload_timeout_ms.
+//  Drop every upload that has had no chunk of bytes since now - upload_timeout_ms.
 //  Returns how many were dropped.
 size_t broker_store_expire (broker_store_t *self, int64_t now);
 

@@ -1904,7 +1904,11 @@ ff_proto_worker_report_free (ff_proto_worker_report_t *self)
 static int
 s_peek (const void *data, size_t size, bool *ok, ff_proto_failure_t *failure, ff_err_t *err)
 {
+    //  A peek allocates nothing, and the bytes are in memory already (their
+    //  socket's ZMQ_MAXMSGSIZE bounded them): no size limit of its own, so a
+    //  broker or client configured for larger messages can peek at them.
     ff_proto_limits_t limits = ff_proto_limits_default ();
+    limits.max_message = SIZE_MAX;
     ff_mp_reader_t r;
     size_t count;
     bool seen_v = false, seen_ok = false, seen_error = false;

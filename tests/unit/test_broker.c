@@ -1154,8 +1154,8 @@ test_broker_store_refuses_bad_terrain_ids (void)
     bool complete;
     uint8_t *data;
     size_t length;
-    FF_CHECK (broker_store_put (store, "c", "../../etc/passwd", 0, 72, (const uint8_t *) "FFTB", 4,
-                                0, &received, &complete, &failure)
+    FF_CHECK (broker_store_put (store, "c", "@c", "../../etc/passwd", 0, 72,
+                                (const uint8_t *) "FFTB", 4, 0, &received, &complete, &failure)
               == -1);
     FF_CHECK_INT (failure.code, FF_PROTO_BAD_REQUEST);
     FF_CHECK (broker_store_get (store, "../x", 0, 10, &data, &length, &size, &failure) == -1);
@@ -1472,6 +1472,82 @@ test_broker_store_drops_stale_uploads (void)
     s_send_put (setup.client, terrain.id, terrain.bytes, 100, 100, terrain.size);
     s_expect_code (setup.client, "bad_request", "no upload");
     s_terrain_free (&terrain);
+    s_teardown (&setup);
+}
+
+void
+test_broker_store_empty_chunks_do_not_hold_an_upload (void)
+{
+    s_setup_t setup;
+    s_setup (&setup, "empty-chunks", s_quick_uploads);
+    s_terrain_t terrain;
+    s_terrain_make (&terrain, 30, 7);
+    s_send_put (setup.client, terrain.id, terrain.bytes, 0, 100, terrain.size);
+    s_expect_code (setup.client, "", NULL);
+    char incoming[1200];
+    snprintf (incoming, sizeof incoming, "%s/incoming", setup.config.data_dir);
+    //  A chunk of no bytes, again and again, faster than the timeout: the
+    //  upload is dropped all the same (no slot held forever for nothing).
+    int64_t deadline = zclock_mono () + S_DEADLINE_MS;
+    while (s_files_in (incoming) > 0) {
+        FF_CHECK_MSG (zclock_mono () < deadline, "empty chunks kept the upload open");
+        s_send_put (setup.client, terrain.id, terrain.bytes, 100, 0, terrain.size);
+        zmsg_t *reply = s_final (setup.client, S_DEADLINE_MS);
+        FF_CHECK (reply);
+        zmsg_destroy (&reply);
+        zclock_sleep (50);
+    }
+    s_terrain_free (&terrain);
+    s_teardown (&setup);
+}
+
+//  A put naming a client (the name its sender chooses).
+static void
+s_send_put_as (zsock_t *client, const char *name, const s_terrain_t *terrain, size_t length)
+{
+    ff_proto_terrain_request_t request = {
+        .op = FF_TERRAIN_OP_PUT,
+        .total = terrain->size,
+        .data = terrain->bytes,
+        .data_length = length,
+    };
+    snprintf (request.terrain, sizeof request.terrain, "%s", terrain->id);
+    snprintf (request.client, sizeof request.client, "%s", name);
+    ff_buf_t body;
+    ff_buf_init (&body, 0);
+    FF_CHECK (ff_proto_terrain_request_encode (&request, &body) == 0);
+    s_request_buf (client, FF_SERVICE_TERRAIN, &body);
+}
+
+void
+test_broker_store_counts_uploads_by_connection (void)
+{
+    s_setup_t setup;
+    s_setup (&setup, "uploads-each", NULL);
+    enum
+    {
+        EACH = 8
+    }; //  the store's default max_uploads_each
+    s_terrain_t terrains[EACH + 2];
+    for (int i = 0; i < EACH + 2; i++)
+        s_terrain_make (&terrains[i], 30, 100 + i);
+    //  One connection, a new client name for every upload: the names do
+    //  not buy it more than its connection's share.
+    for (int i = 0; i < EACH; i++) {
+        char name[16];
+        snprintf (name, sizeof name, "x%d", i);
+        s_send_put_as (setup.client, name, &terrains[i], 100);
+        s_expect_code (setup.client, "", NULL);
+    }
+    s_send_put_as (setup.client, "x-extra", &terrains[EACH], 100);
+    s_expect_code (setup.client, "busy", "too many uploads");
+    //  Another connection still uploads.
+    zsock_t *other = s_dealer (setup.endpoint);
+    s_send_put_as (other, "x-extra", &terrains[EACH + 1], 100);
+    s_expect_code (other, "", NULL);
+    zsock_destroy (&other);
+    for (int i = 0; i < EACH + 2; i++)
+        s_terrain_free (&terrains[i]);
     s_teardown (&setup);
 }
 

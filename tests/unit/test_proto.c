@@ -856,6 +856,27 @@ test_proto_error_codes_and_replies (void)
     FF_CHECK (ok && failure.code == FF_PROTO_OK);
     ff_buf_free (&out);
 
+    //  a reply larger than the default message limit (a broker configured
+    //  with a larger --max-message forwards it): the peek allocates nothing
+    //  and sets no size limit of its own
+    size_t big = ff_proto_limits_default ().max_message + 1;
+    uint8_t *filler = calloc (1, big);
+    FF_CHECK (filler);
+    ff_buf_init (&out, 0);
+    ff_mp_write_map (&out, 3);
+    ff_mp_write_str (&out, "v");
+    ff_mp_write_int (&out, FF_PROTO_VERSION);
+    ff_mp_write_str (&out, "ok");
+    ff_mp_write_bool (&out, true);
+    ff_mp_write_str (&out, "output");
+    ff_mp_write_bin (&out, filler, big);
+    free (filler);
+    FF_CHECK (!out.failed && out.length > big);
+    FF_CHECK_MSG (ff_proto_reply_peek (out.data, out.length, &ok, &failure, &err) == 0, "%s",
+                  err.message);
+    FF_CHECK (ok);
+    ff_buf_free (&out);
+
     //  an unknown code from a newer peer reads as internal, its message kept
     ff_buf_t body = s_pack ("{\"v\":1,\"ok\":false,\"job\":\"j\","
                             "\"error\":{\"code\":\"quota\",\"message\":\"over quota\"}}");
