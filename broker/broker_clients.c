@@ -75,7 +75,7 @@ s_request_hash (const char *service, const void *body, size_t size, uint8_t hash
 //  Act on what the job table said of a submitted request.
 static void
 s_answer_submit (broker_t *self, zframe_t *from, const char *service, const s_job_head_t *head,
-                 broker_submit_t outcome, zframe_t *reply, const char *why)
+                 broker_submit_t outcome, zmq_msg_t *reply, const char *why)
 {
     switch (outcome) {
         case BROKER_SUBMIT_QUEUED:
@@ -86,8 +86,7 @@ s_answer_submit (broker_t *self, zframe_t *from, const char *service, const s_jo
                 broker_log ("job %s: a retry joins it", head->job);
             break;
         case BROKER_SUBMIT_CACHED:
-            broker_send_client (self, from, FF_MDPC_FINAL, service, zframe_data (reply),
-                                zframe_size (reply));
+            broker_forward_client (self, from, FF_MDPC_FINAL, service, reply);
             if (self->config.verbose)
                 broker_log ("job %s: answered from the recent results", head->job);
             break;
@@ -137,7 +136,8 @@ s_job_request (broker_t *self, zframe_t *from, const char *service, const void *
         broker_connection_key (from, key);
     broker_request_t request = {head.job, key, head.terrain, service, {0}};
     s_request_hash (service, body, size, request.hash);
-    zframe_t *copy = zframe_new (body, size), *reply = NULL;
+    zframe_t *copy = zframe_new (body, size);
+    zmq_msg_t *reply = NULL; //  lent by the table for CACHED
     if (!copy) {
         broker_send_error (self, from, service, head.job, FF_PROTO_BUSY,
                            "out of memory: retry later");
@@ -150,7 +150,6 @@ s_job_request (broker_t *self, zframe_t *from, const char *service, const void *
         broker_log ("job %s (%s) queued for %s", head.job, service, key);
     s_answer_submit (self, from, service, &head, outcome, reply, why);
     zframe_destroy (&copy);
-    zframe_destroy (&reply);
 }
 
 void

@@ -12,6 +12,10 @@
 //  A FINAL must bring back the serial of the job its connection runs.
 #define S_ADDRESS_SIZE 8
 
+//  Replies from this size up are kept in the results cache by reference:
+//  above libzmq's 8 KiB read buffer, a received frame has bytes of its own.
+#define S_SHARE_MIN (16 * 1024)
+
 void
 broker_requeue (broker_t *self, broker_job_t *job)
 {
@@ -112,6 +116,25 @@ s_partial (broker_t *self, broker_job_t *job, broker_msg_t *msg)
                                broker_job_service (job), &msg->frames[5]);
 }
 
+//  The reply as the results cache keeps it, in *kept (initialised here).
+//  A large one shares the received frame's bytes (zmq_msg_copy: no copy, and
+//  a retry answered from the cache shares them again). A small one is
+//  copied: libzmq may have received it into a part of its 8 KiB read
+//  buffer, which sharing would keep alive whole. 0, or -1 out of memory.
+static int
+s_keep_reply (zmq_msg_t *kept, zmq_msg_t *frame)
+{
+    size_t size = zmq_msg_size (frame);
+    if (size >= S_SHARE_MIN) {
+        zmq_msg_init (kept);
+        return zmq_msg_copy (kept, frame);
+    }
+    if (zmq_msg_init_size (kept, size))
+        return -1;
+    memcpy (zmq_msg_data (kept), zmq_msg_data (frame), size);
+    return 0;
+}
+
 //  A FINAL: the reply goes to every waiter (once each), the report to the
 //  worker's process, the job to the results; the worker is idle again.
 //  -1 when the message is not a valid FINAL (the caller drops the worker).
@@ -140,9 +163,11 @@ s_final (broker_t *self, broker_worker_t *worker, broker_job_t *job, broker_msg_
     broker_workers_report (self->workers, worker, &report);
     ff_proto_worker_report_free (&report);
     broker_workers_release (self->workers, worker);
-    //  The results cache keeps its own copy, of exactly the reply's size.
-    zframe_t *reply = ok ? zframe_new (body, size) : NULL;
-    broker_jobs_finish_taking (self->jobs, &job, &reply, ok);
+    zmq_msg_t kept;
+    bool keep = ok && s_keep_reply (&kept, &msg->frames[5]) == 0;
+    broker_jobs_finish_taking (self->jobs, &job, keep ? &kept : NULL, ok);
+    if (keep)
+        zmq_msg_close (&kept);
     return 0;
 }
 

@@ -50,7 +50,7 @@ struct _s_result_t
 {
     char id[FF_JOB_ID_MAX];
     uint8_t hash[32];
-    zframe_t *reply;
+    zmq_msg_t reply; //  may share its bytes with the FINAL it came in
     uint64_t bytes;
     s_result_t *newer, *older;
 };
@@ -120,7 +120,7 @@ broker_jobs_destroy (broker_jobs_t **self_p)
                 free (c);
         for (s_result_t *result = self->newest, *older; result; result = older) {
             older = result->older;
-            zframe_destroy (&result->reply);
+            zmq_msg_close (&result->reply);
             free (result);
         }
         zhashx_destroy (&self->jobs);
@@ -256,32 +256,29 @@ s_result_drop (broker_jobs_t *self, s_result_t *result)
     s_result_unlink (self, result);
     zhashx_delete (self->results, result->id);
     self->results_bytes -= result->bytes;
-    zframe_destroy (&result->reply);
+    zmq_msg_close (&result->reply);
     free (result);
 }
 
-//  Keep a finished job's reply (taken, and nulled), evicting the oldest
-//  results until it fits. A reply larger than the whole cache is not kept.
+//  Keep a finished job's reply (its content moved out of *reply), evicting
+//  the oldest results until it fits. A reply larger than the whole cache is
+//  not kept.
 static void
-s_result_add (broker_jobs_t *self, const broker_job_t *job, zframe_t **reply_p)
+s_result_add (broker_jobs_t *self, const broker_job_t *job, zmq_msg_t *reply)
 {
-    uint64_t bytes = zframe_size (*reply_p) + S_RESULT_OVERHEAD;
-    if (bytes > self->config.max_results) {
-        zframe_destroy (reply_p);
+    uint64_t bytes = zmq_msg_size (reply) + S_RESULT_OVERHEAD;
+    if (bytes > self->config.max_results)
         return;
-    }
     s_result_t *stale = zhashx_lookup (self->results, job->id);
     if (stale)
         s_result_drop (self, stale);
     while (self->oldest && self->results_bytes + bytes > self->config.max_results)
         s_result_drop (self, self->oldest);
     s_result_t *result = calloc (1, sizeof *result);
-    if (!result) {
-        zframe_destroy (reply_p);
+    if (!result)
         return;
-    }
-    result->reply = *reply_p;
-    *reply_p = NULL;
+    zmq_msg_init (&result->reply);
+    zmq_msg_move (&result->reply, reply);
     memcpy (result->id, job->id, sizeof result->id);
     memcpy (result->hash, job->hash, sizeof result->hash);
     result->bytes = bytes;
@@ -378,7 +375,7 @@ s_job_create (broker_jobs_t *self, const broker_request_t *request, zframe_t *wa
 
 broker_submit_t
 broker_jobs_submit (broker_jobs_t *self, const broker_request_t *request, zframe_t *waiter,
-                    zframe_t **body_p, zframe_t **reply_p, char *why, size_t why_size)
+                    zframe_t **body_p, zmq_msg_t **reply_p, char *why, size_t why_size)
 {
     broker_job_t *job = zhashx_lookup (self->jobs, request->id);
     if (job) {
@@ -397,9 +394,8 @@ broker_jobs_submit (broker_jobs_t *self, const broker_request_t *request, zframe
             return BROKER_SUBMIT_CONFLICT;
         s_result_unlink (self, result);
         s_result_push (self, result);
-        *reply_p = zframe_dup (result->reply);
-        if (*reply_p)
-            return BROKER_SUBMIT_CACHED;
+        *reply_p = &result->reply;
+        return BROKER_SUBMIT_CACHED;
     }
     if (s_over_bounds (self, request, zframe_size (*body_p), why, why_size)) {
         self->stats.rejected_busy++;
@@ -481,16 +477,15 @@ s_job_remove (broker_jobs_t *self, broker_job_t *job)
 }
 
 void
-broker_jobs_finish_taking (broker_jobs_t *self, broker_job_t **job_p, zframe_t **reply_p, bool ok)
+broker_jobs_finish_taking (broker_jobs_t *self, broker_job_t **job_p, zmq_msg_t *reply, bool ok)
 {
     broker_job_t *job = *job_p;
-    if (ok && *reply_p)
-        s_result_add (self, job, reply_p);
+    if (ok && reply)
+        s_result_add (self, job, reply);
     if (ok)
         self->stats.done++;
     else
         self->stats.failed++;
-    zframe_destroy (reply_p);
     s_job_remove (self, job);
     s_job_free (job);
     *job_p = NULL;
@@ -499,8 +494,13 @@ broker_jobs_finish_taking (broker_jobs_t *self, broker_job_t **job_p, zframe_t *
 void
 broker_jobs_finish (broker_jobs_t *self, broker_job_t **job_p, zframe_t *reply, bool ok)
 {
-    zframe_t *copy = ok ? zframe_dup (reply) : NULL;
-    broker_jobs_finish_taking (self, job_p, &copy, ok);
+    zmq_msg_t copy;
+    bool kept = ok && zmq_msg_init_size (&copy, zframe_size (reply)) == 0;
+    if (kept)
+        memcpy (zmq_msg_data (&copy), zframe_data (reply), zframe_size (reply));
+    broker_jobs_finish_taking (self, job_p, kept ? &copy : NULL, ok);
+    if (kept)
+        zmq_msg_close (&copy);
 }
 
 void

@@ -64,7 +64,7 @@ typedef enum
 {
     BROKER_SUBMIT_QUEUED,   //  a new job, queued; the body was taken
     BROKER_SUBMIT_JOINED,   //  the request joined the job queued or running with its id
-    BROKER_SUBMIT_CACHED,   //  the job has just finished: *reply_p is a copy of its reply
+    BROKER_SUBMIT_CACHED,   //  the job has just finished: *reply_p is its reply, lent
     BROKER_SUBMIT_CONFLICT, //  the id names another request
     BROKER_SUBMIT_BUSY      //  a bound was reached; why names it
 } broker_submit_t;
@@ -78,10 +78,12 @@ void broker_jobs_destroy (broker_jobs_t **self_p);
 
 //  Submit a request from the connection `waiter` (a routing id, copied when
 //  the request joins or makes a job). body_p is taken (and nulled) only when
-//  the answer is QUEUED; *reply_p is set only for CACHED (the caller owns
-//  it). why (why_size bytes) names the bound for BUSY.
+//  the answer is QUEUED; *reply_p is set only for CACHED: the cached reply
+//  itself, lent until the next call on the table (send it with zmq_msg_copy,
+//  which shares its bytes: a retry costs no copy of a large reply). why
+//  (why_size bytes) names the bound for BUSY.
 broker_submit_t broker_jobs_submit (broker_jobs_t *self, const broker_request_t *request,
-                                    zframe_t *waiter, zframe_t **body_p, zframe_t **reply_p,
+                                    zframe_t *waiter, zframe_t **body_p, zmq_msg_t **reply_p,
                                     char *why, size_t why_size);
 
 //  The next job to run, fairly: the head of the queue of the next client in
@@ -98,9 +100,10 @@ void broker_jobs_requeue (broker_jobs_t *self, broker_job_t *job);
 //  sent the reply to every waiter first.
 void broker_jobs_finish (broker_jobs_t *self, broker_job_t **job_p, zframe_t *reply, bool ok);
 
-//  The same, taking the reply (and nulling *reply_p; it may be NULL: then
-//  nothing is cached) instead of copying it.
-void broker_jobs_finish_taking (broker_jobs_t *self, broker_job_t **job_p, zframe_t **reply_p,
+//  The same, keeping the reply itself (NULL: nothing is cached): its
+//  content moves into the cache, and *reply is left empty for the caller to
+//  close.
+void broker_jobs_finish_taking (broker_jobs_t *self, broker_job_t **job_p, zmq_msg_t *reply,
                                 bool ok);
 
 //  A job (queued or running) that will never run: the caller has answered

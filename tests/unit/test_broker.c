@@ -1630,7 +1630,8 @@ test_broker_jobs_round_robin_and_bounds (void)
                               {"a5", "a"}, {"b1", "b"}, {"b2", "b"}, {"c1", "c"}};
     for (size_t i = 0; i < 8; i++) {
         broker_request_t request = s_plain_request (order[i][0], order[i][1], 1);
-        zframe_t *body = zframe_new ("body", 4), *reply = NULL;
+        zframe_t *body = zframe_new ("body", 4);
+        zmq_msg_t *reply = NULL;
         FF_CHECK_INT (broker_jobs_submit (jobs, &request, waiter, &body, &reply, why, sizeof why),
                       BROKER_SUBMIT_QUEUED);
         FF_CHECK (!body);
@@ -1659,11 +1660,11 @@ test_broker_jobs_round_robin_and_bounds (void)
     broker_jobs_stats (jobs, &stats);
     FF_CHECK_INT (stats.results, 1); //  600 bytes hold one 100-byte reply and its overhead
     broker_request_t retry = s_plain_request ("c1", "c", 1);
-    zframe_t *body = zframe_new ("body", 4), *cached = NULL;
+    zframe_t *body = zframe_new ("body", 4);
+    zmq_msg_t *cached = NULL; //  lent: the table's own
     FF_CHECK_INT (broker_jobs_submit (jobs, &retry, waiter, &body, &cached, why, sizeof why),
                   BROKER_SUBMIT_CACHED);
-    FF_CHECK (cached && zframe_size (cached) == 100);
-    zframe_destroy (&cached);
+    FF_CHECK (cached && zmq_msg_size (cached) == 100);
     broker_request_t conflict = s_plain_request ("c1", "c", 2);
     FF_CHECK_INT (broker_jobs_submit (jobs, &conflict, waiter, &body, &cached, why, sizeof why),
                   BROKER_SUBMIT_CONFLICT);
@@ -1677,6 +1678,43 @@ test_broker_jobs_round_robin_and_bounds (void)
 }
 
 void
+test_broker_jobs_cached_reply_is_shared_not_copied (void)
+{
+    broker_jobs_config_t config = broker_jobs_config_default ();
+    broker_jobs_t *jobs = broker_jobs_new (&config);
+    zframe_t *waiter = zframe_new ("w", 1);
+    char why[128];
+    broker_request_t request = s_plain_request ("big", "x", 1);
+    zframe_t *body = zframe_new ("b", 1);
+    zmq_msg_t *cached = NULL;
+    FF_CHECK_INT (broker_jobs_submit (jobs, &request, waiter, &body, &cached, why, sizeof why),
+                  BROKER_SUBMIT_QUEUED);
+    broker_job_t *job = broker_jobs_next (jobs);
+    //  A reply as a worker's FINAL brings it, shared as the broker keeps it.
+    zmq_msg_t received, kept;
+    FF_CHECK (zmq_msg_init_size (&received, 1 << 20) == 0);
+    memset (zmq_msg_data (&received), 7, 1 << 20);
+    zmq_msg_init (&kept);
+    FF_CHECK (zmq_msg_copy (&kept, &received) == 0);
+    broker_jobs_finish_taking (jobs, &job, &kept, true);
+    FF_CHECK (!job);
+    zmq_msg_close (&kept);
+    //  Every retry is answered with those same bytes: no copy of a megabyte
+    //  a request, however many retries pile up unread.
+    for (int i = 0; i < 3; i++) {
+        body = zframe_new ("b", 1);
+        FF_CHECK_INT (broker_jobs_submit (jobs, &request, waiter, &body, &cached, why, sizeof why),
+                      BROKER_SUBMIT_CACHED);
+        FF_CHECK (zmq_msg_size (cached) == 1 << 20);
+        FF_CHECK (zmq_msg_data (cached) == zmq_msg_data (&received));
+        zframe_destroy (&body);
+    }
+    zmq_msg_close (&received);
+    zframe_destroy (&waiter);
+    broker_jobs_destroy (&jobs);
+}
+
+void
 test_broker_jobs_waiters_are_bounded (void)
 {
     broker_jobs_config_t config = broker_jobs_config_default ();
@@ -1685,7 +1723,8 @@ test_broker_jobs_waiters_are_bounded (void)
     zframe_t *waiter = zframe_new ("w", 1);
     char why[128];
     broker_request_t request = s_plain_request ("j", "x", 1);
-    zframe_t *body = zframe_new ("b", 1), *reply = NULL;
+    zframe_t *body = zframe_new ("b", 1);
+    zmq_msg_t *reply = NULL;
     FF_CHECK_INT (broker_jobs_submit (jobs, &request, waiter, &body, &reply, why, sizeof why),
                   BROKER_SUBMIT_QUEUED);
     for (int i = 0; i < 2; i++) {
