@@ -39,6 +39,8 @@ broker_config_defaults (broker_config_t *config)
     config->results_cache = jobs.max_results;
     config->max_queue_bytes = jobs.max_queue_bytes;
     config->max_workers = 4096;
+    config->max_unsent = (uint64_t) 64 << 20;
+    config->max_unsent_total = (uint64_t) 1 << 30;
     config->upload_timeout_ms = store.upload_timeout_ms;
 }
 
@@ -58,7 +60,8 @@ broker_config_check (const broker_config_t *config, char *error, size_t error_si
         why = "--max-queue, --max-per-client: at least 1";
     else if (config->max_message < 1024 || config->max_message > ((size_t) 1 << 40))
         why = "--max-message: from 1024 bytes to 1 TiB";
-    else if (config->max_chunk < 1 || config->max_chunk + 4096 > config->max_message)
+    else if (config->max_chunk < 1 || config->max_chunk >= config->max_message
+             || config->max_message - config->max_chunk < 4096)
         why = "--max-chunk: at least 1, and 4 KiB less than --max-message";
     else if (config->max_points < 1)
         why = "--max-points: at least 1";
@@ -66,6 +69,10 @@ broker_config_check (const broker_config_t *config, char *error, size_t error_si
         why = "--drain-timeout: 0 or more ms";
     else if (config->max_workers < 1)
         why = "--max-workers: at least 1";
+    else if (config->max_unsent < config->max_chunk + 4096
+             || config->max_unsent_total < config->max_unsent)
+        why = "--max-unsent: at least --max-chunk and 4 KiB; --max-unsent-total: at least "
+              "--max-unsent";
     else if (config->upload_timeout_ms < 1)
         why = "the upload timeout: at least 1 ms";
     if (why)
@@ -142,7 +149,8 @@ s_broker_new (const broker_config_t *config, char *error, size_t error_size)
                                  64, config->results_cache};
     self->jobs = broker_jobs_new (&jobs);
     self->workers = broker_workers_new (config->max_workers);
-    if (!self->jobs || !self->workers) {
+    self->unsent = broker_unsent_new ();
+    if (!self->jobs || !self->workers || !self->unsent) {
         snprintf (error, error_size, "out of memory");
         s_broker_destroy (&self);
         return NULL;
@@ -165,6 +173,7 @@ s_broker_destroy (broker_t **self_p)
         broker_workers_destroy (&self->workers);
         broker_jobs_destroy (&self->jobs);
         broker_store_destroy (&self->store);
+        broker_unsent_destroy (&self->unsent); //  after the ROUTER: its queued replies are freed
         free (self);
         *self_p = NULL;
     }
@@ -271,6 +280,7 @@ s_tick (broker_t *self, int64_t now)
 {
     broker_tick_workers (self, now);
     broker_store_expire (self->store, now);
+    broker_unsent_sweep (self->unsent);
     self->next_tick = now + self->config.heartbeat_ms;
 }
 

@@ -55,6 +55,8 @@ typedef struct
     uint64_t results_cache;    //  --results-cache: bytes of recent replies kept for retries
     uint64_t max_queue_bytes;  //  --max-queue-bytes: bytes of request bodies held
     size_t max_workers;        //  --max-workers: worker connections
+    uint64_t max_unsent;       //  --max-unsent: reply bytes one connection has not taken
+    uint64_t max_unsent_total; //  --max-unsent-total: the same, all connections
     int64_t upload_timeout_ms; //  an upload without a chunk this long is dropped
     bool verbose;              //  --verbose: a log line per message
 } broker_config_t;
@@ -62,7 +64,8 @@ typedef struct
 //  The defaults: loopback port 5555, no data directory (it must be given),
 //  FF_HEARTBEAT_INTERVAL_MS and FF_HEARTBEAT_LIVENESS, PROTOCOL.md §5's
 //  limits, a 30 s drain, 64 MiB of results, 1 GiB of queued bodies, 4096
-//  worker connections, 10 minute uploads, quiet.
+//  worker connections, 64 MiB of unsent replies a connection and 1 GiB in
+//  all, 10 minute uploads, quiet.
 void broker_config_defaults (broker_config_t *config);
 
 //  Check a configuration's values against each other and their ranges.

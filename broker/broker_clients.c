@@ -122,6 +122,18 @@ s_job_request (broker_t *self, zframe_t *from, const char *service, const void *
                            err.message);
         return;
     }
+    char connection[BROKER_CLIENT_KEY_MAX];
+    broker_connection_key (from, connection);
+    uint64_t unread = broker_unsent_of (self->unsent, connection);
+    if (unread >= self->config.max_unsent) {
+        char message[200];
+        snprintf (message, sizeof message,
+                  "replies to this connection hold %llu bytes not yet read (--max-unsent "
+                  "%llu): read them, then retry",
+                  (unsigned long long) unread, (unsigned long long) self->config.max_unsent);
+        broker_send_error (self, from, service, head.job, FF_PROTO_BUSY, message);
+        return;
+    }
     if (!broker_store_has (self->store, head.terrain, NULL)) {
         char message[160];
         snprintf (message, sizeof message, "terrain: %s is not in the store: upload it first",
@@ -168,8 +180,11 @@ s_send_terrain_reply (broker_t *self, zframe_t *from, const ff_proto_terrain_rep
 {
     ff_buf_t out;
     ff_buf_init (&out, self->config.max_message);
-    if (ff_proto_terrain_reply_encode (reply, &out) == 0 && !out.failed)
-        broker_send_client (self, from, FF_MDPC_FINAL, FF_SERVICE_TERRAIN, out.data, out.length);
+    size_t size = 0;
+    char *body = NULL;
+    if (ff_proto_terrain_reply_encode (reply, &out) == 0 && !out.failed
+        && (body = ff_buf_take (&out, &size)))
+        broker_send_client_counted (self, from, FF_MDPC_FINAL, FF_SERVICE_TERRAIN, body, size);
     else
         broker_send_error (self, from, FF_SERVICE_TERRAIN, "", FF_PROTO_INTERNAL,
                            "the reply could not be encoded");
@@ -178,6 +193,30 @@ s_send_terrain_reply (broker_t *self, zframe_t *from, const ff_proto_terrain_rep
 
 _Static_assert(BROKER_STORE_CONNECTION_MAX >= BROKER_CLIENT_KEY_MAX,
                "the store keeps whole connection keys");
+
+//  A get answers with up to length bytes that wait in the broker's send
+//  queue until the connection reads them: refused busy when they would
+//  take the connection, or the broker, past its bound (a client that asks
+//  and never reads cannot fill the broker's memory).
+static int
+s_over_unsent (broker_t *self, const char *connection, uint64_t length, ff_proto_failure_t *failure)
+{
+    uint64_t mine = broker_unsent_of (self->unsent, connection);
+    uint64_t all = broker_unsent_total (self->unsent);
+    bool over_mine = mine + length > self->config.max_unsent;
+    if (!over_mine && all + length <= self->config.max_unsent_total)
+        return 0;
+    failure->code = FF_PROTO_BUSY;
+    snprintf (
+        failure->message, sizeof failure->message,
+        "length: replies to %s hold %llu bytes not yet read, and %llu more would pass "
+        "%s (%llu): read them, then retry",
+        over_mine ? "this connection" : "all connections",
+        (unsigned long long) (over_mine ? mine : all), (unsigned long long) length,
+        over_mine ? "--max-unsent" : "--max-unsent-total",
+        (unsigned long long) (over_mine ? self->config.max_unsent : self->config.max_unsent_total));
+    return -1;
+}
 
 //  Run one store operation, filling reply (and *chunk, the bytes of a get,
 //  which the caller frees). 0, or -1 with reply->failure.
@@ -203,6 +242,8 @@ s_terrain_op (broker_t *self, const char *uploader, const char *connection,
                                      request->data_length, zclock_mono (), &reply->received,
                                      &reply->complete, failure);
         case FF_TERRAIN_OP_GET:
+            if (s_over_unsent (self, connection, request->length, failure))
+                return -1;
             if (broker_store_get (self->store, request->terrain, request->offset, request->length,
                                   chunk, &reply->data_length, &size, failure))
                 return -1;
@@ -272,6 +313,7 @@ s_status_request (broker_t *self, zframe_t *from, const void *body, size_t size)
         .shutting_down = self->draining,
         .cache_hits = self->cache_hits,
         .cache_misses = self->cache_misses,
+        .unsent_bytes = broker_unsent_total (self->unsent),
         .jobs = self->jobs,
         .workers = self->workers,
         .store = self->store,

@@ -13,6 +13,7 @@
 #include "broker.h"
 #include "broker_jobs.h"
 #include "broker_store.h"
+#include "broker_unsent.h"
 #include "broker_workers.h"
 #include "ff_proto.h"
 
@@ -29,6 +30,7 @@ typedef struct
     broker_store_t *store;
     broker_jobs_t *jobs;
     broker_workers_t *workers;
+    broker_unsent_t *unsent; //  reply bytes given to ZeroMQ, by connection
     int64_t started;
     int64_t next_tick;
     bool draining;
@@ -43,8 +45,9 @@ typedef struct
 //  broker_wire.c
 
 //  A message read from the ROUTER, at most BROKER_FRAMES_MAX frames kept:
-//  a message with more is read to its end and its count noted, so a peer
-//  cannot make the broker hold a million frames.
+//  a message with more is read to its end and its count noted, so the
+//  broker's own tables never hold more. (libzmq itself holds a multipart
+//  message whole before the broker can read any of it: docs/broker.md.)
 #define BROKER_FRAMES_MAX 8
 
 typedef struct
@@ -85,9 +88,16 @@ int broker_send (broker_t *self, zframe_t *to, const broker_part_t *parts, size_
 int broker_send_client (broker_t *self, zframe_t *to, uint8_t command, const char *service,
                         const void *body, size_t size);
 
-//  The same with a body received from a worker (a frame of a broker_msg_t),
-//  sent on without copying it: a walk's output is tens of kilobytes, and
-//  every waiter of the job gets it.
+//  The same with a body the broker made (malloc'ed, taken): given to
+//  ZeroMQ uncopied and counted against the connection (broker_unsent.h)
+//  until it is written out.
+int broker_send_client_counted (broker_t *self, zframe_t *to, uint8_t command, const char *service,
+                                void *body, size_t size);
+
+//  The same with a body received from a worker (a frame of a broker_msg_t)
+//  or kept in the results cache, sent on without copying it (a walk's
+//  output is tens of kilobytes, and every waiter of the job gets it), and
+//  counted against the connection like the above.
 int broker_forward_client (broker_t *self, zframe_t *to, uint8_t command, const char *service,
                            zmq_msg_t *body);
 

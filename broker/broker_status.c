@@ -18,7 +18,7 @@ static void
 s_write_broker (const broker_status_source_t *source, ff_buf_t *out)
 {
     ff_mp_write_str (out, "broker");
-    ff_mp_write_map (out, 6);
+    ff_mp_write_map (out, 7);
     ff_mp_write_str (out, "version");
     ff_mp_write_str (out, FF_VERSION);
     ff_mp_write_str (out, "uptime_s");
@@ -29,6 +29,7 @@ s_write_broker (const broker_status_source_t *source, ff_buf_t *out)
     s_key_uint (out, "store_bytes", broker_store_bytes (source->store));
     ff_mp_write_str (out, "shutting_down");
     ff_mp_write_bool (out, source->shutting_down);
+    s_key_uint (out, "unsent_bytes", source->unsent_bytes);
 }
 
 static void

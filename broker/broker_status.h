@@ -26,6 +26,7 @@ typedef struct
     bool shutting_down;
     uint64_t cache_hits;   //  jobs routed to a worker holding their terrain
     uint64_t cache_misses; //  jobs routed elsewhere
+    uint64_t unsent_bytes; //  reply bytes given to ZeroMQ, not yet written out
     broker_jobs_t *jobs;
     broker_workers_t *workers;
     broker_store_t *store;

@@ -129,6 +129,25 @@ broker_send_client (broker_t *self, zframe_t *to, uint8_t command, const char *s
 }
 
 int
+broker_send_client_counted (broker_t *self, zframe_t *to, uint8_t command, const char *service,
+                            void *body, size_t size)
+{
+    broker_part_t parts[] = {
+        {FF_MDP_CLIENT, strlen (FF_MDP_CLIENT)},
+        {&command, 1},
+        {service, strlen (service)},
+    };
+    char key[BROKER_CLIENT_KEY_MAX];
+    broker_connection_key (to, key);
+    zmq_msg_t counted;
+    if (broker_unsent_msg (self->unsent, key, &counted, body, size))
+        return -1;
+    int rc = s_send (self, to, parts, 3, &counted);
+    zmq_msg_close (&counted); //  the message sent holds its own reference
+    return rc;
+}
+
+int
 broker_forward_client (broker_t *self, zframe_t *to, uint8_t command, const char *service,
                        zmq_msg_t *body)
 {
@@ -137,7 +156,14 @@ broker_forward_client (broker_t *self, zframe_t *to, uint8_t command, const char
         {&command, 1},
         {service, strlen (service)},
     };
-    return s_send (self, to, parts, 3, body);
+    char key[BROKER_CLIENT_KEY_MAX];
+    broker_connection_key (to, key);
+    zmq_msg_t counted;
+    if (broker_unsent_share (self->unsent, key, &counted, body))
+        return s_send (self, to, parts, 3, body); //  out of memory: uncounted, not lost
+    int rc = s_send (self, to, parts, 3, &counted);
+    zmq_msg_close (&counted);
+    return rc;
 }
 
 int

@@ -46,6 +46,11 @@ static const char *s_help =
     "  --max-queue-bytes BYTES  request bytes held by queued and running jobs\n"
     "                         (default 1G)\n"
     "  --max-workers N        worker connections (default 4096)\n"
+    "  --max-unsent BYTES     reply bytes one connection may leave unread before\n"
+    "                         its jobs and terrain chunks are refused busy\n"
+    "                         (default 64M)\n"
+    "  --max-unsent-total BYTES  the same for all connections' terrain chunks\n"
+    "                         (default 1G)\n"
     "  --verbose              a log line for every message\n"
     "  --help                 this text\n"
     "\n"
@@ -95,6 +100,8 @@ typedef enum
     S_RESULTS_CACHE,
     S_MAX_QUEUE_BYTES,
     S_MAX_WORKERS,
+    S_MAX_UNSENT,
+    S_MAX_UNSENT_TOTAL,
     S_VERBOSE,
     S_HELP
 } s_option_t;
@@ -114,6 +121,8 @@ static const struct option s_options[] = {
     {"results-cache", required_argument, NULL, S_RESULTS_CACHE},
     {"max-queue-bytes", required_argument, NULL, S_MAX_QUEUE_BYTES},
     {"max-workers", required_argument, NULL, S_MAX_WORKERS},
+    {"max-unsent", required_argument, NULL, S_MAX_UNSENT},
+    {"max-unsent-total", required_argument, NULL, S_MAX_UNSENT_TOTAL},
     {"verbose", no_argument, NULL, S_VERBOSE},
     {"help", no_argument, NULL, S_HELP},
     {NULL, 0, NULL, 0},
@@ -125,7 +134,8 @@ static int
 s_set_number (broker_config_t *config, int option, const char *text)
 {
     bool sizes = option == S_MAX_MESSAGE || option == S_MAX_CHUNK || option == S_STORE_LIMIT
-                 || option == S_RESULTS_CACHE || option == S_MAX_QUEUE_BYTES;
+                 || option == S_RESULTS_CACHE || option == S_MAX_QUEUE_BYTES
+                 || option == S_MAX_UNSENT || option == S_MAX_UNSENT_TOTAL;
     uint64_t value;
     if (s_parse_number (text, sizes, &value))
         return -1;
@@ -168,6 +178,12 @@ s_set_number (broker_config_t *config, int option, const char *text)
             break;
         case S_MAX_QUEUE_BYTES:
             config->max_queue_bytes = value;
+            break;
+        case S_MAX_UNSENT:
+            config->max_unsent = value;
+            break;
+        case S_MAX_UNSENT_TOTAL:
+            config->max_unsent_total = value;
             break;
         default:
             return -1;

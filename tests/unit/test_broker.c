@@ -480,21 +480,30 @@ s_request_address (zmsg_t *request)
     return zmsg_next (request);
 }
 
+//  How many answers the fake workers' replies carry (a test may want big ones).
+static size_t s_reply_answers = 1;
+
 //  A query reply body for job.
 static void
 s_reply_body (ff_buf_t *out, const char *job)
 {
-    ff_proto_answer_t answer = {.ok = true};
-    answer.hit.index = 7;
-    answer.hit.point = ff_v3 (1, 2, 3);
-    answer.hit.normal = ff_v3 (0, 1, 0);
-    ff_proto_query_reply_t reply = {.ok = true, .count = 1, .answers = &answer};
+    ff_proto_answer_t *answers = calloc (s_reply_answers, sizeof *answers);
+    FF_CHECK (answers);
+    for (size_t i = 0; i < s_reply_answers; i++) {
+        answers[i].ok = true;
+        answers[i].hit.index = 7;
+        answers[i].hit.point = ff_v3 (1, 2, 3);
+        answers[i].hit.normal = ff_v3 (0, 1, 0);
+    }
+    ff_proto_query_reply_t reply = {.ok = true, .count = s_reply_answers, .answers = answers};
     snprintf (reply.job, sizeof reply.job, "%s", job);
     ff_buf_init (out, 0);
     FF_CHECK (ff_proto_query_reply_encode (&reply, out) == 0);
+    free (answers);
 }
 
-//  Answer a REQUEST with FINAL: address, empty, reply body, a report from
+//  Answer a REQUEST with FINAL: address, empty, reply body (of
+//  s_reply_answers answers), a report from
 //  process `process` holding `cached` (may be NULL).
 static void
 s_worker_final (zsock_t *worker, zmsg_t **request_p, const char *process, const char *cached)
@@ -1499,6 +1508,167 @@ test_broker_store_empty_chunks_do_not_hold_an_upload (void)
     }
     s_terrain_free (&terrain);
     s_teardown (&setup);
+}
+
+//  A client that reads one message at a time into a small kernel buffer,
+//  in a libzmq context of its own with its own I/O thread, as in a
+//  process of its own (czmq's calls take a plain libzmq socket too).
+static zsock_t *
+s_slow_reader (const char *endpoint, void **context_p)
+{
+    void *context = zmq_ctx_new ();
+    void *socket = context ? zmq_socket (context, ZMQ_DEALER) : NULL;
+    FF_CHECK (socket);
+    int one = 1, small = 16 << 10, zero = 0;
+    FF_CHECK (zmq_setsockopt (socket, ZMQ_RCVHWM, &one, sizeof one) == 0);
+    FF_CHECK (zmq_setsockopt (socket, ZMQ_RCVBUF, &small, sizeof small) == 0);
+    FF_CHECK (zmq_setsockopt (socket, ZMQ_LINGER, &zero, sizeof zero) == 0);
+    FF_CHECK (zmq_connect (socket, endpoint) == 0);
+    *context_p = context;
+    return (zsock_t *) socket;
+}
+
+static void
+s_slow_reader_close (zsock_t *reader, void *context)
+{
+    zmq_close (reader);
+    zmq_ctx_term (context);
+}
+
+static void
+s_small_unsent (broker_config_t *config)
+{
+    config->max_chunk = 64 << 10;
+    config->max_unsent = 256 << 10;
+    config->max_unsent_total = 512 << 10;
+}
+
+//  A get of one chunk.
+static void
+s_send_get (zsock_t *client, const char *id, uint64_t offset, uint64_t length)
+{
+    ff_proto_terrain_request_t request = {
+        .op = FF_TERRAIN_OP_GET, .offset = offset, .length = length};
+    snprintf (request.terrain, sizeof request.terrain, "%s", id);
+    ff_buf_t body;
+    ff_buf_init (&body, 0);
+    FF_CHECK (ff_proto_terrain_request_encode (&request, &body) == 0);
+    s_request_buf (client, FF_SERVICE_TERRAIN, &body);
+}
+
+void
+test_broker_unread_replies_are_bounded_per_connection (void)
+{
+    s_setup_t setup;
+    s_setup (&setup, "unsent", s_small_unsent);
+    s_terrain_t big;
+    s_terrain_make (&big, 4000, 3); //  about 100 KB: every get below is a full 64 KiB chunk
+    s_upload_ok (setup.client, &big);
+    FF_CHECK (big.size > 64 << 10);
+    //  A client that asks for chunk after chunk and does not read: its
+    //  socket takes one message, its kernel buffer a little, and the rest
+    //  would wait in the broker. 400 chunks are 25 MiB.
+    void *reader_context;
+    zsock_t *reader = s_slow_reader (setup.endpoint, &reader_context);
+    s_send_get (reader, big.id, 0, 64 << 10); //  connected, and served
+    s_expect_code (reader, "", NULL);
+    const int gets = 400;
+    for (int i = 0; i < gets; i++)
+        s_send_get (reader, big.id, 0, 64 << 10);
+    //  What the broker holds for it never passes the bound (what ZeroMQ has
+    //  written out, the kernel holds: a few MiB at most). The status counts
+    //  every connection's unread bytes; only this one's can be unread here.
+    for (int i = 0; i < 20; i++)
+        FF_CHECK (s_status_number (setup.client, "broker", "unsent_bytes") <= (256 << 10));
+    //  Meanwhile another connection is served (the broker's bound is per
+    //  connection, and the slow one's share leaves room for others).
+    s_send_get (setup.client, big.id, 0, 64 << 10);
+    s_expect_code (setup.client, "", NULL);
+    //  Every get is answered: the chunk, or busy naming the bound once the
+    //  unread replies reached it. Far fewer chunks than asked were queued.
+    int chunks = 0, refused = 0;
+    for (int i = 0; i < gets; i++) {
+        zmsg_t *msg = s_final (reader, S_DEADLINE_MS);
+        FF_CHECK_MSG (msg, "reply %d of %d missing", i + 1, gets);
+        char message[FF_ERR_MESSAGE_MAX];
+        const char *code = s_code (msg, message);
+        if (strcmp (code, "busy") == 0) {
+            FF_CHECK_MSG (strstr (message, "--max-unsent"), "%s", message);
+            refused++;
+        } else {
+            FF_CHECK_STR (code, "");
+            chunks++;
+        }
+        zmsg_destroy (&msg);
+    }
+    FF_CHECK_MSG (refused > 0 && chunks > 0, "%d chunks, %d refused", chunks, refused);
+    //  Once read, the connection's share is free again.
+    int64_t deadline = zclock_mono () + S_DEADLINE_MS;
+    const char *code = "busy";
+    while (strcmp (code, "busy") == 0) {
+        FF_CHECK_MSG (zclock_mono () < deadline, "the connection's replies were read, still busy");
+        s_send_get (reader, big.id, 0, 64 << 10);
+        zmsg_t *msg = s_final (reader, S_DEADLINE_MS);
+        FF_CHECK (msg);
+        code = s_code (msg, NULL);
+        FF_CHECK (strcmp (code, "busy") == 0 || strcmp (code, "") == 0);
+        zmsg_destroy (&msg);
+    }
+    s_slow_reader_close (reader, reader_context);
+    s_terrain_free (&big);
+    s_teardown (&setup);
+}
+
+void
+test_broker_unread_job_replies_stop_new_jobs_from_that_connection (void)
+{
+    s_setup_t setup;
+    s_setup (&setup, "unsent-jobs", s_small_unsent);
+    zsock_t *worker = s_worker (setup.endpoint);
+    void *reader_context;
+    zsock_t *reader = s_slow_reader (setup.endpoint, &reader_context);
+    //  One job with a large reply (about 70 KB), then the same request again
+    //  and again, never read: each retry is answered from the results.
+    s_reply_answers = 1200;
+    ff_buf_t body;
+    s_query_body (&body, "big", "", setup.terrain.id, 0.5);
+    s_request (reader, FF_SERVICE_QUERY, body.data, body.length);
+    zmsg_t *request = s_worker_job (worker, FF_SERVICE_QUERY);
+    s_worker_final (worker, &request, "proc-a", NULL);
+    s_reply_answers = 1;
+    s_expect_code (reader, "", NULL); //  the job is done: retries now find its result
+    const int retries = 400;
+    for (int i = 0; i < retries; i++)
+        s_request (reader, FF_SERVICE_QUERY, body.data, body.length);
+    //  Another connection's job is served meanwhile.
+    ff_buf_t other;
+    s_query_body (&other, "other", "", setup.terrain.id, 0.5);
+    s_request (setup.client, FF_SERVICE_QUERY, other.data, other.length);
+    request = s_worker_job (worker, FF_SERVICE_QUERY);
+    s_worker_final (worker, &request, "proc-a", NULL);
+    s_expect_code (setup.client, "", NULL);
+    //  Every request of the reader is answered: the reply, or busy naming
+    //  the bound once its unread replies reached it.
+    int replies = 0, refused = 0;
+    for (int i = 0; i < retries; i++) {
+        zmsg_t *msg = s_final (reader, S_DEADLINE_MS);
+        FF_CHECK_MSG (msg, "reply %d of %d missing", i + 1, retries);
+        char message[FF_ERR_MESSAGE_MAX];
+        const char *code = s_code (msg, message);
+        if (strcmp (code, "busy") == 0) {
+            FF_CHECK_MSG (strstr (message, "--max-unsent"), "%s", message);
+            refused++;
+        } else {
+            FF_CHECK_STR (code, "");
+            replies++;
+        }
+        zmsg_destroy (&msg);
+    }
+    FF_CHECK_MSG (refused > 0 && replies > 0, "%d replies, %d refused", replies, refused);
+    ff_buf_free (&body);
+    ff_buf_free (&other);
+    s_slow_reader_close (reader, reader_context);
+    s_teardown (&setup); //  and the fake worker
 }
 
 //  A put naming a client (the name its sender chooses).
