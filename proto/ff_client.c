@@ -10,7 +10,10 @@
 #include <unistd.h>
 
 //  Bytes of terrain sent in one put: well under the protocol's chunk limit.
+//  A broker configured with a smaller --max-chunk answers too_large: the
+//  chunk is halved and sent again, down to S_CHUNK_MIN.
 #define S_CHUNK (1 << 20)
+#define S_CHUNK_MIN (64 << 10)
 //  Messages a socket holds each way before a send fails (a batch in flight).
 #define S_QUEUE_MAX 100000
 
@@ -306,11 +309,19 @@ ff_client_ensure_terrain (ff_client_t *self, const ff_terrain_t *terrain, const 
     }
     request.op = FF_TERRAIN_OP_PUT;
     request.total = size;
-    for (size_t offset = 0; rc == 0 && offset < size; offset += S_CHUNK) {
+    size_t chunk = S_CHUNK;
+    for (size_t offset = 0; rc == 0 && offset < size; offset += request.data_length) {
         request.offset = offset;
         request.data = bytes + offset;
-        request.data_length = size - offset < S_CHUNK ? size - offset : S_CHUNK;
+        request.data_length = size - offset < chunk ? size - offset : chunk;
         rc = s_terrain_call (self, &request, &answer, &reply, err);
+        if (rc && err->code == FF_EREMOTE && answer.failure.code == FF_PROTO_TOO_LARGE
+            && chunk > S_CHUNK_MIN && request.data_length > S_CHUNK_MIN) {
+            chunk /= 2; //  the chunk was refused before anything was kept: send less
+            request.data_length = 0;
+            rc = 0;
+            continue;
+        }
         if (progress)
             progress (arg, (double) (offset + request.data_length) / (double) size);
         if (rc == 0 && offset + request.data_length == size && !answer.complete)

@@ -85,6 +85,16 @@ def test_the_terrain_is_uploaded_once_and_shared(running, terrains):
     assert any(first.split()[0] in p.name for p in stored)
 
 
+def test_an_upload_fits_a_broker_with_smaller_chunks(farm, terrains):
+    # The client sends 1 MiB chunks; this broker takes 256 KiB: the client halves its
+    # chunks on too_large instead of failing, and the terrain is stored whole.
+    farm.start_broker("--max-chunk", 256 << 10, "--max-unsent", (256 << 10) + 4096)
+    assert os.path.getsize(terrains["hills"]) > 1 << 20
+    result = run(["upload", terrains["hills"], "--server", farm.endpoint])
+    assert b"(uploaded)" in result.stdout
+    assert farm.status()["broker"]["store_terrains"] == 1
+
+
 # ---------------------------------------------------------------------------
 # Many at once
 
