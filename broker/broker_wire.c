@@ -128,42 +128,45 @@ broker_send_client (broker_t *self, zframe_t *to, uint8_t command, const char *s
     return s_send (self, to, parts, 4, NULL);
 }
 
-int
-broker_send_client_counted (broker_t *self, zframe_t *to, uint8_t command, const char *service,
-                            void *body, size_t size)
+//  Send MDPC02, command, service, then the counted body (NULL: body as it
+//  is, uncounted), releasing the caller's reference to counted.
+static int
+s_send_to_client (broker_t *self, zframe_t *to, uint8_t command, const char *service,
+                  zmq_msg_t *counted, zmq_msg_t *body)
 {
     broker_part_t parts[] = {
         {FF_MDP_CLIENT, strlen (FF_MDP_CLIENT)},
         {&command, 1},
         {service, strlen (service)},
     };
+    int rc = s_send (self, to, parts, 3, counted ? counted : body);
+    if (counted)
+        zmq_msg_close (counted); //  the message sent holds its own reference
+    return rc;
+}
+
+int
+broker_send_client_counted (broker_t *self, zframe_t *to, uint8_t command, const char *service,
+                            void *body, size_t size)
+{
     char key[BROKER_CLIENT_KEY_MAX];
     broker_connection_key (to, key);
     zmq_msg_t counted;
     if (broker_unsent_msg (self->unsent, key, &counted, body, size))
         return -1;
-    int rc = s_send (self, to, parts, 3, &counted);
-    zmq_msg_close (&counted); //  the message sent holds its own reference
-    return rc;
+    return s_send_to_client (self, to, command, service, &counted, NULL);
 }
 
 int
 broker_forward_client (broker_t *self, zframe_t *to, uint8_t command, const char *service,
                        zmq_msg_t *body)
 {
-    broker_part_t parts[] = {
-        {FF_MDP_CLIENT, strlen (FF_MDP_CLIENT)},
-        {&command, 1},
-        {service, strlen (service)},
-    };
     char key[BROKER_CLIENT_KEY_MAX];
     broker_connection_key (to, key);
     zmq_msg_t counted;
-    if (broker_unsent_share (self->unsent, key, &counted, body))
-        return s_send (self, to, parts, 3, body); //  out of memory: uncounted, not lost
-    int rc = s_send (self, to, parts, 3, &counted);
-    zmq_msg_close (&counted);
-    return rc;
+    bool kept = broker_unsent_share (self->unsent, key, &counted, body) == 0;
+    //  out of memory for the count: sent uncounted, not lost
+    return s_send_to_client (self, to, command, service, kept ? &counted : NULL, body);
 }
 
 int

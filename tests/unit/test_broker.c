@@ -278,6 +278,16 @@ s_terrain_free (s_terrain_t *self)
     self->bytes = NULL;
 }
 
+//  A footfall.terrain request, encoded and sent.
+static void
+s_send_terrain_request (zsock_t *client, const ff_proto_terrain_request_t *request)
+{
+    ff_buf_t body;
+    ff_buf_init (&body, 0);
+    FF_CHECK (ff_proto_terrain_request_encode (request, &body) == 0);
+    s_request_buf (client, FF_SERVICE_TERRAIN, &body);
+}
+
 static void
 s_send_put (zsock_t *client, const char *id, const uint8_t *data, size_t offset, size_t length,
             size_t total)
@@ -290,10 +300,7 @@ s_send_put (zsock_t *client, const char *id, const uint8_t *data, size_t offset,
         .data_length = length,
     };
     snprintf (request.terrain, sizeof request.terrain, "%s", id);
-    ff_buf_t body;
-    ff_buf_init (&body, 0);
-    FF_CHECK (ff_proto_terrain_request_encode (&request, &body) == 0);
-    s_request_buf (client, FF_SERVICE_TERRAIN, &body);
+    s_send_terrain_request (client, &request);
 }
 
 //  The terrain reply in a FINAL; the caller keeps msg alive while it reads
@@ -1460,11 +1467,14 @@ s_quick_uploads (broker_config_t *config)
     config->heartbeat_ms = 100;
 }
 
-void
-test_broker_store_drops_stale_uploads (void)
+//  An upload that no chunk of bytes reaches for longer than the timeout is
+//  forgotten: left alone, or (poke) sent empty chunks all the while, which
+//  must not hold it open (no slot held forever for nothing).
+static void
+s_check_upload_expires (const char *dir, bool poke)
 {
     s_setup_t setup;
-    s_setup (&setup, "stale", s_quick_uploads);
+    s_setup (&setup, dir, s_quick_uploads);
     s_terrain_t terrain;
     s_terrain_make (&terrain, 30, 7);
     s_send_put (setup.client, terrain.id, terrain.bytes, 0, 100, terrain.size);
@@ -1472,10 +1482,15 @@ test_broker_store_drops_stale_uploads (void)
     char incoming[1200];
     snprintf (incoming, sizeof incoming, "%s/incoming", setup.config.data_dir);
     FF_CHECK_INT (s_files_in (incoming), 1);
-    //  No chunk for longer than the timeout: the upload is forgotten.
     int64_t deadline = zclock_mono () + S_DEADLINE_MS;
     while (s_files_in (incoming) > 0) {
         FF_CHECK_MSG (zclock_mono () < deadline, "the stale upload is still there");
+        if (poke) {
+            s_send_put (setup.client, terrain.id, terrain.bytes, 100, 0, terrain.size);
+            zmsg_t *reply = s_final (setup.client, S_DEADLINE_MS);
+            FF_CHECK (reply);
+            zmsg_destroy (&reply);
+        }
         zclock_sleep (20);
     }
     s_send_put (setup.client, terrain.id, terrain.bytes, 100, 100, terrain.size);
@@ -1485,29 +1500,15 @@ test_broker_store_drops_stale_uploads (void)
 }
 
 void
+test_broker_store_drops_stale_uploads (void)
+{
+    s_check_upload_expires ("stale", false);
+}
+
+void
 test_broker_store_empty_chunks_do_not_hold_an_upload (void)
 {
-    s_setup_t setup;
-    s_setup (&setup, "empty-chunks", s_quick_uploads);
-    s_terrain_t terrain;
-    s_terrain_make (&terrain, 30, 7);
-    s_send_put (setup.client, terrain.id, terrain.bytes, 0, 100, terrain.size);
-    s_expect_code (setup.client, "", NULL);
-    char incoming[1200];
-    snprintf (incoming, sizeof incoming, "%s/incoming", setup.config.data_dir);
-    //  A chunk of no bytes, again and again, faster than the timeout: the
-    //  upload is dropped all the same (no slot held forever for nothing).
-    int64_t deadline = zclock_mono () + S_DEADLINE_MS;
-    while (s_files_in (incoming) > 0) {
-        FF_CHECK_MSG (zclock_mono () < deadline, "empty chunks kept the upload open");
-        s_send_put (setup.client, terrain.id, terrain.bytes, 100, 0, terrain.size);
-        zmsg_t *reply = s_final (setup.client, S_DEADLINE_MS);
-        FF_CHECK (reply);
-        zmsg_destroy (&reply);
-        zclock_sleep (50);
-    }
-    s_terrain_free (&terrain);
-    s_teardown (&setup);
+    s_check_upload_expires ("empty-chunks", true);
 }
 
 //  A client that reads one message at a time into a small kernel buffer,
@@ -1535,6 +1536,28 @@ s_slow_reader_close (zsock_t *reader, void *context)
     zmq_ctx_term (context);
 }
 
+//  Read count replies from a slow reader: each is ok or busy naming
+//  --max-unsent. How many of each, in *ok and *refused.
+static void
+s_read_ok_or_refused (zsock_t *reader, int count, int *ok, int *refused)
+{
+    *ok = *refused = 0;
+    for (int i = 0; i < count; i++) {
+        zmsg_t *msg = s_final (reader, S_DEADLINE_MS);
+        FF_CHECK_MSG (msg, "reply %d of %d missing", i + 1, count);
+        char message[FF_ERR_MESSAGE_MAX];
+        const char *code = s_code (msg, message);
+        if (strcmp (code, "busy") == 0) {
+            FF_CHECK_MSG (strstr (message, "--max-unsent"), "%s", message);
+            (*refused)++;
+        } else {
+            FF_CHECK_STR (code, "");
+            (*ok)++;
+        }
+        zmsg_destroy (&msg);
+    }
+}
+
 static void
 s_small_unsent (broker_config_t *config)
 {
@@ -1550,10 +1573,7 @@ s_send_get (zsock_t *client, const char *id, uint64_t offset, uint64_t length)
     ff_proto_terrain_request_t request = {
         .op = FF_TERRAIN_OP_GET, .offset = offset, .length = length};
     snprintf (request.terrain, sizeof request.terrain, "%s", id);
-    ff_buf_t body;
-    ff_buf_init (&body, 0);
-    FF_CHECK (ff_proto_terrain_request_encode (&request, &body) == 0);
-    s_request_buf (client, FF_SERVICE_TERRAIN, &body);
+    s_send_terrain_request (client, &request);
 }
 
 void
@@ -1586,21 +1606,8 @@ test_broker_unread_replies_are_bounded_per_connection (void)
     s_expect_code (setup.client, "", NULL);
     //  Every get is answered: the chunk, or busy naming the bound once the
     //  unread replies reached it. Far fewer chunks than asked were queued.
-    int chunks = 0, refused = 0;
-    for (int i = 0; i < gets; i++) {
-        zmsg_t *msg = s_final (reader, S_DEADLINE_MS);
-        FF_CHECK_MSG (msg, "reply %d of %d missing", i + 1, gets);
-        char message[FF_ERR_MESSAGE_MAX];
-        const char *code = s_code (msg, message);
-        if (strcmp (code, "busy") == 0) {
-            FF_CHECK_MSG (strstr (message, "--max-unsent"), "%s", message);
-            refused++;
-        } else {
-            FF_CHECK_STR (code, "");
-            chunks++;
-        }
-        zmsg_destroy (&msg);
-    }
+    int chunks, refused;
+    s_read_ok_or_refused (reader, gets, &chunks, &refused);
     FF_CHECK_MSG (refused > 0 && chunks > 0, "%d chunks, %d refused", chunks, refused);
     //  Once read, the connection's share is free again.
     int64_t deadline = zclock_mono () + S_DEADLINE_MS;
@@ -1649,21 +1656,8 @@ test_broker_unread_job_replies_stop_new_jobs_from_that_connection (void)
     s_expect_code (setup.client, "", NULL);
     //  Every request of the reader is answered: the reply, or busy naming
     //  the bound once its unread replies reached it.
-    int replies = 0, refused = 0;
-    for (int i = 0; i < retries; i++) {
-        zmsg_t *msg = s_final (reader, S_DEADLINE_MS);
-        FF_CHECK_MSG (msg, "reply %d of %d missing", i + 1, retries);
-        char message[FF_ERR_MESSAGE_MAX];
-        const char *code = s_code (msg, message);
-        if (strcmp (code, "busy") == 0) {
-            FF_CHECK_MSG (strstr (message, "--max-unsent"), "%s", message);
-            refused++;
-        } else {
-            FF_CHECK_STR (code, "");
-            replies++;
-        }
-        zmsg_destroy (&msg);
-    }
+    int replies, refused;
+    s_read_ok_or_refused (reader, retries, &replies, &refused);
     FF_CHECK_MSG (refused > 0 && replies > 0, "%d replies, %d refused", replies, refused);
     ff_buf_free (&body);
     ff_buf_free (&other);
@@ -1683,10 +1677,7 @@ s_send_put_as (zsock_t *client, const char *name, const s_terrain_t *terrain, si
     };
     snprintf (request.terrain, sizeof request.terrain, "%s", terrain->id);
     snprintf (request.client, sizeof request.client, "%s", name);
-    ff_buf_t body;
-    ff_buf_init (&body, 0);
-    FF_CHECK (ff_proto_terrain_request_encode (&request, &body) == 0);
-    s_request_buf (client, FF_SERVICE_TERRAIN, &body);
+    s_send_terrain_request (client, &request);
 }
 
 void
