@@ -10,9 +10,8 @@
 #ifndef BROKER_LOG_H_INCLUDED
 #define BROKER_LOG_H_INCLUDED
 
-//  Write one log line. The text is cut at 1 KiB, and control characters in
-//  it (a peer's bytes quoted in a message) are written as '?', so a log line
-//  is always one line.
+//  Write one log line (ff_log_line: cut at 1 KiB, control characters as
+//  '?', so a log line is always one line).
 void broker_log (const char *format, ...) __attribute__ ((format (printf, 1, 2)));
 
 #endif

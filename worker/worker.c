@@ -5,11 +5,12 @@
 #include "worker_slot.h"
 #include "worker_terrain.h"
 
+#include "ff_log.h"
+
 #include <czmq.h>
 #include <errno.h>
 #include <sodium.h>
 #include <stdarg.h>
-#include <time.h>
 #include <unistd.h>
 
 struct worker
@@ -67,29 +68,16 @@ worker_config_default (void)
     };
 }
 
-//  As the broker's log lines (broker_log.c): a UTC timestamp, the program,
-//  one line (a peer's bytes quoted in a message cannot break it).
+//  As the broker's log lines (ff_log.h).
 void
 worker_log (const worker_context_t *ctx, worker_log_level_t level, const char *format, ...)
 {
     if (ctx->config.log_level < level)
         return;
-    char text[1024];
     va_list args;
     va_start (args, format);
-    vsnprintf (text, sizeof text, format, args);
+    ff_log_line ("footfall-worker", format, args);
     va_end (args);
-    for (char *c = text; *c; c++)
-        if ((unsigned char) *c < 0x20 || *c == 0x7f)
-            *c = '?';
-    struct timespec now;
-    clock_gettime (CLOCK_REALTIME, &now);
-    struct tm utc;
-    gmtime_r (&now.tv_sec, &utc);
-    char stamp[32];
-    strftime (stamp, sizeof stamp, "%Y-%m-%dT%H:%M:%S", &utc);
-    //  One fprintf: lines from the threads do not mix.
-    fprintf (stderr, "%s.%03ldZ footfall-worker: %s\n", stamp, now.tv_nsec / 1000000L, text);
 }
 
 int
