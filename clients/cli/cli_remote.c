@@ -9,6 +9,28 @@
 #include <string.h>
 
 int
+cli_server_timeout (const char *command, const char *value, cli_server_t *server)
+{
+    if (cli_parse_double (command, "--timeout", value, &server->timeout))
+        return -1;
+    if (!(server->timeout > 0 && server->timeout <= 86400)) {
+        cli_usage (command, "--timeout: %g is outside (0, 86400]", server->timeout);
+        return -1;
+    }
+    return 0;
+}
+
+int
+cli_server_retries (const char *command, const char *value, cli_server_t *server)
+{
+    long retries;
+    if (cli_parse_int (command, "--retries", value, 0, 100, &retries))
+        return -1;
+    server->attempts = (int) retries + 1;
+    return 0;
+}
+
+int
 cli_timeout_ms (const cli_server_t *server)
 {
     double ms = ceil (server->timeout * 1000);

@@ -30,6 +30,11 @@ typedef struct
 //  A client for the farm, or NULL after printing why (exit code in *rc).
 ff_client_t *cli_connect (const cli_server_t *server, int *rc);
 
+//  --timeout (seconds, in (0, 86400]) and --retries (0 to 100), checked
+//  and stored in *server: 0, or -1 after printing the usage error.
+int cli_server_timeout (const char *command, const char *value, cli_server_t *server);
+int cli_server_retries (const char *command, const char *value, cli_server_t *server);
+
 //  --timeout in milliseconds, rounded up: never 0 (which ff_client would
 //  read as "the default"), however small the seconds given.
 int cli_timeout_ms (const cli_server_t *server);

@@ -489,7 +489,7 @@ cli_cmd_batch (int argc, char **argv)
                                             {0, 0, 0, 0}};
     cli_server_t server = CLI_SERVER_DEFAULTS;
     const char *directory = NULL;
-    long in_flight = 16, retries = 2;
+    long in_flight = 16;
     int c;
     opterr = 0;
     optind = 1;
@@ -499,16 +499,12 @@ cli_cmd_batch (int argc, char **argv)
                 server.endpoint = optarg;
                 break;
             case 'T':
-                if (cli_parse_double (S_COMMAND, "--timeout", optarg, &server.timeout))
+                if (cli_server_timeout (S_COMMAND, optarg, &server))
                     return CLI_USAGE;
-                if (!(server.timeout > 0 && server.timeout <= 86400))
-                    return cli_usage (S_COMMAND, "--timeout: %g is outside (0, 86400]",
-                                      server.timeout);
                 break;
             case 'R':
-                if (cli_parse_int (S_COMMAND, "--retries", optarg, 0, 100, &retries))
+                if (cli_server_retries (S_COMMAND, optarg, &server))
                     return CLI_USAGE;
-                server.attempts = (int) retries + 1;
                 break;
             case 'n':
                 if (cli_parse_int (S_COMMAND, "--in-flight", optarg, 1, 10000, &in_flight))

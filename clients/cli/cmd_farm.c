@@ -55,7 +55,6 @@ s_parse (int argc, char **argv, s_farm_options_t *o, const char *allowed)
                                             {"help", no_argument, 0, O_HELP},
                                             {0, 0, 0, 0}};
     int c;
-    long value;
     opterr = 0;
     optind = 1;
     while ((c = getopt_long (argc, argv, ":o:h", options, NULL)) != -1) {
@@ -76,16 +75,12 @@ s_parse (int argc, char **argv, s_farm_options_t *o, const char *allowed)
                 o->server.endpoint = optarg;
                 break;
             case O_TIMEOUT:
-                if (cli_parse_double (o->command, "--timeout", optarg, &o->server.timeout))
+                if (cli_server_timeout (o->command, optarg, &o->server))
                     return CLI_USAGE;
-                if (!(o->server.timeout > 0 && o->server.timeout <= 86400))
-                    return cli_usage (o->command, "--timeout: %g is outside (0, 86400]",
-                                      o->server.timeout);
                 break;
             case O_RETRIES:
-                if (cli_parse_int (o->command, "--retries", optarg, 0, 100, &value))
+                if (cli_server_retries (o->command, optarg, &o->server))
                     return CLI_USAGE;
-                o->server.attempts = (int) value + 1;
                 break;
             case O_JSON:
                 o->json = true;

@@ -188,7 +188,7 @@ cli_cmd_query (int argc, char **argv)
                                             {"help", no_argument, 0, 'h'},
                                             {0, 0, 0, 0}};
     const char *terrain = NULL, *input = NULL, *output = NULL;
-    long max_points = 0, retries = 2;
+    long max_points = 0;
     cli_server_t server = CLI_SERVER_DEFAULTS;
     int c;
     opterr = 0;
@@ -212,16 +212,12 @@ cli_cmd_query (int argc, char **argv)
                 server.endpoint = optarg;
                 break;
             case 'T':
-                if (cli_parse_double (S_COMMAND, "--timeout", optarg, &server.timeout))
+                if (cli_server_timeout (S_COMMAND, optarg, &server))
                     return CLI_USAGE;
-                if (!(server.timeout > 0 && server.timeout <= 86400))
-                    return cli_usage (S_COMMAND, "--timeout: %g is outside (0, 86400]",
-                                      server.timeout);
                 break;
             case 'R':
-                if (cli_parse_int (S_COMMAND, "--retries", optarg, 0, 100, &retries))
+                if (cli_server_retries (S_COMMAND, optarg, &server))
                     return CLI_USAGE;
-                server.attempts = (int) retries + 1;
                 break;
             case 'h':
                 cli_help (S_COMMAND, stdout);

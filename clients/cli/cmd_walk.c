@@ -202,13 +202,12 @@ s_parse (int argc, char **argv, s_options_t *o)
                 o->server.endpoint = optarg;
                 break;
             case O_TIMEOUT:
-                if (s_number_in ("--timeout", optarg, 0, 86400, true, &o->server.timeout))
+                if (cli_server_timeout (S_COMMAND, optarg, &o->server))
                     return CLI_USAGE;
                 break;
             case O_RETRIES:
-                if (cli_parse_int (S_COMMAND, "--retries", optarg, 0, 100, &value))
+                if (cli_server_retries (S_COMMAND, optarg, &o->server))
                     return CLI_USAGE;
-                o->server.attempts = (int) value + 1;
                 break;
             case O_STRICT:
                 o->strict = true;
