@@ -89,16 +89,16 @@ ff_buf_number (ff_buf_t *self, double value)
     return ff_buf_append (self, text, (size_t) length);
 }
 
-//  The length of the valid UTF-8 sequence at c (1 to 4), or 0 when the bytes
-//  there are not one (a stray continuation byte, a sequence cut short, an
-//  overlong or surrogate form).
+//  The length of the valid UTF-8 sequence at c (1 to 4) within left bytes, or
+//  0 when the bytes there are not one (a stray continuation byte, a sequence
+//  cut short, an overlong or surrogate form).
 static int
-s_utf8_length (const unsigned char *c)
+s_utf8_length (const unsigned char *c, size_t left)
 {
     if (c[0] < 0x80)
         return 1;
     int length = c[0] >= 0xF0 ? 4 : c[0] >= 0xE0 ? 3 : c[0] >= 0xC2 ? 2 : 0;
-    if (length == 0 || c[0] > 0xF4)
+    if (length == 0 || c[0] > 0xF4 || (size_t) length > left)
         return 0;
     for (int i = 1; i < length; i++)
         if ((c[i] & 0xC0) != 0x80)
@@ -110,11 +110,12 @@ s_utf8_length (const unsigned char *c)
 }
 
 int
-ff_buf_json_string (ff_buf_t *self, const char *text)
+ff_buf_json_bytes (ff_buf_t *self, const void *text, size_t length)
 {
     if (ff_buf_append (self, "\"", 1))
         return -1;
-    for (const unsigned char *c = (const unsigned char *) text; *c;) {
+    const unsigned char *c = text, *end = c + length;
+    while (c < end) {
         if (*c == '"' || *c == '\\') {
             char escaped[2] = {'\\', (char) *c};
             ff_buf_append (self, escaped, 2);
@@ -125,15 +126,21 @@ ff_buf_json_string (ff_buf_t *self, const char *text)
         } else {
             //  JSON is UTF-8: bytes that are not (a message quoting bad input)
             //  become U+FFFD, so the line stays parseable
-            int length = s_utf8_length (c);
-            if (length)
-                ff_buf_append (self, c, (size_t) length);
+            int n = s_utf8_length (c, (size_t) (end - c));
+            if (n)
+                ff_buf_append (self, c, (size_t) n);
             else
                 ff_buf_puts (self, "\xEF\xBF\xBD");
-            c += length ? length : 1;
+            c += n ? n : 1;
         }
     }
     return ff_buf_append (self, "\"", 1);
+}
+
+int
+ff_buf_json_string (ff_buf_t *self, const char *text)
+{
+    return ff_buf_json_bytes (self, text, strlen (text));
 }
 
 char *

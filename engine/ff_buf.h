@@ -37,8 +37,11 @@ int ff_buf_printf (ff_buf_t *self, const char *format, ...) __attribute__ ((form
 //  Append a number as ff_format_number writes it.
 int ff_buf_number (ff_buf_t *self, double value);
 
-//  Append a JSON string literal (quoted, escaped).
+//  Append a JSON string literal (quoted, escaped): of a C string, or of
+//  length bytes, NULs and all. Control bytes become \u00XX and bytes that
+//  are not UTF-8 U+FFFD, so the result always parses.
 int ff_buf_json_string (ff_buf_t *self, const char *text);
+int ff_buf_json_bytes (ff_buf_t *self, const void *text, size_t length);
 
 //  Hand the contents over: the caller frees the returned text; the buffer is
 //  left empty. NULL when nothing was ever appended.

@@ -518,54 +518,6 @@ ff_mp_write_float (ff_buf_t *out, float value)
 //  -------------------------------------------------------------------------
 //  JSON
 
-//  The length of the valid UTF-8 sequence at c (1 to 4) within left bytes, or
-//  0 when the bytes there are not one (a stray continuation byte, a sequence
-//  cut short, an overlong or surrogate form).
-static int
-s_utf8_length (const uint8_t *c, size_t left)
-{
-    if (c[0] < 0x80)
-        return 1;
-    int length = c[0] >= 0xF0 ? 4 : c[0] >= 0xE0 ? 3 : c[0] >= 0xC2 ? 2 : 0;
-    if (length == 0 || c[0] > 0xF4 || (size_t) length > left)
-        return 0;
-    for (int i = 1; i < length; i++)
-        if ((c[i] & 0xC0) != 0x80)
-            return 0;
-    if ((c[0] == 0xE0 && c[1] < 0xA0) || (c[0] == 0xED && c[1] >= 0xA0)
-        || (c[0] == 0xF0 && c[1] < 0x90) || (c[0] == 0xF4 && c[1] >= 0x90))
-        return 0;
-    return length;
-}
-
-//  A JSON string literal of length bytes (NULs and all): quotes and
-//  backslashes escaped, control bytes as \u00XX, bytes that are not UTF-8 as
-//  U+FFFD, so the result always parses.
-static void
-s_json_string (ff_buf_t *out, const uint8_t *text, size_t length)
-{
-    ff_buf_append (out, "\"", 1);
-    for (size_t i = 0; i < length;) {
-        uint8_t c = text[i];
-        if (c == '"' || c == '\\') {
-            char escaped[2] = {'\\', (char) c};
-            ff_buf_append (out, escaped, 2);
-            i++;
-        } else if (c < 0x20) {
-            ff_buf_printf (out, "\\u%04x", c);
-            i++;
-        } else {
-            int n = s_utf8_length (text + i, length - i);
-            if (n)
-                ff_buf_append (out, text + i, (size_t) n);
-            else
-                ff_buf_puts (out, "\xEF\xBF\xBD");
-            i += n ? (size_t) n : 1;
-        }
-    }
-    ff_buf_append (out, "\"", 1);
-}
-
 static void
 s_base64 (ff_buf_t *out, const uint8_t *data, size_t length)
 {
@@ -601,7 +553,7 @@ s_json_key (ff_mp_reader_t *self, int depth, ff_buf_t *out, ff_err_t *err)
     if (rc == 0 && key.failed)
         rc = ff_err_set (err, FF_ELIMIT, "the JSON text is larger than %zu bytes", out->limit);
     if (rc == 0)
-        s_json_string (out, (const uint8_t *) key.data, key.length);
+        ff_buf_json_bytes (out, key.data, key.length);
     ff_buf_free (&key);
     return rc;
 }
@@ -639,7 +591,7 @@ s_json_value (ff_mp_reader_t *self, int depth, ff_buf_t *out, ff_err_t *err)
             if (s_read_bytes (self, head.kind, SIZE_MAX, &bytes, &length, "a value", err))
                 return -1;
             if (head.kind == FF_MP_STR)
-                s_json_string (out, bytes, length);
+                ff_buf_json_bytes (out, bytes, length);
             else
                 s_base64 (out, bytes, length);
             return 0;
