@@ -206,16 +206,14 @@ s_over_unsent (broker_t *self, const char *connection, uint64_t length, ff_proto
     bool over_mine = mine + length > self->config.max_unsent;
     if (!over_mine && all + length <= self->config.max_unsent_total)
         return 0;
-    failure->code = FF_PROTO_BUSY;
-    snprintf (
-        failure->message, sizeof failure->message,
+    return ff_proto_fail (
+        failure, FF_PROTO_BUSY,
         "length: replies to %s hold %llu bytes not yet read, and %llu more would pass "
         "%s (%llu): read them, then retry",
         over_mine ? "this connection" : "all connections",
         (unsigned long long) (over_mine ? mine : all), (unsigned long long) length,
         over_mine ? "--max-unsent" : "--max-unsent-total",
         (unsigned long long) (over_mine ? self->config.max_unsent : self->config.max_unsent_total));
-    return -1;
 }
 
 //  Run one store operation, filling reply (and *chunk, the bytes of a get,
@@ -232,11 +230,8 @@ s_terrain_op (broker_t *self, const char *uploader, const char *connection,
             reply->has = broker_store_has (self->store, request->terrain, &reply->size);
             return 0;
         case FF_TERRAIN_OP_PUT:
-            if (self->draining) {
-                failure->code = FF_PROTO_SHUTTING_DOWN;
-                snprintf (failure->message, sizeof failure->message, "the broker is stopping");
-                return -1;
-            }
+            if (self->draining)
+                return ff_proto_fail (failure, FF_PROTO_SHUTTING_DOWN, "the broker is stopping");
             return broker_store_put (self->store, uploader, connection, request->terrain,
                                      request->offset, request->total, request->data,
                                      request->data_length, zclock_mono (), &reply->received,
@@ -251,9 +246,7 @@ s_terrain_op (broker_t *self, const char *uploader, const char *connection,
             reply->data = *chunk;
             return 0;
     }
-    failure->code = FF_PROTO_BAD_REQUEST;
-    snprintf (failure->message, sizeof failure->message, "op: unknown");
-    return -1;
+    return ff_proto_fail (failure, FF_PROTO_BAD_REQUEST, "op: unknown");
 }
 
 //  A footfall.terrain request: has, put or get, answered with the codec's

@@ -79,20 +79,6 @@ broker_store_config_default (void)
 }
 
 //  Fill failure and return -1, so a refusal is one line.
-static int s_fail (ff_proto_failure_t *failure, ff_proto_error_t code, const char *format, ...)
-    __attribute__ ((format (printf, 3, 4)));
-
-static int
-s_fail (ff_proto_failure_t *failure, ff_proto_error_t code, const char *format, ...)
-{
-    failure->code = code;
-    va_list args;
-    va_start (args, format);
-    vsnprintf (failure->message, sizeof failure->message, format, args);
-    va_end (args);
-    return -1;
-}
-
 static void
 s_free_item (void **item_p)
 {
@@ -116,25 +102,30 @@ s_check_header (const broker_store_t *self, const uint8_t header[FF_BINARY_HEADE
                 uint64_t total, ff_proto_failure_t *failure)
 {
     if (memcmp (header, FF_BINARY_MAGIC, 4) != 0)
-        return s_fail (failure, FF_PROTO_BAD_REQUEST, "data: not a binary terrain (no FFTB magic)");
+        return ff_proto_fail (failure, FF_PROTO_BAD_REQUEST,
+                              "data: not a binary terrain (no FFTB magic)");
     uint16_t version = ff_get_u16le (header + 4), flags = ff_get_u16le (header + 6);
     if (version != FF_BINARY_VERSION)
-        return s_fail (failure, FF_PROTO_BAD_REQUEST,
-                       "data: binary terrain version %u is not supported (version 1 is)", version);
+        return ff_proto_fail (failure, FF_PROTO_BAD_REQUEST,
+                              "data: binary terrain version %u is not supported (version 1 is)",
+                              version);
     if (flags != 0)
-        return s_fail (failure, FF_PROTO_BAD_REQUEST,
-                       "data: binary terrain flags 0x%04x are not defined in version 1", flags);
+        return ff_proto_fail (failure, FF_PROTO_BAD_REQUEST,
+                              "data: binary terrain flags 0x%04x are not defined in version 1",
+                              flags);
     uint64_t count = ff_get_u64le (header + 8);
     if (count == 0)
-        return s_fail (failure, FF_PROTO_BAD_REQUEST, "data: the terrain has no samples");
+        return ff_proto_fail (failure, FF_PROTO_BAD_REQUEST, "data: the terrain has no samples");
     if (count > self->config.max_points)
-        return s_fail (failure, FF_PROTO_TOO_LARGE, "data: %llu samples exceed --max-points (%zu)",
-                       (unsigned long long) count, self->config.max_points);
+        return ff_proto_fail (failure, FF_PROTO_TOO_LARGE,
+                              "data: %llu samples exceed --max-points (%zu)",
+                              (unsigned long long) count, self->config.max_points);
     if (s_size_for (count) != total)
-        return s_fail (failure, FF_PROTO_BAD_REQUEST,
-                       "total: the header declares %llu samples (%llu bytes), not %llu bytes",
-                       (unsigned long long) count, (unsigned long long) s_size_for (count),
-                       (unsigned long long) total);
+        return ff_proto_fail (
+            failure, FF_PROTO_BAD_REQUEST,
+            "total: the header declares %llu samples (%llu bytes), not %llu bytes",
+            (unsigned long long) count, (unsigned long long) s_size_for (count),
+            (unsigned long long) total);
     return 0;
 }
 
@@ -149,23 +140,26 @@ s_check_record (const uint8_t record[FF_BINARY_RECORD_SIZE], uint64_t index,
     double v[6];
     for (int i = 0; i < 6; i++) {
         if (ff_get_u32le (record + 4 * i) == 0x80000000u)
-            return s_fail (failure, FF_PROTO_BAD_REQUEST,
-                           "data: sample %llu: %s is -0 (not canonical)",
-                           (unsigned long long) index, names[i]);
+            return ff_proto_fail (failure, FF_PROTO_BAD_REQUEST,
+                                  "data: sample %llu: %s is -0 (not canonical)",
+                                  (unsigned long long) index, names[i]);
         v[i] = ff_get_f32le (record + 4 * i);
         if (!isfinite (v[i]))
-            return s_fail (failure, FF_PROTO_BAD_REQUEST, "data: sample %llu: %s is not finite",
-                           (unsigned long long) index, names[i]);
+            return ff_proto_fail (failure, FF_PROTO_BAD_REQUEST,
+                                  "data: sample %llu: %s is not finite", (unsigned long long) index,
+                                  names[i]);
         if (i < 3 && fabs (v[i]) > FF_COORD_LIMIT)
-            return s_fail (failure, FF_PROTO_BAD_REQUEST,
-                           "data: sample %llu: %s %g is beyond the coordinate limit of +/-%g",
-                           (unsigned long long) index, names[i], v[i], FF_COORD_LIMIT);
+            return ff_proto_fail (
+                failure, FF_PROTO_BAD_REQUEST,
+                "data: sample %llu: %s %g is beyond the coordinate limit of +/-%g",
+                (unsigned long long) index, names[i], v[i], FF_COORD_LIMIT);
     }
     double length = sqrt (v[3] * v[3] + v[4] * v[4] + v[5] * v[5]);
     if (!(fabs (length - 1.0) <= 1e-6))
-        return s_fail (failure, FF_PROTO_BAD_REQUEST,
-                       "data: sample %llu: the normal's length is %.9g, not 1 (not canonical)",
-                       (unsigned long long) index, length);
+        return ff_proto_fail (
+            failure, FF_PROTO_BAD_REQUEST,
+            "data: sample %llu: the normal's length is %.9g, not 1 (not canonical)",
+            (unsigned long long) index, length);
     return 0;
 }
 
@@ -234,28 +228,29 @@ s_check_stored (broker_store_t *self, int dirfd_, const char *name, uint64_t *si
     char id[FF_TERRAIN_ID_HEX];
     size_t length = strlen (name);
     if (length != 64 + 4 || strcmp (name + 64, ".ffb") != 0)
-        return s_fail (failure, FF_PROTO_BAD_REQUEST, "not named <id>.ffb");
+        return ff_proto_fail (failure, FF_PROTO_BAD_REQUEST, "not named <id>.ffb");
     memcpy (id, name, 64);
     id[64] = 0;
     if (!ff_terrain_id_is_valid (id))
-        return s_fail (failure, FF_PROTO_BAD_REQUEST, "not named <id>.ffb");
+        return ff_proto_fail (failure, FF_PROTO_BAD_REQUEST, "not named <id>.ffb");
     int fd = openat (dirfd_, name, O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
     if (fd < 0)
-        return s_fail (failure, FF_PROTO_INTERNAL, "%s", strerror (errno));
+        return ff_proto_fail (failure, FF_PROTO_INTERNAL, "%s", strerror (errno));
     struct stat info;
     uint8_t header[FF_BINARY_HEADER_SIZE], trailer[FF_BINARY_CHECKSUM_SIZE], id_bytes[32];
     int rc = -1;
     if (fstat (fd, &info) != 0 || !S_ISREG (info.st_mode))
-        s_fail (failure, FF_PROTO_BAD_REQUEST, "not a regular file");
+        ff_proto_fail (failure, FF_PROTO_BAD_REQUEST, "not a regular file");
     else if ((uint64_t) info.st_size < s_size_for (1))
-        s_fail (failure, FF_PROTO_BAD_REQUEST, "too short (%lld bytes)", (long long) info.st_size);
+        ff_proto_fail (failure, FF_PROTO_BAD_REQUEST, "too short (%lld bytes)",
+                       (long long) info.st_size);
     else if (s_pread_all (fd, header, sizeof header, 0)
              || s_pread_all (fd, trailer, sizeof trailer, (uint64_t) info.st_size - sizeof trailer))
-        s_fail (failure, FF_PROTO_INTERNAL, "%s", strerror (errno));
+        ff_proto_fail (failure, FF_PROTO_INTERNAL, "%s", strerror (errno));
     else if (s_check_header (self, header, (uint64_t) info.st_size, failure) == 0) {
         sodium_hex2bin (id_bytes, sizeof id_bytes, id, 64, NULL, NULL, NULL);
         if (memcmp (trailer, id_bytes, sizeof id_bytes) != 0)
-            s_fail (failure, FF_PROTO_BAD_REQUEST, "its last 32 bytes are not its id");
+            ff_proto_fail (failure, FF_PROTO_BAD_REQUEST, "its last 32 bytes are not its id");
         else {
             *size = (uint64_t) info.st_size;
             rc = 0;
@@ -410,18 +405,20 @@ static int
 s_check_total (broker_store_t *self, uint64_t total, uint64_t already, ff_proto_failure_t *failure)
 {
     if (total < s_size_for (1) || (total - S_FRAME_BYTES) % FF_BINARY_RECORD_SIZE != 0)
-        return s_fail (failure, FF_PROTO_BAD_REQUEST,
-                       "total: %llu bytes is not the size of a binary terrain (48 + 24 x N)",
-                       (unsigned long long) total);
+        return ff_proto_fail (failure, FF_PROTO_BAD_REQUEST,
+                              "total: %llu bytes is not the size of a binary terrain (48 + 24 x N)",
+                              (unsigned long long) total);
     if ((total - S_FRAME_BYTES) / FF_BINARY_RECORD_SIZE > self->config.max_points)
-        return s_fail (failure, FF_PROTO_TOO_LARGE, "total: %llu bytes exceed --max-points (%zu)",
-                       (unsigned long long) total, self->config.max_points);
+        return ff_proto_fail (failure, FF_PROTO_TOO_LARGE,
+                              "total: %llu bytes exceed --max-points (%zu)",
+                              (unsigned long long) total, self->config.max_points);
     uint64_t used = self->bytes + self->reserved - already;
     if (used > self->config.limit || total > self->config.limit - used)
-        return s_fail (failure, FF_PROTO_TOO_LARGE,
-                       "total: %llu bytes do not fit in --store-limit (%llu bytes, %llu in use)",
-                       (unsigned long long) total, (unsigned long long) self->config.limit,
-                       (unsigned long long) used);
+        return ff_proto_fail (
+            failure, FF_PROTO_TOO_LARGE,
+            "total: %llu bytes do not fit in --store-limit (%llu bytes, %llu in use)",
+            (unsigned long long) total, (unsigned long long) self->config.limit,
+            (unsigned long long) used);
     return 0;
 }
 
@@ -432,7 +429,7 @@ s_upload_start (broker_store_t *self, const char *key, const char *id, uint64_t 
 {
     s_upload_t *upload = aligned_alloc (_Alignof(s_upload_t), sizeof (s_upload_t));
     if (!upload) {
-        s_fail (failure, FF_PROTO_INTERNAL, "out of memory for an upload");
+        ff_proto_fail (failure, FF_PROTO_INTERNAL, "out of memory for an upload");
         return NULL;
     }
     memset (upload, 0, sizeof *upload);
@@ -444,7 +441,8 @@ s_upload_start (broker_store_t *self, const char *key, const char *id, uint64_t 
     upload->total = total;
     upload->fd = open (upload->path, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0644);
     if (upload->fd < 0) {
-        s_fail (failure, FF_PROTO_INTERNAL, "cannot make an upload file: %s", strerror (errno));
+        ff_proto_fail (failure, FF_PROTO_INTERNAL, "cannot make an upload file: %s",
+                       strerror (errno));
         free (upload);
         return NULL;
     }
@@ -530,7 +528,8 @@ s_upload_feed (broker_store_t *self, s_upload_t *upload, const uint8_t *data, si
         at += take;
     }
     if (s_write_all (upload->fd, data, length))
-        return s_fail (failure, FF_PROTO_INTERNAL, "cannot write the upload: %s", strerror (errno));
+        return ff_proto_fail (failure, FF_PROTO_INTERNAL, "cannot write the upload: %s",
+                              strerror (errno));
     upload->received = at;
     upload->unsynced += length;
     if (upload->unsynced >= S_SYNC_EVERY && fdatasync (upload->fd) == 0)
@@ -560,19 +559,20 @@ s_upload_finish (broker_store_t *self, s_upload_t *upload, ff_proto_failure_t *f
     char hex[FF_TERRAIN_ID_HEX];
     if (memcmp (digest, upload->id_bytes, sizeof digest) != 0) {
         sodium_bin2hex (hex, sizeof hex, digest, sizeof digest);
-        return s_fail (failure, FF_PROTO_BAD_REQUEST, "terrain: the bytes hash to %s, not %s", hex,
-                       upload->id);
+        return ff_proto_fail (failure, FF_PROTO_BAD_REQUEST,
+                              "terrain: the bytes hash to %s, not %s", hex, upload->id);
     }
     if (memcmp (upload->trailer, upload->id_bytes, sizeof digest) != 0) {
         sodium_bin2hex (hex, sizeof hex, upload->trailer, sizeof upload->trailer);
-        return s_fail (failure, FF_PROTO_BAD_REQUEST,
-                       "data: the checksum (the last 32 bytes) is %s, not %s", hex, upload->id);
+        return ff_proto_fail (failure, FF_PROTO_BAD_REQUEST,
+                              "data: the checksum (the last 32 bytes) is %s, not %s", hex,
+                              upload->id);
     }
     char final[PATH_MAX];
     snprintf (final, sizeof final, "%s/%s.ffb", self->terrains, upload->id);
     if (fdatasync (upload->fd) != 0 || rename (upload->path, final) != 0)
-        return s_fail (failure, FF_PROTO_INTERNAL, "cannot store the terrain: %s",
-                       strerror (errno));
+        return ff_proto_fail (failure, FF_PROTO_INTERNAL, "cannot store the terrain: %s",
+                              strerror (errno));
     s_sync_dir (self->terrains);
     close (upload->fd);
     upload->fd = -1; //  the file is in the store now: the destructor must not delete it
@@ -589,16 +589,17 @@ s_check_chunk (const s_upload_t *upload, uint64_t offset, uint64_t total, size_t
                ff_proto_failure_t *failure)
 {
     if (total != upload->total)
-        return s_fail (failure, FF_PROTO_BAD_REQUEST, "total: %llu, but the upload began with %llu",
-                       (unsigned long long) total, (unsigned long long) upload->total);
+        return ff_proto_fail (failure, FF_PROTO_BAD_REQUEST,
+                              "total: %llu, but the upload began with %llu",
+                              (unsigned long long) total, (unsigned long long) upload->total);
     if (offset != upload->received)
-        return s_fail (failure, FF_PROTO_BAD_REQUEST,
-                       "offset: %llu, but %llu bytes have been received",
-                       (unsigned long long) offset, (unsigned long long) upload->received);
+        return ff_proto_fail (failure, FF_PROTO_BAD_REQUEST,
+                              "offset: %llu, but %llu bytes have been received",
+                              (unsigned long long) offset, (unsigned long long) upload->received);
     if (length > total - offset)
-        return s_fail (failure, FF_PROTO_BAD_REQUEST,
-                       "data: %zu bytes at offset %llu run past the total of %llu", length,
-                       (unsigned long long) offset, (unsigned long long) total);
+        return ff_proto_fail (failure, FF_PROTO_BAD_REQUEST,
+                              "data: %zu bytes at offset %llu run past the total of %llu", length,
+                              (unsigned long long) offset, (unsigned long long) total);
     return 0;
 }
 
@@ -610,9 +611,10 @@ s_upload_for (broker_store_t *self, const char *connection, const char *key, con
     s_upload_t *upload = zhashx_lookup (self->uploads, key);
     if (offset != 0) {
         if (!upload)
-            s_fail (failure, FF_PROTO_BAD_REQUEST,
-                    "offset: %llu, but no upload of this terrain is in progress (start at 0)",
-                    (unsigned long long) offset);
+            ff_proto_fail (
+                failure, FF_PROTO_BAD_REQUEST,
+                "offset: %llu, but no upload of this terrain is in progress (start at 0)",
+                (unsigned long long) offset);
         return upload;
     }
     uint64_t already = upload ? upload->total : 0;
@@ -622,7 +624,7 @@ s_upload_for (broker_store_t *self, const char *connection, const char *key, con
         s_upload_drop (self, upload);
     else if (zhashx_size (self->uploads) >= self->config.max_uploads
              || s_uploads_on (self, connection) >= self->config.max_uploads_each) {
-        s_fail (failure, FF_PROTO_BUSY, "too many uploads in progress: retry later");
+        ff_proto_fail (failure, FF_PROTO_BUSY, "too many uploads in progress: retry later");
         return NULL;
     }
     s_upload_t *started = s_upload_start (self, key, id, total, failure);
@@ -638,10 +640,12 @@ broker_store_put (broker_store_t *self, const char *uploader, const char *connec
                   ff_proto_failure_t *failure)
 {
     if (!ff_terrain_id_is_valid (id))
-        return s_fail (failure, FF_PROTO_BAD_REQUEST, "terrain: not 64 lowercase hex digits");
+        return ff_proto_fail (failure, FF_PROTO_BAD_REQUEST,
+                              "terrain: not 64 lowercase hex digits");
     if (length > self->config.max_chunk)
-        return s_fail (failure, FF_PROTO_TOO_LARGE, "data: %zu bytes exceed --max-chunk (%zu)",
-                       length, self->config.max_chunk);
+        return ff_proto_fail (failure, FF_PROTO_TOO_LARGE,
+                              "data: %zu bytes exceed --max-chunk (%zu)", length,
+                              self->config.max_chunk);
     char key[FF_JOB_ID_MAX + FF_TERRAIN_ID_HEX + 4];
     snprintf (key, sizeof key, "%.*s/%s", FF_JOB_ID_MAX, uploader, id);
     uint64_t size;
@@ -706,16 +710,19 @@ broker_store_get (broker_store_t *self, const char *id, uint64_t offset, uint64_
     *data = NULL;
     *data_length = 0;
     if (!ff_terrain_id_is_valid (id))
-        return s_fail (failure, FF_PROTO_BAD_REQUEST, "terrain: not 64 lowercase hex digits");
+        return ff_proto_fail (failure, FF_PROTO_BAD_REQUEST,
+                              "terrain: not 64 lowercase hex digits");
     if (length > self->config.max_chunk)
-        return s_fail (failure, FF_PROTO_TOO_LARGE, "length: %llu bytes exceed --max-chunk (%zu)",
-                       (unsigned long long) length, self->config.max_chunk);
+        return ff_proto_fail (failure, FF_PROTO_TOO_LARGE,
+                              "length: %llu bytes exceed --max-chunk (%zu)",
+                              (unsigned long long) length, self->config.max_chunk);
     if (!broker_store_has (self, id, size))
-        return s_fail (failure, FF_PROTO_UNKNOWN_TERRAIN, "terrain: %s is not in the store", id);
+        return ff_proto_fail (failure, FF_PROTO_UNKNOWN_TERRAIN, "terrain: %s is not in the store",
+                              id);
     if (offset > *size)
-        return s_fail (failure, FF_PROTO_BAD_REQUEST,
-                       "offset: %llu is past the end of the terrain (%llu bytes)",
-                       (unsigned long long) offset, (unsigned long long) *size);
+        return ff_proto_fail (failure, FF_PROTO_BAD_REQUEST,
+                              "offset: %llu is past the end of the terrain (%llu bytes)",
+                              (unsigned long long) offset, (unsigned long long) *size);
     size_t want = (size_t) (length < *size - offset ? length : *size - offset);
     if (want == 0)
         return 0;
@@ -727,11 +734,13 @@ broker_store_get (broker_store_t *self, const char *id, uint64_t offset, uint64_
         self->bytes -= *size;
         zhashx_delete (self->index, id);
         broker_log ("store: terrains/%s.ffb has gone: forgotten", id);
-        return s_fail (failure, FF_PROTO_UNKNOWN_TERRAIN, "terrain: %s is not in the store", id);
+        return ff_proto_fail (failure, FF_PROTO_UNKNOWN_TERRAIN, "terrain: %s is not in the store",
+                              id);
     }
     uint8_t *buffer = fd >= 0 ? malloc (want) : NULL;
     if (!buffer || s_pread_all (fd, buffer, want, offset)) {
-        s_fail (failure, FF_PROTO_INTERNAL, "cannot read terrain %s: %s", id, strerror (errno));
+        ff_proto_fail (failure, FF_PROTO_INTERNAL, "cannot read terrain %s: %s", id,
+                       strerror (errno));
         broker_log ("store: %s", failure->message);
         free (buffer);
         if (fd >= 0)

@@ -15,6 +15,7 @@
 #include <inttypes.h>
 #include <limits.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -39,6 +40,17 @@ static const char *const s_error_texts[] = {
     FF_PROTO_ERROR_LIST (S_TEXT)
 #undef S_TEXT
 };
+
+int
+ff_proto_fail (ff_proto_failure_t *failure, ff_proto_error_t code, const char *format, ...)
+{
+    failure->code = code;
+    va_list args;
+    va_start (args, format);
+    vsnprintf (failure->message, sizeof failure->message, format, args);
+    va_end (args);
+    return -1;
+}
 
 const char *
 ff_proto_error_name (ff_proto_error_t code)

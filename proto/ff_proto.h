@@ -163,6 +163,11 @@ typedef struct
     char message[FF_ERR_MESSAGE_MAX];
 } ff_proto_failure_t;
 
+//  Fill a failure with a code and a printf-style message (cut to fit).
+//  Always -1, so a failing path can end in `return ff_proto_fail (...)`.
+int ff_proto_fail (ff_proto_failure_t *failure, ff_proto_error_t code, const char *format, ...)
+    __attribute__ ((format (printf, 3, 4)));
+
 //  -------------------------------------------------------------------------
 //  footfall.walk
 

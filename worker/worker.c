@@ -80,17 +80,6 @@ worker_log (const worker_context_t *ctx, worker_log_level_t level, const char *f
     va_end (args);
 }
 
-int
-worker_fail (ff_proto_failure_t *failure, ff_proto_error_t code, const char *format, ...)
-{
-    failure->code = code;
-    va_list args;
-    va_start (args, format);
-    vsnprintf (failure->message, sizeof failure->message, format, args);
-    va_end (args);
-    return -1;
-}
-
 //  The cores, as the default thread count.
 static int
 s_cores (void)

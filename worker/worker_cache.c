@@ -162,10 +162,9 @@ s_load (worker_cache_t *self, s_entry_t *entry)
     ff_grid_t *grid = self->hooks.load (self->hooks.arg, entry->id, &failure);
     size_t bytes = grid ? ff_grid_memory (grid) : 0;
     if (grid && bytes > self->limit) {
-        failure.code = FF_PROTO_TOO_LARGE;
-        snprintf (failure.message, sizeof failure.message,
-                  "terrain %s needs %.1f MB, the cache holds %.1f MB", entry->id,
-                  (double) bytes / 1048576.0, (double) self->limit / 1048576.0);
+        ff_proto_fail (&failure, FF_PROTO_TOO_LARGE,
+                       "terrain %s needs %.1f MB, the cache holds %.1f MB", entry->id,
+                       (double) bytes / 1048576.0, (double) self->limit / 1048576.0);
         ff_grid_destroy (&grid);
     }
     pthread_mutex_lock (&self->lock);
@@ -199,8 +198,7 @@ worker_cache_acquire (worker_cache_t *self, const char *id, ff_proto_failure_t *
         s_load (self, entry);
     } else {
         pthread_mutex_unlock (&self->lock);
-        failure->code = FF_PROTO_INTERNAL;
-        snprintf (failure->message, sizeof failure->message, "out of memory");
+        ff_proto_fail (failure, FF_PROTO_INTERNAL, "out of memory");
         return NULL;
     }
     const ff_grid_t *grid = NULL;

@@ -32,11 +32,6 @@ typedef struct
 void worker_log (const worker_context_t *ctx, worker_log_level_t level, const char *format, ...)
     __attribute__ ((format (printf, 3, 4)));
 
-//  Fill a failure with a code and a printf-style message. Always -1, so a
-//  failing path can end in `return worker_fail (...)`.
-int worker_fail (ff_proto_failure_t *failure, ff_proto_error_t code, const char *format, ...)
-    __attribute__ ((format (printf, 3, 4)));
-
 //  Bytes as megabytes (2^20) for messages.
 static inline double
 worker_mb (size_t bytes)

@@ -17,8 +17,8 @@ typedef struct
 static int
 s_fail_err (s_job_t *self, const ff_err_t *err, const char *part)
 {
-    return worker_fail (&self->failure, ff_proto_error_from_status (err->code), "%s%s", part,
-                        err->message);
+    return ff_proto_fail (&self->failure, ff_proto_error_from_status (err->code), "%s%s", part,
+                          err->message);
 }
 
 static size_t
@@ -55,8 +55,8 @@ s_finish (const worker_context_t *ctx, s_job_t *self, const char *service, ff_bu
 {
     int64_t ms = zclock_mono () - self->start;
     if (self->failure.code == FF_PROTO_OK && reply->failed)
-        worker_fail (&self->failure, FF_PROTO_TOO_LARGE,
-                     "the reply is more than the %zu-byte frame limit", s_reply_limit (ctx));
+        ff_proto_fail (&self->failure, FF_PROTO_TOO_LARGE,
+                       "the reply is more than the %zu-byte frame limit", s_reply_limit (ctx));
     if (self->failure.code == FF_PROTO_OK) {
         worker_log (ctx, WORKER_LOG_VERBOSE, "job %s: %s: ok, %zu bytes in %lld ms", self->job,
                     service, reply->length, (long long) ms);
@@ -78,11 +78,11 @@ s_walk_output (s_job_t *self, const ff_proto_walk_request_t *request, const ff_g
     ff_err_t err;
     ff_rig_t *rig = calloc (1, sizeof *rig);
     if (!rig)
-        return worker_fail (&self->failure, FF_PROTO_INTERNAL, "out of memory for the rig");
+        return ff_proto_fail (&self->failure, FF_PROTO_INTERNAL, "out of memory for the rig");
     int rc = -1;
     ff_walk_t *walk = NULL;
     if (ff_rig_parse (rig, request->rig, request->rig_length, "rig", &err))
-        worker_fail (&self->failure, FF_PROTO_BAD_REQUEST, "%s", err.message);
+        ff_proto_fail (&self->failure, FF_PROTO_BAD_REQUEST, "%s", err.message);
     else if (!(walk = ff_walk_generate (grid, rig, &request->params, &err)))
         s_fail_err (self, &err, "params: ");
     else if (ff_walk_write (walk, request->format, grid, output, &err))
@@ -103,7 +103,7 @@ s_walk (worker_context_t *ctx, s_job_t *self, const void *body, size_t size, ff_
     ff_err_t err;
     if (ff_proto_walk_request_decode (&request, body, size, &ctx->limits, &err)) {
         memcpy (self->job, request.job, sizeof self->job); //  kept when it was valid
-        worker_fail (&self->failure, ff_proto_decode_error_code (&err), "%s", err.message);
+        ff_proto_fail (&self->failure, ff_proto_decode_error_code (&err), "%s", err.message);
         return;
     }
     memcpy (self->job, request.job, sizeof self->job);
@@ -118,8 +118,8 @@ s_walk (worker_context_t *ctx, s_job_t *self, const void *body, size_t size, ff_
                                         .warnings = warnings};
         memcpy (answer.job, request.job, sizeof answer.job);
         if (ff_proto_walk_reply_encode (&answer, reply) && !reply->failed)
-            worker_fail (&self->failure, FF_PROTO_INTERNAL,
-                         "the walk's reply could not be encoded");
+            ff_proto_fail (&self->failure, FF_PROTO_INTERNAL,
+                           "the walk's reply could not be encoded");
     }
     worker_cache_release (ctx->cache, grid);
     ff_buf_free (&output);
@@ -147,7 +147,7 @@ s_query (worker_context_t *ctx, s_job_t *self, const void *body, size_t size, ff
     ff_err_t err;
     if (ff_proto_query_request_decode (&request, body, size, &ctx->limits, &err)) {
         memcpy (self->job, request.job, sizeof self->job); //  kept when it was valid
-        worker_fail (&self->failure, ff_proto_decode_error_code (&err), "%s", err.message);
+        ff_proto_fail (&self->failure, ff_proto_decode_error_code (&err), "%s", err.message);
         return;
     }
     memcpy (self->job, request.job, sizeof self->job);
@@ -155,13 +155,13 @@ s_query (worker_context_t *ctx, s_job_t *self, const void *body, size_t size, ff
     memcpy (answer.job, request.job, sizeof answer.job);
     const ff_grid_t *grid = worker_cache_acquire (ctx->cache, request.terrain, &self->failure);
     if (grid && !(answer.answers = calloc (request.count + 1, sizeof *answer.answers)))
-        worker_fail (&self->failure, FF_PROTO_INTERNAL, "out of memory for %zu answers",
-                     request.count);
+        ff_proto_fail (&self->failure, FF_PROTO_INTERNAL, "out of memory for %zu answers",
+                       request.count);
     if (grid && answer.answers) {
         for (size_t i = 0; i < request.count; i++)
             s_answer (grid, &request.queries[i], &answer.answers[i]);
         if (ff_proto_query_reply_encode (&answer, reply) && !reply->failed)
-            worker_fail (&self->failure, FF_PROTO_INTERNAL, "the answers could not be encoded");
+            ff_proto_fail (&self->failure, FF_PROTO_INTERNAL, "the answers could not be encoded");
     }
     worker_cache_release (ctx->cache, grid);
     free (answer.answers);
@@ -201,10 +201,10 @@ worker_job_run (worker_context_t *ctx, const void *service, size_t service_size,
         s_query (ctx, &self, body, size, reply);
     else {
         ff_proto_peek_job (body, size, self.job);
-        worker_fail (&self.failure, FF_PROTO_UNKNOWN_SERVICE,
-                     "unknown service \"%s\": a worker serves " FF_SERVICE_WALK
-                     " and " FF_SERVICE_QUERY,
-                     name);
+        ff_proto_fail (&self.failure, FF_PROTO_UNKNOWN_SERVICE,
+                       "unknown service \"%s\": a worker serves " FF_SERVICE_WALK
+                       " and " FF_SERVICE_QUERY,
+                       name);
     }
     s_finish (ctx, &self, name, reply);
 }

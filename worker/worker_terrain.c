@@ -59,8 +59,8 @@ s_send_get (s_fetch_t *self, uint64_t offset, uint32_t length)
     ff_buf_free (&body);
     if (rc || zmsg_send (&msg, self->store)) {
         zmsg_destroy (&msg);
-        return worker_fail (self->failure, FF_PROTO_INTERNAL, "terrain %s: cannot ask the store",
-                            self->id);
+        return ff_proto_fail (self->failure, FF_PROTO_INTERNAL, "terrain %s: cannot ask the store",
+                              self->id);
     }
     return 0;
 }
@@ -93,20 +93,20 @@ s_await (s_fetch_t *self)
     zmq_pollitem_t item = {zsock_resolve (self->store), 0, ZMQ_POLLIN, 0};
     while (true) {
         if (atomic_load (&ctx->stopping)) {
-            worker_fail (self->failure, FF_PROTO_SHUTTING_DOWN, "the worker is stopping");
+            ff_proto_fail (self->failure, FF_PROTO_SHUTTING_DOWN, "the worker is stopping");
             return NULL;
         }
         int64_t left = deadline - zclock_mono ();
         if (left <= 0) {
-            worker_fail (self->failure, FF_PROTO_INTERNAL,
-                         "terrain %s: the store did not answer within %d ms", self->id,
-                         ctx->config.fetch_timeout_ms);
+            ff_proto_fail (self->failure, FF_PROTO_INTERNAL,
+                           "terrain %s: the store did not answer within %d ms", self->id,
+                           ctx->config.fetch_timeout_ms);
             return NULL;
         }
         int rc = zmq_poll (&item, 1, left < S_POLL_SLICE_MS ? left : S_POLL_SLICE_MS);
         if (rc < 0 && errno != EINTR) {
-            worker_fail (self->failure, FF_PROTO_INTERNAL, "terrain %s: %s", self->id,
-                         zmq_strerror (errno));
+            ff_proto_fail (self->failure, FF_PROTO_INTERNAL, "terrain %s: %s", self->id,
+                           zmq_strerror (errno));
             return NULL;
         }
         if (rc <= 0)
@@ -127,24 +127,24 @@ s_start (s_fetch_t *self, uint64_t size)
     size_t least = ff_terrain_binary_size (1);
     size_t most = ff_terrain_binary_size (s_max_points (ctx));
     if (size < least)
-        return worker_fail (self->failure, FF_PROTO_INTERNAL,
-                            "terrain %s: the store says it is %llu bytes, less than one sample",
-                            self->id, (unsigned long long) size);
+        return ff_proto_fail (self->failure, FF_PROTO_INTERNAL,
+                              "terrain %s: the store says it is %llu bytes, less than one sample",
+                              self->id, (unsigned long long) size);
     if (size > most)
-        return worker_fail (self->failure, FF_PROTO_TOO_LARGE,
-                            "terrain %s is %llu bytes, more than %zu samples (%zu bytes)", self->id,
-                            (unsigned long long) size, s_max_points (ctx), most);
+        return ff_proto_fail (self->failure, FF_PROTO_TOO_LARGE,
+                              "terrain %s is %llu bytes, more than %zu samples (%zu bytes)",
+                              self->id, (unsigned long long) size, s_max_points (ctx), most);
     size_t floor = worker_terrain_grid_floor ((size_t) size);
     size_t limit = worker_cache_limit (ctx->cache);
     if (floor > limit)
-        return worker_fail (self->failure, FF_PROTO_TOO_LARGE,
-                            "terrain %s needs at least %.1f MB, the cache holds %.1f MB", self->id,
-                            worker_mb (floor), worker_mb (limit));
+        return ff_proto_fail (self->failure, FF_PROTO_TOO_LARGE,
+                              "terrain %s needs at least %.1f MB, the cache holds %.1f MB",
+                              self->id, worker_mb (floor), worker_mb (limit));
     self->size = (size_t) size;
     self->data = malloc (self->size);
     if (!self->data)
-        return worker_fail (self->failure, FF_PROTO_INTERNAL,
-                            "terrain %s: out of memory for %zu bytes", self->id, self->size);
+        return ff_proto_fail (self->failure, FF_PROTO_INTERNAL,
+                              "terrain %s: out of memory for %zu bytes", self->id, self->size);
     return 0;
 }
 
@@ -159,18 +159,18 @@ s_take (s_fetch_t *self, zmsg_t *msg, uint32_t asked)
     ff_proto_terrain_reply_t reply;
     ff_err_t err;
     if (ff_proto_terrain_reply_decode (&reply, data, size, &self->ctx->limits, &err))
-        return worker_fail (self->failure, FF_PROTO_INTERNAL, "terrain %s: the store's reply: %s",
-                            self->id, err.message);
+        return ff_proto_fail (self->failure, FF_PROTO_INTERNAL, "terrain %s: the store's reply: %s",
+                              self->id, err.message);
     self->refused = !reply.ok && reply.failure.code == FF_PROTO_TOO_LARGE;
     if (!reply.ok)
-        return worker_fail (self->failure, reply.failure.code, "terrain %s: %s", self->id,
-                            reply.failure.message);
+        return ff_proto_fail (self->failure, reply.failure.code, "terrain %s: %s", self->id,
+                              reply.failure.message);
     if (!self->data && s_start (self, reply.size))
         return -1;
     if (reply.size != self->size || reply.data_length > asked
         || reply.data_length > self->size - self->received
         || (reply.data_length == 0 && self->received < self->size))
-        return worker_fail (
+        return ff_proto_fail (
             self->failure, FF_PROTO_INTERNAL,
             "terrain %s: the store sent %zu bytes at offset %zu of %llu (asked %u of %zu)",
             self->id, reply.data_length, self->received, (unsigned long long) reply.size, asked,
@@ -214,14 +214,15 @@ s_fetch (worker_context_t *ctx, const char *id, uint8_t **data, size_t *size,
     s_fetch_t self = {.ctx = ctx, .id = id, .failure = failure};
     self.store = zsock_new (ZMQ_DEALER);
     if (!self.store)
-        return worker_fail (failure, FF_PROTO_INTERNAL, "terrain %s: no socket for the store", id);
+        return ff_proto_fail (failure, FF_PROTO_INTERNAL, "terrain %s: no socket for the store",
+                              id);
     zsock_set_maxmsgsize (self.store, (int) ctx->limits.max_message);
     zsock_set_linger (self.store, 0);
     zsock_set_sndtimeo (self.store, ctx->config.fetch_timeout_ms);
     int rc = zsock_connect (self.store, "%s", ctx->endpoint) == 0 ? s_fetch_all (&self) : -1;
     if (rc && !failure->message[0])
-        worker_fail (failure, FF_PROTO_INTERNAL, "terrain %s: cannot connect to %s", id,
-                     ctx->endpoint);
+        ff_proto_fail (failure, FF_PROTO_INTERNAL, "terrain %s: cannot connect to %s", id,
+                       ctx->endpoint);
     zsock_destroy (&self.store);
     if (rc) {
         free (self.data);
@@ -245,12 +246,12 @@ s_build (worker_context_t *ctx, const char *id, const uint8_t *data, size_t size
     ff_grid_t *grid = terrain ? ff_grid_new (&terrain, NULL, &err) : NULL;
     if (!grid) {
         ff_proto_error_t code = err.code == FF_ELIMIT ? FF_PROTO_TOO_LARGE : FF_PROTO_INTERNAL;
-        worker_fail (failure, code, "the store's copy of %s: %s", name, err.message);
+        ff_proto_fail (failure, code, "the store's copy of %s: %s", name, err.message);
         return NULL;
     }
     if (strcmp (ff_grid_terrain_id (grid), id) != 0) {
-        worker_fail (failure, FF_PROTO_INTERNAL, "the store's copy of %s hashes to %s", name,
-                     ff_grid_terrain_id (grid));
+        ff_proto_fail (failure, FF_PROTO_INTERNAL, "the store's copy of %s hashes to %s", name,
+                       ff_grid_terrain_id (grid));
         ff_grid_destroy (&grid);
     }
     return grid;
