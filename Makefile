@@ -9,6 +9,9 @@
 #                   BENCH_FLAGS=--farm-only (or --engine-only, --quick) runs a part
 #   make fuzz       each libFuzzer target (clang) for FUZZ_SECONDS (default 60) from its
 #                   corpus (tests/fuzz/corpus/); crashes go to build/fuzz/crashes/
+#   make reliability  faults (kills, stops, restarts, partitions, delay, loss), 32 clients
+#                   load, libFuzzer and a live malformed-traffic corpus, at full scale: a
+#                   table and build/reliability.json (`make test` runs a short version)
 #   make install    PREFIX=/usr/local DESTDIR=
 #   make format-check, make docs
 
@@ -67,7 +70,7 @@ UNIT    := $(BUILD)/bin/footfall-unit
 SAN_UNIT:= $(BUILD)/san/bin/footfall-unit
 HELP_H  := $(BUILD)/gen/ff_help_text.h
 
-.PHONY: all deps demo test test-quick bench fuzz install format format-check docs clean
+.PHONY: all deps demo test test-quick bench fuzz reliability install format format-check docs clean
 .DEFAULT_GOAL := all
 
 all: $(LIB) $(CLI) $(if $(wildcard broker/main.c),$(BROKER)) $(if $(wildcard worker/main.c),$(WORKER))
@@ -185,6 +188,13 @@ FUZZ_BINS := $(patsubst %,$(FUZZ_BUILD)/%,$(FUZZ_TARGETS))
 fuzz: $(FUZZ_BINS)
 	@tools/fuzz.sh --build $(FUZZ_BUILD) --seconds $(FUZZ_SECONDS) --max-len $(FUZZ_MAX_LEN) \
 	    --rss-mb $(FUZZ_RSS_MB) $(FUZZ_TARGETS)
+
+# The reliability figures (tools/reliability.sh, docs/reliability.md): the
+# fault, load and malformed-traffic suites at full scale, each fuzz target
+# for FUZZ_SECONDS, merged into a table and $(BUILD)/reliability.json.
+reliability: deps
+	@$(MAKE) --no-print-directory all $(SAN_PROGRAMS) $(FUZZ_BINS)
+	@tools/reliability.sh --build $(BUILD) --scale full --fuzz-seconds $(FUZZ_SECONDS)
 
 # The benchmarks and their peers (nanoflann; the farm's raw ZeroMQ echo) are
 # built only here.

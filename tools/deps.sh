@@ -18,6 +18,7 @@ if [ "${1:-}" != "--build" ]; then
         clang libclang-rt-14-dev                    # the libFuzzer targets (make fuzz)
         python3 python3-pytest python3-zmq python3-msgpack python3-numpy python3-yaml
         blender                                     # the Blender add-on's headless tests
+        iproute2 nftables                           # the fault tests' namespaces and packet loss
     )
 fi
 
