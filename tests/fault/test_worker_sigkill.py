@@ -1,0 +1,48 @@
+"""worker_sigkill: a worker killed with SIGKILL mid-job, again and again (a
+replacement started each time); its jobs complete on the other workers."""
+
+import signal
+import time
+
+from common import JOBS, KILLS, busy_worker, gone, start_farm
+from jobstream import Stream, fault_record, wait_for, write_fragment
+
+
+def test_worker_sigkill(farms, walk_variants):
+    variants, terrains = walk_variants
+    farm = start_farm(farms, variants, terrains, workers=4)
+    requeued0 = farm.status()["jobs"]["requeued"]
+    stream = Stream(farm.endpoint, variants, clients=4, jobs_per_client=JOBS, window=4,
+                    attempt_s=5.0, total_s=240.0 if KILLS > 1 else 90.0).start()
+    total = 4 * JOBS
+    detects, recovers, kills = [], [], []
+    for k in range(KILLS):
+        stream.wait_completed(int(total * (k + 1) / (KILLS + 2)), 120)
+        process, wid = busy_worker(farm, farm.alive_workers())
+        before = farm.status()["jobs"]["requeued"]
+        process.kill()
+        t0 = time.monotonic()
+        _, t_detect = wait_for(lambda: gone(farm, wid, before), 10,
+                               f"the broker to notice worker {wid} killed")
+        detects.append((t_detect - t0) * 1000)
+        kills.append(t0)
+        process.wait(10)
+        farm.start_worker(1)
+    stream.join()
+    c = stream.assert_clean(total)
+    for t0 in kills:
+        r = stream.recover_ms(t0)
+        assert r is not None
+        recovers.append(r)
+    s = farm.status()
+    requeued = s["jobs"]["requeued"] - requeued0
+    # every kill caught a worker mid-job: its job was requeued, not lost
+    assert requeued >= KILLS, s["jobs"]
+    farm.wait_for_workers(4)
+    note = (f"{KILLS} SIGKILL(s) of a busy worker (1 thread), 4 workers, heartbeat "
+            f"{farm.heartbeat} ms x {farm.liveness}; broker requeued {requeued} job(s); "
+            f"client retries {c['retries']}; detect = kill -> status shows the worker gone or "
+            f"jobs.requeued up (max of {KILLS}: {[round(d) for d in detects]}); recover = kill "
+            f"-> last job in flight at the kill answered (max: {[round(r) for r in recovers]})")
+    write_fragment("fault", "worker_sigkill", fault_record(stream, max(detects), max(recovers),
+                                                           note))
