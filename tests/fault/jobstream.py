@@ -91,26 +91,33 @@ _FLAGS = {"steps": "--steps", "turn": "--turn", "frames_per_step": "--frames-per
 def make_variants(directory, heavy=False):
     """12 distinct cheap walk requests (2 terrains x 3 rigs x 2 step counts,
     formats json and csv alternating, some turning) with their in-process
-    results, and the terrain files to upload. ``heavy`` uses longer walks
-    (a worker is then nearly always mid-job)."""
+    results, and the terrain files to upload. ``heavy``: 4 long walks
+    (1500 and 3000 steps circling on a 30 m plane, tens of ms each), so that
+    a busy worker is nearly always inside a walk."""
     directory = Path(directory)
-    terrains = [make_terrain(directory, "plane", "plane", 4, 0.1),
-                make_terrain(directory, "hills", "hills", 6, 0.1)]
+    if heavy:
+        terrains = [make_terrain(directory, "field", "plane", 30, 0.1)]
+        kinds, steps = ("biped", "quadruped"), (1500, 3000)
+    else:
+        terrains = [make_terrain(directory, "plane", "plane", 4, 0.1),
+                    make_terrain(directory, "hills", "hills", 6, 0.1)]
+        kinds, steps = ("biped", "quadruped", "hexapod"), (2, 5)
     rigs = {}
-    for kind in ("biped", "quadruped", "hexapod"):
+    for kind in kinds:
         rig = directory / f"{kind}.json"
         if not rig.exists():
             rig.write_bytes(footfall(["rig", "template", kind]))
         rigs[kind] = rig
-    steps = (40, 80) if heavy else (2, 5)
     variants = []
     n = 0
     for t_path, t_id in terrains:
         for kind, rig in rigs.items():
             for s in steps:
-                fmt = ("json", "csv")[n % 2]
+                fmt = "csv" if heavy else ("json", "csv")[n % 2]
                 params = {"steps": s}
-                if n % 3 == 1:
+                if heavy:
+                    params["turn"] = 20
+                elif n % 3 == 1:
                     params["turn"] = 5
                 args = ["walk", "--terrain", t_path, "--rig", rig, "--format", fmt]
                 for key, value in params.items():
@@ -214,7 +221,7 @@ class _Client:
 
     def step(self, now):
         """Fill the window, resend what is due; the time of the next deadline."""
-        while self.todo and len(self.inflight) < self.stream.window:
+        while self.todo and len(self.inflight) < self.stream.window and not self.stream.finishing:
             job = self.todo.pop(0)
             self.inflight[job.id] = job
             self.send(job, now)
@@ -235,7 +242,7 @@ class _Client:
         return min(due) if due else now + 0.05
 
     def idle(self):
-        return not self.todo and not self.inflight
+        return not self.inflight and (not self.todo or self.stream.finishing)
 
 
 class Stream:
@@ -269,6 +276,7 @@ class Stream:
         self.started = None
         self.ended = None
         self._stop = False
+        self.finishing = False
         n = threads or 1
         self._groups = [self.clients[i::n] for i in range(n)]
         self._threads = []
@@ -336,6 +344,10 @@ class Stream:
     def stop(self):
         self._stop = True
 
+    def finish(self):
+        """Send no new job: the stream ends once the jobs in flight are answered."""
+        self.finishing = True
+
     # -- progress and results ---------------------------------------------
 
     def completed_count(self):
@@ -401,6 +413,7 @@ class Stream:
         assert c["mismatched"] == 0, msg
         assert c["failed"] == 0, msg
         assert c["malformed"] == 0, msg
+        assert c["completed"] == c["sent"] > 0, msg
         if total is not None:
             assert c["sent"] == total and c["completed"] == total, msg
         return c
