@@ -58,6 +58,11 @@ typedef struct
     uint64_t max_unsent;       //  --max-unsent: reply bytes one connection has not taken
     uint64_t max_unsent_total; //  --max-unsent-total: the same, all connections
     int64_t upload_timeout_ms; //  an upload without a chunk this long is dropped
+    size_t max_steps;          //  --max-steps: steps in one walk job
+    size_t max_queries;        //  --max-queries: queries in one batch
+    bool curve;                //  --curve: CURVE encryption and authentication
+    char cert[1024];           //  --cert: the broker's certificate (with its secret key)
+    char allow[1024];          //  --allow: the directory of allowed public certificates
     bool verbose;              //  --verbose: a log line per message
 } broker_config_t;
 
@@ -65,11 +70,14 @@ typedef struct
 //  FF_HEARTBEAT_INTERVAL_MS and FF_HEARTBEAT_LIVENESS, PROTOCOL.md §5's
 //  limits, a 30 s drain, 64 MiB of results, 1 GiB of queued bodies, 4096
 //  worker connections, 64 MiB of unsent replies a connection and 1 GiB in
-//  all, 10 minute uploads, quiet.
+//  all, 10 minute uploads, the protocol's steps and queries, no CURVE,
+//  quiet.
 void broker_config_defaults (broker_config_t *config);
 
-//  Check a configuration's values against each other and their ranges.
-//  0 when it is usable; -1 with error naming the option.
+//  Check a configuration's values against each other and their ranges,
+//  and with --curve that the certificate holds a secret key and the allowed
+//  directory is one. 0 when it is usable; -1 with error naming the option
+//  (and the file).
 int broker_config_check (const broker_config_t *config, char *error, size_t error_size);
 
 //  The actor: zactor_new (broker_actor, &config). The configuration is

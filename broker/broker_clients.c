@@ -60,6 +60,38 @@ s_decode_job (broker_t *self, const char *service, const void *body, size_t size
     return 0;
 }
 
+//  --max-steps and --max-queries, judged on a peek at the body before it
+//  is decoded (a batch over the limit is refused without reading its
+//  queries). true after answering too_large.
+static bool
+s_over_limit (broker_t *self, zframe_t *from, const char *service, const void *body, size_t size)
+{
+    char message[200] = "";
+    if (strcmp (service, FF_SERVICE_WALK) == 0) {
+        int64_t steps = 0;
+        if (ff_proto_peek_steps (body, size, &steps) == 1 && steps > 0
+            && (uint64_t) steps > self->config.max_steps)
+            snprintf (message, sizeof message,
+                      "params.steps: %lld, more than this broker's limit (--max-steps %zu)",
+                      (long long) steps, self->config.max_steps);
+    } else {
+        uint64_t count = 0;
+        if (ff_proto_peek_queries (body, size, &count) == 1 && count > self->config.max_queries)
+            snprintf (message, sizeof message,
+                      "queries: %llu in one batch, more than this broker's limit (--max-queries "
+                      "%zu)",
+                      (unsigned long long) count, self->config.max_queries);
+    }
+    if (!message[0])
+        return false;
+    char job[FF_JOB_ID_MAX];
+    ff_proto_peek_job (body, size, job);
+    broker_send_error (self, from, service, job, FF_PROTO_TOO_LARGE, message);
+    if (self->config.verbose)
+        broker_log ("job %s refused: %s", job, message);
+    return true;
+}
+
 //  The hash that tells a retry (the same request) from a conflict (the same
 //  id, another request): BLAKE2b-256 of the service name, a zero, and the
 //  body's entries less its `client` entry. Who asks is not part of what is
@@ -125,6 +157,8 @@ s_job_request (broker_t *self, zframe_t *from, const char *service, const void *
                            "the broker is stopping: retry on another, or later");
         return;
     }
+    if (s_over_limit (self, from, service, body, size))
+        return;
     if (s_decode_job (self, service, body, size, &head, &err)) {
         head.job[FF_JOB_ID_MAX - 1] = 0;
         broker_send_error (self, from, service, head.job, ff_proto_decode_error_code (&err),

@@ -26,6 +26,8 @@ typedef struct
     broker_config_t config;
     ff_proto_limits_t limits;
     zsock_t *router;
+    zactor_t *auth;     //  --curve: czmq's zauth, allowing the certificates in --allow
+    zactor_t *refusals; //  --curve: logs the peers whose handshake failed
     char endpoint[256];
     broker_store_t *store;
     broker_jobs_t *jobs;

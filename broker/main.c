@@ -51,10 +51,21 @@ static const char *s_help =
     "                         (default 64M)\n"
     "  --max-unsent-total BYTES  the same for all connections' terrain chunks\n"
     "                         (default 1G)\n"
+    "  --max-steps N          most steps in one walk job, refused too_large\n"
+    "                         before it is queued (default 100000)\n"
+    "  --max-queries N        most queries in one batch, likewise (default 100000)\n"
+    "  --curve                CURVE: encrypt every connection and accept only the\n"
+    "                         clients and workers whose public certificates are in\n"
+    "                         --allow (docs/security.md); needs --cert and --allow\n"
+    "  --cert FILE            the broker's certificate, with its secret key\n"
+    "                         (footfall keygen NAME writes NAME and NAME_secret)\n"
+    "  --allow DIR            the directory of allowed public certificates (read\n"
+    "                         again when it changes)\n"
     "  --verbose              a log line for every message\n"
     "  --help                 this text\n"
     "\n"
-    "BYTES may end in K, M, G or T (powers of 1024). Logs go to stderr. SIGTERM or\n"
+    "BYTES may end in K, M, G or T (powers of 1024). Binding to anything but\n"
+    "loopback without --curve prints a warning. Logs go to stderr. SIGTERM or\n"
     "SIGINT: new jobs are refused (shutting_down), running jobs may finish, workers\n"
     "are sent DISCONNECT, and the broker exits 0.\n";
 
@@ -102,6 +113,11 @@ typedef enum
     S_MAX_WORKERS,
     S_MAX_UNSENT,
     S_MAX_UNSENT_TOTAL,
+    S_MAX_STEPS,
+    S_MAX_QUERIES,
+    S_CURVE,
+    S_CERT,
+    S_ALLOW,
     S_VERBOSE,
     S_HELP
 } s_option_t;
@@ -123,6 +139,11 @@ static const struct option s_options[] = {
     {"max-workers", required_argument, NULL, S_MAX_WORKERS},
     {"max-unsent", required_argument, NULL, S_MAX_UNSENT},
     {"max-unsent-total", required_argument, NULL, S_MAX_UNSENT_TOTAL},
+    {"max-steps", required_argument, NULL, S_MAX_STEPS},
+    {"max-queries", required_argument, NULL, S_MAX_QUERIES},
+    {"curve", no_argument, NULL, S_CURVE},
+    {"cert", required_argument, NULL, S_CERT},
+    {"allow", required_argument, NULL, S_ALLOW},
     {"verbose", no_argument, NULL, S_VERBOSE},
     {"help", no_argument, NULL, S_HELP},
     {NULL, 0, NULL, 0},
@@ -185,6 +206,12 @@ s_set_number (broker_config_t *config, int option, const char *text)
         case S_MAX_UNSENT_TOTAL:
             config->max_unsent_total = value;
             break;
+        case S_MAX_STEPS:
+            config->max_steps = (size_t) value;
+            break;
+        case S_MAX_QUERIES:
+            config->max_queries = (size_t) value;
+            break;
         default:
             return -1;
     }
@@ -211,8 +238,14 @@ s_parse (int argc, char **argv, broker_config_t *config)
             return fflush (stdout) == 0 ? 1 : -1;
         } else if (option == S_VERBOSE)
             config->verbose = true;
-        else if (option == S_BIND || option == S_DATA) {
-            char *field = option == S_BIND ? config->endpoint : config->data_dir;
+        else if (option == S_CURVE)
+            config->curve = true;
+        else if (option == S_BIND || option == S_DATA || option == S_CERT || option == S_ALLOW) {
+            char *field = option == S_BIND   ? config->endpoint
+                          : option == S_DATA ? config->data_dir
+                          : option == S_CERT ? config->cert
+                                             : config->allow;
+            //  data_dir, cert and allow are the same size
             size_t size = option == S_BIND ? sizeof config->endpoint : sizeof config->data_dir;
             if (strlen (optarg) >= size) {
                 fprintf (stderr, "footfall-broker: %s: too long\n", name);

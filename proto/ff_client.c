@@ -7,6 +7,7 @@
 #include <errno.h>
 #include <sodium.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 //  Bytes of terrain sent in one put: well under the protocol's chunk limit.
@@ -23,6 +24,9 @@ struct ff_client
     char endpoint[1024];
     char name[FF_JOB_ID_MAX];
     zsock_t *socket;
+    bool curve;
+    ff_curve_cert_t cert;
+    char server_key[FF_CURVE_KEY_TXT];
 };
 
 ff_client_options_t
@@ -47,6 +51,49 @@ s_default_name (char name[FF_JOB_ID_MAX])
             *c = '_';
 }
 
+int
+ff_curve_cert_load (const char *path, bool need_secret, ff_curve_cert_t *cert, ff_err_t *err)
+{
+    memset (cert, 0, sizeof *cert);
+    if (!path || !*path)
+        return ff_err_set (err, FF_EINVAL, "a certificate file is needed");
+    FILE *file = fopen (path, "r");
+    if (!file)
+        return ff_err_set (err, FF_EINVAL, "%s: %s", path, strerror (errno));
+    fclose (file);
+    struct stat info;
+    if (stat (path, &info) == 0 && !S_ISREG (info.st_mode))
+        return ff_err_set (err, FF_EINVAL, "%s: not a file", path);
+    zcert_t *loaded = zcert_load (path);
+    if (!loaded)
+        return ff_err_set (err, FF_EINVAL,
+                           "%s: not a CURVE certificate (no curve/public-key of 40 Z85 "
+                           "characters: make one with `footfall keygen`)",
+                           path);
+    const byte *secret = zcert_secret_key (loaded);
+    bool has_secret = false;
+    for (int i = 0; i < 32; i++)
+        has_secret |= secret[i] != 0;
+    snprintf (cert->public_key, sizeof cert->public_key, "%s", zcert_public_txt (loaded));
+    if (has_secret)
+        snprintf (cert->secret_key, sizeof cert->secret_key, "%s", zcert_secret_txt (loaded));
+    zcert_destroy (&loaded);
+    if (need_secret && !has_secret)
+        return ff_err_set (err, FF_EINVAL,
+                           "%s: the certificate has no secret key (give the NAME_secret file "
+                           "`footfall keygen NAME` wrote, or NAME beside a readable NAME_secret)",
+                           path);
+    return 0;
+}
+
+void
+ff_curve_client_apply (void *socket, const ff_curve_cert_t *cert, const char *server_key)
+{
+    zsock_set_curve_serverkey (socket, server_key);
+    zsock_set_curve_publickey (socket, cert->public_key);
+    zsock_set_curve_secretkey (socket, cert->secret_key);
+}
+
 static int
 s_open (ff_client_t *self, ff_err_t *err)
 {
@@ -60,6 +107,8 @@ s_open (ff_client_t *self, ff_err_t *err)
     //  A DEALER queues while the broker is away, up to its high-water mark;
     //  past it a send would block for ever: fail at once instead.
     zsock_set_sndtimeo (self->socket, 0);
+    if (self->curve)
+        ff_curve_client_apply (self->socket, &self->cert, self->server_key);
     if (zsock_connect (self->socket, "%s", self->endpoint) != 0) {
         zsock_destroy (&self->socket);
         return ff_err_set (err, FF_EINVAL, "cannot connect to '%s': not a ZeroMQ endpoint",
@@ -91,6 +140,29 @@ ff_client_new (const ff_client_options_t *options, ff_err_t *err)
         s_default_name (self->name);
     self->options.endpoint = self->endpoint;
     self->options.client = self->name;
+    const char *keys[] = {self->options.curve_public_key, self->options.curve_secret_key,
+                          self->options.curve_server_key};
+    int given = 0;
+    for (int i = 0; i < 3; i++)
+        given += keys[i] != NULL;
+    for (int i = 0; i < 3 && given == 3; i++)
+        if (strlen (keys[i]) != FF_CURVE_KEY_TXT - 1 || !zmq_z85_decode ((uint8_t[32]){0}, keys[i]))
+            given = -1;
+    if (given != 0 && given != 3) {
+        ff_err_set (err, FF_EINVAL,
+                    "CURVE: a public key, a secret key and the server's key, each 40 Z85 "
+                    "characters, are needed");
+        free (self);
+        return NULL;
+    }
+    self->curve = given == 3;
+    if (self->curve) {
+        snprintf (self->cert.public_key, sizeof self->cert.public_key, "%s", keys[0]);
+        snprintf (self->cert.secret_key, sizeof self->cert.secret_key, "%s", keys[1]);
+        snprintf (self->server_key, sizeof self->server_key, "%s", keys[2]);
+    }
+    self->options.curve_public_key = self->options.curve_secret_key =
+        self->options.curve_server_key = NULL;
     if (s_open (self, err)) {
         free (self);
         return NULL;

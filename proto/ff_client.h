@@ -28,9 +28,35 @@ typedef struct
     int attempts;         //  send a request at most this many times (default 3)
     size_t max_message;   //  the socket's ZMQ_MAXMSGSIZE (default: the protocol's)
     const char *client;   //  the fairness key; NULL: one made for this process
+    //  CURVE (docs/security.md): all three, as Z85 text (40 characters), or
+    //  all NULL for a plain connection. Every socket the client opens, the
+    //  first and each after a reconnect, is a CURVE client with them.
+    const char *curve_public_key; //  this client's certificate
+    const char *curve_secret_key;
+    const char *curve_server_key; //  the broker's public key
 } ff_client_options_t;
 
 ff_client_options_t ff_client_options_default (void);
+
+//  A CURVE certificate's keys as Z85 text, as czmq's zcert writes them.
+#define FF_CURVE_KEY_TXT 41
+typedef struct
+{
+    char public_key[FF_CURVE_KEY_TXT];
+    char secret_key[FF_CURVE_KEY_TXT]; //  "" when the file held no secret key
+} ff_curve_cert_t;
+
+//  Load a certificate written by `footfall keygen` (czmq's zcert_save: the
+//  public certificate PATH, the pair in PATH_secret; given either, the pair
+//  is read when PATH_secret is readable). need_secret: a certificate
+//  without its secret key is refused. 0, or -1 with err (FF_EINVAL) naming
+//  the file and what was wrong (the errno text when it cannot be read).
+int ff_curve_cert_load (const char *path, bool need_secret, ff_curve_cert_t *cert, ff_err_t *err);
+
+//  Make a CURVE socket of `socket` (a zsock_t *) before it connects: a
+//  client of the server whose public key is server_key (Z85), with cert's
+//  keys.
+void ff_curve_client_apply (void *socket, const ff_curve_cert_t *cert, const char *server_key);
 
 //  A client connected (lazily: ZeroMQ connects in the background) to the
 //  broker. NULL with err filled when the endpoint is malformed.

@@ -520,6 +520,55 @@ ff_proto_peek_job (const void *data, size_t size, char job[FF_JOB_ID_MAX])
     s_rescue (data, size, NULL, job);
 }
 
+//  Find key `name` among the next map's entries and leave the reader at its
+//  value: 1, 0 when the map has no such key, -1 when unreadable.
+static int
+s_peek_key (ff_mp_reader_t *r, const char *name)
+{
+    size_t count;
+    if (ff_mp_read_map (r, SIZE_MAX, &count, "", NULL))
+        return -1;
+    size_t want = strlen (name);
+    for (size_t i = 0; i < count && i < FF_PROTO_PEEK_KEYS; i++) {
+        const char *key;
+        size_t length;
+        if (ff_mp_read_str (r, SIZE_MAX, &key, &length, "", NULL))
+            return -1;
+        if (length == want && memcmp (key, name, want) == 0)
+            return 1;
+        if (ff_mp_skip (r, NULL))
+            return -1;
+    }
+    return count > FF_PROTO_PEEK_KEYS ? -1 : 0;
+}
+
+int
+ff_proto_peek_steps (const void *data, size_t size, int64_t *value)
+{
+    ff_mp_reader_t r;
+    ff_mp_reader_init (&r, data, size);
+    int rc = s_peek_key (&r, "params");
+    if (rc == 1)
+        rc = s_peek_key (&r, "steps");
+    if (rc == 1 && ff_mp_read_int (&r, INT64_MIN, INT64_MAX, value, "", NULL))
+        rc = -1;
+    return rc;
+}
+
+int
+ff_proto_peek_queries (const void *data, size_t size, uint64_t *value)
+{
+    ff_mp_reader_t r;
+    ff_mp_reader_init (&r, data, size);
+    int rc = s_peek_key (&r, "queries");
+    size_t count = 0;
+    if (rc == 1 && ff_mp_read_array (&r, SIZE_MAX, &count, "", NULL))
+        rc = -1;
+    if (rc == 1)
+        *value = count;
+    return rc;
+}
+
 int
 ff_proto_client_span (const void *data, size_t size, size_t *entries, size_t *from, size_t *to)
 {

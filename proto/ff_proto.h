@@ -156,6 +156,16 @@ bool ff_proto_job_id_is_valid (const char *text);
 //  (busy, unknown_service). job is "" when the body has no valid one.
 void ff_proto_peek_job (const void *data, size_t size, char job[FF_JOB_ID_MAX]);
 
+//  The counts a broker limits before it queues a job, read without
+//  decoding the body (a map's keys are skipped, at most FF_PROTO_PEEK_KEYS
+//  of them at each level): a walk's params.steps and a query batch's
+//  number of queries. 1 with *value when found, 0 when the body has none
+//  (the default then holds), -1 when the body cannot be read that far (the
+//  full decoder then says what is wrong).
+#define FF_PROTO_PEEK_KEYS 64
+int ff_proto_peek_steps (const void *data, size_t size, int64_t *value);
+int ff_proto_peek_queries (const void *data, size_t size, uint64_t *value);
+
 //  What a request asks, less who asks: the broker hashes it to tell a retry
 //  from a conflict, and who asks is not part of what is asked. A body is a
 //  map; its entries begin at *entries (after the map's header, whose count

@@ -4,6 +4,8 @@
 */
 #include "worker.h"
 
+#include "ff_walk.h"
+
 #include <czmq.h>
 #include <errno.h>
 #include <signal.h>
@@ -56,6 +58,11 @@ s_integer_option (const char *option, const char *text, worker_config_t *config)
         config->heartbeat_ms = (int) value;
     else if (streq (option, "--liveness") && s_integer (text, 1, WORKER_MAX_LIVENESS, &value) == 0)
         config->liveness = (int) value;
+    else if (streq (option, "--max-steps") && s_integer (text, 1, FF_WALK_MAX_STEPS, &value) == 0)
+        config->max_steps = (size_t) value;
+    else if (streq (option, "--max-queries")
+             && s_integer (text, 1, WORKER_MAX_QUERIES, &value) == 0)
+        config->max_queries = (size_t) value;
     else
         return -1;
     return 0;
@@ -75,9 +82,15 @@ s_parse (int argc, char **argv, worker_config_t *config)
             config->log_level = WORKER_LOG_VERBOSE;
             continue;
         }
+        if (streq (option, "--curve")) {
+            config->curve = true;
+            continue;
+        }
         bool takes_value = streq (option, "--connect") || streq (option, "--threads")
                            || streq (option, "--cache-mb") || streq (option, "--heartbeat")
-                           || streq (option, "--liveness");
+                           || streq (option, "--liveness") || streq (option, "--max-steps")
+                           || streq (option, "--max-queries") || streq (option, "--cert")
+                           || streq (option, "--server-key");
         if (!takes_value)
             return s_usage ("unknown option '%s'", option);
         if (i + 1 >= argc)
@@ -85,6 +98,10 @@ s_parse (int argc, char **argv, worker_config_t *config)
         const char *text = argv[++i];
         if (streq (option, "--connect"))
             config->endpoint = text;
+        else if (streq (option, "--cert"))
+            config->cert = text;
+        else if (streq (option, "--server-key"))
+            config->server_key = text;
         else if (s_integer_option (option, text, config))
             return s_usage ("%s: out of range or not a whole number (see --help)", option);
     }

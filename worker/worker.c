@@ -41,6 +41,16 @@ static const char s_help[] =
     "                         10 to 3600000 (default 2500)\n"
     "  --liveness N           the broker is gone after N silent intervals,\n"
     "                         1 to 100 (default 3)\n"
+    "  --max-steps N          most steps in one walk job, refused too_large\n"
+    "                         (default 100000)\n"
+    "  --max-queries N        most queries in one batch (default 100000)\n"
+    "  --curve                CURVE: encrypt and authenticate every connection\n"
+    "                         to the broker (docs/security.md); needs --cert\n"
+    "                         and --server-key\n"
+    "  --cert FILE            this worker's certificate, with its secret key\n"
+    "                         (footfall keygen NAME writes NAME and NAME_secret;\n"
+    "                         the broker's --allow directory holds NAME)\n"
+    "  --server-key FILE      the broker's public certificate\n"
     "  --verbose              log every job, not only connections and builds\n"
     "  --help                 this page\n"
     "\n"
@@ -109,6 +119,17 @@ s_check (const worker_config_t *config, ff_err_t *err)
         return ff_err_set (err, FF_EINVAL, "liveness: 1 to %d intervals", WORKER_MAX_LIVENESS);
     if (config->fetch_timeout_ms < 1)
         return ff_err_set (err, FF_EINVAL, "fetch timeout: at least 1 ms");
+    if (config->max_steps > FF_WALK_MAX_STEPS)
+        return ff_err_set (err, FF_EINVAL, "--max-steps: 1 to %d", FF_WALK_MAX_STEPS);
+    if (config->max_queries > WORKER_MAX_QUERIES)
+        return ff_err_set (err, FF_EINVAL, "--max-queries: 1 to %d", WORKER_MAX_QUERIES);
+    if (!config->curve && (config->cert || config->server_key))
+        return ff_err_set (err, FF_EINVAL, "%s: only with --curve",
+                           config->cert ? "--cert" : "--server-key");
+    if (config->curve && (!config->cert || !config->server_key))
+        return ff_err_set (err, FF_EINVAL, "--curve: needs %s",
+                           !config->cert ? "--cert MY_CERT (footfall keygen writes one)"
+                                         : "--server-key BROKER_PUBLIC_CERT");
     zsock_t *probe = zsock_new (ZMQ_DEALER);
     int rc = probe ? zsock_connect (probe, "%s", config->endpoint) : -1;
     zsock_destroy (&probe);
@@ -146,6 +167,10 @@ s_context_init (worker_context_t *ctx, const worker_config_t *config)
     ctx->config.endpoint = ctx->endpoint;
     ctx->config.threads = config->threads ? config->threads : s_cores ();
     ctx->limits = ff_proto_limits_default ();
+    if (config->max_steps)
+        ctx->limits.max_steps = config->max_steps;
+    if (config->max_queries)
+        ctx->limits.max_queries = config->max_queries;
     atomic_init (&ctx->stopping, false);
     if (pipe (ctx->stop_signal) || s_make_id (ctx->id))
         return -1;
@@ -159,6 +184,20 @@ worker_new (const worker_config_t *config, ff_err_t *err)
 {
     if (s_check (config, err))
         return NULL;
+    ff_curve_cert_t cert, server;
+    memset (&cert, 0, sizeof cert);
+    memset (&server, 0, sizeof server);
+    if (config->curve) {
+        char message[FF_ERR_MESSAGE_MAX];
+        if (ff_curve_cert_load (config->cert, true, &cert, err)
+            || ff_curve_cert_load (config->server_key, false, &server, err)) {
+            snprintf (message, sizeof message, "%s", err->message);
+            ff_err_set (err, FF_EINVAL, "%s %s",
+                        cert.public_key[0] && cert.secret_key[0] ? "--server-key" : "--cert",
+                        message);
+            return NULL;
+        }
+    }
     worker_t *self = calloc (1, sizeof *self);
     if (!self || s_context_init (&self->ctx, config)) {
         ff_err_set (err, FF_ENOMEM, "out of memory, or no source of random numbers");
@@ -166,6 +205,10 @@ worker_new (const worker_config_t *config, ff_err_t *err)
         return NULL;
     }
     worker_context_t *ctx = &self->ctx;
+    ctx->curve = config->curve;
+    ctx->cert = cert;
+    snprintf (ctx->server_key, sizeof ctx->server_key, "%s", server.public_key);
+    ctx->config.cert = ctx->config.server_key = NULL; //  the caller's strings are not kept
     worker_log (ctx, WORKER_LOG_NORMAL,
                 "worker %s: %d connections to %s, a %.0f MB cache, heartbeat %d ms x %d", ctx->id,
                 ctx->config.threads, ctx->endpoint, worker_mb (config->cache_limit),

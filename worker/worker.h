@@ -35,13 +35,18 @@ typedef enum
 
 typedef struct
 {
-    const char *endpoint; //  the broker, e.g. tcp://127.0.0.1:5555 (copied)
-    int threads;          //  connections (one job each at a time); 0: the cores
-    size_t cache_limit;   //  bytes of built grids the cache may hold
-    int heartbeat_ms;     //  heartbeat interval: must agree with the broker's
-    int liveness;         //  a broker silent this many intervals is gone
-    int fetch_timeout_ms; //  the most one terrain chunk may take to arrive
-    size_t max_points;    //  samples in a fetched terrain (0: the engine's limit)
+    const char *endpoint;   //  the broker, e.g. tcp://127.0.0.1:5555 (copied)
+    int threads;            //  connections (one job each at a time); 0: the cores
+    size_t cache_limit;     //  bytes of built grids the cache may hold
+    int heartbeat_ms;       //  heartbeat interval: must agree with the broker's
+    int liveness;           //  a broker silent this many intervals is gone
+    int fetch_timeout_ms;   //  the most one terrain chunk may take to arrive
+    size_t max_points;      //  samples in a fetched terrain (0: the engine's limit)
+    size_t max_steps;       //  steps in one walk job (0: the protocol's limit)
+    size_t max_queries;     //  queries in one batch (0: the protocol's limit)
+    bool curve;             //  CURVE on every connection to the broker (docs/security.md)
+    const char *cert;       //  with curve: this worker's certificate (with its secret key)
+    const char *server_key; //  with curve: the broker's public certificate
     worker_log_level_t log_level;
 } worker_config_t;
 
@@ -51,6 +56,7 @@ typedef struct
 #define WORKER_MAX_HEARTBEAT_MS 3600000
 #define WORKER_MAX_LIVENESS 100
 #define WORKER_ENDPOINT_MAX 256
+#define WORKER_MAX_QUERIES 10000000
 
 //  The defaults: tcp://127.0.0.1:5555, the cores, 1024 MB, the protocol's
 //  heartbeat (2,500 ms x 3), 30 s a chunk, normal logging.

@@ -156,6 +156,7 @@ s_connect (s_slot_t *self)
     zsock_set_maxmsgsize (self->broker, (int) ctx->limits.max_message);
     zsock_set_sndtimeo (self->broker, 0); //  a full queue to a lost broker drops, never blocks
     zsock_set_rcvtimeo (self->broker, 0); //  the loops read until nothing waits
+    worker_curve_apply (ctx, self->broker);
     zsock_connect (self->broker, "%s", ctx->endpoint); //  checked once by worker_new
     //  READY carries a worker report after the service name (PROTOCOL.md
     //  §1), so the broker knows this connection's process, its threads and

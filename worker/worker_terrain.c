@@ -219,6 +219,7 @@ s_fetch (worker_context_t *ctx, const char *id, uint8_t **data, size_t *size,
     zsock_set_maxmsgsize (self.store, (int) ctx->limits.max_message);
     zsock_set_linger (self.store, 0);
     zsock_set_sndtimeo (self.store, ctx->config.fetch_timeout_ms);
+    worker_curve_apply (ctx, self.store);
     int rc = zsock_connect (self.store, "%s", ctx->endpoint) == 0 ? s_fetch_all (&self) : -1;
     if (rc && !failure->message[0])
         ff_proto_fail (failure, FF_PROTO_INTERNAL, "terrain %s: cannot connect to %s", id,

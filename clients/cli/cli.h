@@ -80,5 +80,6 @@ int cli_cmd_upload (int argc, char **argv);
 int cli_cmd_status (int argc, char **argv);
 int cli_cmd_batch (int argc, char **argv);
 int cli_cmd_serve (int argc, char **argv);
+int cli_cmd_keygen (int argc, char **argv);
 
 #endif

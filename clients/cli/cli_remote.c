@@ -37,6 +37,47 @@ cli_timeout_ms (const cli_server_t *server)
     return ms < 1 ? 1 : ms > INT_MAX ? INT_MAX : (int) ms;
 }
 
+bool
+cli_server_curve_option (int c, const char *value, cli_server_t *server)
+{
+    if (c == CLI_O_CURVE)
+        server->curve = true;
+    else if (c == CLI_O_CERT)
+        server->cert = value;
+    else if (c == CLI_O_SERVER_KEY)
+        server->server_key = value;
+    else
+        return false;
+    return true;
+}
+
+int
+cli_server_curve (const cli_server_t *server, ff_curve_cert_t *cert,
+                  char server_key[FF_CURVE_KEY_TXT], ff_client_options_t *options)
+{
+    if (!server->curve) {
+        if (server->cert || server->server_key)
+            return cli_fail (CLI_USAGE, "%s: only with --curve",
+                             server->cert ? "--cert" : "--server-key");
+        return 0;
+    }
+    if (!server->cert || !server->server_key)
+        return cli_fail (CLI_USAGE, "--curve: needs %s",
+                         !server->cert ? "--cert MY_CERT (footfall keygen writes one)"
+                                       : "--server-key BROKER_PUBLIC_CERT");
+    ff_err_t err;
+    if (ff_curve_cert_load (server->cert, true, cert, &err))
+        return cli_fail (CLI_USAGE, "--cert %s", err.message);
+    ff_curve_cert_t broker;
+    if (ff_curve_cert_load (server->server_key, false, &broker, &err))
+        return cli_fail (CLI_USAGE, "--server-key %s", err.message);
+    snprintf (server_key, FF_CURVE_KEY_TXT, "%s", broker.public_key);
+    options->curve_public_key = cert->public_key;
+    options->curve_secret_key = cert->secret_key;
+    options->curve_server_key = server_key;
+    return 0;
+}
+
 ff_client_t *
 cli_connect (const cli_server_t *server, int *rc)
 {
@@ -47,8 +88,12 @@ cli_connect (const cli_server_t *server, int *rc)
     options.endpoint = server->endpoint;
     options.timeout_ms = cli_timeout_ms (server);
     options.attempts = server->attempts;
+    ff_curve_cert_t cert;
+    char server_key[FF_CURVE_KEY_TXT];
+    if ((*rc = cli_server_curve (server, &cert, server_key, &options)))
+        return NULL;
     ff_err_t err;
-    ff_client_t *client = ff_client_new (&options, &err);
+    ff_client_t *client = ff_client_new (&options, &err); //  copies the keys
     if (!client)
         *rc = cli_fail (CLI_USAGE, "--server: %s", err.message);
     return client;

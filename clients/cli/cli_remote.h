@@ -17,14 +17,41 @@
 //  How to reach the farm: the options every farm command takes.
 typedef struct
 {
-    const char *endpoint; //  --server
-    double timeout;       //  --timeout, seconds per attempt (default 10)
-    int attempts;         //  --retries + 1 (default 3)
+    const char *endpoint;   //  --server
+    double timeout;         //  --timeout, seconds per attempt (default 10)
+    int attempts;           //  --retries + 1 (default 3)
+    bool curve;             //  --curve: CURVE to the broker (docs/security.md)
+    const char *cert;       //  --cert: this client's certificate (with its secret key)
+    const char *server_key; //  --server-key: the broker's public certificate
 } cli_server_t;
+
+//  --curve, --cert FILE and --server-key FILE, in every farm command's
+//  getopt_long table: CLI_CURVE_OPTIONS among the entries, and
+//  cli_server_curve_option in the switch's default.
+enum
+{
+    CLI_O_CURVE = 3100,
+    CLI_O_CERT,
+    CLI_O_SERVER_KEY
+};
+#define CLI_CURVE_OPTIONS                                                                          \
+    {"curve", no_argument, 0, CLI_O_CURVE}, {"cert", required_argument, 0, CLI_O_CERT},            \
+    {                                                                                              \
+        "server-key", required_argument, 0, CLI_O_SERVER_KEY                                       \
+    }
+
+//  true when option c is one of those (its value stored in *server).
+bool cli_server_curve_option (int c, const char *value, cli_server_t *server);
+
+//  The three checked together and the certificates loaded: 0 with the
+//  keys in *options (pointing into *cert and server_key), or an exit code
+//  after printing the usage error naming the option and the file.
+int cli_server_curve (const cli_server_t *server, ff_curve_cert_t *cert,
+                      char server_key[FF_CURVE_KEY_TXT], ff_client_options_t *options);
 
 #define CLI_SERVER_DEFAULTS                                                                        \
     {                                                                                              \
-        NULL, 10.0, 3                                                                              \
+        NULL, 10.0, 3, false, NULL, NULL                                                           \
     }
 
 //  A client for the farm, or NULL after printing why (exit code in *rc).

@@ -505,13 +505,11 @@ s_run (s_batch_t *self, size_t in_flight)
 int
 cli_cmd_batch (int argc, char **argv)
 {
-    static const struct option options[] = {{"server", required_argument, 0, 's'},
-                                            {"timeout", required_argument, 0, 'T'},
-                                            {"retries", required_argument, 0, 'R'},
-                                            {"in-flight", required_argument, 0, 'n'},
-                                            {"output", required_argument, 0, 'o'},
-                                            {"help", no_argument, 0, 'h'},
-                                            {0, 0, 0, 0}};
+    static const struct option options[] = {
+        {"server", required_argument, 0, 's'},  {"timeout", required_argument, 0, 'T'},
+        {"retries", required_argument, 0, 'R'}, {"in-flight", required_argument, 0, 'n'},
+        {"output", required_argument, 0, 'o'},  CLI_CURVE_OPTIONS,
+        {"help", no_argument, 0, 'h'},          {0, 0, 0, 0}};
     cli_server_t server = CLI_SERVER_DEFAULTS;
     const char *directory = NULL;
     long in_flight = 16;
@@ -544,6 +542,8 @@ cli_cmd_batch (int argc, char **argv)
             case ':':
                 return cli_usage (S_COMMAND, "%s needs a value", argv[optind - 1]);
             default:
+                if (cli_server_curve_option (c, optarg, &server))
+                    break;
                 return cli_usage (S_COMMAND, "unknown option '%s'", argv[optind - 1]);
         }
     }

@@ -52,6 +52,7 @@ s_parse (int argc, char **argv, s_farm_options_t *o, const char *allowed)
                                             {"json", no_argument, 0, O_JSON},
                                             {"in-flight", required_argument, 0, O_IN_FLIGHT},
                                             {"output", required_argument, 0, 'o'},
+                                            CLI_CURVE_OPTIONS,
                                             {"help", no_argument, 0, O_HELP},
                                             {0, 0, 0, 0}};
     int c;
@@ -65,6 +66,8 @@ s_parse (int argc, char **argv, s_farm_options_t *o, const char *allowed)
         }
         if (c == ':')
             return cli_usage (o->command, "%s needs a value", name);
+        if (cli_server_curve_option (c, optarg, &o->server))
+            continue;
         bool ok = (c == O_SERVER || c == O_TIMEOUT || c == O_RETRIES)
                   || (c == O_JSON && strchr (allowed, 'j')) || (c == 'o' && strchr (allowed, 'o'))
                   || (c == O_IN_FLIGHT && strchr (allowed, 'n'));

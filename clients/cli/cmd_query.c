@@ -178,15 +178,12 @@ s_remote_loop (ff_client_t *client, const char *terrain, FILE *in, FILE *out, bo
 int
 cli_cmd_query (int argc, char **argv)
 {
-    static const struct option options[] = {{"terrain", required_argument, 0, 't'},
-                                            {"input", required_argument, 0, 'i'},
-                                            {"output", required_argument, 0, 'o'},
-                                            {"max-points", required_argument, 0, 'm'},
-                                            {"server", required_argument, 0, 's'},
-                                            {"timeout", required_argument, 0, 'T'},
-                                            {"retries", required_argument, 0, 'R'},
-                                            {"help", no_argument, 0, 'h'},
-                                            {0, 0, 0, 0}};
+    static const struct option options[] = {
+        {"terrain", required_argument, 0, 't'}, {"input", required_argument, 0, 'i'},
+        {"output", required_argument, 0, 'o'},  {"max-points", required_argument, 0, 'm'},
+        {"server", required_argument, 0, 's'},  {"timeout", required_argument, 0, 'T'},
+        {"retries", required_argument, 0, 'R'}, CLI_CURVE_OPTIONS,
+        {"help", no_argument, 0, 'h'},          {0, 0, 0, 0}};
     const char *terrain = NULL, *input = NULL, *output = NULL;
     long max_points = 0;
     cli_server_t server = CLI_SERVER_DEFAULTS;
@@ -225,6 +222,8 @@ cli_cmd_query (int argc, char **argv)
             case ':':
                 return cli_usage (S_COMMAND, "%s needs a value", argv[optind - 1]);
             default:
+                if (cli_server_curve_option (c, optarg, &server))
+                    break;
                 return cli_usage (S_COMMAND, "unknown option '%s'", argv[optind - 1]);
         }
     }

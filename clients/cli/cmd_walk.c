@@ -173,6 +173,7 @@ s_parse (int argc, char **argv, s_options_t *o)
                                             {"server", required_argument, 0, O_SERVER},
                                             {"timeout", required_argument, 0, O_TIMEOUT},
                                             {"retries", required_argument, 0, O_RETRIES},
+                                            CLI_CURVE_OPTIONS,
                                             {"help", no_argument, 0, O_HELP},
                                             {0, 0, 0, 0}};
     ff_walk_params_t *p = &o->params;
@@ -278,6 +279,8 @@ s_parse (int argc, char **argv, s_options_t *o)
             case ':':
                 return cli_usage (S_COMMAND, "%s needs a value", name);
             default:
+                if (cli_server_curve_option (c, optarg, &o->server))
+                    break;
                 return cli_usage (S_COMMAND, "unknown option '%s'", name);
         }
     }

@@ -141,12 +141,16 @@ def parse_vector(command, option, text):
 
 
 class Server:
-    """--server, --timeout and --retries, as every farm command takes them."""
+    """--server, --timeout, --retries, --curve, --cert and --server-key, as
+    every farm command takes them."""
 
     def __init__(self):
         self.endpoint = None
         self.timeout = 10.0
         self.retries = 2
+        self.curve = False
+        self.cert = None
+        self.server_key = None
 
     def option(self, command, name, value):
         if name == "server":
@@ -157,20 +161,40 @@ class Server:
                 raise Usage(command, "--timeout: %g is outside (0, 86400]" % self.timeout)
         elif name == "retries":
             self.retries = parse_int(command, "--retries", value, 0, 100)
+        elif name == "curve":
+            self.curve = True
+        elif name == "cert":
+            self.cert = value
+        elif name == "server-key":
+            self.server_key = value
         else:
             return False
         return True
 
     def connect(self, in_flight=32):
         from .client import Client  # zmq only for the commands that use it
+        from .transport import load_curve_keys
+        if not self.curve and (self.cert or self.server_key):
+            raise Failed(USAGE, f"{'--cert' if self.cert else '--server-key'}: only with --curve")
+        if self.curve and not (self.cert and self.server_key):
+            raise Failed(USAGE, "--curve: needs " + (
+                "--cert MY_CERT (footfall keygen writes one)" if not self.cert
+                else "--server-key BROKER_PUBLIC_CERT"))
+        if self.curve:
+            try:
+                load_curve_keys(self.cert, self.server_key, ("--cert", "--server-key"))
+            except FootfallError as e:
+                raise Failed(USAGE, e.message.replace(": ", " ", 1)) from None
         try:
             return Client(self.endpoint, timeout=self.timeout, retries=self.retries,
-                          in_flight=in_flight)
+                          in_flight=in_flight, curve_cert=self.cert if self.curve else None,
+                          server_key=self.server_key if self.curve else None)
         except FootfallError as e:
             raise Failed(USAGE, f"--server: {e.message}") from None
 
 
-SERVER_OPTIONS = {"server": True, "timeout": True, "retries": True}
+SERVER_OPTIONS = {"server": True, "timeout": True, "retries": True, "curve": False,
+                  "cert": True, "server-key": True}
 
 
 def farm_options(command, argv, options):

@@ -10,6 +10,11 @@ _FARM = """\
   --timeout S            wait S seconds for each attempt (default 10)
   --retries N            try N more times, with the same job id (default 2);
                          then exit 69 (unavailable)
+  --curve                CURVE to a broker run with --curve (docs/security.md);
+                         needs --cert and --server-key
+  --cert FILE            this client's certificate, with its secret key
+                         (footfall keygen NAME writes NAME and NAME_secret)
+  --server-key FILE      the broker's public certificate
 """
 
 PAGES = {}
@@ -146,6 +151,11 @@ Options:
                      to 10000 (one at a time when stdin is a pipe or terminal)
   --timeout S        wait S seconds for each attempt (default 10)
   --retries N        try N more times before exit 69 (default 2)
+  --curve            CURVE to a broker run with --curve (docs/security.md);
+                     needs --cert and --server-key
+  --cert FILE        this client's certificate, with its secret key
+                     (footfall keygen NAME writes NAME and NAME_secret)
+  --server-key FILE  the broker's public certificate
 
 A bad line gets an error answer and the batch goes on; the exit code is
 65 when any line failed. Blank lines are skipped; a line may hold at most

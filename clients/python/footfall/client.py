@@ -13,7 +13,7 @@ from .errors import BatchError, FootfallError, FootfallTimeout
 from .params import check_count, check_format, check_queries, resolve_rig, split, walk_params
 from .terrain import Terrain
 from .terrain_id import is_terrain_id, named_id
-from .transport import Call, Transport
+from .transport import Call, Transport, load_curve_keys
 from .walk import Walk
 
 __all__ = ["Client"]
@@ -64,6 +64,14 @@ class Client:
       may share one; their uploads are kept apart all the same.
     - ``in_flight``: how many jobs ``batch`` keeps on the farm at once
       (default 32, at most 10,000).
+    - ``curve_cert`` and ``server_key``: CURVE encryption and
+      authentication (docs/security.md), for a broker run with ``--curve``:
+      this client's certificate (``footfall keygen NAME`` writes NAME and
+      NAME_secret; give either, the secret key is needed) and the broker's
+      public certificate, as the C command's ``--cert`` and
+      ``--server-key``. Both or neither (default: a plain connection).
+      Every socket the Client opens uses them. A broker that does not
+      allow this client's key never answers: ``FootfallTimeout``.
     - ``max_message``: the largest reply taken, in bytes (default the
       protocol's frame limit, 64 MiB); ``context``: the ``zmq.Context`` to
       use (default the process's).
@@ -96,7 +104,8 @@ class Client:
     """
 
     def __init__(self, endpoint="tcp://127.0.0.1:5555", timeout=10.0, retries=2, client=None,
-                 in_flight=32, max_message=protocol.MAX_MESSAGE, context=None):
+                 in_flight=32, max_message=protocol.MAX_MESSAGE, context=None, curve_cert=None,
+                 server_key=None):
         if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) \
                 or not (math.isfinite(timeout) and 0 < timeout <= 86400):
             raise FootfallError("bad_request", f"timeout: {timeout!r} is not in (0, 86400] "
@@ -112,7 +121,9 @@ class Client:
         self.retries = retries
         self.name = name
         self.in_flight = in_flight
-        self._transport = Transport(endpoint, self.timeout, retries, max_message, context)
+        curve = load_curve_keys(curve_cert, server_key)
+        self.curve = curve is not None
+        self._transport = Transport(endpoint, self.timeout, retries, max_message, context, curve)
         self._session = secrets.token_hex(6)
         # the broker keeps an upload under its sender's name: this one's own,
         # so that two Clients named alike never feed one upload

@@ -42,7 +42,7 @@ import zmq
 from . import protocol
 from .errors import FootfallError, FootfallTimeout
 
-__all__ = ["Call", "Transport"]
+__all__ = ["Call", "Transport", "load_curve_keys"]
 
 _QUEUE_MAX = 100_000                  # messages a socket holds each way
 _BUSY_FIRST, _BUSY_MOST = 0.05, 1.0   # seconds: the rest after a `busy`
@@ -89,14 +89,75 @@ class Call:
         return all(key in reply for key in self.expect)
 
 
-class Transport:
-    """The socket and the exchange loop (see the module's notes)."""
+def _load_certificate(path, what, need_secret):
+    """A czmq certificate's (public, secret) keys, Z85 bytes (secret None
+    when the file has none). ``footfall keygen NAME`` writes NAME (public)
+    and NAME_secret (both): given NAME, a readable NAME_secret beside it is
+    read for the secret key, as czmq's zcert_load does."""
+    import os
+    import zmq.auth
+    if isinstance(path, bool) or not isinstance(path, (str, bytes, os.PathLike)):
+        raise FootfallError("bad_request", f"{what}: {path!r} is not a file path")
+    path = os.fsdecode(os.fspath(path))
+    try:
+        with open(path, "rb"):
+            pass
+    except OSError as e:
+        raise FootfallError("io_error", f"{what}: {path}: {e.strerror}") from None
 
-    def __init__(self, endpoint, timeout, retries, max_message, context=None):
+    def load(name):
+        try:
+            public, secret = zmq.auth.load_certificate(name)
+        except (ValueError, OSError, UnicodeError, IndexError):
+            return None, None
+        good = lambda key: isinstance(key, bytes) and len(key) == 40
+        return (public if good(public) else None), (secret if good(secret) else None)
+
+    public, secret = load(path)
+    if public is None:
+        raise FootfallError("bad_input", f"{what}: {path}: not a CURVE certificate (no "
+                            "curve/public-key of 40 Z85 characters: make one with "
+                            "`footfall keygen`)")
+    if secret is None and os.path.isfile(path + "_secret"):
+        pair = load(path + "_secret")
+        if pair[0] == public:
+            secret = pair[1]
+    if need_secret and secret is None:
+        raise FootfallError("bad_input", f"{what}: {path}: the certificate has no secret key "
+                            "(give the NAME_secret file `footfall keygen NAME` wrote, or NAME "
+                            "beside a readable NAME_secret)")
+    return public, secret
+
+
+def load_curve_keys(curve_cert, server_key, names=("curve_cert", "server_key")):
+    """CURVE's keys from certificate files: ``(public, secret, server)``
+    (Z85 bytes), or None when neither file is given. ``names`` are what the
+    errors call the two (``FootfallError``: ``bad_request`` for one without
+    the other, ``io_error`` for a file that does not read, ``bad_input``
+    for one that is not a certificate, or has no secret key where one is
+    needed)."""
+    if curve_cert is None and server_key is None:
+        return None
+    if curve_cert is None or server_key is None:
+        raise FootfallError("bad_request", f"{names[0]} and {names[1]}: CURVE needs both (this "
+                            "client's certificate and the broker's public one), or neither")
+    public, secret = _load_certificate(curve_cert, names[0], True)
+    server, _ = _load_certificate(server_key, names[1], False)
+    return public, secret, server
+
+
+class Transport:
+    """The socket and the exchange loop (see the module's notes). ``curve``:
+    ``(public, secret, server)`` Z85 keys (``load_curve_keys``), or None:
+    every socket opened, the first and each after a reconnect, is then a
+    CURVE client of that server."""
+
+    def __init__(self, endpoint, timeout, retries, max_message, context=None, curve=None):
         self.endpoint = endpoint
         self.timeout = timeout
         self.retries = retries
         self.max_message = max_message
+        self._curve = curve
         self._context = context or zmq.Context.instance()
         self._socket = None
         self.closed = False
@@ -115,6 +176,11 @@ class Transport:
             s.setsockopt(zmq.RCVHWM, _QUEUE_MAX)
             s.setsockopt(zmq.SNDHWM, _QUEUE_MAX)
             s.setsockopt(zmq.MAXMSGSIZE, self.max_message)
+            if self._curve is not None:
+                public, secret, server = self._curve
+                s.setsockopt(zmq.CURVE_SERVERKEY, server)
+                s.setsockopt(zmq.CURVE_PUBLICKEY, public)
+                s.setsockopt(zmq.CURVE_SECRETKEY, secret)
             try:
                 s.connect(self.endpoint)
             except (zmq.ZMQError, TypeError):
