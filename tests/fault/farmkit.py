@@ -133,10 +133,14 @@ class Netns:
     def nft_loss(self, percent):
         """Drop percent % of the packets in and out of the workers' veth (nftables)."""
         rules = (f"table inet ffloss {{\n"
-                 f" chain out {{ type filter hook output priority 0; policy accept;\n"
-                 f"  oifname \"{self.dev_w}\" numgen random mod 100 < {percent} drop }}\n"
-                 f" chain in {{ type filter hook input priority 0; policy accept;\n"
-                 f"  iifname \"{self.dev_w}\" numgen random mod 100 < {percent} drop }}\n"
+                 f" chain out {{\n"
+                 f"  type filter hook output priority 0; policy accept;\n"
+                 f"  oifname \"{self.dev_w}\" numgen random mod 100 < {percent} counter drop\n"
+                 f" }}\n"
+                 f" chain in {{\n"
+                 f"  type filter hook input priority 0; policy accept;\n"
+                 f"  iifname \"{self.dev_w}\" numgen random mod 100 < {percent} counter drop\n"
+                 f" }}\n"
                  f"}}\n")
         r = subprocess.run(["ip", "netns", "exec", self.ns_w, "nft", "-f", "-"],
                            input=rules.encode(), capture_output=True, timeout=30)
