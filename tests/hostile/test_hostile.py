@@ -1,0 +1,515 @@
+"""Malformed traffic at a live farm (issue 5, §3): every case of the corpus
+(corpus.py) is sent to a running footfall-broker, as a client or as a
+worker, or at a running footfall-worker from a fake broker, and gets the
+outcome the protocol promises: an error reply naming what was wrong, or a
+drop with a log line where MDP says so. All the while a bystander client's
+walks complete, byte for byte the in-process walks. At the end the broker
+and the worker are alive and answer, and stop cleanly (exit 0, no sanitizer
+report); the figures go to the fragment malformed-corpus.json.
+"""
+
+import signal
+import socket as pysocket
+import time
+
+import msgpack
+import pytest
+import zmq
+from zmq.utils.monitor import recv_monitor_message
+
+import corpus
+from conftest import (BROKER, FOOTFALL, HEARTBEAT_MS, MAX_MESSAGE, SCALE, WORKER, footfall,
+                      free_port, unpack, until, write_fragment)
+
+CODES = {"bad_request", "unsupported_version", "unknown_service", "unknown_terrain", "too_large",
+         "busy", "no_foothold", "job_conflict", "shutting_down", "internal"}
+REPLY_S = 15.0   # a reply comes within this (ASan builds, a loaded machine)
+QUIET_MS = 150   # after a drop is logged, nothing arrives within this
+
+# Cases whose promised outcome the C code does not give (yet): name -> why.
+# Each stays in the corpus as a strict xfail, so it is reported, and the
+# suite fails when it is fixed (remove it here then).
+KNOWN_BUGS = {
+    "service/invalid_utf8":
+        "broker_clients.c puts the service name into the unknown_service message raw "
+        "('%.255s'): the reply's message is not UTF-8, and a client that decodes msgpack "
+        "strings as UTF-8 (the Python client: raw=False) cannot read the error; the codec's "
+        "own messages show such bytes as '?' (s_shown)",
+}
+
+
+def _build_corpus():
+    """The corpus is parametrized at collection, so it is built from a
+    terrain made here the way the session's is made (generation is
+    deterministic: the same id; the first case checks it)."""
+    import json
+    import subprocess
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        path = f"{d}/plane.ffb"
+        subprocess.run([str(FOOTFALL), "terrain", "gen", "plane", "--size", "4", "--separation",
+                        "0.1", "-o", path], check=True, capture_output=True, timeout=60)
+        tid = json.loads(subprocess.run([str(FOOTFALL), "terrain", "info", path], check=True,
+                                        capture_output=True, timeout=60).stdout)["id"]
+        rig = subprocess.run([str(FOOTFALL), "rig", "template", "biped"], check=True,
+                             capture_output=True, timeout=60).stdout.decode()
+        with open(path, "rb") as f:
+            data = f.read()
+    return corpus.build(tid, rig, data), tid
+
+
+try:
+    _CORPUS, _CORPUS_TID = _build_corpus()
+except Exception as e:  # reported by the first test, not as a collection crash
+    _CORPUS, _CORPUS_TID, _CORPUS_ERROR = [], None, e
+else:
+    _CORPUS_ERROR = None
+
+
+def _params():
+    out = []
+    for case in _CORPUS:
+        marks = []
+        if case["name"] in KNOWN_BUGS:
+            marks.append(pytest.mark.xfail(strict=True, reason=KNOWN_BUGS[case["name"]]))
+        out.append(pytest.param(case, id=case["name"], marks=marks))
+    return out
+
+
+# ---------------------------------------------------------------------------
+# Sockets
+
+_serial = [0]
+
+
+def _dealer(suite, prefix=b"hx"):
+    _serial[0] += 1
+    rid = prefix + b"%05d" % _serial[0]
+    s = suite.context.socket(zmq.DEALER)
+    s.linger = 0
+    s.setsockopt(zmq.ROUTING_ID, rid)
+    s.connect(suite.farm.endpoint)
+    return s, rid.hex().upper()
+
+
+def _recv(s, seconds):
+    if not s.poll(int(seconds * 1000)):
+        return None
+    return s.recv_multipart()
+
+
+def _check_error(case, body, code, words, job):
+    reply = unpack(body)
+    assert isinstance(reply, dict), (case["name"], reply)
+    assert reply.get("v") == 1 and reply.get("ok") is False, (case["name"], reply)
+    error = reply.get("error") or {}
+    assert error.get("code") == code, (case["name"], code, error)
+    message = error.get("message", "")
+    assert isinstance(message, str) and 0 < len(message.encode()) <= 511, (case["name"], error)
+    for w in words:
+        assert w in message, (case["name"], f"the message should name {w!r}", message)
+    assert reply.get("job") == job, (case["name"], "job", job, reply.get("job"))
+    return f"{code}: {message}"
+
+
+def _check_answers(case, body, codes):
+    reply = unpack(body)
+    assert reply.get("v") == 1 and reply.get("ok") is True, (case["name"], reply)
+    answers = reply["answers"]
+    assert len(answers) == len(codes), (case["name"], answers)
+    for answer, code in zip(answers, codes):
+        if code is None:
+            assert "point" in answer and "normal" in answer, (case["name"], answer)
+        else:
+            assert answer.get("error", {}).get("code") == code, (case["name"], code, answer)
+            assert answer["error"].get("message"), (case["name"], answer)
+    return f"ok: {len(answers)} answers"
+
+
+def _status_answers(suite):
+    """A new connection is served: footfall.status, raw, on a fresh socket."""
+    s, _ = _dealer(suite, b"hs")
+    try:
+        s.send_multipart([corpus.MDPC, corpus.REQ, corpus.STATUS, msgpack.packb({"v": 1})])
+        frames = _recv(s, REPLY_S)
+        return frames is not None and unpack(frames[3]).get("ok") is True
+    finally:
+        s.close()
+
+
+# ---------------------------------------------------------------------------
+# Runners, one per target
+
+def run_client(suite, case):
+    expect = case["expect"]
+    kind = expect[0]
+    s, hexid = _dealer(suite)
+    monitor = s.get_monitor_socket(zmq.EVENT_DISCONNECTED) if kind == "closed" else None
+    log = suite.farm.broker_log
+    start = log.size()
+    try:
+        if kind in ("drop", "flood") or case.get("noted"):
+            suite.pacer.wait()
+        for frames in case["send"]:
+            s.send_multipart(frames)
+        if kind == "error":
+            frames = _recv(s, REPLY_S)
+            assert frames is not None, (case["name"], "no reply")
+            service = case["send"][0][2]
+            assert frames[:3] == [corpus.MDPC, b"\x03", service], (case["name"], frames[:3])
+            assert len(frames) == 4, (case["name"], len(frames))
+            return "answered", _check_error(case, frames[3], *expect[1:])
+        if kind == "answers":
+            frames = _recv(s, REPLY_S)
+            assert frames is not None and len(frames) == 4, (case["name"], frames)
+            return "answered", _check_answers(case, frames[3], expect[1])
+        if kind == "mmi":
+            frames = _recv(s, REPLY_S)
+            assert frames == [corpus.MDPC, b"\x03", corpus.MMI, expect[1]], (case["name"], frames)
+            return "answered", expect[1].decode()
+        if kind == "drop":
+            line = log.wait(f"{hexid}: ", REPLY_S, start)
+            assert expect[1] in line, (case["name"], expect[1], line)
+            assert _recv(s, QUIET_MS / 1000) is None, (case["name"], "a reply to a dropped message")
+            return "dropped", line.split(": ", 2)[-1]
+        if kind == "flood":
+            line = log.wait(f"{hexid}: ", REPLY_S, start)
+            assert expect[1] in line, (case["name"], line)
+            assert _status_answers(suite)  # the broker read through the flood
+            lines = [x for x in log.text()[start:].splitlines() if f"{hexid}: " in x]
+            # the log is rate limited: 20 lines a second at most
+            assert 1 <= len(lines) <= 3 * 21, (case["name"], len(lines))
+            for _ in range(suite.pacer.most):
+                suite.pacer.wait()  # the next second's budget is this flood's
+            return "dropped", f"{expect[2]} messages, {len(lines)} log lines"
+        if kind == "closed":
+            return "dropped", _closed(suite, case, s, monitor)
+        raise AssertionError(f"unknown expectation {kind}")
+    finally:
+        if monitor is not None:
+            s.disable_monitor()
+            monitor.close()
+        s.close()
+
+
+def _closed(suite, case, s, monitor):
+    deadline = time.monotonic() + REPLY_S
+    while time.monotonic() < deadline:
+        if monitor.poll(100):
+            event = recv_monitor_message(monitor)
+            if event["event"] == zmq.EVENT_DISCONNECTED:
+                break
+        assert not s.poll(0), (case["name"], "a reply to a frame above --max-message")
+    else:
+        pytest.fail(f"{case['name']}: the connection was not closed")
+    assert _status_answers(suite), (case["name"], "a new connection is not served")
+    return f"connection closed (frame above --max-message {MAX_MESSAGE})"
+
+
+def run_worker(suite, case):
+    expect = case["expect"]
+    kind = expect[0]
+    if kind in ("closed", "drop"):
+        return run_client(suite, case)
+    s, hexid = _dealer(suite, b"hw")
+    log = suite.farm.broker_log
+    start = log.size()
+    try:
+        suite.pacer.wait()
+        if case.get("register") == "bare":
+            s.send_multipart([corpus.MDPW, b"\x01", b"footfall.worker"])
+        elif case.get("register"):
+            report = msgpack.packb({"v": 1, "worker": f"fake{_serial[0]}", "threads": 1,
+                                    "cache_bytes": 0, "cache_limit": 1 << 20, "cached": []})
+            s.send_multipart([corpus.MDPW, b"\x01", b"footfall.worker", report])
+        for frames in case["send"]:
+            s.send_multipart(frames)
+        if kind == "kept":
+            # nothing but heartbeats and requests may come back: no DISCONNECT
+            got = _worker_wait(s, 0.3)
+            assert got is None, (case["name"], "a DISCONNECT for heartbeats")
+            s.send_multipart([corpus.MDPW, b"\x01", b"footfall.worker"])
+        got = _worker_wait(s, REPLY_S)
+        assert got == [corpus.MDPW, b"\x06"], (case["name"], "no DISCONNECT", got)
+        text = expect[1]
+        if text is None:
+            return "answered", "DISCONNECT"
+        line = log.wait(f"{hexid}: ", REPLY_S, start)
+        assert text in line, (case["name"], text, line)
+        for w in case.get("words", []):
+            assert w in line, (case["name"], f"the log line should name {w!r}", line)
+        return "answered", "DISCONNECT; " + line.split(": ", 2)[-1]
+    finally:
+        s.close()
+
+
+def _worker_wait(s, seconds):
+    """The next message to a fake worker that is not a HEARTBEAT or a
+    REQUEST (a job the broker hands it is left: the broker requeues it when
+    it forgets the worker). None when none came in time."""
+    deadline = time.monotonic() + seconds
+    while True:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return None
+        frames = _recv(s, left)
+        if frames is None:
+            return None
+        if frames[:2] in ([corpus.MDPW, b"\x05"], [corpus.MDPW, b"\x02"]):
+            continue
+        return frames
+
+
+class FakeBroker:
+    """A ROUTER a real footfall-worker connects to: it sends the worker bad
+    jobs and heartbeats, answers its terrain fetches as told, and reads its
+    FINALs."""
+
+    def __init__(self, suite):
+        self.suite = suite
+        self.router = suite.context.socket(zmq.ROUTER)
+        self.router.linger = 0
+        port = free_port()
+        self.endpoint = f"tcp://127.0.0.1:{port}"
+        self.router.bind(self.endpoint)
+        self.worker_rid = None
+        self.readies = 0
+        self.fetch = None
+        self.last_beat = 0
+        self.process, self.log = suite.farm.processes.spawn(
+            WORKER, ["--connect", self.endpoint, "--threads", 1, "--heartbeat", 100,
+                     "--liveness", 100], "fakebroker-worker")
+        until(lambda: self.pump(0.1) or self.worker_rid, 30, "the worker's READY at the fake broker")
+        self.expected = footfall(["walk", "--terrain", suite.terrain, "--rig", "biped", "--steps",
+                                  2, "--format", "csv"])
+
+    def send(self, frames):
+        self.router.send_multipart([self.worker_rid] + frames)
+
+    def pump(self, seconds):
+        """Handle what comes for `seconds`; the first FINAL, or None."""
+        deadline = time.monotonic() + seconds
+        while True:
+            now = time.monotonic()
+            if self.worker_rid and now - self.last_beat > 0.1:
+                self.router.send_multipart([self.worker_rid, corpus.MDPW, b"\x05"])
+                self.last_beat = now
+            left = deadline - now
+            if left <= 0 or not self.router.poll(int(min(left, 0.05) * 1000) + 1):
+                if time.monotonic() >= deadline:
+                    return None
+                continue
+            frames = self.router.recv_multipart()
+            rid, rest = frames[0], frames[1:]
+            if rest[:2] == [corpus.MDPW, b"\x01"]:
+                self.worker_rid = rid
+                self.readies += 1
+            elif rest[:2] == [corpus.MDPW, b"\x04"]:
+                return rest
+            elif rest[:2] == [corpus.MDPC, b"\x01"] and rest[2:3] == [corpus.TERRAIN]:
+                self._answer_fetch(rid, unpack(rest[3]))
+
+    def _answer_fetch(self, rid, request):
+        suite = self.suite
+        mode = self.fetch
+        tid = request.get("terrain")
+        offset, length = request.get("offset", 0), request.get("length", 0)
+        data = suite.terrain_bytes
+        error = None
+        if mode == "unknown" or (mode is None and tid != suite.terrain_id):
+            error = ("unknown_terrain", f"terrain: no terrain {tid} in the store")
+        if error:
+            body = msgpack.packb({"v": 1, "ok": False, "job": "",
+                                  "error": {"code": error[0], "message": error[1]}})
+        elif mode == "garbage":
+            body = b"\xc1\xc1\xc1"
+        elif mode == "notfftb":
+            junk = b"NOTATERRAIN!" * 10
+            body = msgpack.packb({"v": 1, "ok": True, "size": len(junk),
+                                  "data": junk[offset:offset + length]})
+        elif mode == "hugesize":
+            body = msgpack.packb({"v": 1, "ok": True, "size": 1 << 40,
+                                  "data": data[offset:offset + length]})
+        else:  # None with the real id, or "other": the real terrain's bytes
+            body = msgpack.packb({"v": 1, "ok": True, "size": len(data),
+                                  "data": data[offset:offset + length]})
+        self.router.send_multipart([rid, corpus.MDPC, b"\x03", corpus.TERRAIN, body])
+
+    def good_job(self, job):
+        body = corpus.pack({"v": 1, "job": job, "terrain": self.suite.terrain_id,
+                            "rig": self.suite.rig, "format": "csv", "params": {"steps": 2}})
+        address = b"G" + job.encode()[:7].ljust(7, b"_")
+        self.fetch = None
+        self.pump(0.05)  # a READY from a new connection, if the worker made one
+        self.send([corpus.MDPW, b"\x02", address, b"", corpus.WALK, body])
+        final = self.pump(REPLY_S)
+        assert final is not None, f"the worker did not answer the good job {job}"
+        assert final[2] == address and final[3] == b"", final[:4]
+        reply = unpack(final[4])
+        assert reply.get("ok") is True and reply.get("job") == job, reply
+        assert reply["output"] == self.expected, "the worker's walk differs from in-process"
+        return True
+
+    def alive(self):
+        return self.process.poll() is None
+
+
+def run_atworker(suite, case):
+    if suite.fake is None:
+        suite.fake = FakeBroker(suite)
+    fake = suite.fake
+    assert fake.alive(), "the fake broker's worker has died"
+    expect = case["expect"]
+    kind = expect[0]
+    fake.fetch = case.get("fetch")
+    fake.pump(0)
+    start = fake.log.size()
+    for frames in case["send"]:
+        fake.send(frames)
+    if kind == "wdrop":
+        line = fake.log.wait(expect[1], REPLY_S, start)
+        assert fake.pump(QUIET_MS / 1000) is None, (case["name"], "a FINAL to a dropped message")
+        return "dropped", line.split("footfall-worker: ", 1)[-1]
+    if kind in ("final", "answers"):
+        final = fake.pump(REPLY_S)
+        assert final is not None, (case["name"], "no FINAL from the worker")
+        address = case["send"][0][2]
+        assert len(final) == 6 and final[2] == address and final[3] == b"", (case["name"], final[:4])
+        report = unpack(final[5])
+        assert report.get("v") == 1 and report.get("worker"), (case["name"], report)
+        if kind == "answers":
+            return "answered", _check_answers(case, final[4], expect[1])
+        return "answered", _check_error(case, final[4], *expect[1:])
+    if kind == "alive":
+        fake.good_job("alive-1")
+        return "answered", "heartbeats ignored; the next job answered"
+    if kind == "busy":
+        finals = [fake.pump(REPLY_S * 2) for _ in range(2)]
+        assert all(finals), (case["name"], "both jobs are answered")
+        by_job = {unpack(f[4])["job"]: unpack(f[4]) for f in finals}
+        refused = by_job[expect[1]]
+        assert refused["ok"] is False and refused["error"]["code"] == "busy", refused
+        assert "another job" in refused["error"]["message"], refused
+        assert all(r["ok"] for j, r in by_job.items() if j != expect[1]), by_job
+        return "answered", "busy: " + refused["error"]["message"]
+    if kind == "reconnect":
+        readies, old = fake.readies, fake.worker_rid
+        until(lambda: fake.pump(0.1) or (fake.readies > readies and fake.worker_rid != old),
+              REPLY_S, "the worker's new READY after DISCONNECT")
+        fake.good_job("reconnected")
+        return "answered", "a new READY on a new connection; the next job answered"
+    raise AssertionError(f"unknown expectation {kind}")
+
+
+RUNNERS = {"client": run_client, "worker": run_worker, "atworker": run_atworker}
+
+
+# ---------------------------------------------------------------------------
+# The tests
+
+def test_the_corpus_is_big_and_systematic():
+    assert _CORPUS_ERROR is None, f"the corpus could not be built: {_CORPUS_ERROR!r}"
+    assert len(_CORPUS) >= 150
+    families = {c["name"].split("/")[0] for c in _CORPUS}
+    assert len(families) >= 15, families
+    assert {c["target"] for c in _CORPUS} == {"client", "worker", "atworker"}
+
+
+def test_the_corpus_terrain_is_the_farms(suite):
+    assert suite.terrain_id == _CORPUS_TID
+
+
+@pytest.mark.parametrize("case", _params())
+def test_case(suite, case):
+    if suite.record.walks_at_start is None:
+        suite.record.walks_at_start = suite.bystander.count()[0]
+    suite.record.cases += 1
+    try:
+        outcome, what = RUNNERS[case["target"]](suite, case)
+    except BaseException:
+        suite.record.unexpected.append(case["name"])
+        raise
+    suite.record.outcomes[case["name"]] = (outcome, what)
+    if outcome == "answered":
+        suite.record.answered += 1
+    else:
+        suite.record.dropped += 1
+    assert suite.farm.alive(), f"{case['name']}: the broker or the worker died"
+
+
+def test_mutations(suite):
+    """Full scale: a seeded random mutation pass of valid bodies, each in a
+    well-formed REQUEST, so each gets a FINAL (an error, or a success)."""
+    if SCALE != "full":
+        pytest.skip("FF_RELIABILITY_SCALE=full only")
+    tid, rig = suite.terrain_id, suite.rig
+    valid = [(corpus.WALK, corpus.pack({"v": 1, "job": "mut", "terrain": tid, "rig": rig,
+                                        "format": "csv", "params": {"steps": 2}})),
+             (corpus.QUERY, corpus.pack({"v": 1, "job": "mutq", "terrain": tid,
+                                         "queries": [{"op": "snap", "p": corpus.F32((0.5, 1, 0.5))}]})),
+             (corpus.STATUS, corpus.pack({"v": 1})),
+             (corpus.TERRAIN, corpus.pack({"v": 1, "op": "has", "terrain": tid}))]
+    bodies = corpus.mutations(valid, 5000, seed=5)
+    s, _ = _dealer(suite, b"hm")
+    try:
+        sent = got = 0
+        window = 32
+        for i, (service, body) in enumerate(bodies):
+            s.send_multipart([corpus.MDPC, corpus.REQ, service, body])
+            sent += 1
+            while sent - got >= window or (i == len(bodies) - 1 and got < sent):
+                frames = _recv(s, 60)
+                assert frames is not None, f"no reply for {sent - got} mutated requests"
+                got += 1
+                reply = unpack(frames[3]) if frames[2] != corpus.MMI else None
+                if reply is not None:
+                    assert reply.get("v") == 1 and isinstance(reply.get("ok"), bool), reply
+                    if not reply["ok"]:
+                        assert reply["error"]["code"] in CODES, reply
+        suite.record.mutations = sent
+        assert got == sent
+    finally:
+        s.close()
+    assert suite.farm.alive()
+
+
+def test_the_farm_survived_and_the_bystander_never_failed(suite):
+    record = suite.record
+    farm = suite.farm
+    survived = farm.alive() and farm.status() is not None
+    if suite.fake is not None:
+        survived = survived and suite.fake.alive() and suite.fake.good_job("last-1")
+    status = farm.status()
+    walks_before = suite.bystander.count()[0]
+    # the bystander walks once more after everything
+    until(lambda: suite.bystander.count()[0] > walks_before or suite.bystander.count()[1], 60,
+          "a bystander walk after the corpus")
+    suite.bystander.stop()
+    walks, failures = suite.bystander.count()
+    during = walks - (record.walks_at_start or 0)
+    fragment = {"section": "malformed", "scenario": "corpus", "cases": record.cases,
+                "answered": record.answered, "dropped": record.dropped,
+                "server_survived": bool(survived), "bystander_walks": during,
+                "bystander_failures": len(failures),
+                # cases whose outcome was not the promised one (each a strict
+                # xfail naming a C bug, or a failure of this run)
+                "unexpected": len(record.unexpected), "unexpected_cases": record.unexpected}
+    write_fragment("malformed-corpus", fragment)
+    assert survived, "the broker or a worker did not survive the corpus"
+    assert status and sum(w["connections"] for w in status["workers"]) >= 2, status
+    assert not failures, failures[:5]
+    if record.cases:
+        assert during > 0, "no bystander walk completed during the corpus"
+        assert record.answered + record.dropped + len(record.unexpected) == record.cases
+        assert set(record.unexpected) <= set(KNOWN_BUGS), \
+            sorted(set(record.unexpected) - set(KNOWN_BUGS))
+    # A clean stop: SIGTERM, exit 0, and no sanitizer report in any log.
+    processes = [farm.worker, farm.broker] + ([suite.fake.process] if suite.fake else [])
+    for p in processes:
+        p.send_signal(signal.SIGTERM)
+    for p in processes:
+        assert p.wait(timeout=60) == 0, (p.args[0], p.returncode)
+    for log in [farm.broker_log, farm.worker_log] + ([suite.fake.log] if suite.fake else []):
+        text = log.text()
+        assert "AddressSanitizer" not in text and "runtime error:" not in text, \
+            (log.path.name, text[-3000:])
