@@ -198,9 +198,17 @@ class Farm:
         log = open(path, "ab")
         self.logs.append(log)
         prefix = ["ip", "netns", "exec", ns] if ns else []
-        p = subprocess.Popen(prefix + [str(program)] + [str(a) for a in args], stdout=log,
-                             stderr=subprocess.STDOUT)
-        return p, path
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                p = subprocess.Popen(prefix + [str(program)] + [str(a) for a in args],
+                                     stdout=log, stderr=subprocess.STDOUT)
+                return p, path
+            except (PermissionError, FileNotFoundError, OSError) as e:
+                # another session may be relinking the binary just now
+                if time.monotonic() > deadline:
+                    raise AssertionError(f"cannot run {program}: {e}")
+                time.sleep(0.2)
 
     def status(self, timeout=1.0):
         return status(self.endpoint, self.ctx, timeout)

@@ -41,8 +41,8 @@ if str(REPO / "clients" / "python") not in sys.path:
 import zmq  # noqa: E402
 from footfall import protocol  # noqa: E402
 
-BIN = Path(os.environ.get("FF_FARM_BIN", REPO / "build" / "bin"))
-FOOTFALL = Path(os.environ.get("FOOTFALL_BIN", REPO / "build" / "bin" / "footfall"))
+BIN = Path(os.environ.get("FF_FARM_BIN", REPO / "build" / "bin")).resolve()
+FOOTFALL = Path(os.environ.get("FOOTFALL_BIN", REPO / "build" / "bin" / "footfall")).resolve()
 SCALE = os.environ.get("FF_RELIABILITY_SCALE", "short")
 if SCALE not in ("short", "full"):
     raise RuntimeError(f"FF_RELIABILITY_SCALE must be short or full, not {SCALE!r}")
@@ -53,8 +53,16 @@ RETRY_CODES = ("busy", "shutting_down")
 
 def footfall(args, timeout=120):
     """Run the footfall command; its stdout as bytes (it must succeed)."""
-    result = subprocess.run([str(FOOTFALL)] + [str(a) for a in args], capture_output=True,
-                            timeout=timeout)
+    deadline = time.monotonic() + 60
+    while True:
+        try:
+            result = subprocess.run([str(FOOTFALL)] + [str(a) for a in args],
+                                    capture_output=True, timeout=timeout)
+            break
+        except OSError as e:   # another session may be relinking the binary just now
+            if time.monotonic() > deadline:
+                raise AssertionError(f"cannot run {FOOTFALL}: {e}")
+            time.sleep(0.2)
     if result.returncode != 0:
         raise AssertionError(f"footfall {' '.join(map(str, args))}: exit {result.returncode}: "
                              f"{result.stderr.decode(errors='replace')}")

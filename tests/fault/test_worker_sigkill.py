@@ -12,12 +12,12 @@ def test_worker_sigkill(farms, walk_variants):
     variants, terrains = walk_variants
     farm = start_farm(farms, variants, terrains, workers=4)
     requeued0 = farm.status()["jobs"]["requeued"]
-    stream = Stream(farm.endpoint, variants, clients=4, jobs_per_client=JOBS, window=4,
-                    attempt_s=5.0, total_s=240.0 if KILLS > 1 else 90.0).start()
-    total = 4 * JOBS
+    # an open-ended stream, finished once the last kill is JOBS completions behind
+    stream = Stream(farm.endpoint, variants, clients=4, jobs_per_client=1000000, window=4,
+                    attempt_s=5.0, total_s=240.0).start()
     detects, recovers, kills = [], [], []
     for k in range(KILLS):
-        stream.wait_completed(int(total * (k + 1) / (KILLS + 2)), 120)
+        stream.wait_completed(stream.completed_count() + JOBS, 120)
         process, wid = busy_worker(farm, farm.alive_workers())
         before = farm.status()["jobs"]["requeued"]
         process.kill()
@@ -28,8 +28,10 @@ def test_worker_sigkill(farms, walk_variants):
         kills.append(t0)
         process.wait(10)
         farm.start_worker(1)
+    stream.wait_completed(stream.completed_count() + JOBS, 120)
+    stream.finish()
     stream.join()
-    c = stream.assert_clean(total)
+    c = stream.assert_clean()
     for t0 in kills:
         r = stream.recover_ms(t0)
         assert r is not None
