@@ -49,8 +49,11 @@ typedef struct
 //  Load a certificate written by `footfall keygen` (czmq's zcert_save: the
 //  public certificate PATH, the pair in PATH_secret; given either, the pair
 //  is read when PATH_secret is readable). need_secret: a certificate
-//  without its secret key is refused. 0, or -1 with err (FF_EINVAL) naming
-//  the file and what was wrong (the errno text when it cannot be read).
+//  without its secret key is refused. The ZPL text is read here, bounded
+//  (a file over 64 KiB is none): czmq's zconfig prints its parse errors on
+//  stdout and leaks on them. 0, or -1 with
+//  err (FF_EINVAL) naming the file and what was wrong (the errno text when
+//  it cannot be read).
 int ff_curve_cert_load (const char *path, bool need_secret, ff_curve_cert_t *cert, ff_err_t *err);
 
 //  Make a CURVE socket of `socket` (a zsock_t *) before it connects: a

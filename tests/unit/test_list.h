@@ -150,3 +150,7 @@ FF_TEST (broker_workers_purge_every_expired_one)
 FF_TEST (broker_workers_prefer_holders_then_the_least_loaded)
 /* worker */
 FF_TEST (worker_fetch_asks_less_of_a_store_with_smaller_chunks)
+/* security (issue 5) */
+FF_TEST (security_peek_steps_and_queries)
+FF_TEST (security_certificates_load_as_keygen_writes_them)
+FF_TEST (security_broker_and_worker_check_their_options)
