@@ -617,6 +617,30 @@ def build(tid, rig, terrain_bytes):
     add("registered/disconnect_then_heartbeat", "worker", [W(6), W(5)], ("disconnect", None),
         register=True)
 
+    # -- a registered worker that is handed a real job, then lies ----------------------------
+    # The fake worker's READY reports a grid of a terrain only it holds, so
+    # the broker hands it the job (a cache hit); what it does with the job
+    # must not reach the client: the job is requeued, run by the real
+    # worker, and the client gets the in-process bytes.
+    final_bad = "a FINAL for no job of its own, or malformed" + forgotten
+    for variant, lie, text in [
+            ("final_body_not_msgpack", "body_garbage", "worker "),
+            ("final_body_v2", "body_v2", "worker v"),
+            ("final_body_empty", "body_empty", "worker "),
+            ("final_report_garbage", "report_garbage", "worker "),
+            ("final_report_bad_worker_id", "report_bad_id", "worker worker"),
+            ("final_wrong_address", "wrong_address", final_bad),
+            ("final_delimiter_not_empty", "delimiter", final_bad),
+            ("final_no_report", "no_report", final_bad),
+            ("final_extra_frame", "extra_frame", final_bad),
+            ("partial_wrong_address", "partial_wrong_address", "a PARTIAL for no job of its own" + forgotten),
+            ("ready_twice_while_running", "ready", "READY twice" + forgotten),
+            ("unknown_command_while_running", "command_07", "an unknown command" + forgotten),
+            ("disconnect_while_running", "disconnect", None),
+            ("silent_while_running", "silent", "worker silent too long: its job is requeued")]:
+        add(f"lying_worker/{variant}", "liar", [], ("requeued", text), lie=lie)
+    add("lying_worker/poison_job_five_deaths", "liar", [], ("poisoned", "5 times"), lie="poison")
+
     # -- at the worker, from a fake broker ------------------------------------------------------------------
     notmdp = "a message from the broker that is not MDP/0.2: dropped"
     good_job = pack(walk(job="aw-good"))

@@ -8,8 +8,8 @@ and the worker are alive and answer, and stop cleanly (exit 0, no sanitizer
 report); the figures go to the fragment malformed-corpus.json.
 """
 
+import json
 import signal
-import socket as pysocket
 import time
 
 import msgpack
@@ -18,8 +18,10 @@ import zmq
 from zmq.utils.monitor import recv_monitor_message
 
 import corpus
-from conftest import (BROKER, FOOTFALL, HEARTBEAT_MS, MAX_MESSAGE, SCALE, WORKER, footfall,
+from conftest import (FOOTFALL, HEARTBEAT_MS, LIVENESS, MAX_MESSAGE, SCALE, WORKER, footfall,
                       free_port, unpack, until, write_fragment)
+
+LIVENESS_S = HEARTBEAT_MS * LIVENESS / 1000
 
 CODES = {"bad_request", "unsupported_version", "unknown_service", "unknown_terrain", "too_large",
          "busy", "no_foothold", "job_conflict", "shutting_down", "internal"}
@@ -401,7 +403,156 @@ def run_atworker(suite, case):
     raise AssertionError(f"unknown expectation {kind}")
 
 
-RUNNERS = {"client": run_client, "worker": run_worker, "atworker": run_atworker}
+class LiarTerrains:
+    """Terrains only the liars claim, one for each lying-worker case: the
+    suite's plane raised by k/1024 (a new id, and the same canonical
+    records otherwise), uploaded, and walked in-process, all on first use."""
+
+    def __init__(self, suite, count):
+        import concurrent.futures
+        import hashlib
+        import struct
+        from footfall import Client
+        self.made = []
+        base = suite.terrain_bytes
+        paths = []
+        with Client(suite.farm.endpoint, timeout=REPLY_S, client="liars") as client:
+            for k in range(1, count + 1):
+                data = bytearray(base[:-32])
+                for at in range(16 + 4, len(data), 24):
+                    data[at:at + 4] = struct.pack("<f", k / 1024)
+                digest = hashlib.blake2b(bytes(data), digest_size=32).digest()
+                path = suite.tmp / f"liar{k}.ffb"
+                path.write_bytes(bytes(data) + digest)
+                client.upload_terrain(str(path))
+                paths.append((digest.hex(), path))
+        with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
+            walks = pool.map(lambda p: footfall(["walk", "--terrain", p[1], "--rig", "biped",
+                                                 "--steps", 2, "--format", "csv"]), paths)
+            self.made = [(tid, out) for (tid, _), out in zip(paths, walks)]
+
+    def next(self):
+        return self.made.pop(0)
+
+
+def _status(suite):
+    """footfall.status over a raw DEALER (no process to start): the map, or None."""
+    s, _ = _dealer(suite, b"hs")
+    try:
+        s.send_multipart([corpus.MDPC, corpus.REQ, corpus.STATUS, msgpack.packb({"v": 1})])
+        frames = _recv(s, REPLY_S)
+        return unpack(frames[3]) if frames else None
+    finally:
+        s.close()
+
+
+def _fake_worker(suite, tid):
+    s, hexid = _dealer(suite, b"hl")
+    report = msgpack.packb({"v": 1, "worker": f"liar{_serial[0]}", "threads": 1,
+                            "cache_bytes": 1000, "cache_limit": 1 << 30, "cached": [tid]})
+    s.send_multipart([corpus.MDPW, b"\x01", b"footfall.worker", report])
+    return s, hexid
+
+
+def _wait_request(liars, job, seconds=REPLY_S):
+    """The liar the broker hands the job to, and the REQUEST."""
+    poller = zmq.Poller()
+    for s, _ in liars:
+        poller.register(s, zmq.POLLIN)
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        for s, _ in poller.poll(int((deadline - time.monotonic()) * 1000) + 1):
+            frames = s.recv_multipart()
+            if frames[:2] == [corpus.MDPW, b"\x02"]:
+                assert len(frames) == 6 and frames[3] == b"", frames[:4]
+                assert unpack(frames[5])["job"] == job, "the broker handed a liar another job"
+                return s, dict(liars)[s], frames
+            assert frames[:2] == [corpus.MDPW, b"\x05"], frames[:2]
+    pytest.fail(f"the broker did not hand job {job} to a worker holding its terrain")
+
+
+def _lie(s, lie, request):
+    address = request[2]
+    good_report = msgpack.packb({"v": 1, "worker": "liar", "threads": 1, "cache_bytes": 0,
+                                 "cache_limit": 1 << 30, "cached": []})
+    body = msgpack.packb({"v": 1, "job": "x", "ok": False,
+                          "error": {"code": "internal", "message": "lies"}})
+    W = lambda c, *rest: s.send_multipart([corpus.MDPW, bytes([c]), *rest])  # noqa: E731
+    wrong = bytes(b ^ 0xFF for b in address)
+    {"body_garbage": lambda: W(4, address, b"", b"\xc1", good_report),
+     "body_v2": lambda: W(4, address, b"", msgpack.packb({"v": 2, "ok": True}), good_report),
+     "body_empty": lambda: W(4, address, b"", b"", good_report),
+     "report_garbage": lambda: W(4, address, b"", body, b"\xc1"),
+     "report_bad_id": lambda: W(4, address, b"", body, msgpack.packb(
+         {"v": 1, "worker": "../x", "threads": 1, "cache_bytes": 0, "cache_limit": 0,
+          "cached": []})),
+     "wrong_address": lambda: W(4, wrong, b"", body, good_report),
+     "delimiter": lambda: W(4, address, b"x", body, good_report),
+     "no_report": lambda: W(4, address, b"", body),
+     "extra_frame": lambda: W(4, address, b"", body, good_report, b"x"),
+     "partial_wrong_address": lambda: W(3, wrong, b"", body),
+     "ready": lambda: W(1, b"footfall.worker"),
+     "command_07": lambda: W(7),
+     "disconnect": lambda: W(6),
+     "silent": lambda: None}[lie]()
+
+
+def run_liar(suite, case):
+    if getattr(suite, "liar_terrains", None) is None:
+        suite.liar_terrains = LiarTerrains(suite, sum(1 for c in _CORPUS if c["target"] == "liar"))
+    tid, expected = suite.liar_terrains.next()
+    kind, text = case["expect"]
+    log = suite.farm.broker_log
+    start = log.size()
+    client, _ = _dealer(suite, b"hc")
+    liars = []
+    try:
+        suite.pacer.wait()
+        count = 5 if kind == "poisoned" else 1
+        for _ in range(count):
+            liars.append(_fake_worker(suite, tid))
+        # the READYs are in before the request: a status on each liar's own
+        # connection would not do (a worker has none); the broker reads one
+        # connection's messages in order, and the client's after its own.
+        until(lambda: sum(1 for w in (_status(suite) or {"workers": []})["workers"]
+                          for c in w.get("cached", []) if c == tid) >= count, REPLY_S,
+              "the liars' READYs")
+        job = f"liar-{_serial[0]}"
+        body = corpus.pack({"v": 1, "job": job, "terrain": tid, "rig": suite.rig,
+                            "format": "csv", "params": {"steps": 2}})
+        client.send_multipart([corpus.MDPC, corpus.REQ, corpus.WALK, body])
+        waiting = list(liars)
+        for _ in range(count):
+            s, hexid, request = _wait_request(waiting, job)
+            waiting.remove((s, hexid))
+            _lie(s, "command_07" if kind == "poisoned" else case["lie"], request)
+            if kind == "requeued" and case["lie"] != "disconnect":
+                wait_s = REPLY_S + (LIVENESS_S if case["lie"] == "silent" else 0)
+                got = _worker_wait(s, wait_s)
+                assert got == [corpus.MDPW, b"\x06"], (case["name"], "no DISCONNECT", got)
+            if text and kind == "requeued":
+                line = log.wait(f"{hexid}: ", REPLY_S, start)
+                assert text in line, (case["name"], text, line)
+        frames = _recv(client, REPLY_S * 2)
+        assert frames is not None, (case["name"], "the client got no FINAL")
+        assert frames[:3] == [corpus.MDPC, b"\x03", corpus.WALK], frames[:3]
+        reply = unpack(frames[3])
+        assert reply["job"] == job, (case["name"], reply)
+        if kind == "poisoned":
+            return "answered", _check_error(case, frames[3], "internal", [text], job)
+        assert reply.get("ok") is True, (case["name"], reply)
+        assert reply["output"] == expected, (case["name"], "the requeued walk differs")
+        assert _recv(client, QUIET_MS / 1000) is None, (case["name"], "a second FINAL")
+        return "answered", "requeued; the client got the in-process bytes" + (
+            f"; {text}" if text else "")
+    finally:
+        client.close()
+        for s, _ in liars:
+            s.close()
+
+
+RUNNERS = {"client": run_client, "worker": run_worker, "atworker": run_atworker,
+           "liar": run_liar}
 
 
 # ---------------------------------------------------------------------------
@@ -412,7 +563,7 @@ def test_the_corpus_is_big_and_systematic():
     assert len(_CORPUS) >= 150
     families = {c["name"].split("/")[0] for c in _CORPUS}
     assert len(families) >= 15, families
-    assert {c["target"] for c in _CORPUS} == {"client", "worker", "atworker"}
+    assert {c["target"] for c in _CORPUS} == {"client", "worker", "atworker", "liar"}
 
 
 def test_the_corpus_terrain_is_the_farms(suite):
