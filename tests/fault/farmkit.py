@@ -119,16 +119,20 @@ class Netns:
         _ip("-n", self.ns_w, "link", "set", self.dev_w, "up" if up else "down")
 
     def netem(self, spec):
-        """Try tc netem on the workers' veth: None when it works, else why."""
-        r = subprocess.run(["tc", "-n", self.ns_w, "qdisc", "add", "dev", self.dev_w, "root",
-                            "netem", *spec.split()], capture_output=True, timeout=30)
-        if r.returncode == 0:
-            return None
-        return r.stderr.decode().strip() or f"tc exit {r.returncode}"
+        """Try tc netem on both ends of the veth (each end's egress, so both
+        directions): None when it works, else why."""
+        for ns, dev in ((self.ns_w, self.dev_w), (self.ns_b, self.dev_b)):
+            r = subprocess.run(["tc", "-n", ns, "qdisc", "add", "dev", dev, "root", "netem",
+                                *spec.split()], capture_output=True, timeout=30)
+            if r.returncode != 0:
+                self.netem_off()
+                return r.stderr.decode().strip() or f"tc exit {r.returncode}"
+        return None
 
     def netem_off(self):
-        subprocess.run(["tc", "-n", self.ns_w, "qdisc", "del", "dev", self.dev_w, "root"],
-                       capture_output=True, timeout=30)
+        for ns, dev in ((self.ns_w, self.dev_w), (self.ns_b, self.dev_b)):
+            subprocess.run(["tc", "-n", ns, "qdisc", "del", "dev", dev, "root"],
+                           capture_output=True, timeout=30)
 
     def nft_loss(self, percent):
         """Drop percent % of the packets in and out of the workers' veth (nftables)."""

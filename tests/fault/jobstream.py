@@ -159,15 +159,30 @@ class Job:
 
 
 class _Client:
-    def __init__(self, stream, name, jobs):
+    def __init__(self, stream, name, index, count):
         self.stream = stream
         self.name = name
-        self.todo = jobs          # not yet sent, in order
+        self.index = index
+        self.count = count        # jobs to send in all
+        self.made = 0             # jobs made (sent) so far: made on demand
         self.inflight = {}        # id -> Job
         self.socket = None
         self.gen = 0
-        self.by_id = {j.id: j for j in jobs}
+        self.by_id = {}
         self.open()
+
+    @property
+    def todo(self):
+        return self.made < self.count
+
+    def new_job(self):
+        i = self.made
+        self.made += 1
+        variants = self.stream.variants
+        job = Job(f"{self.name}.j{i}", variants[(self.index * 7 + i) % len(variants)], self.name)
+        self.by_id[job.id] = job
+        self.stream.jobs.append(job)
+        return job
 
     def open(self):
         if self.socket is not None:
@@ -230,7 +245,7 @@ class _Client:
     def step(self, now):
         """Fill the window, resend what is due; the time of the next deadline."""
         while self.todo and len(self.inflight) < self.stream.window and not self.stream.finishing:
-            job = self.todo.pop(0)
+            job = self.new_job()
             self.inflight[job.id] = job
             self.send(job, now)
         expired = [j for j in self.inflight.values()
@@ -269,12 +284,9 @@ class Stream:
         tag = tag or f"r{os.getpid()}x{int(time.monotonic() * 1000) % 100000000}"
         self.jobs = []
         self.clients = []
+        self.variants = variants
         for c in range(clients):
-            name = f"{tag}.c{c}"
-            jobs = [Job(f"{tag}.c{c}.j{i}", variants[(c * 7 + i) % len(variants)], name)
-                    for i in range(jobs_per_client)]
-            self.jobs += jobs
-            self.clients.append(_Client(self, name, jobs))
+            self.clients.append(_Client(self, f"{tag}.c{c}", c, jobs_per_client))
         self.completions = []   # monotonic times of accepted FINALs
         self.retry_times = []   # monotonic times of lazy-pirate resets
         self.retries = 0

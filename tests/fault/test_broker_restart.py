@@ -39,12 +39,12 @@ def test_broker_restart(farms, walk_variants):
     fresh = []
     for k in range(RESTARTS):   # one more terrain uploaded just before each kill
         fresh.append(make_terrain(farm.directory, f"fresh{k}", "hills", 3 + k, 0.1))
-    total = 4 * JOBS * 2
-    stream = Stream(farm.endpoint, variants, clients=4, jobs_per_client=JOBS * 2, window=4,
+    # an open-ended stream, finished JOBS completions after the last restart
+    stream = Stream(farm.endpoint, variants, clients=4, jobs_per_client=1000000, window=4,
                     attempt_s=1.0, total_s=120.0).start()
     detects, recovers, restarts = [], [], []
     for k in range(RESTARTS):
-        stream.wait_completed(int(total * (k + 1) / (RESTARTS + 2)), 60)
+        stream.wait_completed(stream.completed_count() + JOBS, 60)
         data = fresh[k][0].read_bytes()   # one chunk, on the test's own DEALER (fast)
         reply = call(farm.endpoint, protocol.TERRAIN,
                      protocol.terrain_request("put", fresh[k][1], None, 0, len(data), data),
@@ -69,8 +69,10 @@ def test_broker_restart(farms, walk_variants):
             return min(cands) if cands else None
         d, _ = wait_for(noticed, 20, "a worker or a client to notice the broker's death")
         detects.append(d * 1000)
+    stream.wait_completed(stream.completed_count() + JOBS, 60)
+    stream.finish()
     stream.join()
-    c = stream.assert_clean(total)
+    c = stream.assert_clean()
     for t0 in restarts:
         r = stream.recover_ms(t0)
         assert r is not None

@@ -109,7 +109,7 @@ def test_net_delay(netns, farms, walk_variants):
     if why is None:
         netns.netem_off()
         farm, relay = start_net_farm(farms, netns, variants, terrains)
-        mechanism = f"tc netem delay {DELAY_MS}ms on the workers' veth"
+        mechanism = f"tc netem delay {DELAY_MS}ms on both ends of the veth"
     else:
         farm, relay = start_net_farm(farms, netns, variants, terrains, relay_delay_ms=DELAY_MS)
         mechanism = (f"no tc netem here ({why}): a userspace TCP relay (tests/fault/relay.py) "
@@ -170,7 +170,7 @@ def test_net_loss(netns, farms, walk_variants):
         rate0, max0 = pre_fault(stream)
         if netem_why is None:
             assert netns.netem(f"loss {LOSS_PERCENT}%") is None
-            mechanism = f"tc netem loss {LOSS_PERCENT}% on the workers' veth"
+            mechanism = f"tc netem loss {LOSS_PERCENT}% on both ends of the veth"
         else:
             netns.nft_loss(LOSS_PERCENT)
             mechanism = (f"no tc netem here ({netem_why}): nftables in the workers' namespace "
@@ -222,7 +222,7 @@ def test_net_loss(netns, farms, walk_variants):
             f"heartbeat {HEARTBEAT} ms x {LIVENESS}; {rate0:.0f} jobs/s before, {during:.0f} "
             f"during; requeued {requeued}; client retries {c['retries']}; detect = loss on -> "
             f"first job answered slower than the pre-fault maximum ({max0:.0f} ms) or the "
-            f"first requeue, whichever first (null: neither happened); recover = loss on -> "
+            f"first requeue, whichever first (null when neither happened); recover = loss on -> "
             f"last job in flight at that moment answered")
     write_fragment("fault", "net_loss", fault_record(stream, detect, recover, note,
                                                      {"mechanism": mechanism}))

@@ -1,5 +1,5 @@
 """The load test: 32 concurrent clients (a thread each, each with its own
-DEALER and client name, at most 4 jobs in flight) x 1,000 walk jobs (30 at
+DEALER and client name, at most 4 jobs in flight) x 1,000 walk jobs (50 at
 the short scale) over 4 workers of 1 thread, on loopback; once clean, once
 with a busy worker killed with SIGKILL every few seconds (a replacement
 started each time). 0 lost, 0 duplicated, every result equal to the
@@ -13,7 +13,7 @@ import pytest
 from jobstream import FULL, Stream, wait_for, write_fragment
 
 CLIENTS = 32
-JOBS = 1000 if FULL else 30
+JOBS = 1000 if FULL else 50
 WINDOW = 4
 KILL_EVERY_S = 3.0
 
