@@ -207,7 +207,7 @@ class Pacer:
     cases that expect a log line are spaced so that at most `most` fall in
     any second, and every expected line is written."""
 
-    def __init__(self, most=12):
+    def __init__(self, most=16):
         self.most = most
         self.times = collections.deque()
 

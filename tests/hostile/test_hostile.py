@@ -37,6 +37,18 @@ KNOWN_BUGS = {
         "('%.255s'): the reply's message is not UTF-8, and a client that decodes msgpack "
         "strings as UTF-8 (the Python client: raw=False) cannot read the error; the codec's "
         "own messages show such bytes as '?' (s_shown)",
+    "lying_worker/final_ok_without_output":
+        "broker_dispatch.c s_final checks a FINAL's body with ff_proto_reply_peek only (v, ok, "
+        "error): a walk reply {v:1, job, ok:true} without output, which the codec refuses, is "
+        "forwarded to the client and kept in the results cache, where docs/broker.md says a "
+        "reply the codec refuses gets the worker DISCONNECTed and the job requeued",
+    "lying_worker/final_ok_for_another_job":
+        "s_final does not compare the reply's job with the job the worker runs: a FINAL whose "
+        "body names another job ('someone-else') is forwarded to the client as its answer (and "
+        "kept for its retries), so a client matching replies by job id never gets one",
+    "lying_worker/final_error_for_another_job":
+        "as final_ok_for_another_job, for an error reply: an error naming job 'x' is forwarded "
+        "as the answer to another job",
 }
 
 
@@ -370,7 +382,7 @@ def run_atworker(suite, case):
         fake.send(frames)
     if kind == "wdrop":
         line = fake.log.wait(expect[1], REPLY_S, start)
-        assert fake.pump(QUIET_MS / 1000) is None, (case["name"], "a FINAL to a dropped message")
+        assert fake.pump(0.05) is None, (case["name"], "a FINAL to a dropped message")
         return "dropped", line.split("footfall-worker: ", 1)[-1]
     if kind in ("final", "answers"):
         final = fake.pump(REPLY_S)
@@ -483,6 +495,12 @@ def _lie(s, lie, request):
      "body_v2": lambda: W(4, address, b"", msgpack.packb({"v": 2, "ok": True}), good_report),
      "body_empty": lambda: W(4, address, b"", b"", good_report),
      "report_garbage": lambda: W(4, address, b"", body, b"\xc1"),
+     "ok_no_output": lambda: W(4, address, b"", msgpack.packb(
+         {"v": 1, "job": unpack(request[5])["job"], "ok": True}), good_report),
+     "other_job": lambda: W(4, address, b"", msgpack.packb(
+         {"v": 1, "job": "someone-else", "ok": True, "output": b"lies", "warnings": 0}),
+         good_report),
+     "other_job_error": lambda: W(4, address, b"", body, good_report),
      "report_bad_id": lambda: W(4, address, b"", body, msgpack.packb(
          {"v": 1, "worker": "../x", "threads": 1, "cache_bytes": 0, "cache_limit": 0,
           "cached": []})),
@@ -507,8 +525,9 @@ def run_liar(suite, case):
     client, _ = _dealer(suite, b"hc")
     liars = []
     try:
-        suite.pacer.wait()
         count = 5 if kind == "poisoned" else 1
+        for _ in range(count):
+            suite.pacer.wait()  # each liar is one log line
         for _ in range(count):
             liars.append(_fake_worker(suite, tid))
         # the READYs are in before the request: a status on each liar's own
@@ -526,14 +545,9 @@ def run_liar(suite, case):
             s, hexid, request = _wait_request(waiting, job)
             waiting.remove((s, hexid))
             _lie(s, "command_07" if kind == "poisoned" else case["lie"], request)
-            if kind == "requeued" and case["lie"] != "disconnect":
-                wait_s = REPLY_S + (LIVENESS_S if case["lie"] == "silent" else 0)
-                got = _worker_wait(s, wait_s)
-                assert got == [corpus.MDPW, b"\x06"], (case["name"], "no DISCONNECT", got)
-            if text and kind == "requeued":
-                line = log.wait(f"{hexid}: ", REPLY_S, start)
-                assert text in line, (case["name"], text, line)
-        frames = _recv(client, REPLY_S * 2)
+        # the client's answer first (what a lie must not change), then how
+        # the broker dealt with the liar
+        frames = _recv(client, REPLY_S + LIVENESS_S)
         assert frames is not None, (case["name"], "the client got no FINAL")
         assert frames[:3] == [corpus.MDPC, b"\x03", corpus.WALK], frames[:3]
         reply = unpack(frames[3])
@@ -541,7 +555,14 @@ def run_liar(suite, case):
         if kind == "poisoned":
             return "answered", _check_error(case, frames[3], "internal", [text], job)
         assert reply.get("ok") is True, (case["name"], reply)
-        assert reply["output"] == expected, (case["name"], "the requeued walk differs")
+        assert reply.get("output") == expected, (case["name"], "the requeued walk differs")
+        (s, hexid), = liars
+        if case["lie"] != "disconnect":
+            got = _worker_wait(s, REPLY_S)
+            assert got == [corpus.MDPW, b"\x06"], (case["name"], "no DISCONNECT", got)
+        if text:
+            line = log.wait(f"{hexid}: ", REPLY_S, start)
+            assert text in line, (case["name"], text, line)
         assert _recv(client, QUIET_MS / 1000) is None, (case["name"], "a second FINAL")
         return "answered", "requeued; the client got the in-process bytes" + (
             f"; {text}" if text else "")
@@ -644,7 +665,8 @@ def test_the_farm_survived_and_the_bystander_never_failed(suite):
                 "bystander_failures": len(failures),
                 # cases whose outcome was not the promised one (each a strict
                 # xfail naming a C bug, or a failure of this run)
-                "unexpected": len(record.unexpected), "unexpected_cases": record.unexpected}
+                "unexpected": len(record.unexpected), "unexpected_cases": record.unexpected,
+                "mutations": getattr(record, "mutations", 0)}
     write_fragment("malformed-corpus", fragment)
     assert survived, "the broker or a worker did not survive the corpus"
     assert status and sum(w["connections"] for w in status["workers"]) >= 2, status
