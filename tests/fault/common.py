@@ -1,9 +1,6 @@
 """What the fault scenarios share: the scale's sizes and the farm set-up."""
 
-import signal
-import time
-
-from jobstream import FULL, Stream, wait_for
+from jobstream import FULL, wait_for
 
 #: jobs per client of a scenario's stream, and kills/stalls, by scale
 JOBS = 400 if FULL else 40

@@ -13,7 +13,7 @@ if str(HERE) not in sys.path:
 import pytest  # noqa: E402
 
 from farmkit import Farm, Netns  # noqa: E402
-from jobstream import make_variants  # noqa: E402
+from jobstream import make_variants, stop_streams  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -38,6 +38,7 @@ def farms(tmp_path):
         made.append(farm)
         return farm
     yield make
+    stop_streams()
     for farm in made:
         farm.stop()
 

@@ -50,6 +50,9 @@ FULL = SCALE == "full"
 
 RETRY_CODES = ("busy", "shutting_down")
 
+#: every Stream started, so that a fixture can stop them when a test fails
+STREAMS = []
+
 
 def footfall(args, timeout=120):
     """Run the footfall command; its stdout as bytes (it must succeed)."""
@@ -304,6 +307,7 @@ class Stream:
     # -- running -----------------------------------------------------------
 
     def start(self):
+        STREAMS.append(self)
         self.started = time.monotonic()
         self._deadline = self.started + self.total_s
         for group in self._groups:
@@ -532,3 +536,13 @@ def fault_record(stream, detect_ms, recover_ms, note, extra=None):
     if extra:
         record.update(extra)
     return record
+
+
+def stop_streams():
+    """Stop every stream still running (a test that failed mid-way) and wait
+    for its threads, a few seconds at most."""
+    while STREAMS:
+        stream = STREAMS.pop()
+        stream.stop()
+        for t in stream._threads:
+            t.join(5)

@@ -4,12 +4,12 @@ the batch completes, and the terrain store is intact (every stored file's
 hash is unchanged and every terrain is still `has`)."""
 
 import hashlib
-import re
 import time
 from datetime import datetime
 
 from common import JOBS, start_farm
-from jobstream import FULL, Stream, call, make_terrain, fault_record, protocol, wait_for, write_fragment
+from jobstream import (FULL, Stream, call, fault_record, make_terrain, protocol, wait_for,
+                       write_fragment)
 
 RESTARTS = 3 if FULL else 1
 
@@ -91,7 +91,8 @@ def test_broker_restart(farms, walk_variants):
             f"4 workers, heartbeat {farm.heartbeat} ms x {farm.liveness}, client attempt "
             f"deadline {stream.attempt_s:g} s; last restart answered in {restart_ms:.0f} ms; "
             f"{c['retries']} job resends (lazy pirate, same ids); store: {len(ids)} terrains (one "
-            f"uploaded just before each kill), sha256 of every file equal before/after, all `has`; detect = kill -> first of "
+            f"uploaded just before each kill), sha256 of every file equal before/after, all "
+            f"`has`; detect = kill -> first of "
             f"a worker's 'connecting again' log line or a client's retry; recover = kill -> "
             f"last job in flight at the kill answered")
     write_fragment("fault", "broker_restart",

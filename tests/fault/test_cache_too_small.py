@@ -5,8 +5,7 @@ and stays up, serving walks on a small terrain afterwards."""
 
 import time
 
-from farmkit import Farm
-from jobstream import Stream, call, make_terrain, protocol, wait_for, write_fragment
+from jobstream import Stream, call, make_terrain, protocol, write_fragment
 
 CACHE_MB = 1
 

@@ -4,7 +4,6 @@ are a mismatch, a job never answered is lost, and a job answered only after
 a retry on a new socket completes once, with no duplicate."""
 
 import threading
-import time
 
 import msgpack
 import pytest
@@ -58,7 +57,8 @@ def fake(walk_variants):
               for v in variants}
 
     def expected(body):
-        return by_key[(body["terrain"], body["rig"], body["format"], tuple(sorted(body["params"].items())))]
+        return by_key[(body["terrain"], body["rig"], body["format"],
+                       tuple(sorted(body["params"].items())))]
     made = []
 
     def make(mode):

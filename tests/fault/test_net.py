@@ -200,7 +200,6 @@ def test_net_loss(netns, farms, walk_variants):
                 netns.netem_off()
             else:
                 netns.nft_off()
-        t_off = time.monotonic()
         n = stream.completed_count()
         stream.wait_completed(n + 40, 60)
     finally:

@@ -1,7 +1,6 @@
 """worker_sigkill: a worker killed with SIGKILL mid-job, again and again (a
 replacement started each time); its jobs complete on the other workers."""
 
-import signal
 import time
 
 from common import JOBS, KILLS, busy_worker, gone, start_farm

@@ -11,7 +11,7 @@ if str(FAULT) not in sys.path:
 import pytest  # noqa: E402
 
 from farmkit import Farm  # noqa: E402
-from jobstream import make_variants  # noqa: E402
+from jobstream import make_variants, stop_streams  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -28,5 +28,6 @@ def farms(tmp_path):
         made.append(farm)
         return farm
     yield make
+    stop_streams()
     for farm in made:
         farm.stop()

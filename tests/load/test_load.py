@@ -8,14 +8,12 @@ in-process one; p50 and p99 latency and throughput reported."""
 import os
 import time
 
-import pytest
-
 from jobstream import FULL, Stream, wait_for, write_fragment
 
 CLIENTS = 32
 JOBS = 1000 if FULL else 50
 WINDOW = 4
-KILL_EVERY_S = 3.0
+KILL_EVERY_S = 2.0
 
 
 def start(farms, walk_variants):
