@@ -9,6 +9,7 @@ report); the figures go to the fragment malformed-corpus.json.
 """
 
 import json
+import os
 import signal
 import time
 
@@ -643,6 +644,24 @@ def test_mutations(suite):
     finally:
         s.close()
     assert suite.farm.alive()
+    # The same at the worker, from the fake broker: every mutated job gets
+    # one FINAL carrying its address.
+    if suite.fake is None:
+        suite.fake = FakeBroker(suite)
+    fake = suite.fake
+    jobs = [(service, body) for service, body in corpus.mutations(valid[:2], 2000, seed=6)]
+    for i, (service, body) in enumerate(jobs):
+        address = b"M%07d" % i
+        fake.fetch = None
+        fake.send([corpus.MDPW, b"\x02", address, b"", service, body])
+        final = fake.pump(60)
+        assert final is not None and final[2] == address, (i, "no FINAL for a mutated job")
+        reply = unpack(final[4])
+        assert reply.get("v") == 1 and isinstance(reply.get("ok"), bool), reply
+        if not reply["ok"]:
+            assert reply["error"]["code"] in CODES, reply
+    suite.record.mutations += len(jobs)
+    assert fake.alive() and suite.farm.alive()
 
 
 def test_the_farm_survived_and_the_bystander_never_failed(suite):
@@ -668,6 +687,10 @@ def test_the_farm_survived_and_the_bystander_never_failed(suite):
                 "unexpected": len(record.unexpected), "unexpected_cases": record.unexpected,
                 "mutations": getattr(record, "mutations", 0)}
     write_fragment("malformed-corpus", fragment)
+    if os.environ.get("FF_HOSTILE_OUTCOMES"):  # every case's observed outcome, for reading
+        with open(os.environ["FF_HOSTILE_OUTCOMES"], "w") as f:
+            for name, (outcome, what) in record.outcomes.items():
+                f.write(f"{name}\t{outcome}\t{what}\n")
     assert survived, "the broker or a worker did not survive the corpus"
     assert status and sum(w["connections"] for w in status["workers"]) >= 2, status
     assert not failures, failures[:5]
