@@ -152,6 +152,9 @@ class Bystander(threading.Thread):
                         self.walks += 1
                     else:
                         self.failures.append(why)
+                # paced (at most ~50 walks a second): steady traffic all
+                # through the corpus without taking the machine's cores
+                self.halt.wait(0.02)
 
     def count(self):
         with self.lock:

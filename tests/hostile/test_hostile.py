@@ -81,9 +81,30 @@ else:
     _CORPUS_ERROR = None
 
 
+def _noted(case):
+    """True for a case that makes the broker write a peer log line (paced)."""
+    return (case["expect"][0] in ("drop", "flood", "disconnect", "kept") or case.get("noted")
+            or case["target"] == "liar")
+
+
+def _run_order(cases):
+    """The cases interleaved, those that make the broker log spread among
+    the others, so the pacing of log lines costs no time of its own. The
+    same order every run."""
+    noted = [c for c in cases if _noted(c)]
+    others = [c for c in cases if not _noted(c)]
+    out, step = [], max(1, len(others) // max(1, len(noted)))
+    while noted or others:
+        if noted:
+            out.append(noted.pop(0))
+        out.extend(others[:step])
+        del others[:step]
+    return out
+
+
 def _params():
     out = []
-    for case in _CORPUS:
+    for case in _run_order(_CORPUS):
         marks = []
         if case["name"] in KNOWN_BUGS:
             marks.append(pytest.mark.xfail(strict=True, reason=KNOWN_BUGS[case["name"]]))
