@@ -89,6 +89,11 @@ def edit(base, **changes):
     return body
 
 
+def raw_str(data):
+    """A msgpack str holding these bytes as they are (UTF-8 or not)."""
+    return Raw(b"\xd9" + bytes([len(data)]) + data)
+
+
 def str32_claim(n=0xFFFFFFFF):
     return Raw(b"\xdb" + struct.pack(">I", n) + b"abc")
 
@@ -335,6 +340,9 @@ def build(tid, rig, terrain_bytes):
             ("json_nesting_bomb", "[" * 100000 + "]" * 100000, "bad_request", ["rig"]),
             ("json_nan", rig.replace("[0, 1, 0]", "[NaN, 1, 0]", 1), "bad_request", ["rig"]),
             ("json_huge_number", rig.replace("[0, 1, 0]", "[1e999, 1, 0]", 1), "bad_request",
+             ["rig"]),
+            ("json_bad_token_utf8", raw_str(b'{"body": t\xc3('), "bad_request", ["rig"]),
+            ("json_bad_token_latin1", raw_str(b'{"name": \xe9t\xe9}'), "bad_request",
              ["rig"])]:
         add(f"rig/{variant}", "client", client_req(WALK, pack(walk(job=f"r-{variant}", rig=value))),
             ("error", code, words, f"r-{variant}"), both=True)
@@ -533,6 +541,45 @@ def build(tid, rig, terrain_bytes):
             terrain(op="put", terrain=other, offset=0, total=size, data=bytes(poisoned)),
             ("error", "bad_request", ["sample 0"], ""), noted=True)
 
+    # An upload in chunks with a wrong chunk in the middle: refused naming
+    # both offsets, the upload kept, and the right chunk then completes it.
+    # (The terrain: the suite's plane raised by 1/8, a new id.)
+    raised = bytearray(terrain_bytes[:-32])
+    for at in range(16 + 4, len(raised), 24):
+        raised[at:at + 4] = struct.pack("<f", 0.125)
+    import hashlib
+    digest = hashlib.blake2b(bytes(raised), digest_size=32).digest()
+    raised = bytes(raised) + digest
+    rid = digest.hex()
+    half = 24 * 40 + 16
+
+    def put(offset, data, total=len(raised)):
+        return pack({"v": 1, "op": "put", "terrain": rid, "offset": offset, "total": total,
+                     "data": data})
+    add("store_sequence/wrong_offset_kept", "client", [], ("sequence", [
+        (put(0, raised[:half]), ("ok", {"received": half, "complete": False})),
+        (put(half + 24, raised[half + 24:]), ("error", "bad_request", [str(half + 24), str(half)], "")),
+        (put(half - 24, raised[half - 24:]), ("error", "bad_request", [str(half - 24), str(half)], "")),
+        (put(half, raised[half:], total=len(raised) + 24), ("error", "bad_request", ["total"], "")),
+        (put(half, raised[half:]), ("ok", {"received": len(raised), "complete": True})),
+        (pack({"v": 1, "op": "has", "terrain": rid}), ("ok", {"has": True, "size": len(raised)})),
+        (pack({"v": 1, "op": "get", "terrain": rid, "offset": half, "length": 24}),
+         ("ok", {"size": len(raised), "data": raised[half:half + 24]})),
+        (pack({"v": 1, "op": "get", "terrain": rid, "offset": len(raised), "length": 16}),
+         ("ok", {"size": len(raised), "data": b""})),  # at the end: nothing more
+        (pack({"v": 1, "op": "get", "terrain": rid, "offset": len(raised) + 1, "length": 16}),
+         ("error", "bad_request", ["offset"], "")),
+    ]), noted=True)
+    bad_last = bytearray(raised)
+    bad_last[-1] ^= 1
+    add("store_sequence/last_chunk_wrong_id", "client", [], ("sequence", [
+        (pack({"v": 1, "op": "put", "terrain": "3" * 64, "offset": 0, "total": len(raised),
+               "data": raised[:half]}), ("ok", {"received": half, "complete": False})),
+        (pack({"v": 1, "op": "put", "terrain": "3" * 64, "offset": half, "total": len(raised),
+               "data": raised[half:]}), ("error", "bad_request", ["hash"], "")),
+        (pack({"v": 1, "op": "has", "terrain": "3" * 64}), ("ok", {"has": False, "size": 0})),
+    ]), noted=True)
+
     # -- oversized frames (above --max-message) ------------------------------------------------------
     big = b"\x00" * ((2 << 20) + 1)
     add("oversized/walk_body", "client", [[MDPC, REQ, WALK, big]], ("closed",))
@@ -688,6 +735,7 @@ def build(tid, rig, terrain_bytes):
             ("reply_not_msgpack", "garbage", "internal", []),
             ("another_terrains_bytes", "other", "internal", []),
             ("not_a_terrain", "notfftb", "internal", []),
+            ("not_a_terrain_binary", "notfftb_binary", "internal", []),
             ("size_huge", "hugesize", "too_large", [])]:
         add(f"atworker_fetch/{variant}", "atworker",
             [[MDPW, b"\x02", b"C" * 8, b"", WALK, pack(walk(job=f"af-{variant}", terrain=fetch_id))]],

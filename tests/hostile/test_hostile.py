@@ -220,6 +220,21 @@ def run_client(suite, case):
             return "dropped", f"{expect[2]} messages, {len(lines)} log lines"
         if kind == "closed":
             return "dropped", _closed(suite, case, s, monitor)
+        if kind == "sequence":  # terrain requests in turn, each answered as listed
+            seen = []
+            for body, want in expect[1]:
+                s.send_multipart([corpus.MDPC, corpus.REQ, corpus.TERRAIN, body])
+                frames = _recv(s, REPLY_S)
+                assert frames is not None and len(frames) == 4, (case["name"], len(seen), frames)
+                if want[0] == "error":
+                    seen.append(_check_error(case, frames[3], *want[1:]))
+                else:
+                    reply = unpack(frames[3])
+                    assert reply.get("ok") is True, (case["name"], len(seen), reply)
+                    for k, v in want[1].items():
+                        assert reply.get(k) == v, (case["name"], len(seen), k, v, reply)
+                    seen.append("ok")
+            return "answered", "; ".join(seen)
         raise AssertionError(f"unknown expectation {kind}")
     finally:
         if monitor is not None:
@@ -361,6 +376,10 @@ class FakeBroker:
             body = b"\xc1\xc1\xc1"
         elif mode == "notfftb":
             junk = b"NOTATERRAIN!" * 10
+            body = msgpack.packb({"v": 1, "ok": True, "size": len(junk),
+                                  "data": junk[offset:offset + length]})
+        elif mode == "notfftb_binary":
+            junk = b"1 2 \xff\xfe\xc3( 3\n" * 8
             body = msgpack.packb({"v": 1, "ok": True, "size": len(junk),
                                   "data": junk[offset:offset + length]})
         elif mode == "hugesize":
