@@ -134,7 +134,11 @@ class Relay:
             for key, _ in self.selector.select(timeout=0.1):
                 if key.data is None:
                     inside, _ = self.listener.accept()
-                    outside = socket.create_connection(self.target, timeout=5)
+                    try:
+                        outside = socket.create_connection(self.target, timeout=5)
+                    except OSError:
+                        inside.close()  # the broker is not there: the peer sees a reset
+                        continue
                     self.sockets += [inside, outside]
                     self.selector.register(inside, selectors.EVENT_READ, outside)
                     self.selector.register(outside, selectors.EVENT_READ, inside)
@@ -296,7 +300,7 @@ def test_a_plain_farm_through_the_relay_shows_the_plain_text(farm, terrains, rig
     farm.start_broker()
     relay = Relay(("127.0.0.1", farm.port))
     try:
-        farm.start_worker(1, )
+        farm.start_worker(1)
         # the worker too, through the relay, so its MDPW02 shows
         worker = farm._spawn(WORKER, ["--connect", relay.endpoint, "--threads", 1,
                                       "--heartbeat", 250, "--liveness", 4], "relayed-worker")
