@@ -151,6 +151,8 @@ def build(tid, rig, terrain_bytes):
         ("drop", "6 frames, not 5"))
     add("frames/delimiter_as_service", "client", [[MDPC, REQ, b"", status_body]],
         ("drop", "the service name is empty, too long or holds a NUL"))
+    add("frames/hundred_thousand", "client", [[MDPC, REQ, STATUS] + [b""] * 99997],
+        ("drop", "100001 frames, not 5"))
     add("frames/all_empty_five", "client", [[b"", b"", b"", b"", b""]], ("drop", noheader))
 
     # -- client framing: protocol headers --------------------------------------------

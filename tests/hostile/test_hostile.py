@@ -483,6 +483,7 @@ class LiarTerrains:
             walks = pool.map(lambda p: footfall(["walk", "--terrain", p[1], "--rig", "biped",
                                                  "--steps", 2, "--format", "csv"]), paths)
             self.made = [(tid, out) for (tid, _), out in zip(paths, walks)]
+        self.ids = [tid for tid, _ in self.made]
 
     def next(self):
         return self.made.pop(0)
@@ -710,7 +711,28 @@ def test_the_farm_survived_and_the_bystander_never_failed(suite):
     survived = farm.alive() and farm.status() is not None
     if suite.fake is not None:
         survived = survived and suite.fake.alive() and suite.fake.good_job("last-1")
-    status = farm.status()
+    # Every fake worker forgotten (only the real worker's 2 connections are
+    # left), no job left queued or running.
+    def settled():
+        st = _status(suite)
+        return st and sum(w["connections"] for w in st["workers"]) == 2 \
+            and st["jobs"]["queued"] == 0 and st["jobs"]["running"] <= 1 and st
+    status = until(settled, REPLY_S, "the broker to forget every fake worker")
+    # The store holds what was uploaded whole and right, and nothing a bad id
+    # could have named: every file is terrains/<id>.ffb or incoming/<n>-<id>.part.
+    import re
+    store = suite.tmp / "store"
+    files = [p.relative_to(store).as_posix() for p in store.rglob("*") if p.is_file()]
+    for name in files:
+        assert re.fullmatch(r"terrains/[0-9a-f]{64}\.ffb|incoming/[0-9]+-[0-9a-f]{64}\.part", name), \
+            name
+    stored = sorted(n for n in files if n.startswith("terrains/"))
+    assert status["broker"]["store_terrains"] == len(stored), (status["broker"], stored)
+    liars = getattr(suite, "liar_terrains", None)
+    expected_count = 1 + (len(liars.ids) if liars else 0) + (
+        1 if any(c["name"] == "store_sequence/wrong_offset_kept" for c in _CORPUS
+                 if c["name"] in record.outcomes) else 0)
+    assert len(stored) == expected_count, stored
     walks_before = suite.bystander.count()[0]
     # the bystander walks once more after everything
     until(lambda: suite.bystander.count()[0] > walks_before or suite.bystander.count()[1], 60,
@@ -732,7 +754,6 @@ def test_the_farm_survived_and_the_bystander_never_failed(suite):
             for name, (outcome, what) in record.outcomes.items():
                 f.write(f"{name}\t{outcome}\t{what}\n")
     assert survived, "the broker or a worker did not survive the corpus"
-    assert status and sum(w["connections"] for w in status["workers"]) >= 2, status
     assert not failures, failures[:5]
     if record.cases:
         assert during > 0, "no bystander walk completed during the corpus"
