@@ -57,7 +57,6 @@ def _build_corpus():
     """The corpus is parametrized at collection, so it is built from a
     terrain made here the way the session's is made (generation is
     deterministic: the same id; the first case checks it)."""
-    import json
     import subprocess
     import tempfile
     with tempfile.TemporaryDirectory() as d:
