@@ -180,7 +180,8 @@ def build(tid, rig, terrain_bytes):
                              ("trailing_space", b"footfall.walk "), ("255_bytes", b"s" * 255),
                              ("mmi_other", b"mmi.nothing"), ("worker_service", b"footfall.worker"),
                              ("invalid_utf8", b"\xc3\x28svc")]:
-        shown = service[:40].decode("utf-8", "replace")
+        # the name as far as it is printable ASCII (how other bytes are shown is the broker's)
+        shown = service[:40].decode("ascii", "replace").split("\ufffd")[-1]
         add(f"service/{variant}", "client", client_req(service, walk(job=f"s-{variant}")),
             ("error", "unknown_service", ["service", shown], f"s-{variant}"))
     add("service/unknown_with_garbage_body", "client", client_req(b"footfall.nope", b"\xc1\xc1"),
@@ -581,6 +582,19 @@ def build(tid, rig, terrain_bytes):
                "data": raised[half:]}), ("error", "bad_request", ["hash"], "")),
         (pack({"v": 1, "op": "has", "terrain": "3" * 64}), ("ok", {"has": False, "size": 0})),
     ]), noted=True)
+
+    # Uploads are bounded: 8 in progress started on one connection, the 9th
+    # busy; another connection may still start one.
+    def first_chunk(k):
+        return (pack({"v": 1, "op": "put", "terrain": f"{0xa000 + k:064x}", "offset": 0,
+                      "total": len(raised), "data": raised[:half]}),
+                ("ok", {"received": half, "complete": False}))
+    add("store_sequence/nine_uploads_on_one_connection", "client", [], ("sequence", [
+        first_chunk(k) for k in range(8)] + [
+        (first_chunk(8)[0], ("error", "busy", ["uploads in progress"], ""))]), noted=True)
+    add("store_sequence/an_upload_on_another_connection", "client", [],
+        ("sequence", [first_chunk(9)]), noted=True)
+    add("mmi/one_mib_body", "client", client_req(MMI, b"x" * (1 << 20)), ("mmi", b"404"))
 
     # -- oversized frames (above --max-message) ------------------------------------------------------
     big = b"\x00" * ((2 << 20) + 1)

@@ -33,23 +33,12 @@ QUIET_MS = 150   # after a drop is logged, nothing arrives within this
 # Each stays in the corpus as a strict xfail, so it is reported, and the
 # suite fails when it is fixed (remove it here then).
 KNOWN_BUGS = {
-    "service/invalid_utf8":
-        "broker_clients.c puts the service name into the unknown_service message raw "
-        "('%.255s'): the reply's message is not UTF-8, and a client that decodes msgpack "
-        "strings as UTF-8 (the Python client: raw=False) cannot read the error; the codec's "
-        "own messages show such bytes as '?' (s_shown)",
-    "lying_worker/final_ok_without_output":
-        "broker_dispatch.c s_final checks a FINAL's body with ff_proto_reply_peek only (v, ok, "
-        "error): a walk reply {v:1, job, ok:true} without output, which the codec refuses, is "
-        "forwarded to the client and kept in the results cache, where docs/broker.md says a "
-        "reply the codec refuses gets the worker DISCONNECTed and the job requeued",
-    "lying_worker/final_ok_for_another_job":
-        "s_final does not compare the reply's job with the job the worker runs: a FINAL whose "
-        "body names another job ('someone-else') is forwarded to the client as its answer (and "
-        "kept for its retries), so a client matching replies by job id never gets one",
-    "lying_worker/final_error_for_another_job":
-        "as final_ok_for_another_job, for an error reply: an error naming job 'x' is forwarded "
-        "as the answer to another job",
+    # None today. Found by this suite and fixed (broker, 2026-12-14):
+    # service/invalid_utf8 (the unknown_service message quoted the name's
+    # bytes raw: not UTF-8), lying_worker/final_ok_without_output and
+    # lying_worker/final_{ok,error}_for_another_job (a FINAL body was only
+    # peeked at: a success without output, or a reply naming another job,
+    # reached the client and the results cache).
 }
 
 
@@ -528,7 +517,10 @@ def _lie(s, lie, request):
     address = request[2]
     good_report = msgpack.packb({"v": 1, "worker": "liar", "threads": 1, "cache_bytes": 0,
                                  "cache_limit": 1 << 30, "cached": []})
-    body = msgpack.packb({"v": 1, "job": "x", "ok": False,
+    job = unpack(request[5])["job"]
+    # a well-formed error reply for this very job: each lie below breaks one
+    # thing only
+    body = msgpack.packb({"v": 1, "job": job, "ok": False,
                           "error": {"code": "internal", "message": "lies"}})
     W = lambda c, *rest: s.send_multipart([corpus.MDPW, bytes([c]), *rest])  # noqa: E731
     wrong = bytes(b ^ 0xFF for b in address)
@@ -537,11 +529,13 @@ def _lie(s, lie, request):
      "body_empty": lambda: W(4, address, b"", b"", good_report),
      "report_garbage": lambda: W(4, address, b"", body, b"\xc1"),
      "ok_no_output": lambda: W(4, address, b"", msgpack.packb(
-         {"v": 1, "job": unpack(request[5])["job"], "ok": True}), good_report),
+         {"v": 1, "job": job, "ok": True}), good_report),
      "other_job": lambda: W(4, address, b"", msgpack.packb(
          {"v": 1, "job": "someone-else", "ok": True, "output": b"lies", "warnings": 0}),
          good_report),
-     "other_job_error": lambda: W(4, address, b"", body, good_report),
+     "other_job_error": lambda: W(4, address, b"", msgpack.packb(
+         {"v": 1, "job": "x", "ok": False, "error": {"code": "internal", "message": "lies"}}),
+         good_report),
      "report_bad_id": lambda: W(4, address, b"", body, msgpack.packb(
          {"v": 1, "worker": "../x", "threads": 1, "cache_bytes": 0, "cache_limit": 0,
           "cached": []})),
