@@ -705,6 +705,10 @@ def build(tid, rig, terrain_bytes):
             ("disconnect_while_running", "disconnect", None),
             ("silent_while_running", "silent", "worker silent too long: its job is requeued")]:
         add(f"lying_worker/{variant}", "liar", [], ("requeued", text), lie=lie)
+    for variant, lie in [("query_final_walk_shaped", "walk_shaped"),
+                         ("query_final_ok_without_answers", "ok_no_answers"),
+                         ("query_final_answers_not_an_array", "answers_not_array")]:
+        add(f"lying_worker/{variant}", "liar", [], ("requeued", "worker "), lie=lie, service="query")
     add("lying_worker/poison_job_five_deaths", "liar", [], ("poisoned", "5 times"), lie="poison")
 
     # -- at the worker, from a fake broker ------------------------------------------------------------------

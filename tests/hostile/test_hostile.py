@@ -477,6 +477,11 @@ class LiarTerrains:
         return self.made.pop(0)
 
 
+def tid_height(suite, tid):
+    """The height of a liar terrain (the plane raised by k/1024)."""
+    return (suite.liar_terrains.ids.index(tid) + 1) / 1024
+
+
 def _status(suite):
     """footfall.status over a raw DEALER (no process to start): the map, or None."""
     s, _ = _dealer(suite, b"hs")
@@ -533,6 +538,12 @@ def _lie(s, lie, request):
      "other_job": lambda: W(4, address, b"", msgpack.packb(
          {"v": 1, "job": "someone-else", "ok": True, "output": b"lies", "warnings": 0}),
          good_report),
+     "walk_shaped": lambda: W(4, address, b"", msgpack.packb(
+         {"v": 1, "job": job, "ok": True, "output": b"lies", "warnings": 0}), good_report),
+     "ok_no_answers": lambda: W(4, address, b"", msgpack.packb(
+         {"v": 1, "job": job, "ok": True}), good_report),
+     "answers_not_array": lambda: W(4, address, b"", msgpack.packb(
+         {"v": 1, "job": job, "ok": True, "answers": "lies"}), good_report),
      "other_job_error": lambda: W(4, address, b"", msgpack.packb(
          {"v": 1, "job": "x", "ok": False, "error": {"code": "internal", "message": "lies"}}),
          good_report),
@@ -572,9 +583,16 @@ def run_liar(suite, case):
                           for c in w.get("cached", []) if c == tid) >= count, REPLY_S,
               "the liars' READYs")
         job = f"liar-{_serial[0]}"
-        body = corpus.pack({"v": 1, "job": job, "terrain": tid, "rig": suite.rig,
-                            "format": "csv", "params": {"steps": 2}})
-        client.send_multipart([corpus.MDPC, corpus.REQ, corpus.WALK, body])
+        query = case.get("service") == "query"
+        if query:
+            service = corpus.QUERY
+            body = corpus.pack({"v": 1, "job": job, "terrain": tid,
+                                "queries": [{"op": "snap", "p": corpus.F32((0.5, 1.0, 0.5))}]})
+        else:
+            service = corpus.WALK
+            body = corpus.pack({"v": 1, "job": job, "terrain": tid, "rig": suite.rig,
+                                "format": "csv", "params": {"steps": 2}})
+        client.send_multipart([corpus.MDPC, corpus.REQ, service, body])
         waiting = list(liars)
         for _ in range(count):
             s, hexid, request = _wait_request(waiting, job)
@@ -584,13 +602,17 @@ def run_liar(suite, case):
         # the broker dealt with the liar
         frames = _recv(client, REPLY_S + LIVENESS_S)
         assert frames is not None, (case["name"], "the client got no FINAL")
-        assert frames[:3] == [corpus.MDPC, b"\x03", corpus.WALK], frames[:3]
+        assert frames[:3] == [corpus.MDPC, b"\x03", service], frames[:3]
         reply = unpack(frames[3])
         assert reply["job"] == job, (case["name"], reply)
         if kind == "poisoned":
             return "answered", _check_error(case, frames[3], "internal", [text], job)
         assert reply.get("ok") is True, (case["name"], reply)
-        assert reply.get("output") == expected, (case["name"], "the requeued walk differs")
+        if query:  # the snap on the raised plane: its height
+            (answer,) = reply.get("answers")
+            assert abs(answer["point"][1] - tid_height(suite, tid)) < 1e-6, (case["name"], answer)
+        else:
+            assert reply.get("output") == expected, (case["name"], "the requeued walk differs")
         (s, hexid), = liars
         if case["lie"] != "disconnect":
             got = _worker_wait(s, REPLY_S)
