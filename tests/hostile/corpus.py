@@ -760,6 +760,16 @@ def build(tid, rig, terrain_bytes):
         add(f"atworker_fetch/{variant}", "atworker",
             [[MDPW, b"\x02", b"C" * 8, b"", WALK, pack(walk(job=f"af-{variant}", terrain=fetch_id))]],
             ("final", code, words, f"af-{variant}"), fetch=fetch)
+    # Noise on the fetch socket before the store's answer (a PARTIAL, frames
+    # that are not MDP, a FINAL for another service): skipped, and the job
+    # done with the terrain fetched. A store that never answers: the job
+    # fails after the worker's fetch timeout (30 s: full scale only).
+    add("atworker_fetch/noise_before_the_answer", "atworker",
+        [[MDPW, b"\x02", b"N" * 8, b"", WALK, Raw(b"noise-terrain")]], ("final_ok", "af-noise"),
+        fetch="noise")
+    add("atworker_fetch/store_never_answers", "atworker",
+        [[MDPW, b"\x02", b"S" * 8, b"", WALK, pack(walk(job="af-silent", terrain="4" * 64))]],
+        ("final", "internal", ["did not answer within"], "af-silent"), fetch="silent", scale="full")
     add("atworker_flood/heartbeats_1000", "atworker", [[MDPW, b"\x05"]] * 1000, ("alive",))
     add("atworker_flood/requests_while_busy", "atworker",
         [[MDPW, b"\x02", b"D" * 8, b"", WALK,

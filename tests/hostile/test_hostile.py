@@ -321,6 +321,18 @@ class FakeBroker:
         until(lambda: self.pump(0.1) or self.worker_rid, 30, "the worker's READY at the fake broker")
         self.expected = footfall(["walk", "--terrain", suite.terrain, "--rig", "biped", "--steps",
                                   2, "--format", "csv"])
+        # a terrain only this fake store serves (the plane raised by 1/4)
+        import hashlib
+        import struct
+        data = bytearray(suite.terrain_bytes[:-32])
+        for at in range(16 + 4, len(data), 24):
+            data[at:at + 4] = struct.pack("<f", 0.25)
+        digest = hashlib.blake2b(bytes(data), digest_size=32).digest()
+        self.noise_id, self.noise_bytes = digest.hex(), bytes(data) + digest
+        path = suite.tmp / "noise.ffb"
+        path.write_bytes(self.noise_bytes)
+        self.noise_expected = footfall(["walk", "--terrain", path, "--rig", "biped", "--steps", 2,
+                                        "--format", "csv"])
 
     def send(self, frames):
         self.router.send_multipart([self.worker_rid] + frames)
@@ -354,6 +366,16 @@ class FakeBroker:
         tid = request.get("terrain")
         offset, length = request.get("offset", 0), request.get("length", 0)
         data = suite.terrain_bytes
+        if mode == "silent":
+            return
+        if mode == "noise":
+            for frames in ([corpus.MDPC, b"\x02", corpus.TERRAIN, b"partial"], [b"junk"],
+                           [corpus.MDPC, b"\x03", corpus.WALK, msgpack.packb({"v": 1})],
+                           [b"MDPC01", b"\x03", corpus.TERRAIN, b"x"],
+                           [corpus.MDPC, b"\x03", corpus.TERRAIN, b"x", b"y"],
+                           [corpus.MDPC, b"\x03\x03", corpus.TERRAIN, b"x"]):
+                self.router.send_multipart([rid] + frames)
+            data, mode = self.noise_bytes, "other"
         error = None
         if mode == "unknown" or (mode is None and tid != suite.terrain_id):
             error = ("unknown_terrain", f"terrain: no terrain {tid} in the store")
@@ -408,13 +430,17 @@ def run_atworker(suite, case):
     fake.pump(0)
     start = fake.log.size()
     for frames in case["send"]:
+        if frames[-1] == b"noise-terrain":  # a job on the terrain only the fake store has
+            frames = frames[:-1] + [corpus.pack({"v": 1, "job": "af-noise", "terrain": fake.noise_id,
+                                                 "rig": suite.rig, "format": "csv",
+                                                 "params": {"steps": 2}})]
         fake.send(frames)
     if kind == "wdrop":
         line = fake.log.wait(expect[1], REPLY_S, start)
         assert fake.pump(0.05) is None, (case["name"], "a FINAL to a dropped message")
         return "dropped", line.split("footfall-worker: ", 1)[-1]
     if kind in ("final", "answers"):
-        final = fake.pump(REPLY_S)
+        final = fake.pump(REPLY_S + (35 if fake.fetch == "silent" else 0))
         assert final is not None, (case["name"], "no FINAL from the worker")
         address = case["send"][0][2]
         assert len(final) == 6 and final[2] == address and final[3] == b"", (case["name"], final[:4])
@@ -423,6 +449,13 @@ def run_atworker(suite, case):
         if kind == "answers":
             return "answered", _check_answers(case, final[4], expect[1])
         return "answered", _check_error(case, final[4], *expect[1:])
+    if kind == "final_ok":
+        final = fake.pump(REPLY_S)
+        assert final is not None and final[2] == case["send"][0][2], (case["name"], final)
+        reply = unpack(final[4])
+        assert reply.get("ok") is True and reply.get("job") == expect[1], (case["name"], reply)
+        assert reply["output"] == fake.noise_expected, (case["name"], "not the in-process walk")
+        return "answered", "the noise skipped; the job done"
     if kind == "alive":
         fake.good_job("alive-1")
         return "answered", "heartbeats ignored; the next job answered"
@@ -650,6 +683,8 @@ def test_the_corpus_terrain_is_the_farms(suite):
 
 @pytest.mark.parametrize("case", _params())
 def test_case(suite, case):
+    if case.get("scale") == "full" and SCALE != "full":
+        pytest.skip("FF_RELIABILITY_SCALE=full only")
     if suite.record.walks_at_start is None:
         suite.record.walks_at_start = suite.bystander.count()[0]
     suite.record.cases += 1
