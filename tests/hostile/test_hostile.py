@@ -186,6 +186,7 @@ def run_client(suite, case):
         if kind == "answers":
             frames = _recv(s, REPLY_S)
             assert frames is not None and len(frames) == 4, (case["name"], frames)
+            assert frames[:3] == [corpus.MDPC, b"\x03", corpus.QUERY], (case["name"], frames[:3])
             return "answered", _check_answers(case, frames[3], expect[1])
         if kind == "mmi":
             frames = _recv(s, REPLY_S)
