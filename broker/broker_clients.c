@@ -374,6 +374,21 @@ s_mmi_request (broker_t *self, zframe_t *from, const void *body, size_t size)
 //  -------------------------------------------------------------------------
 //  Framing
 
+//  A peer's name as text every client can read back: printable ASCII kept,
+//  any other byte written \xNN (a name is bytes; an error message is UTF-8).
+static void
+s_printable (const char *name, char *text, size_t text_size)
+{
+    size_t at = 0;
+    for (const unsigned char *c = (const unsigned char *) name; *c && at + 5 <= text_size; c++) {
+        if (*c >= 0x20 && *c < 0x7f && *c != '\\')
+            text[at++] = (char) *c;
+        else
+            at += (size_t) snprintf (text + at, text_size - at, "\\x%02x", *c);
+    }
+    text[at] = 0;
+}
+
 void
 broker_client_message (broker_t *self, zframe_t *from, broker_msg_t *msg)
 {
@@ -413,9 +428,10 @@ broker_client_message (broker_t *self, zframe_t *from, broker_msg_t *msg)
     else if (strcmp (service, FF_SERVICE_MMI) == 0)
         s_mmi_request (self, from, body, size);
     else {
-        char job[FF_JOB_ID_MAX], message[320];
+        char job[FF_JOB_ID_MAX], message[320], name[4 * S_SERVICE_MAX + 1];
         ff_proto_peek_job (body, size, job);
-        snprintf (message, sizeof message, "service: no service named '%.255s'", service);
+        s_printable (service, name, sizeof name);
+        snprintf (message, sizeof message, "service: no service named '%.255s'", name);
         broker_send_error (self, from, service, job, FF_PROTO_UNKNOWN_SERVICE, message);
     }
 }

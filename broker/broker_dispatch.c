@@ -135,20 +135,52 @@ s_keep_reply (zmq_msg_t *kept, zmq_msg_t *frame)
     return 0;
 }
 
+//  Decode a worker's reply as the job's client will, and check it answers
+//  this job: a worker that is broken or lies (a reply the codec refuses, a
+//  success without its output, another job's id) must not reach the client,
+//  nor the results kept for its retries. *ok tells success from failure.
+//  0, or -1 with err saying what was wrong.
+static int
+s_check_reply (broker_t *self, broker_job_t *job, const void *body, size_t size, bool *ok,
+               ff_err_t *err)
+{
+    char answers[FF_JOB_ID_MAX];
+    if (strcmp (broker_job_service (job), FF_SERVICE_WALK) == 0) {
+        ff_proto_walk_reply_t reply;
+        if (ff_proto_walk_reply_decode (&reply, body, size, &self->limits, err))
+            return -1;
+        *ok = reply.ok;
+        snprintf (answers, sizeof answers, "%s", reply.job);
+        ff_proto_walk_reply_free (&reply);
+    } else {
+        ff_proto_query_reply_t reply;
+        if (ff_proto_query_reply_decode (&reply, body, size, &self->limits, err))
+            return -1;
+        *ok = reply.ok;
+        snprintf (answers, sizeof answers, "%s", reply.job);
+        ff_proto_query_reply_free (&reply);
+    }
+    //  The error form may leave the job out (a request too broken to have one).
+    if (strcmp (answers, broker_job_id (job)) != 0 && (*ok || *answers))
+        return ff_err_set (err, FF_EINVAL, "FINAL for job %s answers job '%s'", broker_job_id (job),
+                           answers);
+    return 0;
+}
+
 //  A FINAL: the reply goes to every waiter (once each), the report to the
 //  worker's process, the job to the results; the worker is idle again.
-//  -1 when the message is not a valid FINAL (the caller drops the worker).
+//  -1 when the message is not a valid FINAL for this job (the caller drops
+//  the worker, and the job is requeued).
 static int
 s_final (broker_t *self, broker_worker_t *worker, broker_job_t *job, broker_msg_t *msg)
 {
     const void *body = broker_msg_data (msg, 5), *report_data = broker_msg_data (msg, 6);
     size_t size = broker_msg_size (msg, 5), report_size = broker_msg_size (msg, 6);
     bool ok = false;
-    ff_proto_failure_t failure;
     ff_proto_worker_report_t report;
     memset (&report, 0, sizeof report);
     ff_err_t err;
-    if (ff_proto_reply_peek (body, size, &ok, &failure, &err)
+    if (s_check_reply (self, job, body, size, &ok, &err)
         || ff_proto_worker_report_decode (&report, report_data, report_size, &self->limits, &err)) {
         ff_proto_worker_report_free (&report);
         broker_note (self, broker_worker_routing_id (worker), "worker %s", err.message);
