@@ -7,7 +7,6 @@
 #include <errno.h>
 #include <sodium.h>
 #include <string.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
 //  Bytes of terrain sent in one put: well under the protocol's chunk limit.
@@ -53,170 +52,6 @@ s_default_name (char name[FF_JOB_ID_MAX])
         if (!((*c >= 'a' && *c <= 'z') || (*c >= 'A' && *c <= 'Z') || (*c >= '0' && *c <= '9')
               || *c == '-' || *c == '_' || *c == '.'))
             *c = '_';
-}
-
-//  The most a certificate file may hold (zcert writes about 400 bytes).
-#define S_CERT_MAX 65536
-
-//  The text of a file, NUL-terminated (malloc'ed), or NULL with errno.
-static char *
-s_read_small (const char *path)
-{
-    FILE *file = fopen (path, "rb");
-    if (!file)
-        return NULL;
-    struct stat info;
-    int error = fstat (fileno (file), &info)                           ? errno
-                : S_ISDIR (info.st_mode)                               ? EISDIR
-                : !S_ISREG (info.st_mode) || info.st_size > S_CERT_MAX ? EFBIG
-                                                                       : 0;
-    if (error) {
-        fclose (file);
-        errno = error;
-        return NULL;
-    }
-    char *text = calloc (1, (size_t) info.st_size + 1);
-    size_t got = text ? fread (text, 1, (size_t) info.st_size, file) : 0;
-    fclose (file);
-    if (!text || got != (size_t) info.st_size) {
-        free (text);
-        errno = EIO;
-        return NULL;
-    }
-    return text;
-}
-
-//  A 40-character Z85 key that decodes to anything but zeros (czmq's way of
-//  writing "no secret key").
-static bool
-s_key_is_valid (const char *text, size_t length)
-{
-    char key[FF_CURVE_KEY_TXT];
-    uint8_t bytes[32];
-    if (length != FF_CURVE_KEY_TXT - 1)
-        return false;
-    memcpy (key, text, length);
-    key[length] = '\0';
-    if (!zmq_z85_decode (bytes, key))
-        return false;
-    for (int i = 0; i < 32; i++)
-        if (bytes[i])
-            return true;
-    return false;
-}
-
-//  The keys of a certificate's text, in ZPL (rfc.zeromq.org/spec/4) as
-//  zcert_save writes it: a line "curve" at the left margin, then indented
-//  lines `public-key = "Z85"` and `secret-key = "Z85"`. Lines are read one
-//  at a time, bounded by the text; '#' starts a comment; values may be
-//  quoted with " or ' or bare. 0 when it has a valid public key.
-static int
-s_parse_cert (const char *text, ff_curve_cert_t *cert)
-{
-    bool in_curve = false;
-    for (const char *line = text; *line;) {
-        const char *end = strchr (line, '\n');
-        if (!end)
-            end = line + strlen (line);
-        const char *at = line;
-        while (at < end && (*at == ' ' || *at == '\t'))
-            at++;
-        bool indented = at > line;
-        const char *name = at;
-        while (at < end && *at != ' ' && *at != '=' && *at != '#' && *at != '\r')
-            at++;
-        size_t name_length = (size_t) (at - name);
-        if (name_length && *name != '#') {
-            if (!indented)
-                in_curve = name_length == 5 && memcmp (name, "curve", 5) == 0;
-            else if (in_curve) {
-                while (at < end && *at == ' ')
-                    at++;
-                if (at < end && *at == '=') {
-                    at++;
-                    while (at < end && *at == ' ')
-                        at++;
-                    const char *value = at;
-                    const char *value_end = NULL;
-                    if (at < end && (*at == '"' || *at == '\'')) {
-                        value = at + 1;
-                        value_end = memchr (value, *at, (size_t) (end - value));
-                    } else {
-                        value_end = value;
-                        while (value_end < end && *value_end != ' ' && *value_end != '#'
-                               && *value_end != '\r')
-                            value_end++;
-                    }
-                    size_t length = value_end ? (size_t) (value_end - value) : 0;
-                    char *key = NULL;
-                    if (name_length == 10 && memcmp (name, "public-key", 10) == 0)
-                        key = cert->public_key;
-                    else if (name_length == 10 && memcmp (name, "secret-key", 10) == 0)
-                        key = cert->secret_key;
-                    if (key && value_end && s_key_is_valid (value, length)) {
-                        memcpy (key, value, length);
-                        key[length] = '\0';
-                    }
-                }
-            }
-        }
-        line = *end ? end + 1 : end;
-    }
-    return cert->public_key[0] ? 0 : -1;
-}
-
-//  Read a certificate file. 0, 1 when the file does not read (errno), 2
-//  when it is not a certificate.
-static int
-s_cert_file (const char *path, ff_curve_cert_t *cert)
-{
-    memset (cert, 0, sizeof *cert);
-    char *text = s_read_small (path);
-    if (!text)
-        return 1;
-    //  A NUL inside ends the text there: what follows is no certificate.
-    int rc = s_parse_cert (text, cert) == 0 ? 0 : 2;
-    free (text);
-    return rc;
-}
-
-int
-ff_curve_cert_load (const char *path, bool need_secret, ff_curve_cert_t *cert, ff_err_t *err)
-{
-    memset (cert, 0, sizeof *cert);
-    if (!path || !*path)
-        return ff_err_set (err, FF_EINVAL, "a certificate file is needed");
-    int rc = s_cert_file (path, cert);
-    if (rc == 1)
-        return ff_err_set (err, FF_EINVAL, "%s: %s", path,
-                           errno == EFBIG ? "larger than a certificate can be" : strerror (errno));
-    if (rc == 2)
-        return ff_err_set (err, FF_EINVAL,
-                           "%s: not a CURVE certificate (no curve/public-key of 40 Z85 "
-                           "characters: make one with `footfall keygen`)",
-                           path);
-    //  The public half, with its secret half beside it (as zcert_save
-    //  writes them): the pair, when the secret one matches.
-    char secret_path[4200];
-    ff_curve_cert_t pair;
-    if (!cert->secret_key[0]
-        && snprintf (secret_path, sizeof secret_path, "%s_secret", path) < (int) sizeof secret_path
-        && s_cert_file (secret_path, &pair) == 0 && streq (pair.public_key, cert->public_key))
-        memcpy (cert->secret_key, pair.secret_key, sizeof cert->secret_key);
-    if (need_secret && !cert->secret_key[0])
-        return ff_err_set (err, FF_EINVAL,
-                           "%s: the certificate has no secret key (give the NAME_secret file "
-                           "`footfall keygen NAME` wrote, or NAME beside a readable NAME_secret)",
-                           path);
-    return 0;
-}
-
-void
-ff_curve_client_apply (void *socket, const ff_curve_cert_t *cert, const char *server_key)
-{
-    zsock_set_curve_serverkey (socket, server_key);
-    zsock_set_curve_publickey (socket, cert->public_key);
-    zsock_set_curve_secretkey (socket, cert->secret_key);
 }
 
 static int
@@ -289,6 +124,7 @@ ff_client_new (const ff_client_options_t *options, ff_err_t *err)
     self->options.curve_public_key = self->options.curve_secret_key =
         self->options.curve_server_key = NULL;
     if (s_open (self, err)) {
+        ff_curve_cert_wipe (&self->cert);
         free (self);
         return NULL;
     }
@@ -301,6 +137,7 @@ ff_client_destroy (ff_client_t **self_p)
     if (self_p && *self_p) {
         ff_client_t *self = *self_p;
         zsock_destroy (&self->socket);
+        ff_curve_cert_wipe (&self->cert);
         free (self);
         *self_p = NULL;
     }

@@ -15,6 +15,7 @@
 #define FF_CLIENT_H_INCLUDED
 
 #include "ff_buf.h"
+#include "ff_curve.h"
 #include "ff_error.h"
 #include "ff_proto.h"
 #include "ff_terrain.h"
@@ -37,29 +38,6 @@ typedef struct
 } ff_client_options_t;
 
 ff_client_options_t ff_client_options_default (void);
-
-//  A CURVE certificate's keys as Z85 text, as czmq's zcert writes them.
-#define FF_CURVE_KEY_TXT 41
-typedef struct
-{
-    char public_key[FF_CURVE_KEY_TXT];
-    char secret_key[FF_CURVE_KEY_TXT]; //  "" when the file held no secret key
-} ff_curve_cert_t;
-
-//  Load a certificate written by `footfall keygen` (czmq's zcert_save: the
-//  public certificate PATH, the pair in PATH_secret; given either, the pair
-//  is read when PATH_secret is readable). need_secret: a certificate
-//  without its secret key is refused. The ZPL text is read here, bounded
-//  (a file over 64 KiB is none): czmq's zconfig prints its parse errors on
-//  stdout and leaks on them. 0, or -1 with
-//  err (FF_EINVAL) naming the file and what was wrong (the errno text when
-//  it cannot be read).
-int ff_curve_cert_load (const char *path, bool need_secret, ff_curve_cert_t *cert, ff_err_t *err);
-
-//  Make a CURVE socket of `socket` (a zsock_t *) before it connects: a
-//  client of the server whose public key is server_key (Z85), with cert's
-//  keys.
-void ff_curve_client_apply (void *socket, const ff_curve_cert_t *cert, const char *server_key);
 
 //  A client connected (lazily: ZeroMQ connects in the background) to the
 //  broker. NULL with err filled when the endpoint is malformed.

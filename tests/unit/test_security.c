@@ -266,3 +266,111 @@ test_security_broker_and_worker_check_their_options (void)
     FF_CHECK (worker_new (&w, &err) == NULL);
     FF_CHECK_CONTAINS (err.message, "--max-steps");
 }
+
+//  -------------------------------------------------------------------------
+//  The certificate reader on files keygen never wrote
+
+//  A file at the test's path `name` holding text, with mode.
+static const char *
+s_write (const char *name, const char *text, mode_t mode)
+{
+    const char *path = ff_test_path (name);
+    FILE *file = fopen (path, "wb");
+    FF_CHECK (file);
+    fputs (text, file);
+    fclose (file);
+    FF_CHECK (chmod (path, mode) == 0);
+    return path;
+}
+
+void
+test_security_certificate_reader_refuses_what_it_must (void)
+{
+    zcert_t *cert = zcert_new (), *other = zcert_new ();
+    char text[1024], pub[41], sec[41], wrong[41];
+    snprintf (pub, sizeof pub, "%s", zcert_public_txt (cert));
+    snprintf (sec, sizeof sec, "%s", zcert_secret_txt (cert));
+    snprintf (wrong, sizeof wrong, "%s", zcert_secret_txt (other));
+    zcert_destroy (&cert);
+    zcert_destroy (&other);
+    ff_curve_cert_t loaded;
+    ff_err_t err;
+
+    //  Tabs for indentation and around '=', single quotes, a comment after
+    //  the value, no newline at the end: as ZPL allows.
+    snprintf (text, sizeof text,
+              "# a comment\nmetadata\n\tname = 'x'\ncurve\n\tpublic-key\t=\t'%s'  # mine\n"
+              "\tsecret-key = \"%s\"",
+              pub, sec);
+    const char *tabs = s_write ("tabs", text, 0600);
+    FF_CHECK_MSG (ff_curve_cert_load (tabs, true, &loaded, &err) == 0, "%s", err.message);
+    FF_CHECK_STR (loaded.public_key, pub);
+    FF_CHECK_STR (loaded.secret_key, sec);
+
+    //  A secret key other users may read: refused, saying how to mend it;
+    //  the same file as a server's key (its public half only) is fine.
+    const char *open_secret = s_write ("open_secret", text, 0644);
+    FF_CHECK (ff_curve_cert_load (open_secret, true, &loaded, &err) == -1);
+    FF_CHECK_CONTAINS (err.message, "open_secret");
+    FF_CHECK_CONTAINS (err.message, "mode 0644");
+    FF_CHECK_CONTAINS (err.message, "chmod 600");
+    FF_CHECK_STR (loaded.secret_key, "");
+    FF_CHECK (ff_curve_cert_load (open_secret, false, &loaded, &err) == 0);
+    FF_CHECK_STR (loaded.public_key, pub);
+    FF_CHECK_STR (loaded.secret_key, "");
+    //  ... and NAME_secret beside a public NAME, readable by others.
+    snprintf (text, sizeof text, "curve\n    public-key = \"%s\"\n", pub);
+    const char *public_half = s_write ("half", text, 0644);
+    snprintf (text, sizeof text, "curve\n    public-key = \"%s\"\n    secret-key = \"%s\"\n", pub,
+              sec);
+    s_write ("half_secret", text, 0640);
+    FF_CHECK (ff_curve_cert_load (public_half, true, &loaded, &err) == -1);
+    FF_CHECK_CONTAINS (err.message, "half_secret");
+    FF_CHECK_CONTAINS (err.message, "chmod 600");
+    //  A server's key never reads a secret file beside it.
+    FF_CHECK (ff_curve_cert_load (public_half, false, &loaded, &err) == 0);
+    FF_CHECK_STR (loaded.secret_key, "");
+
+    //  A secret key that is another pair's: refused, not a handshake that
+    //  fails later for no reason anyone can see.
+    snprintf (text, sizeof text, "curve\n    public-key = \"%s\"\n    secret-key = \"%s\"\n", pub,
+              wrong);
+    const char *mixed = s_write ("mixed", text, 0600);
+    FF_CHECK (ff_curve_cert_load (mixed, true, &loaded, &err) == -1);
+    FF_CHECK_CONTAINS (err.message, "not its public key's");
+    FF_CHECK_STR (loaded.secret_key, "");
+
+    //  Keys of the wrong length or with characters outside Z85, quotes
+    //  unclosed, a section other than curve, the key at the margin.
+    char bad[41];
+    snprintf (bad, sizeof bad, "%s", pub);
+    bad[7] = '~';
+    const char *forms[] = {"curve\n    public-key = \"%.39s\"\n",
+                           "curve\n    public-key = \"%s0\"\n",
+                           "curve\n    public-key = \"%s",
+                           "metadata\n    public-key = \"%s\"\n",
+                           "public-key = \"%s\"\n",
+                           "curve\n    public-key \"%s\"\n",
+                           NULL};
+    for (int i = 0; forms[i]; i++) {
+        snprintf (text, sizeof text, forms[i], pub);
+        const char *path = s_write ("form", text, 0600);
+        FF_CHECK_MSG (ff_curve_cert_load (path, false, &loaded, &err) == -1, "form %d", i);
+        FF_CHECK_CONTAINS (err.message, "not a CURVE certificate");
+    }
+    snprintf (text, sizeof text, "curve\n    public-key = \"%s\"\n", bad);
+    FF_CHECK (ff_curve_cert_load (s_write ("form", text, 0600), false, &loaded, &err) == -1);
+    //  Every cut of a good file reads or is refused, never past its end.
+    snprintf (text, sizeof text, "curve\n    public-key = \"%s\"\n    secret-key = \"%s\"\n", pub,
+              sec);
+    size_t length = strlen (text);
+    for (size_t n = 0; n <= length; n++) {
+        char cut[1024];
+        memcpy (cut, text, n);
+        cut[n] = '\0';
+        int rc = ff_curve_cert_load (s_write ("cut", cut, 0600), true, &loaded, &err);
+        FF_CHECK (rc == -1 || (n >= length - 1 && streq (loaded.secret_key, sec)));
+    }
+    ff_curve_cert_wipe (&loaded);
+    FF_CHECK_STR (loaded.public_key, "");
+}
