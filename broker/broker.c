@@ -5,14 +5,9 @@
 
 #include "ff_version.h"
 
-#include "ff_client.h"
-
-#include <dirent.h>
 #include <errno.h>
-#include <inttypes.h>
 #include <poll.h>
 #include <string.h>
-#include <sys/stat.h>
 
 //  Per-peer queue bounds on the ROUTER, in messages. Replies to a client
 //  that reads slowly wait here until it reads (or the peer vanishes); a
@@ -51,50 +46,6 @@ broker_config_defaults (broker_config_t *config)
     config->upload_timeout_ms = store.upload_timeout_ms;
     config->max_steps = limits.max_steps;
     config->max_queries = limits.max_queries;
-}
-
-//  --curve's files: the certificate with its secret key (into *cert when
-//  not NULL), and the allowed directory. 0, or -1 with why (naming the
-//  option and the file) in error.
-static int
-s_curve_check (const broker_config_t *config, ff_curve_cert_t *cert, char *error, size_t error_size)
-{
-    if (!config->curve) {
-        if (!config->cert[0] && !config->allow[0])
-            return 0;
-        snprintf (error, error_size, "%s: only with --curve",
-                  config->cert[0] ? "--cert" : "--allow");
-        return -1;
-    }
-    if (!config->cert[0] || !config->allow[0]) {
-        snprintf (error, error_size, "--curve: needs %s",
-                  !config->cert[0] ? "--cert BROKER_CERT (footfall keygen writes one)"
-                                   : "--allow DIR (the clients' and workers' public certificates)");
-        return -1;
-    }
-    ff_curve_cert_t mine;
-    ff_err_t err;
-    ff_err_clear (&err);
-    if (ff_curve_cert_load (config->cert, true, cert ? cert : &mine, &err)) {
-        snprintf (error, error_size, "--cert %.900s", err.message);
-        return -1;
-    }
-    struct stat info;
-    if (stat (config->allow, &info)) {
-        snprintf (error, error_size, "--allow %.900s: %s", config->allow, strerror (errno));
-        return -1;
-    }
-    if (!S_ISDIR (info.st_mode)) {
-        snprintf (error, error_size, "--allow %.900s: not a directory", config->allow);
-        return -1;
-    }
-    DIR *dir = opendir (config->allow);
-    if (!dir) {
-        snprintf (error, error_size, "--allow %.900s: %s", config->allow, strerror (errno));
-        return -1;
-    }
-    closedir (dir);
-    return 0;
 }
 
 int
@@ -136,117 +87,7 @@ broker_config_check (const broker_config_t *config, char *error, size_t error_si
         snprintf (error, error_size, "%s", why);
         return -1;
     }
-    return s_curve_check (config, NULL, error, error_size);
-}
-
-//  True when the endpoint reaches only this host: loopback TCP, ipc, inproc.
-static bool
-s_is_local (const char *endpoint)
-{
-    static const char *const local[] = {
-        "tcp://127.", "tcp://localhost:", "tcp://[::1]:", "ipc://", "inproc://", NULL};
-    for (int i = 0; local[i]; i++)
-        if (strncmp (endpoint, local[i], strlen (local[i])) == 0)
-            return true;
-    return false;
-}
-
-//  -------------------------------------------------------------------------
-//  CURVE: refusals
-
-//  The ROUTER's failed handshakes, logged as they come: an actor reading
-//  the socket monitor's events (zmq_socket_monitor(3)). At most
-//  BROKER_NOTES_PER_SECOND lines a second; the next line says how many were
-//  held back.
-static void
-s_refusals_actor (zsock_t *pipe, void *endpoint)
-{
-    zsock_t *events = zsock_new (ZMQ_PAIR);
-    int rc = events ? zsock_connect (events, "%s", (const char *) endpoint) : -1;
-    zsock_signal (pipe, rc == 0 ? 0 : 1);
-    zpoller_t *poller = rc == 0 ? zpoller_new (pipe, events, NULL) : NULL;
-    int64_t second = 0;
-    unsigned lines = 0;
-    uint64_t held = 0;
-    while (poller) {
-        void *which = zpoller_wait (poller, -1);
-        if (which != events)
-            break; //  $TERM, or the context is gone
-        zmsg_t *msg = zmsg_recv (events);
-        zframe_t *head = msg ? zmsg_first (msg) : NULL;
-        zframe_t *address = msg ? zmsg_next (msg) : NULL;
-        bool logged = head && zframe_size (head) == 6;
-        uint16_t kind = 0;
-        uint32_t code = 0;
-        if (logged) {
-            memcpy (&kind, zframe_data (head), 2);
-            memcpy (&code, zframe_data (head) + 2, 4);
-            //  A peer that connects and goes (a worker's endpoint probe) is
-            //  no refusal.
-            logged = !(kind == ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL && code == ECONNRESET);
-        }
-        if (logged) {
-            uint16_t event;
-            uint32_t value;
-            memcpy (&event, zframe_data (head), 2);
-            memcpy (&value, zframe_data (head) + 2, 4);
-            int64_t now = zclock_mono () / 1000;
-            if (now != second)
-                second = now, lines = 0;
-            if (lines++ < BROKER_NOTES_PER_SECOND) {
-                char *where = address ? zframe_strdup (address) : NULL;
-                const char *why =
-                    event == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH
-                        ? "its key is not among --allow's certificates"
-                    : event == ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL
-                        ? "not a CURVE client of this broker's key"
-                        : "the CURVE handshake did not finish (a plain client, a wrong "
-                          "--server-key, or a peer that left)";
-                broker_log ("CURVE: refused a connection on %s: %s (code 0x%x)",
-                            where ? where : "?", why, (unsigned) value);
-                if (held)
-                    broker_log ("CURVE: %" PRIu64 " more refusals not logged", held);
-                held = 0;
-                free (where);
-            } else
-                held++;
-        }
-        zmsg_destroy (&msg);
-    }
-    zpoller_destroy (&poller);
-    zsock_destroy (&events);
-}
-
-//  Make the ROUTER a CURVE server with the broker's certificate, with a
-//  zauth actor allowing the public certificates in --allow (it reloads the
-//  directory when it changes), and the refusals logged.
-static int
-s_curve_setup (broker_t *self, char *error, size_t error_size)
-{
-    ff_curve_cert_t cert;
-    if (s_curve_check (&self->config, &cert, error, error_size))
-        return -1;
-    self->auth = zactor_new (zauth, NULL);
-    if (!self->auth) {
-        snprintf (error, error_size, "--curve: cannot start czmq's zauth");
-        return -1;
-    }
-    zstr_sendx (self->auth, "CURVE", self->config.allow, NULL);
-    zsock_wait (self->auth);
-    zsock_set_curve_server (self->router, 1);
-    zsock_set_curve_publickey (self->router, cert.public_key);
-    zsock_set_curve_secretkey (self->router, cert.secret_key);
-    zsock_set_zap_domain (self->router, "footfall");
-    char endpoint[64];
-    snprintf (endpoint, sizeof endpoint, "inproc://footfall-broker-refusals-%p", (void *) self);
-    if (zmq_socket_monitor (zsock_resolve (self->router), endpoint,
-                            ZMQ_EVENT_HANDSHAKE_FAILED_AUTH | ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL
-                                | ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL)
-        == 0)
-        self->refusals = zactor_new (s_refusals_actor, endpoint);
-    if (!self->refusals)
-        broker_log ("CURVE: refusals will not be logged: %s", zmq_strerror (zmq_errno ()));
-    return 0;
+    return broker_curve_check (config, NULL, error, error_size);
 }
 
 //  -------------------------------------------------------------------------
@@ -271,7 +112,7 @@ s_bind (broker_t *self, char *error, size_t error_size)
     zsock_set_linger (self->router, S_LINGER_MS);
     int64_t max_message = (int64_t) self->config.max_message;
     zmq_setsockopt (zsock_resolve (self->router), ZMQ_MAXMSGSIZE, &max_message, sizeof max_message);
-    if (self->config.curve && s_curve_setup (self, error, error_size))
+    if (self->config.curve && broker_curve_setup (self, error, error_size))
         return -1;
     if (zsock_bind (self->router, "%s", self->config.endpoint) < 0) {
         snprintf (error, error_size, "--bind %s: %s", self->config.endpoint,
@@ -282,7 +123,7 @@ s_bind (broker_t *self, char *error, size_t error_size)
     snprintf (self->endpoint, sizeof self->endpoint, "%s",
               endpoint ? endpoint : self->config.endpoint);
     free (endpoint);
-    if (!self->config.curve && !s_is_local (self->config.endpoint))
+    if (!self->config.curve && !broker_endpoint_is_local (self->endpoint))
         broker_log ("warning: --bind %s is reachable from other hosts, and without --curve its "
                     "traffic is neither encrypted nor authenticated: use --curve "
                     "(docs/security.md)",
@@ -347,7 +188,7 @@ s_broker_destroy (broker_t **self_p)
 {
     if (self_p && *self_p) {
         broker_t *self = *self_p;
-        zactor_destroy (&self->refusals);
+        broker_curve_stop (self);
         zsock_destroy (&self->router);
         zactor_destroy (&self->auth);
         broker_workers_destroy (&self->workers);

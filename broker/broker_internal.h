@@ -6,6 +6,7 @@
     broker_wire.c      a bounded receive, non-blocking sends, MDP replies
     broker_clients.c   client requests: jobs, the store, status, mmi
     broker_dispatch.c  worker traffic, and the dispatch of jobs to workers
+    broker_curve.c     --curve: the CURVE server, zauth, refusals logged
 */
 #ifndef BROKER_INTERNAL_H_INCLUDED
 #define BROKER_INTERNAL_H_INCLUDED
@@ -15,6 +16,7 @@
 #include "broker_store.h"
 #include "broker_unsent.h"
 #include "broker_workers.h"
+#include "ff_curve.h"
 #include "ff_proto.h"
 
 #include <czmq.h>
@@ -155,5 +157,27 @@ void broker_tick_workers (broker_t *self, int64_t now);
 //  Send DISCONNECT to every worker and forget them (the end of a drain).
 //  Running jobs must have been ended first.
 void broker_disconnect_all (broker_t *self);
+
+//  -------------------------------------------------------------------------
+//  CURVE (broker_curve.c)
+
+//  --curve's options checked: the certificate with its secret key (into
+//  *cert when not NULL; wiped on failure), and --allow a directory. 0, or
+//  -1 with why (naming the option and the file) in error.
+int broker_curve_check (const broker_config_t *config, ff_curve_cert_t *cert, char *error,
+                        size_t error_size);
+
+//  Make the unbound ROUTER a CURVE server with the broker's certificate,
+//  with a zauth actor allowing the public certificates in --allow (zauth
+//  reads the directory again when it changes; an empty one allows no one),
+//  and the refusals logged. 0, or -1 with error.
+int broker_curve_setup (broker_t *self, char *error, size_t error_size);
+
+//  Stop logging refusals (before the ROUTER and zauth are destroyed).
+void broker_curve_stop (broker_t *self);
+
+//  True when a bound endpoint (as zsock_last_endpoint resolves it) reaches
+//  only this host: loopback TCP, ipc, inproc.
+bool broker_endpoint_is_local (const char *endpoint);
 
 #endif

@@ -400,6 +400,28 @@ def test_the_allowed_directory_is_read_again_when_it_changes(curve_farm, keys, t
           "the stranger, now allowed, to be answered")
 
 
+def test_an_allowed_directory_named_star_allows_only_its_certificates(curve_farm, keys,
+                                                                     monkeypatch):
+    # czmq's zauth reads the location "*" as "allow every key": a directory
+    # of that name must still allow only the certificates in it.
+    star = keys / "*"
+    star.mkdir()
+    (star / "client").write_bytes((keys / "client").read_bytes())
+    import conftest
+    monkeypatch.setattr(conftest, "BROKER", BROKER.resolve())  # found from another directory
+    monkeypatch.setitem(globals(), "FOOTFALL", FOOTFALL.resolve())
+    monkeypatch.chdir(keys)
+    curve_farm.start_broker("--allow", "*")  # the last --allow is the one used
+    assert curve_farm.status() is not None  # the allowed client is answered
+    stranger = subprocess.run([str(FOOTFALL), "status", "--server", curve_farm.endpoint,
+                               "--timeout", "1", "--retries", "0",
+                               *map(str, curve_args(keys, "stranger"))],
+                              capture_output=True, timeout=30)
+    assert stranger.returncode == 69 and stranger.stdout == b"", stranger.stdout
+    until(lambda: "its key is not among --allow's certificates" in curve_farm.log("broker"),
+          10, "the broker to log the stranger's refusal")
+
+
 # -- binding beyond loopback ----------------------------------------------------
 
 def test_binding_beyond_loopback_without_curve_warns(tmp_path, keys):
@@ -422,5 +444,7 @@ def test_binding_beyond_loopback_without_curve_warns(tmp_path, keys):
     text = broker_log(f"tcp://0.0.0.0:{free_port()}", "--curve", "--cert", keys / "broker",
                       "--allow", keys / "allow")
     assert "warning" not in text
-    for bind in (f"tcp://127.0.0.1:{free_port()}", f"ipc://{tmp_path}/broker.ipc"):
-        assert "warning" not in broker_log(bind)
+    # Judged on the address bound: the loopback interface by name is loopback.
+    for bind in (f"tcp://127.0.0.1:{free_port()}", f"ipc://{tmp_path}/broker.ipc",
+                 f"tcp://lo:{free_port()}"):
+        assert "warning" not in broker_log(bind), bind
