@@ -291,11 +291,12 @@ ff_client_call (ff_client_t *self, const char *service, const char *job, const f
     }
     return ff_err_set (err, FF_EUNAVAILABLE,
                        "no reply from %s to %s after %d attempt%s of %.3g s each: is the broker "
-                       "running%s?",
+                       "running%s",
                        self->endpoint, service, self->options.attempts,
                        self->options.attempts == 1 ? "" : "s", self->options.timeout_ms / 1000.0,
-                       self->curve ? ", and with CURVE, does it allow this client" S_CURVE_HINT
-                                   : "");
+                       self->curve ? ", and with CURVE, does it allow this client" S_CURVE_HINT "?"
+                                   : "? (A broker run with --curve answers only CURVE clients: "
+                                     "docs/security.md)");
 }
 
 int

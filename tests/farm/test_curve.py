@@ -352,6 +352,8 @@ def test_a_client_without_an_allowed_key_gets_nothing(curve_farm, keys, terrains
         # left nothing to queue the request on
         assert b"no reply" in result.stderr or b"CURVE handshake" in result.stderr \
             or not extra, result.stderr
+        if not extra:  # a plain client is told what a CURVE broker does to it
+            assert b"only CURVE clients" in result.stderr, result.stderr
         status = subprocess.run([str(FOOTFALL), "status", "--server", curve_farm.endpoint,
                                  "--timeout", "1", "--retries", "0", *map(str, extra)],
                                 capture_output=True, timeout=30)
