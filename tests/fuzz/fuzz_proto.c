@@ -93,11 +93,41 @@ s_others (const uint8_t *data, size_t size, const ff_proto_limits_t *limits)
     ff_proto_peek_job (data, size, job);
     if (strlen (job) >= FF_JOB_ID_MAX)
         abort ();
+    int64_t steps = 0;
+    int rc = ff_proto_peek_steps (data, size, &steps);
+    if (rc < -1 || rc > 1)
+        abort ();
+    uint64_t queries = 0;
+    rc = ff_proto_peek_queries (data, size, &queries);
+    if (rc < -1 || rc > 1 || (rc == 1 && queries > size))
+        abort (); //  a count the body's bytes cannot hold was read, not reported
     size_t entries = 0, from = 0, to = 0;
     if (ff_proto_client_span (data, size, &entries, &from, &to) == 0) {
         if (entries > size || from > to || to > size || (from != to && from < entries))
             abort ();
     }
+}
+
+//  The broker judges --max-steps and --max-queries on a peek: on a body the
+//  decoder takes, a peek that finds the count finds the decoder's.
+static void
+s_peeks_agree (const uint8_t *data, size_t size, const ff_proto_limits_t *limits)
+{
+    ff_err_t err;
+    ff_proto_walk_request_t walk;
+    memset (&walk, 0, sizeof walk);
+    int64_t steps = 0;
+    if (ff_proto_walk_request_decode (&walk, data, size, limits, &err) == 0
+        && ff_proto_peek_steps (data, size, &steps) == 1 && steps != walk.params.steps)
+        abort ();
+    ff_proto_walk_request_free (&walk);
+    ff_proto_query_request_t query;
+    memset (&query, 0, sizeof query);
+    uint64_t count = 0;
+    if (ff_proto_query_request_decode (&query, data, size, limits, &err) == 0
+        && ff_proto_peek_queries (data, size, &count) == 1 && count != query.count)
+        abort ();
+    ff_proto_query_request_free (&query);
 }
 
 int
@@ -116,12 +146,14 @@ LLVMFuzzerTestOneInput (const uint8_t *data, size_t size)
     switch (data[0] % 8) {
         case 0:
             s_walk_request (body, length, &limits);
+            s_peeks_agree (body, length, &limits);
             break;
         case 1:
             s_walk_reply (body, length, &limits);
             break;
         case 2:
             s_query_request (body, length, &limits);
+            s_peeks_agree (body, length, &limits);
             break;
         case 3:
             s_query_reply (body, length, &limits);
