@@ -195,18 +195,21 @@ worker_new (const worker_config_t *config, ff_err_t *err)
             ff_err_set (err, FF_EINVAL, "%s %s",
                         cert.public_key[0] && cert.secret_key[0] ? "--server-key" : "--cert",
                         message);
+            ff_curve_cert_wipe (&cert);
             return NULL;
         }
     }
     worker_t *self = calloc (1, sizeof *self);
     if (!self || s_context_init (&self->ctx, config)) {
+        ff_curve_cert_wipe (&cert);
         ff_err_set (err, FF_ENOMEM, "out of memory, or no source of random numbers");
         worker_destroy (&self);
         return NULL;
     }
     worker_context_t *ctx = &self->ctx;
     ctx->curve = config->curve;
-    ctx->cert = cert;
+    ctx->cert = cert; //  kept for every reconnect, wiped by worker_destroy
+    ff_curve_cert_wipe (&cert);
     snprintf (ctx->server_key, sizeof ctx->server_key, "%s", server.public_key);
     ctx->config.cert = ctx->config.server_key = NULL; //  the caller's strings are not kept
     worker_log (ctx, WORKER_LOG_NORMAL,
@@ -253,6 +256,7 @@ worker_destroy (worker_t **self_p)
     if (self->ctx.cache)
         worker_log (&self->ctx, WORKER_LOG_NORMAL, "worker %s: stopped", self->ctx.id);
     worker_cache_destroy (&self->ctx.cache);
+    ff_curve_cert_wipe (&self->ctx.cert);
     free (self);
     *self_p = NULL;
 }

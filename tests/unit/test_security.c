@@ -32,6 +32,21 @@ s_walk_body (int steps, bool with_params, ff_buf_t *out)
     FF_CHECK (ff_proto_walk_request_encode (&request, out) == 0);
 }
 
+//  A hand-made body {params: {steps: text or number}}.
+static void
+s_steps_body (const char *text, int64_t number, ff_buf_t *out)
+{
+    ff_buf_init (out, 0);
+    ff_mp_write_map (out, 1);
+    ff_mp_write_str (out, "params");
+    ff_mp_write_map (out, 1);
+    ff_mp_write_str (out, "steps");
+    if (text)
+        ff_mp_write_str (out, text);
+    else
+        ff_mp_write_int (out, number);
+}
+
 void
 test_security_peek_steps_and_queries (void)
 {
@@ -84,12 +99,7 @@ test_security_peek_steps_and_queries (void)
     FF_CHECK_INT (ff_proto_peek_queries (body.data, body.length, &count), -1);
     ff_buf_free (&body);
     //  steps that are not an integer, a body that is not a map, nothing.
-    ff_buf_init (&body, 0);
-    ff_mp_write_map (&body, 1);
-    ff_mp_write_str (&body, "params");
-    ff_mp_write_map (&body, 1);
-    ff_mp_write_str (&body, "steps");
-    ff_mp_write_str (&body, "many");
+    s_steps_body ("many", 0, &body);
     FF_CHECK_INT (ff_proto_peek_steps (body.data, body.length, &steps), -1);
     ff_buf_free (&body);
     ff_buf_init (&body, 0);
@@ -110,12 +120,7 @@ test_security_peek_steps_and_queries (void)
     ff_buf_free (&body);
     //  A negative count is reported as it is: the broker leaves it to the
     //  decoder's bad_request.
-    ff_buf_init (&body, 0);
-    ff_mp_write_map (&body, 1);
-    ff_mp_write_str (&body, "params");
-    ff_mp_write_map (&body, 1);
-    ff_mp_write_str (&body, "steps");
-    ff_mp_write_int (&body, -5);
+    s_steps_body (NULL, -5, &body);
     FF_CHECK_INT (ff_proto_peek_steps (body.data, body.length, &steps), 1);
     FF_CHECK_INT (steps, -5);
     ff_buf_free (&body);
