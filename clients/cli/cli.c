@@ -4,6 +4,7 @@
 #include "ff_number.h"
 
 #include <errno.h>
+#include <getopt.h>
 #include <limits.h>
 #include <stdarg.h>
 #include <stdlib.h>
@@ -74,6 +75,30 @@ cli_usage (const char *command, const char *format, ...)
     va_end (args);
     fprintf (stderr, "\nRun 'footfall %s --help' for its options.\n", command);
     return CLI_USAGE;
+}
+
+int
+cli_unknown_option (const char *command, const struct option *table, const char *arg)
+{
+    const char *name = arg && strncmp (arg, "--", 2) == 0 ? arg + 2 : "";
+    size_t length = strcspn (name, "=");
+    char matches[512] = "";
+    int count = 0;
+    for (int i = 0; length && table[i].name; i++) {
+        if (strncmp (table[i].name, name, length) != 0)
+            continue;
+        if (strlen (table[i].name) == length) {
+            count = 0; //  the option exists: not one this command takes here
+            break;
+        }
+        size_t used = strlen (matches);
+        snprintf (matches + used, sizeof matches - used, "%s--%s", count++ ? ", " : "",
+                  table[i].name);
+    }
+    if (count > 1)
+        return cli_usage (command, "ambiguous option '%.*s': %s? (write the whole name)",
+                          (int) (length + 2), arg, matches);
+    return cli_usage (command, "unknown option '%s'", arg ? arg : "");
 }
 
 int

@@ -48,6 +48,12 @@ int cli_help (const char *command, FILE *out);
 int cli_usage (const char *command, const char *format, ...)
     __attribute__ ((format (printf, 2, 3)));
 
+//  The usage error for an option getopt_long did not take (argument arg,
+//  e.g. "--serv"): "ambiguous" naming the options it begins (getopt_long
+//  takes a prefix of exactly one), else "unknown". Returns CLI_USAGE.
+struct option;
+int cli_unknown_option (const char *command, const struct option *table, const char *arg);
+
 //  Parse option values; each prints a usage error naming the option and
 //  returns -1 when the text is not what it should be.
 int cli_parse_double (const char *command, const char *option, const char *text, double *value);

@@ -544,7 +544,7 @@ cli_cmd_batch (int argc, char **argv)
             default:
                 if (cli_server_curve_option (c, optarg, &server))
                     break;
-                return cli_usage (S_COMMAND, "unknown option '%s'", argv[optind - 1]);
+                return cli_unknown_option (S_COMMAND, options, argv[optind - 1]);
         }
     }
     if (optind + 1 != argc)

@@ -72,7 +72,7 @@ s_parse (int argc, char **argv, s_farm_options_t *o, const char *allowed)
                   || (c == O_JSON && strchr (allowed, 'j')) || (c == 'o' && strchr (allowed, 'o'))
                   || (c == O_IN_FLIGHT && strchr (allowed, 'n'));
         if (!ok)
-            return cli_usage (o->command, "unknown option '%s'", name);
+            return cli_unknown_option (o->command, options, name);
         switch (c) {
             case O_SERVER:
                 o->server.endpoint = optarg;

@@ -281,7 +281,7 @@ s_parse (int argc, char **argv, s_options_t *o)
             default:
                 if (cli_server_curve_option (c, optarg, &o->server))
                     break;
-                return cli_usage (S_COMMAND, "unknown option '%s'", name);
+                return cli_unknown_option (S_COMMAND, options, name);
         }
     }
     if (optind < argc)

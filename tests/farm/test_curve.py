@@ -262,8 +262,26 @@ def test_curve_usage_errors_name_the_option_and_the_file(tmp_path, keys):
         ([FOOTFALL, "query", "--terrain", keys / "broker", "--server", "tcp://127.0.0.1:1",
           "--curve", "--cert", keys / "client", "--server-key", keys / "garbage"],
          "--server-key"),
+        # an abbreviation of two options names both
+        ([FOOTFALL, "status", "--serv", "tcp://127.0.0.1:1"],
+         "ambiguous option '--serv': --server, --server-key?"),
+        ([FOOTFALL, "walk", "--terrain", "t", "--rig", "biped", "--serv=tcp://127.0.0.1:1"],
+         "ambiguous option '--serv': --server, --server-key?"),
+        # a secret other users may read, and a pair whose halves differ
+        ([FOOTFALL, "status", "--server", "tcp://127.0.0.1:1", "--curve", "--cert",
+          keys / "open_secret", "--server-key", keys / "broker"], "chmod 600"),
+        ([WORKER, "--curve", "--cert", keys / "mixed_secret", "--server-key", keys / "broker"],
+         "not its public key's"),
     ]
     (keys / "garbage").write_bytes(b"not a certificate\n")
+    (keys / "open_secret").write_bytes((keys / "client_secret").read_bytes())
+    (keys / "open_secret").chmod(0o644)
+    mixed = (keys / "client_secret").read_text().splitlines(keepends=True)
+    stranger = (keys / "stranger_secret").read_text()
+    mixed = [line for line in mixed if "secret-key" not in line] + \
+        [line for line in stranger.splitlines(keepends=True) if "secret-key" in line]
+    (keys / "mixed_secret").write_text("".join(mixed))
+    (keys / "mixed_secret").chmod(0o600)
     for args, fragment in cases:
         result = subprocess.run([str(a) for a in args], capture_output=True, timeout=30)
         err = result.stderr.decode()
