@@ -225,7 +225,7 @@ s_parse (int argc, char **argv, broker_config_t *config)
 {
     int option, index = -1;
     opterr = 0;
-    while ((option = getopt_long (argc, argv, "", s_options, &index)) != -1) {
+    while ((option = getopt_long (argc, argv, ":", s_options, &index)) != -1) {
         char name[40];
         if (index >= 0)
             snprintf (name, sizeof name, "--%s", s_options[index].name);
@@ -253,8 +253,10 @@ s_parse (int argc, char **argv, broker_config_t *config)
             }
             snprintf (field, size, "%s", optarg);
         } else if (option == '?' || option == ':') {
-            fprintf (stderr, "footfall-broker: %s: unknown option or missing value (see --help)\n",
-                     name);
+            fprintf (stderr, "footfall-broker: %s: %s (see --help)\n", name,
+                     option == ':' ? "needs a value"
+                                   : "an unknown option, or the start of more than one (write "
+                                     "the whole name)");
             return -1;
         } else if (s_set_number (config, option, optarg)) {
             fprintf (stderr, "footfall-broker: %s: '%s' is not a valid value\n", name, optarg);

@@ -262,6 +262,8 @@ def test_curve_usage_errors_name_the_option_and_the_file(tmp_path, keys):
         ([FOOTFALL, "query", "--terrain", keys / "broker", "--server", "tcp://127.0.0.1:1",
           "--curve", "--cert", keys / "client", "--server-key", keys / "garbage"],
          "--server-key"),
+        ([BROKER, "--data", data, "--c", "x"], "--c: an unknown option, or the start of more"),
+        ([BROKER, "--data", data, "--allow"], "--allow: needs a value"),
         # an abbreviation of two options names both
         ([FOOTFALL, "status", "--serv", "tcp://127.0.0.1:1"],
          "ambiguous option '--serv': --server, --server-key?"),
