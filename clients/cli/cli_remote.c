@@ -94,6 +94,7 @@ cli_connect (const cli_server_t *server, int *rc)
         return NULL;
     ff_err_t err;
     ff_client_t *client = ff_client_new (&options, &err); //  copies the keys
+    ff_curve_cert_wipe (&cert);
     if (!client)
         *rc = cli_fail (CLI_USAGE, "--server: %s", err.message);
     return client;

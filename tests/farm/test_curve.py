@@ -444,6 +444,24 @@ def test_an_allowed_directory_named_star_allows_only_its_certificates(curve_farm
           10, "the broker to log the stranger's refusal")
 
 
+def test_files_in_the_allowed_directory_that_are_no_certificates_let_no_one_in(curve_farm,
+                                                                               keys):
+    mixed = keys / "mixed"
+    (mixed / "sub").mkdir(parents=True)
+    (mixed / "client").write_bytes((keys / "client").read_bytes())
+    (mixed / "garbage").write_bytes(b"\x00\x01\xff not ZPL\n  = = \"\n")
+    (mixed / "short").write_text('curve\n    public-key = "short"\n')
+    (mixed / "sub" / "empty").write_bytes(b"")
+    curve_farm.start_broker("--allow", mixed)
+    assert curve_farm.status() is not None  # the certificate among them still counts
+    stranger = subprocess.run([str(FOOTFALL), "status", "--server", curve_farm.endpoint,
+                               "--timeout", "1", "--retries", "0",
+                               *map(str, curve_args(keys, "stranger"))],
+                              capture_output=True, timeout=30)
+    assert stranger.returncode == 69
+    assert curve_farm.broker.poll() is None
+
+
 # -- binding beyond loopback ----------------------------------------------------
 
 def test_binding_beyond_loopback_without_curve_warns(tmp_path, keys):
