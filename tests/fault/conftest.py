@@ -1,7 +1,8 @@
 """Fixtures of the fault-injection suite (tests/fault/README.md): the walk
-variants with their in-process results, a farm of real processes, and the
-network namespaces of the net_* scenarios. Everything is removed at
-teardown, also when a test fails."""
+variants with their in-process results and a farm of real processes
+(common.py, shared with tests/load), and the network namespaces of the
+net_* scenarios. Everything is removed at teardown, also when a test
+fails."""
 
 import sys
 from pathlib import Path
@@ -12,35 +13,10 @@ if str(HERE) not in sys.path:
 
 import pytest  # noqa: E402
 
-from farmkit import Farm, Netns  # noqa: E402
-from jobstream import make_variants, stop_streams  # noqa: E402
+from common import farms, heavy_variants, walk_variants  # noqa: E402
+from farmkit import Netns  # noqa: E402
 
-
-@pytest.fixture(scope="session")
-def walk_variants(tmp_path_factory):
-    """(variants, terrain files): 12 cheap walks and their in-process bytes."""
-    return make_variants(tmp_path_factory.mktemp("variants"))
-
-
-@pytest.fixture(scope="session")
-def heavy_variants(tmp_path_factory):
-    """As walk_variants, longer walks (40 and 80 steps)."""
-    return make_variants(tmp_path_factory.mktemp("heavy"), heavy=True)
-
-
-@pytest.fixture
-def farms(tmp_path):
-    """make(**kwargs) -> a Farm in its own directory; all stopped at teardown."""
-    made = []
-
-    def make(**kwargs):
-        farm = Farm(tmp_path / f"farm{len(made)}", **kwargs)
-        made.append(farm)
-        return farm
-    yield make
-    stop_streams()
-    for farm in made:
-        farm.stop()
+__all__ = ["farms", "heavy_variants", "walk_variants", "netns"]   # the fixtures
 
 
 @pytest.fixture

@@ -406,6 +406,23 @@ class Stream:
             return 0.0
         return (max(j.done_at for j in affected) - t) * 1000.0
 
+    def recovers_ms(self, times):
+        """recover_ms from each of times; every job in flight at each must
+        have completed."""
+        recovers = [self.recover_ms(t) for t in times]
+        assert None not in recovers, f"a job in flight at a fault never completed: {recovers}"
+        return recovers
+
+    def wind_down(self, more=0, seconds=60):
+        """Once the faults are over: wait for `more` further completions,
+        send no new job, wait for the threads, and check the counts
+        (assert_clean's, returned)."""
+        if more:
+            self.wait_completed(self.completed_count() + more, seconds)
+        self.finish()
+        self.join()
+        return self.assert_clean()
+
     def counts(self):
         sent = [j for j in self.jobs if j.first_send is not None]
         completed = [j for j in sent if j.result is not None]

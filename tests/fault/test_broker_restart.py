@@ -42,7 +42,7 @@ def test_broker_restart(farms, walk_variants):
     # an open-ended stream, finished JOBS completions after the last restart
     stream = Stream(farm.endpoint, variants, clients=4, jobs_per_client=1000000, window=4,
                     attempt_s=1.0, total_s=120.0).start()
-    detects, recovers, restarts = [], [], []
+    detects, restarts = [], []
     for k in range(RESTARTS):
         stream.wait_completed(stream.completed_count() + JOBS, 60)
         data = fresh[k][0].read_bytes()   # one chunk, on the test's own DEALER (fast)
@@ -69,14 +69,8 @@ def test_broker_restart(farms, walk_variants):
             return min(cands) if cands else None
         d, _ = wait_for(noticed, 20, "a worker or a client to notice the broker's death")
         detects.append(d * 1000)
-    stream.wait_completed(stream.completed_count() + JOBS, 60)
-    stream.finish()
-    stream.join()
-    c = stream.assert_clean()
-    for t0 in restarts:
-        r = stream.recover_ms(t0)
-        assert r is not None
-        recovers.append(r)
+    c = stream.wind_down(JOBS, 60)
+    recovers = stream.recovers_ms(restarts)
     assert c["retries"] > 0, "the clients never retried: the broker was not killed mid-batch?"
     # the store: the same files, byte for byte, and every terrain still there
     ids.sort()

@@ -14,7 +14,7 @@ def test_worker_sigkill(farms, walk_variants):
     # an open-ended stream, finished once the last kill is JOBS completions behind
     stream = Stream(farm.endpoint, variants, clients=4, jobs_per_client=1000000, window=4,
                     attempt_s=5.0, total_s=240.0).start()
-    detects, recovers, kills = [], [], []
+    detects, kills = [], []
     for k in range(KILLS):
         stream.wait_completed(stream.completed_count() + JOBS, 120)
         process, wid = busy_worker(farm, farm.alive_workers())
@@ -27,14 +27,8 @@ def test_worker_sigkill(farms, walk_variants):
         kills.append(t0)
         process.wait(10)
         farm.start_worker(1)
-    stream.wait_completed(stream.completed_count() + JOBS, 120)
-    stream.finish()
-    stream.join()
-    c = stream.assert_clean()
-    for t0 in kills:
-        r = stream.recover_ms(t0)
-        assert r is not None
-        recovers.append(r)
+    c = stream.wind_down(JOBS, 120)
+    recovers = stream.recovers_ms(kills)
     s = farm.status()
     requeued = s["jobs"]["requeued"] - requeued0
     # every kill caught a worker mid-job: its job was requeued, not lost

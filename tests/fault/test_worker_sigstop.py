@@ -67,10 +67,8 @@ def test_worker_sigstop(farms, heavy_variants):
                 break
     finally:
         stream.finish()
-    stream.join()
-    c = stream.assert_clean()
-    recovers = [stream.recover_ms(cy["t0"]) for cy in cycles]
-    assert None not in recovers
+    c = stream.wind_down()
+    recovers = stream.recovers_ms([cy["t0"] for cy in cycles])
     s = farm.status()
     requeued = s["jobs"]["requeued"] - requeued0
     assert requeued >= len(cycles), s["jobs"]   # each stop caught a job: it went elsewhere

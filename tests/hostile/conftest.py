@@ -14,7 +14,6 @@ and the survival checks fail.
 import collections
 import json
 import os
-import socket
 import subprocess
 import sys
 import tempfile
@@ -28,6 +27,8 @@ import zmq
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "clients" / "python"))
+sys.path.insert(0, str(REPO / "tests" / "lib"))
+from farmproc import free_port, until  # noqa: E402  (shared with the other suites)
 
 BIN = Path(os.environ.get("FF_FARM_BIN", REPO / "build" / "bin"))
 FOOTFALL = Path(os.environ.get("FOOTFALL_BIN", REPO / "build" / "bin" / "footfall"))
@@ -43,26 +44,6 @@ MAX_MESSAGE = 2 << 20
 MAX_CHUNK = 1 << 20
 HEARTBEAT_MS = 250
 LIVENESS = 8
-
-
-def free_port():
-    """A TCP port on 127.0.0.1 that nothing listens on just now."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def until(condition, seconds, what):
-    """Poll condition() until it is true and return its value; fail the test
-    naming `what` after `seconds`."""
-    deadline = time.monotonic() + seconds
-    while True:
-        value = condition()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            pytest.fail(f"timed out after {seconds} s waiting for {what}")
-        time.sleep(0.02)
 
 
 def footfall(args, input=None, timeout=60):

@@ -8,7 +8,8 @@ in-process one; p50 and p99 latency and throughput reported."""
 import os
 import time
 
-from jobstream import FULL, Stream, wait_for, write_fragment
+from common import busy_worker, requeued, start_farm
+from jobstream import FULL, Stream, write_fragment
 
 CLIENTS = 32
 JOBS = 1000 if FULL else 50
@@ -16,30 +17,9 @@ WINDOW = 4
 KILL_EVERY_S = 2.0
 
 
-def start(farms, walk_variants):
-    variants, terrains = walk_variants
-    farm = farms()
-    farm.start_broker()
-    for _ in range(4):
-        farm.start_worker(1)
-    farm.wait_for_workers(4)
-    for path in terrains:
-        farm.upload(path)
-    return farm, variants
-
-
-def busy_process(farm):
-    ids = {farm.worker_id(p): p for p in farm.alive_workers()}
-    s = farm.status() or {}
-    for w in s.get("workers", []):
-        if w["worker"] in ids and w["busy"] > 0:
-            return ids[w["worker"]]
-    return None
-
-
 def run(farm, variants, scenario, kill):
     total = CLIENTS * JOBS
-    requeued0 = farm.status()["jobs"]["requeued"]
+    requeued0 = requeued(farm)
     cpu0 = os.times()
     stream = Stream(farm.endpoint, variants, clients=CLIENTS, jobs_per_client=JOBS,
                     window=WINDOW, attempt_s=15.0, total_s=900.0 if FULL else 120.0,
@@ -51,7 +31,7 @@ def run(farm, variants, scenario, kill):
         next_kill = time.monotonic()
         while stream.completed_count() < total * 0.9 and kills < (1000 if FULL else 1):
             if time.monotonic() >= next_kill:
-                victim, _ = wait_for(lambda: busy_process(farm), 20, "a busy worker", 0.005)
+                victim, _ = busy_worker(farm, farm.alive_workers())
                 victim.kill()
                 victim.wait(10)
                 farm.start_worker(1)
@@ -63,30 +43,30 @@ def run(farm, variants, scenario, kill):
     c = stream.assert_clean(total)
     wall = stream.ended - stream.started
     client_cpu = (cpu1.user - cpu0.user) + (cpu1.system - cpu0.system)
-    requeued = farm.status()["jobs"]["requeued"] - requeued0
+    requeues = requeued(farm) - requeued0
     if kill:
-        assert kills >= 1 and requeued >= 1, (kills, requeued)
+        assert kills >= 1 and requeues >= 1, (kills, requeues)
     record = {"clients": CLIENTS, "jobs": total, "completed": c["completed"], "lost": c["lost"],
               "duplicates": c["duplicates"], "mismatched": c["mismatched"],
               "p50_ms": c["p50_ms"], "p99_ms": c["p99_ms"],
               "jobs_per_s": round(stream.jobs_per_s(), 1),
-              "kills": kills, "requeued": requeued, "retries": c["retries"],
+              "kills": kills, "requeued": requeues, "retries": c["retries"],
               "wall_s": round(wall, 2), "client_cpu_s": round(client_cpu, 2),
               "note": (f"{CLIENTS} clients (a thread each, own DEALER and client name, window "
                        f"{WINDOW}) x {JOBS} walks over 4 workers x 1 thread on loopback, "
                        f"{os.cpu_count()} cores shared by the clients (used "
                        f"{client_cpu:.1f} s of CPU in {wall:.1f} s), the broker and the "
-                       f"workers; {kills} SIGKILL(s) of a busy worker, {requeued} requeued, "
+                       f"workers; {kills} SIGKILL(s) of a busy worker, {requeues} requeued, "
                        f"{c['retries']} client resends")}
     write_fragment("load", scenario, record)
     return record
 
 
 def test_load_clean(farms, walk_variants):
-    farm, variants = start(farms, walk_variants)
-    run(farm, variants, "clean", kill=False)
+    variants, terrains = walk_variants
+    run(start_farm(farms, variants, terrains), variants, "clean", kill=False)
 
 
 def test_load_worker_kills(farms, walk_variants):
-    farm, variants = start(farms, walk_variants)
-    run(farm, variants, "worker_kills", kill=True)
+    variants, terrains = walk_variants
+    run(start_farm(farms, variants, terrains), variants, "worker_kills", kill=True)
