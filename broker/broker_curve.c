@@ -103,7 +103,8 @@ s_refusal_line (zmsg_t *msg, char *line, size_t line_size)
 
 //  The ROUTER's failed handshakes, logged as they come: an actor reading
 //  the socket monitor's events. At most BROKER_NOTES_PER_SECOND lines a
-//  second; the next line says how many were held back.
+//  second; how many were held back is logged with the next line, or a
+//  second after the last refusal when none follows.
 static void
 s_refusals_actor (zsock_t *pipe, void *endpoint)
 {
@@ -115,7 +116,14 @@ s_refusals_actor (zsock_t *pipe, void *endpoint)
     unsigned lines = 0;
     uint64_t held = 0;
     while (poller) {
-        void *which = zpoller_wait (poller, -1);
+        //  Refusals held back are counted once their second is over, even
+        //  when no other refusal follows.
+        void *which = zpoller_wait (poller, held ? 1000 : -1);
+        if (!which && held && !zpoller_terminated (poller)) {
+            broker_log ("CURVE: %" PRIu64 " more refusals not logged", held);
+            held = 0;
+            continue;
+        }
         if (which != events)
             break; //  $TERM, or the context is gone
         zmsg_t *msg = zmsg_recv (events);

@@ -462,6 +462,35 @@ def test_files_in_the_allowed_directory_that_are_no_certificates_let_no_one_in(c
     assert curve_farm.broker.poll() is None
 
 
+def test_a_flood_of_refusals_is_logged_at_a_bounded_rate_and_counted(curve_farm, keys):
+    curve_farm.start_broker()
+    public, secret = zmq.auth.load_certificate(str(keys / "stranger_secret"))
+    server, _ = zmq.auth.load_certificate(str(keys / "broker"))
+    context = zmq.Context()
+    sockets = []
+    try:
+        for _ in range(150):  # far more than 20 a second (BROKER_NOTES_PER_SECOND)
+            s = context.socket(zmq.DEALER)
+            s.setsockopt(zmq.LINGER, 0)
+            s.curve_publickey, s.curve_secretkey, s.curve_serverkey = public, secret, server
+            s.connect(curve_farm.endpoint)
+            sockets.append(s)
+        # The count of those held back is logged after their second, though
+        # no refusal follows to carry it.
+        until(lambda: "more refusals not logged" in curve_farm.log("broker"), 15,
+              "the broker to count the refusals it did not log")
+    finally:
+        for s in sockets:
+            s.close()
+        context.term()
+    log = curve_farm.log("broker")
+    lines = log.count("its key is not among --allow's certificates")
+    held = sum(int(line.split("CURVE: ")[1].split()[0]) for line in log.splitlines()
+               if "more refusals not logged" in line)
+    assert lines + held >= 150 and lines < 150, (lines, held)
+    assert curve_farm.status() is not None  # the broker still answers
+
+
 # -- binding beyond loopback ----------------------------------------------------
 
 def test_binding_beyond_loopback_without_curve_warns(tmp_path, keys):
