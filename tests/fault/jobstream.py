@@ -25,6 +25,7 @@ Counts (``Stream.counts``): sent, completed, failed (an error FINAL other
 than busy/shutting_down), lost, duplicates, mismatched, retries.
 """
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -72,16 +73,16 @@ def footfall(args, timeout=120):
     return result.stdout
 
 
+@dataclasses.dataclass
 class Variant:
     """One walk request and its in-process result."""
 
-    def __init__(self, name, terrain_id, rig_json, fmt, params, expected):
-        self.name = name
-        self.terrain_id = terrain_id
-        self.rig_json = rig_json
-        self.fmt = fmt
-        self.params = params
-        self.expected = expected
+    name: str
+    terrain_id: str
+    rig_json: str
+    fmt: str
+    params: dict
+    expected: bytes
 
     def body(self, job, client):
         return protocol.walk_request(job, client, self.terrain_id, self.rig_json, self.fmt,
