@@ -34,11 +34,17 @@ s_save (zcert_t *cert, bool secret, const char *path, bool force)
         unlink (temporary);
         return cli_fail (CLI_CANTCREAT, "%s: cannot write: %s", path, strerror (error));
     }
-    if (chmod (temporary, secret ? 0600 : 0644) != 0 || rename (temporary, path) != 0) {
+    //  Without --force, link(2) takes the name only if it is still free:
+    //  a file made there since the check above is not replaced.
+    if (chmod (temporary, secret ? 0600 : 0644) != 0
+        || (force ? rename (temporary, path) : link (temporary, path)) != 0) {
         int error = errno;
         unlink (temporary);
-        return cli_fail (CLI_CANTCREAT, "%s: %s", path, strerror (error));
+        return cli_fail (CLI_CANTCREAT, "%s: %s", path,
+                         error == EEXIST ? "exists (--force replaces it)" : strerror (error));
     }
+    if (!force)
+        unlink (temporary);
     return 0;
 }
 
