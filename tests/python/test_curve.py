@@ -162,4 +162,8 @@ def test_the_command_takes_curve_cert_and_server_key(curve_farm, keys, terrains,
         assert result.returncode == 64 and fragment in result.stderr.decode(), \
             (extra, result.stderr)
     assert b"--server-key FILE" in pyfootfall(["status", "--help"]).stdout
+    # every farm command's page names the three options, batch's too (as the C command's does)
+    from footfall.cli_help import PAGES
+    for command in ("walk", "query", "upload", "status", "batch"):
+        assert "--curve" in PAGES[command] and "--server-key FILE" in PAGES[command], command
     assert os.path.exists(keys / "artist_secret")

@@ -220,6 +220,10 @@ bar is drawn on stderr when it is a terminal. A job with no reply in
 goes again. Outputs are written whole (beside, then renamed): running the
 batch again skips every output already there. A summary ends the run;
 the exit code is 65 when any job failed.
+
+A farm run with CURVE (footfall-broker --curve) takes --curve --cert FILE
+--server-key FILE: this client's certificate (with its secret key) and the
+broker's public one (docs/security.md).
 """
 
 PAGES["rig"] = """\
