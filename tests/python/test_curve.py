@@ -167,3 +167,9 @@ def test_the_command_takes_curve_cert_and_server_key(curve_farm, keys, terrains,
     for command in ("walk", "query", "upload", "status", "batch"):
         assert "--curve" in PAGES[command] and "--server-key FILE" in PAGES[command], command
     assert os.path.exists(keys / "artist_secret")
+    # keygen is the C command's, run by this one as terrain and serve are
+    result = pyfootfall(["keygen", tmp_path / "made"])
+    assert result.returncode == 0, result.stderr
+    public, secret = zmq.auth.load_certificate(str(tmp_path / "made_secret"))
+    assert zmq.auth.load_certificate(str(tmp_path / "made")) == (public, None) and secret
+    assert pyfootfall(["keygen", tmp_path / "made"]).returncode == 73   # never overwritten

@@ -351,7 +351,7 @@ def run(argv):
         return OK
     commands = _commands()
     if name not in commands:
-        if name in ("terrain", "serve"):
+        if name in ("terrain", "serve", "keygen"):
             code = forward(argv)
             if code is not None:
                 return code

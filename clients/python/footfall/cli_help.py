@@ -29,7 +29,7 @@ Footfall farm (--server ENDPOINT, a footfall-broker or `footfall serve`),
 and the farm gives the same bytes the C command writes in-process. walk
 and query without --server run the C `footfall` command when this machine
 has one ($FOOTFALL_BIN, footfall on PATH, or the repository's build/bin);
-so do the commands this one does not have (terrain, serve).
+so do the commands this one does not have (terrain, serve, keygen).
 
 Commands:
   walk              generate a walk and write it (JSON, MEL, .anim, CSV, SVG)
