@@ -112,9 +112,10 @@ def test_a_client_without_an_allowed_key_gets_nothing(curve_farm, keys):
             with pytest.raises(FootfallTimeout) as caught:
                 farm.status()
             assert caught.value.code == "timeout"
-            # With CURVE the message says what a refusal looks like: nothing at all.
+            # The message says what a refusal looks like (nothing at all), as the C client's.
             assert ("with CURVE, does it allow this client" in caught.value.message) == \
                 bool(kwargs), caught.value.message
+            assert ("answers only CURVE clients" in caught.value.message) != bool(kwargs)
     assert "its key is not among --allow's certificates" in curve_farm.log("broker")
 
 
@@ -145,12 +146,13 @@ def test_the_command_takes_curve_cert_and_server_key(curve_farm, keys, terrains,
     assert result.returncode == 0 and result.stdout == out.read_bytes(), result.stderr
     status = ["status", "--server", curve_farm.endpoint, "--timeout", "0.5", "--retries", "0"]
     assert pyfootfall(status + ["--json"] + curve_farm.curve("artist")).returncode == 0
-    result = pyfootfall(status + curve_farm.curve("stranger"))
-    assert result.returncode == 69 and result.stdout == b""
-    # the C command's words, the CURVE hint too
-    c = subprocess.run([str(BIN["footfall"])] + [str(a) for a in
-                       status + curve_farm.curve("stranger")], capture_output=True, timeout=30)
-    assert c.returncode == 69 and result.stderr == c.stderr, (result.stderr, c.stderr)
+    # refused: nothing on stdout, exit 69, the C command's words (with CURVE and without)
+    for extra in (curve_farm.curve("stranger"), []):
+        result = pyfootfall(status + extra)
+        c = subprocess.run([str(BIN["footfall"])] + [str(a) for a in status + extra],
+                           capture_output=True, timeout=30)
+        assert c.returncode == result.returncode == 69 and result.stdout == b"", result.stderr
+        assert result.stderr == c.stderr, (result.stderr, c.stderr)
     for extra, fragment in ((["--curve"], "--curve: needs --cert"),
                             (["--curve", "--cert", keys / "artist"], "--server-key"),
                             (["--cert", keys / "artist"], "--cert: only with --curve"),

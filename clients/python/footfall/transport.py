@@ -244,11 +244,12 @@ class Transport:
         broker that refuses this client's key answers nothing at all."""
         attempts = self.retries + 1
         hint = (", and with CURVE, does it allow this client (its public certificate in the "
-                "broker's --allow directory, and --server-key the broker's public certificate)"
-                if self._curve is not None else "")
+                "broker's --allow directory, and --server-key the broker's public "
+                "certificate)?" if self._curve is not None else
+                "? (A broker run with --curve answers only CURVE clients: docs/security.md)")
         return FootfallTimeout(
             f"no reply from {self.endpoint} to {call.service} after {attempts} attempt"
-            f"{'' if attempts == 1 else 's'} of %g s each: is the broker running{hint}?"
+            f"{'' if attempts == 1 else 's'} of %g s each: is the broker running{hint}"
             % self.timeout)
 
     # -- the exchange ----------------------------------------------------------
