@@ -270,6 +270,9 @@ test_security_broker_and_worker_check_their_options (void)
     w.max_steps = FF_WALK_MAX_STEPS + 1;
     FF_CHECK (worker_new (&w, &err) == NULL);
     FF_CHECK_CONTAINS (err.message, "--max-steps");
+    //  The worker's endpoint probe started libzmq's threads; the runner
+    //  ends a test with _exit: join them, so valgrind sees none left.
+    zsys_shutdown ();
 }
 
 //  -------------------------------------------------------------------------
