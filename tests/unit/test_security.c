@@ -6,6 +6,7 @@
 #include "ff_test.h"
 
 #include "broker.h"
+#include "broker_internal.h"
 #include "ff_client.h"
 #include "ff_mp.h"
 #include "ff_proto.h"
@@ -270,6 +271,16 @@ test_security_broker_and_worker_check_their_options (void)
     w.max_steps = FF_WALK_MAX_STEPS + 1;
     FF_CHECK (worker_new (&w, &err) == NULL);
     FF_CHECK_CONTAINS (err.message, "--max-steps");
+    //  The bind warning: judged on the address bound (zsock_last_endpoint
+    //  writes an interface or a wildcard as its address).
+    FF_CHECK (broker_endpoint_is_local ("tcp://127.0.0.1:5555"));
+    FF_CHECK (broker_endpoint_is_local ("tcp://[::1]:5555"));
+    FF_CHECK (broker_endpoint_is_local ("ipc:///tmp/broker.ipc"));
+    FF_CHECK (broker_endpoint_is_local ("inproc://broker"));
+    FF_CHECK (!broker_endpoint_is_local ("tcp://0.0.0.0:5555"));
+    FF_CHECK (!broker_endpoint_is_local ("tcp://[::]:5555"));
+    FF_CHECK (!broker_endpoint_is_local ("tcp://192.168.1.2:5555"));
+    FF_CHECK (!broker_endpoint_is_local ("tcp://[::ffff:10.0.0.1]:5555"));
     //  The worker's endpoint probe started libzmq's threads; the runner
     //  ends a test with _exit: join them, so valgrind sees none left.
     zsys_shutdown ();
