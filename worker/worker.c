@@ -100,8 +100,7 @@ s_cores (void)
     return cores > WORKER_MAX_THREADS ? WORKER_MAX_THREADS : (int) cores;
 }
 
-//  Bounds on every option, each refusal naming it. An endpoint is checked
-//  by connecting a throwaway socket to it: ZeroMQ knows best what it takes.
+//  Bounds on every option, each refusal naming it.
 static int
 s_check (const worker_config_t *config, ff_err_t *err)
 {
@@ -130,8 +129,32 @@ s_check (const worker_config_t *config, ff_err_t *err)
         return ff_err_set (err, FF_EINVAL, "--curve: needs %s",
                            !config->cert ? "--cert MY_CERT (footfall keygen writes one)"
                                          : "--server-key BROKER_PUBLIC_CERT");
+    return 0;
+}
+
+//  How long a CURVE probe waits for its handshake (below).
+#define S_PROBE_HANDSHAKE_MS 250
+
+//  Check the endpoint by connecting a throwaway socket to it: ZeroMQ knows
+//  best what it takes. The socket may reach the broker before it closes.
+//  With --curve it is a CURVE client like the rest, and waits a moment for
+//  its handshake to finish (ZMQ_IMMEDIATE: writable once it has): a probe
+//  gone in the middle of one is logged by a --curve broker as a refused
+//  connection, at every worker's start.
+static int
+s_probe (const worker_config_t *config, const ff_curve_cert_t *cert, const char *server_key,
+         ff_err_t *err)
+{
     zsock_t *probe = zsock_new (ZMQ_DEALER);
+    if (probe && config->curve) {
+        ff_curve_client_apply (probe, cert, server_key);
+        zsock_set_immediate (probe, 1);
+    }
     int rc = probe ? zsock_connect (probe, "%s", config->endpoint) : -1;
+    if (rc == 0 && config->curve) {
+        zmq_pollitem_t item = {zsock_resolve (probe), 0, ZMQ_POLLOUT, 0};
+        zmq_poll (&item, 1, S_PROBE_HANDSHAKE_MS);
+    }
     zsock_destroy (&probe);
     if (rc)
         return ff_err_set (err, FF_EINVAL, "endpoint: \"%s\" is not a ZeroMQ endpoint",
@@ -198,6 +221,10 @@ worker_new (const worker_config_t *config, ff_err_t *err)
             ff_curve_cert_wipe (&cert);
             return NULL;
         }
+    }
+    if (s_probe (config, &cert, server.public_key, err)) {
+        ff_curve_cert_wipe (&cert);
+        return NULL;
     }
     worker_t *self = calloc (1, sizeof *self);
     if (!self || s_context_init (&self->ctx, config)) {

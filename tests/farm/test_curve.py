@@ -313,6 +313,9 @@ def test_allowed_client_and_worker_walk_the_in_process_bytes_encrypted(
     # Every socket the worker opens is CURVE: its terrain fetch went through.
     status = curve_farm.status()
     assert status["jobs"]["done"] >= 1 and status["workers"]
+    # Allowed peers are never logged as refused: not even the worker's
+    # endpoint probe, which connects and closes at its start.
+    assert "CURVE: refused" not in curve_farm.log("broker")
 
 
 def test_a_plain_farm_through_the_relay_shows_the_plain_text(farm, terrains, rig, tmp_path):
@@ -476,18 +479,20 @@ def test_a_flood_of_refusals_is_logged_at_a_bounded_rate_and_counted(curve_farm,
             s.connect(curve_farm.endpoint)
             sockets.append(s)
         # The count of those held back is logged after their second, though
-        # no refusal follows to carry it.
-        until(lambda: "more refusals not logged" in curve_farm.log("broker"), 15,
-              "the broker to count the refusals it did not log")
+        # no refusal follows to carry it. The 150 handshakes are not all
+        # done in the first second: wait until every one is told.
+        def told():
+            log = curve_farm.log("broker")
+            lines = log.count("its key is not among --allow's certificates")
+            held = sum(int(line.split("CURVE: ")[1].split()[0]) for line in log.splitlines()
+                       if "more refusals not logged" in line)
+            return (lines, held) if lines + held >= 150 else None
+        lines, held = until(told, 15, "the broker to log or count 150 refusals")
     finally:
         for s in sockets:
             s.close()
         context.term()
-    log = curve_farm.log("broker")
-    lines = log.count("its key is not among --allow's certificates")
-    held = sum(int(line.split("CURVE: ")[1].split()[0]) for line in log.splitlines()
-               if "more refusals not logged" in line)
-    assert lines + held >= 150 and lines < 150, (lines, held)
+    assert held > 0 and lines < 150, (lines, held)
     assert curve_farm.status() is not None  # the broker still answers
 
 
