@@ -137,6 +137,32 @@ def test_bad_curve_arguments_are_refused_before_anything_is_sent(keys):
     refused("bad_request", "not a file path", curve_cert=3, server_key=keys / "broker")
 
 
+def test_secret_keys_others_may_read_or_not_their_pairs_are_refused_as_the_c_programs_do(
+        keys, tmp_path):
+    def refused(fragment, cert):
+        with pytest.raises(FootfallError) as caught:
+            Client("tcp://127.0.0.1:1", curve_cert=cert, server_key=keys / "broker")
+        assert caught.value.code == "bad_input" and fragment in caught.value.message, \
+            caught.value
+    readable = tmp_path / "readable_secret"
+    readable.write_bytes((keys / "artist_secret").read_bytes())
+    readable.chmod(0o644)
+    refused("mode 0644): chmod 600 it", readable)
+    (tmp_path / "readable").write_bytes((keys / "artist").read_bytes())
+    refused("mode 0644): chmod 600 it", tmp_path / "readable")  # NAME beside NAME_secret
+    # The artist's public key with the broker's secret one: a hand-edited pair.
+    text = (keys / "artist_secret").read_text().splitlines()
+    broker = (keys / "broker_secret").read_text().splitlines()
+    secret_line = next(line for line in broker if "secret-key" in line)
+    mixed = tmp_path / "mixed_secret"
+    mixed.write_text("\n".join(secret_line if "secret-key" in line else line
+                               for line in text) + "\n")
+    mixed.chmod(0o600)
+    refused("its secret key is not its public key's", mixed)
+    # A broker's public certificate is never read for a secret key.
+    assert load_curve_keys(keys / "artist_secret", readable)[2] is not None
+
+
 def test_the_command_takes_curve_cert_and_server_key(curve_farm, keys, terrains, tmp_path):
     out = tmp_path / "in.json"
     footfall(["walk", "--terrain", terrains["small"], "--rig", "biped", "--steps", 4, "-o", out])

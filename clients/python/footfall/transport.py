@@ -114,6 +114,7 @@ def _load_certificate(path, what, need_secret):
         return (public if good(public) else None), (secret if good(secret) else None)
 
     public, secret = load(path)
+    secret_path = path
     if public is None:
         raise FootfallError("bad_input", f"{what}: {path}: not a CURVE certificate (no "
                             "curve/public-key of 40 Z85 characters: make one with "
@@ -121,11 +122,22 @@ def _load_certificate(path, what, need_secret):
     if secret is None and os.path.isfile(path + "_secret"):
         pair = load(path + "_secret")
         if pair[0] == public:
-            secret = pair[1]
+            secret, secret_path = pair[1], path + "_secret"
     if need_secret and secret is None:
         raise FootfallError("bad_input", f"{what}: {path}: the certificate has no secret key "
                             "(give the NAME_secret file `footfall keygen NAME` wrote, or NAME "
                             "beside a readable NAME_secret)")
+    if not need_secret:
+        return public, None  # the broker's public key only: its secret is not ours to read
+    # The C programs' rules (proto/ff_curve.c), in the same words.
+    mode = os.stat(secret_path).st_mode
+    if mode & 0o077:
+        raise FootfallError("bad_input", f"{what}: {secret_path}: a secret key other users may "
+                            f"read or write (mode {mode & 0o7777:04o}): chmod 600 it")
+    if zmq.curve_public(secret) != public:
+        raise FootfallError("bad_input", f"{what}: {secret_path}: its secret key is not its "
+                            "public key's (a damaged or hand-edited certificate: make a new one "
+                            "with `footfall keygen`)")
     return public, secret
 
 
