@@ -15,15 +15,20 @@ import pytest  # noqa: E402
 
 from common import farms, heavy_variants, walk_variants  # noqa: E402
 from farmkit import Netns  # noqa: E402
+from jobstream import write_fragment  # noqa: E402
 
 __all__ = ["farms", "heavy_variants", "walk_variants", "netns"]   # the fixtures
 
 
 @pytest.fixture
-def netns():
+def netns(request):
     why = Netns.unavailable()
     if why:
-        pytest.skip(f"network namespaces cannot be created here: {why}")
+        # Said in the figures too (a "skipped" fragment), so the table shows
+        # why the scenario has none instead of calling it missing.
+        reason = f"network namespaces cannot be created here: {why}"
+        write_fragment("fault", request.node.name.removeprefix("test_"), {"skipped": reason})
+        pytest.skip(reason)
     ns = Netns()
     try:
         ns.create()
