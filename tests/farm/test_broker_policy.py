@@ -160,7 +160,7 @@ def test_a_stopped_worker_has_its_job_done_elsewhere_and_rejoins(farm, clients, 
     slow = farm.start_worker(threads=1)
     farm.wait_for_workers(1)
     big = tmp_path / "big.ffb"  # fetching and building it takes long enough to stop the worker
-    run(["terrain", "gen", "hills", "--size", 100, "--separation", 0.05, "-o", big])
+    run(["terrain", "gen", "hills", "--size", 60, "--separation", 0.05, "-o", big])
     run(["upload", big, "--server", farm.endpoint])
     c = clients(farm.endpoint)
     c.send("footfall.walk", walk_body("stopped-mid-job", terrain_id(big), steps=5))

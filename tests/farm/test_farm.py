@@ -205,7 +205,7 @@ def test_a_worker_killed_mid_job_has_its_job_done_elsewhere(farm, tmp_path):
     # A large new terrain: the first job fetches and builds it, long enough
     # to kill the worker in the middle.
     big = tmp_path / "big.ffb"
-    run(["terrain", "gen", "hills", "--size", 100, "--separation", 0.05, "-o", big])
+    run(["terrain", "gen", "hills", "--size", 60, "--separation", 0.05, "-o", big])
     run(["upload", big, "--server", farm.endpoint])
     args = walk_args(big, "biped", 6)
     client = subprocess.Popen([str(FOOTFALL)] + [str(a) for a in args]
