@@ -6,9 +6,12 @@ steps both images run (docker/build.sh) are run here, on this Debian 12
 machine, into a scratch prefix, and the programs they install are run.
 """
 
+import json
 import os
 import re
+import socket
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -83,3 +86,63 @@ def test_the_images_build_steps_run_here(tmp_path):
         assert path.is_file()
         run = subprocess.run([str(path), "--help"], capture_output=True, text=True, timeout=30)
         assert run.returncode == 0 and "usage" in run.stdout.lower(), program
+
+
+def test_the_curve_override_runs_the_farm_with_the_keys_its_comment_makes(tmp_path):
+    """compose.curve.yaml over compose.yaml: its commands, run here as they
+    are (the container paths mapped to a scratch directory, the broker's
+    address to loopback), after the steps its comment gives."""
+    curve = yaml.safe_load((DOCKER / "compose.curve.yaml").read_text())["services"]
+    broker, worker = curve["broker"]["command"], curve["worker"]["command"]
+    assert "./keys:/keys:ro" in curve["broker"]["volumes"]
+    assert "./keys:/keys:ro" in curve["worker"]["volumes"]
+    assert any(v.endswith(":/data") for v in curve["broker"]["volumes"])  # the store kept
+    build = REPO / os.environ.get("FF_BUILD", "build") / "bin"
+    keys = tmp_path / "keys"
+    steps = [line.split("#")[1].strip() for line in
+             (DOCKER / "compose.curve.yaml").read_text().splitlines()
+             if line.startswith("#   ") and ("keygen" in line or "mkdir" in line
+                                              or line.startswith("#   cp"))]
+    assert len(steps) == 4, steps
+    for step in steps:  # mkdir, keygen broker, keygen worker, cp
+        words = [w.replace("docker/keys", str(keys)) for w in step.split()]
+        if words[0] == "footfall":
+            words[0] = str(build / "footfall")
+        subprocess.run(words, check=True, capture_output=True, timeout=30)
+    with socket.socket() as s:  # a free loopback port
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+
+    def mapped(command):
+        out = [str(a).replace("/keys", str(keys)).replace("/data", str(tmp_path / "store"))
+               for a in command]
+        return [a.replace("tcp://0.0.0.0:5555", f"tcp://127.0.0.1:{port}")
+                 .replace("tcp://broker:5555", f"tcp://127.0.0.1:{port}") for a in out]
+    log = tmp_path / "broker.log"
+    processes = []
+    try:
+        with open(log, "wb") as out:
+            processes.append(subprocess.Popen([str(build / "footfall-broker")] + mapped(broker),
+                                              stdout=out, stderr=subprocess.STDOUT))
+        processes.append(subprocess.Popen([str(build / "footfall-worker")] + mapped(worker)
+                                          + ["--threads", "1"],
+                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        # an artist's key, allowed the way the comment says (the broker re-reads the directory)
+        subprocess.run([str(build / "footfall"), "keygen", str(keys / "anna")], check=True,
+                       capture_output=True, timeout=30)
+        (keys / "allowed" / "anna").write_bytes((keys / "anna").read_bytes())
+        status = [str(build / "footfall"), "status", "--server", f"tcp://127.0.0.1:{port}",
+                  "--json", "--timeout", "1", "--retries", "0", "--curve", "--cert",
+                  str(keys / "anna_secret"), "--server-key", str(keys / "broker")]
+        deadline = time.monotonic() + 30
+        while True:
+            result = subprocess.run(status, capture_output=True, timeout=30)
+            if result.returncode == 0 and json.loads(result.stdout)["workers"]:
+                break
+            assert time.monotonic() < deadline, "no CURVE worker registered with the override"
+            time.sleep(0.2)
+    finally:
+        for process in processes:
+            process.terminate()
+            process.wait(timeout=30)
+    assert "CURVE: refused" not in log.read_text()
