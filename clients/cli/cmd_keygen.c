@@ -28,7 +28,11 @@ s_save (zcert_t *cert, bool secret, const char *path, bool force)
         return cli_fail (CLI_USAGE, "%s: the name is too long", path);
     unlink (temporary);
     errno = 0;
+    //  The secret half is made private from its first byte, not chmod'ed
+    //  after: no moment when others may read it.
+    mode_t umask_was = umask (secret ? 077 : 022);
     int rc = secret ? zcert_save_secret (cert, temporary) : zcert_save_public (cert, temporary);
+    umask (umask_was);
     if (rc != 0 || access (temporary, F_OK) != 0) {
         int error = errno ? errno : EIO;
         unlink (temporary);
