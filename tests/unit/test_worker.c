@@ -1170,7 +1170,9 @@ test_worker_reconnects_when_the_broker_is_silent (void)
         FF_CHECK (!zframe_eq (ready->identity, identities[0]));
         FF_CHECK (!zframe_eq (ready->identity, identities[1]));
     }
-    FF_CHECK (zclock_mono () - start >= (s_heartbeat () * S_LIVENESS) * 9 / 10);
+    //  The worker counts its liveness from the last heartbeat it heard,
+    //  which may have come up to an interval before `start`.
+    FF_CHECK (zclock_mono () - start >= (s_heartbeat () * (S_LIVENESS - 1)) * 9 / 10);
     //  The new connections work.
     broker->heartbeats = true;
     ff_terrain_t *terrain = s_terrain (FF_GEN_PLANE, 1, 0.1);
