@@ -1616,13 +1616,35 @@ test_broker_unread_replies_are_bounded_per_connection (void)
     //  A client that asks for chunk after chunk and does not read: its
     //  socket takes one message, its kernel buffer a little, and the rest
     //  would wait in the broker. 400 chunks are 25 MiB.
-    void *reader_context;
-    zsock_t *reader = s_slow_reader (setup.endpoint, &reader_context);
-    s_send_get (reader, big.id, 0, 64 << 10); //  connected, and served
-    s_expect_code (reader, "", NULL);
+    //  The broker takes the reader's gets in turn with other peers' requests:
+    //  before anything is read, wait until its unread replies are a chunk
+    //  from the bound (once the kernel's buffers are full), so that the gets
+    //  it takes meanwhile must be refused (reading sooner, a slow ASan broker
+    //  could serve every get as the replies are read). Now and then the
+    //  reader's own libzmq takes in every reply, RCVHWM 1 or not, and the
+    //  broker holds nothing: then the broker is not the one holding them,
+    //  and a new reader tries again (three at most).
     const int gets = 400;
-    for (int i = 0; i < gets; i++)
-        s_send_get (reader, big.id, 0, 64 << 10);
+    void *reader_context = NULL;
+    zsock_t *reader = NULL;
+    for (int attempt = 0; attempt < 3 && !reader; attempt++) {
+        reader = s_slow_reader (setup.endpoint, &reader_context);
+        s_send_get (reader, big.id, 0, 64 << 10); //  connected, and served
+        s_expect_code (reader, "", NULL);
+        for (int i = 0; i < gets; i++)
+            s_send_get (reader, big.id, 0, 64 << 10);
+        int64_t deadline = zclock_mono () + S_DEADLINE_MS / 2;
+        while (s_status_number (setup.client, "broker", "unsent_bytes") < (192 << 10)) {
+            if (zclock_mono () > deadline) {
+                s_slow_reader_close (reader, reader_context);
+                reader = NULL;
+                break;
+            }
+            zmsg_t *nothing = s_recv (setup.client, 20);
+            FF_CHECK (!nothing);
+        }
+    }
+    FF_CHECK_MSG (reader, "three readers took in every reply: the broker never held any");
     //  What the broker holds for it never passes the bound (what ZeroMQ has
     //  written out, the kernel holds: a few MiB at most). The status counts
     //  every connection's unread bytes; only this one's can be unread here.
