@@ -1616,48 +1616,48 @@ test_broker_unread_replies_are_bounded_per_connection (void)
     //  A client that asks for chunk after chunk and does not read: its
     //  socket takes one message, its kernel buffer a little, and the rest
     //  would wait in the broker. 400 chunks are 25 MiB.
-    //  The broker takes the reader's gets in turn with other peers' requests:
-    //  before anything is read, wait until its unread replies are a chunk
-    //  from the bound (once the kernel's buffers are full), so that the gets
-    //  it takes meanwhile must be refused (reading sooner, a slow ASan broker
-    //  could serve every get as the replies are read). Now and then the
-    //  reader's own libzmq takes in every reply, RCVHWM 1 or not, and the
-    //  broker holds nothing: then the broker is not the one holding them,
-    //  and a new reader tries again (three at most).
+    //  The broker takes the reader's gets in turn with other peers' requests,
+    //  so before anything is read the test waits until the broker is seen
+    //  near the bound, or its unread bytes stop changing (it took them all):
+    //  reading sooner, a slow ASan broker could serve every get as the test
+    //  read. Now and then the reader's own libzmq takes in every reply,
+    //  RCVHWM 1 or not, and nothing is refused: the broker held nothing, and
+    //  a new reader tries again (three at most).
     const int gets = 400;
     void *reader_context = NULL;
     zsock_t *reader = NULL;
-    for (int attempt = 0; attempt < 3 && !reader; attempt++) {
+    int chunks = 0, refused = 0;
+    for (int attempt = 0; attempt < 3 && refused == 0; attempt++) {
+        if (reader)
+            s_slow_reader_close (reader, reader_context);
         reader = s_slow_reader (setup.endpoint, &reader_context);
         s_send_get (reader, big.id, 0, 64 << 10); //  connected, and served
         s_expect_code (reader, "", NULL);
         for (int i = 0; i < gets; i++)
             s_send_get (reader, big.id, 0, 64 << 10);
-        int64_t deadline = zclock_mono () + S_DEADLINE_MS / 2;
-        while (s_status_number (setup.client, "broker", "unsent_bytes") < (192 << 10)) {
-            if (zclock_mono () > deadline) {
-                s_slow_reader_close (reader, reader_context);
-                reader = NULL;
-                break;
-            }
+        int64_t deadline = zclock_mono () + S_DEADLINE_MS;
+        long long unsent = -1, last = -2;
+        for (int same = 0; same < 10 && unsent < (192 << 10) && zclock_mono () < deadline;) {
+            unsent = s_status_number (setup.client, "broker", "unsent_bytes");
+            same = unsent == last ? same + 1 : 0;
+            last = unsent;
             zmsg_t *nothing = s_recv (setup.client, 20);
             FF_CHECK (!nothing);
         }
+        //  What the broker holds for it never passes the bound (what ZeroMQ
+        //  has written out, the kernel holds: a few MiB at most). The status
+        //  counts every connection's unread bytes; only this one's can be
+        //  unread here.
+        for (int i = 0; i < 20; i++)
+            FF_CHECK (s_status_number (setup.client, "broker", "unsent_bytes") <= (256 << 10));
+        //  Meanwhile another connection is served (the broker's bound is per
+        //  connection, and the slow one's share leaves room for others).
+        s_send_get (setup.client, big.id, 0, 64 << 10);
+        s_expect_code (setup.client, "", NULL);
+        //  Every get is answered: the chunk, or busy naming the bound once
+        //  the unread replies reached it.
+        s_read_ok_or_refused (reader, gets, &chunks, &refused);
     }
-    FF_CHECK_MSG (reader, "three readers took in every reply: the broker never held any");
-    //  What the broker holds for it never passes the bound (what ZeroMQ has
-    //  written out, the kernel holds: a few MiB at most). The status counts
-    //  every connection's unread bytes; only this one's can be unread here.
-    for (int i = 0; i < 20; i++)
-        FF_CHECK (s_status_number (setup.client, "broker", "unsent_bytes") <= (256 << 10));
-    //  Meanwhile another connection is served (the broker's bound is per
-    //  connection, and the slow one's share leaves room for others).
-    s_send_get (setup.client, big.id, 0, 64 << 10);
-    s_expect_code (setup.client, "", NULL);
-    //  Every get is answered: the chunk, or busy naming the bound once the
-    //  unread replies reached it. Far fewer chunks than asked were queued.
-    int chunks, refused;
-    s_read_ok_or_refused (reader, gets, &chunks, &refused);
     FF_CHECK_MSG (refused > 0 && chunks > 0, "%d chunks, %d refused", chunks, refused);
     //  Once read, the connection's share is free again.
     int64_t deadline = zclock_mono () + S_DEADLINE_MS;
