@@ -12,9 +12,12 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
+import msgpack
 import pytest
+import zmq
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tests" / "lib"))
@@ -112,3 +115,48 @@ def terrains(tmp_path_factory):
         run(["terrain", "gen", *args, "-o", path])
         made[name] = path
     return made
+
+
+class Client:
+    """A raw MDP/0.2 client: a DEALER, requests pipelined, FINALs by job."""
+
+    def __init__(self, endpoint):
+        self.socket = zmq.Context.instance().socket(zmq.DEALER)
+        self.socket.linger = 0
+        self.socket.connect(endpoint)
+
+    def send(self, service, body):
+        self.socket.send_multipart([b"MDPC02", b"\x01", service.encode(), body])
+
+    def final(self, timeout_s=10.0):
+        """The next FINAL's body, decoded; None when none came in time."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0 or not self.socket.poll(int(left * 1000) + 1):
+                return None
+            frames = self.socket.recv_multipart()
+            assert frames[0] == b"MDPC02" and len(frames) == 4, frames[:3]
+            if frames[1] == b"\x03":
+                return msgpack.unpackb(frames[3])
+
+    def ask(self, service, body, timeout_s=10.0):
+        """Send body (a dict, packed here) and wait for its FINAL."""
+        self.send(service, msgpack.packb(body))
+        return self.final(timeout_s)
+
+    def close(self):
+        self.socket.close()
+
+
+@pytest.fixture
+def clients():
+    made = []
+
+    def new(endpoint):
+        c = Client(endpoint)
+        made.append(c)
+        return c
+    yield new
+    for c in made:
+        c.close()

@@ -15,7 +15,6 @@ import subprocess
 import time
 
 import msgpack
-import pytest
 import zmq
 
 from conftest import FOOTFALL, run, until
@@ -39,46 +38,6 @@ def walk_body(job, terrain, steps=8, client=None, turn=0):
     if client:
         body["client"] = client
     return msgpack.packb(body)
-
-
-class Client:
-    """A raw MDP/0.2 client: a DEALER, requests pipelined, FINALs by job."""
-
-    def __init__(self, endpoint):
-        self.socket = zmq.Context.instance().socket(zmq.DEALER)
-        self.socket.linger = 0
-        self.socket.connect(endpoint)
-
-    def send(self, service, body):
-        self.socket.send_multipart([b"MDPC02", b"\x01", service.encode(), body])
-
-    def final(self, timeout_s=10.0):
-        """The next FINAL's body, decoded; None when none came in time."""
-        deadline = time.monotonic() + timeout_s
-        while True:
-            left = deadline - time.monotonic()
-            if left <= 0 or not self.socket.poll(int(left * 1000) + 1):
-                return None
-            frames = self.socket.recv_multipart()
-            assert frames[0] == b"MDPC02" and len(frames) == 4, frames[:3]
-            if frames[1] == b"\x03":
-                return msgpack.unpackb(frames[3])
-
-    def close(self):
-        self.socket.close()
-
-
-@pytest.fixture
-def clients():
-    made = []
-
-    def new(endpoint):
-        c = Client(endpoint)
-        made.append(c)
-        return c
-    yield new
-    for c in made:
-        c.close()
 
 
 def test_past_max_queue_a_request_is_busy_at_once_and_the_cli_exits_75(farm, terrains,

@@ -13,52 +13,12 @@ import json
 import time
 
 import msgpack
-import pytest
-import zmq
 
 from conftest import run, until
 
 
 def terrain_id(path):
     return json.loads(run(["terrain", "info", path]).stdout)["id"]
-
-
-class Client:
-    """A raw MDP/0.2 client: requests out, FINALs back."""
-
-    def __init__(self, endpoint):
-        self.socket = zmq.Context.instance().socket(zmq.DEALER)
-        self.socket.linger = 0
-        self.socket.connect(endpoint)
-
-    def ask(self, service, body, timeout_s=10.0):
-        self.socket.send_multipart([b"MDPC02", b"\x01", service.encode(), msgpack.packb(body)])
-        deadline = time.monotonic() + timeout_s
-        while True:
-            left = deadline - time.monotonic()
-            if left <= 0 or not self.socket.poll(int(left * 1000) + 1):
-                return None
-            frames = self.socket.recv_multipart()
-            if len(frames) == 4 and frames[1] == b"\x03":
-                return msgpack.unpackb(frames[3])
-
-    def send(self, service, body):
-        self.socket.send_multipart([b"MDPC02", b"\x01", service.encode(), msgpack.packb(body)])
-
-    def close(self):
-        self.socket.close()
-
-
-@pytest.fixture
-def client():
-    made = []
-
-    def new(endpoint):
-        made.append(Client(endpoint))
-        return made[-1]
-    yield new
-    for c in made:
-        c.close()
 
 
 def walk(job, terrain, steps):
@@ -72,11 +32,11 @@ def queries(job, terrain, count):
             "queries": [{"op": "snap", "p": [0.1 * i, 1.0, 0.0]} for i in range(count)]}
 
 
-def test_the_broker_refuses_too_many_steps_before_queueing(farm, terrains, client):
+def test_the_broker_refuses_too_many_steps_before_queueing(farm, terrains, clients):
     farm.start_broker("--max-steps", 10)  # no worker: a job it takes stays queued
     run(["upload", terrains["small"], "--server", farm.endpoint])
     tid = terrain_id(terrains["small"])
-    c = client(farm.endpoint)
+    c = clients(farm.endpoint)
     started = time.monotonic()
     reply = c.ask("footfall.walk", walk("eleven", tid, 11))
     assert reply is not None and time.monotonic() - started < 2
@@ -90,7 +50,7 @@ def test_the_broker_refuses_too_many_steps_before_queueing(farm, terrains, clien
     status = farm.status()
     assert status["jobs"]["queued"] == 0 and status["jobs"]["rejected_busy"] == 0
     # At the limit it is queued (and waits for a worker).
-    c.send("footfall.walk", walk("ten", tid, 10))
+    c.send("footfall.walk", msgpack.packb(walk("ten", tid, 10)))
     until(lambda: farm.status()["jobs"]["queued"] == 1, 10, "the ten-step walk to be queued")
     # The footfall command: the farm refused, exit 65, the limit named.
     result = run(["walk", "--terrain", terrains["small"], "--rig", "biped", "--steps", 12,
@@ -99,11 +59,11 @@ def test_the_broker_refuses_too_many_steps_before_queueing(farm, terrains, clien
     assert b"too_large" in result.stderr and b"--max-steps 10" in result.stderr
 
 
-def test_the_broker_refuses_too_many_queries_before_queueing(farm, terrains, client):
+def test_the_broker_refuses_too_many_queries_before_queueing(farm, terrains, clients):
     farm.start_broker("--max-queries", 5)
     run(["upload", terrains["small"], "--server", farm.endpoint])
     tid = terrain_id(terrains["small"])
-    c = client(farm.endpoint)
+    c = clients(farm.endpoint)
     reply = c.ask("footfall.query", queries("six", tid, 6))
     assert reply["ok"] is False and reply["job"] == "six"
     assert reply["error"]["code"] == "too_large"
@@ -117,17 +77,17 @@ def test_the_broker_refuses_too_many_queries_before_queueing(farm, terrains, cli
     assert reply["error"]["code"] == "too_large" and time.monotonic() - started < 5
     assert "queries: 200000" in reply["error"]["message"]
     assert farm.status()["jobs"]["queued"] == 0
-    c.send("footfall.query", queries("five", tid, 5))
+    c.send("footfall.query", msgpack.packb(queries("five", tid, 5)))
     until(lambda: farm.status()["jobs"]["queued"] == 1, 10, "the five-query batch to be queued")
 
 
-def test_the_workers_limits_are_its_decoders(farm, terrains, client):
+def test_the_workers_limits_are_its_decoders(farm, terrains, clients):
     farm.start_broker()
     farm.start_worker(1, "--max-steps", 10, "--max-queries", 3)
     farm.wait_for_workers(1)
     run(["upload", terrains["small"], "--server", farm.endpoint])
     tid = terrain_id(terrains["small"])
-    c = client(farm.endpoint)
+    c = clients(farm.endpoint)
     reply = c.ask("footfall.walk", walk("w-eleven", tid, 11), 30)
     assert reply["ok"] is False and reply["error"]["code"] == "too_large", reply
     assert "params.steps: 11" in reply["error"]["message"]
