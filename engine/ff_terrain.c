@@ -81,8 +81,14 @@ ff_terrain_append (ff_terrain_t *self, ff_vec3 point, ff_vec3 normal, ff_err_t *
     if (!(largest > 1e-12))
         return ff_err_set (err, FF_EINVAL, "normal (%g %g %g) has zero length", normal.x, normal.y,
                            normal.z);
-    if (largest > 1e100)
+    if (largest > 1e30)
         normal = ff_v3_scale (normal, 1.0 / largest);
+    //  Judge the length on the float values that will be stored, not on the
+    //  doubles given: a normal from text within the tolerance in double can
+    //  be beyond it once rounded, and would be normalised when its canonical
+    //  file is read back (another id for the same terrain; found by
+    //  fuzz_terrain_ascii).
+    normal = ff_v3 ((float) normal.x, (float) normal.y, (float) normal.z);
     double length = ff_v3_len (normal);
     if (fabs (length - 1.0) > S_UNIT_TOLERANCE)
         normal = ff_v3_scale (normal, 1.0 / length);
