@@ -25,7 +25,7 @@ BUILD   ?= build
 # flags suffice, and they do not depend on pkg-config having run before
 # `make deps` installed anything.
 ENGINE_LIBS := -lsodium -ljansson -lassimp
-FARM_LIBS   := -lczmq -lzmq -lmsgpackc
+FARM_LIBS   := -lczmq -lzmq -lmsgpackc -lmicrohttpd
 
 WARN     := -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wmissing-prototypes -Wvla
 CFLAGS   ?= -O2 -g
@@ -69,6 +69,17 @@ SAN_WORKER := $(BUILD)/san/bin/footfall-worker
 UNIT    := $(BUILD)/bin/footfall-unit
 SAN_UNIT:= $(BUILD)/san/bin/footfall-unit
 HELP_H  := $(BUILD)/gen/ff_help_text.h
+# Web assets compiled into the programs (tools/embed-files.sh): three.js and
+# the viewer for `footfall preview` pages, the broker's dashboard page. three.js
+# comes from the npm registry, pinned by clients/preview/package-lock.json.
+PREVIEW_NPM    := clients/preview/node_modules/.package-lock.json
+PREVIEW_ASSETS := ff_asset_three_js=clients/preview/node_modules/three/build/three.module.min.js \
+                  ff_asset_viewer_js=clients/preview/viewer.js \
+                  ff_asset_page_html=clients/preview/page.html
+PREVIEW_H      := $(BUILD)/gen/ff_preview_assets.h
+DASHBOARD_ASSETS := ff_asset_dashboard_html=broker/dashboard.html
+DASHBOARD_H    := $(BUILD)/gen/ff_dashboard_assets.h
+GEN_H   := $(HELP_H) $(PREVIEW_H) $(DASHBOARD_H)
 
 .PHONY: all deps demo test test-quick bench fuzz reliability install format format-check docs clean
 .DEFAULT_GOAL := all
@@ -79,17 +90,32 @@ SAN_PROGRAMS = $(SAN_CLI) $(if $(wildcard broker/main.c),$(SAN_BROKER)) $(if $(w
 deps:
 	@tools/deps.sh
 
-$(BUILD)/obj/%.o: %.c | $(HELP_H)
+$(BUILD)/obj/%.o: %.c | $(GEN_H)
 	@mkdir -p $(dir $@)
 	$(CC) $(ALL_CFLAGS) -c $< -o $@
 
-$(BUILD)/san/%.o: %.c | $(HELP_H)
+$(BUILD)/san/%.o: %.c | $(GEN_H)
 	@mkdir -p $(dir $@)
 	$(CC) $(ALL_CFLAGS) $(SAN_FLAGS) -c $< -o $@
 
 $(HELP_H): $(HELP_TXT) tools/embed-help.sh
 	@mkdir -p $(dir $@)
 	tools/embed-help.sh $(HELP_TXT) > $@.tmp && mv $@.tmp $@
+
+$(PREVIEW_NPM): clients/preview/package-lock.json
+	cd clients/preview && npm ci --no-audit --no-fund --ignore-scripts --loglevel=error
+	@touch $@
+
+# the npm files come with `npm ci`
+$(filter clients/preview/node_modules/%,$(foreach a,$(PREVIEW_ASSETS),$(lastword $(subst =, ,$(a))))): $(PREVIEW_NPM) ;
+
+$(PREVIEW_H): $(PREVIEW_NPM) $(foreach a,$(PREVIEW_ASSETS),$(lastword $(subst =, ,$(a)))) tools/embed-files.sh
+	@mkdir -p $(dir $@)
+	@tools/embed-files.sh FF_PREVIEW_ASSETS_H_INCLUDED $(PREVIEW_ASSETS) > $@.tmp && mv $@.tmp $@
+
+$(DASHBOARD_H): $(foreach a,$(DASHBOARD_ASSETS),$(lastword $(subst =, ,$(a)))) tools/embed-files.sh
+	@mkdir -p $(dir $@)
+	@tools/embed-files.sh FF_DASHBOARD_ASSETS_H_INCLUDED $(DASHBOARD_ASSETS) > $@.tmp && mv $@.tmp $@
 
 $(LIB): $(call obj,$(ENGINE_SRC))
 	@mkdir -p $(dir $@)
@@ -176,7 +202,7 @@ FUZZ_BUILD   := $(BUILD)/fuzz
 FUZZ_CFLAGS  := -std=c11 -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE $(WARN) -O1 -g \
                 -fno-omit-frame-pointer -Iengine -Iengine/writers -Iproto -I$(BUILD)/gen -MMD -MP
 FUZZ_SAN     := -fsanitize=address,undefined -fno-sanitize-recover=all
-$(FUZZ_BUILD)/obj/%.o: %.c | $(HELP_H)
+$(FUZZ_BUILD)/obj/%.o: %.c | $(GEN_H)
 	@mkdir -p $(dir $@)
 	$(FUZZ_CC) $(FUZZ_CFLAGS) $(FUZZ_SAN) -fsanitize=fuzzer-no-link -c $< -o $@
 $(FUZZ_BUILD)/fuzz_%: $(FUZZ_BUILD)/obj/tests/fuzz/fuzz_%.o $(patsubst %.c,$(FUZZ_BUILD)/obj/%.o,$(FUZZ_LIB_SRC))

@@ -87,5 +87,7 @@ int cli_cmd_status (int argc, char **argv);
 int cli_cmd_batch (int argc, char **argv);
 int cli_cmd_serve (int argc, char **argv);
 int cli_cmd_keygen (int argc, char **argv);
+int cli_cmd_export (int argc, char **argv);
+int cli_cmd_preview (int argc, char **argv);
 
 #endif

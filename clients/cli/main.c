@@ -15,9 +15,10 @@ typedef struct
 } s_command_t;
 
 static const s_command_t s_commands[] = {
-    {"walk", cli_cmd_walk},   {"query", cli_cmd_query},   {"terrain", cli_cmd_terrain},
-    {"rig", cli_cmd_rig},     {"upload", cli_cmd_upload}, {"status", cli_cmd_status},
-    {"batch", cli_cmd_batch}, {"serve", cli_cmd_serve},   {"keygen", cli_cmd_keygen},
+    {"walk", cli_cmd_walk},     {"query", cli_cmd_query},     {"terrain", cli_cmd_terrain},
+    {"rig", cli_cmd_rig},       {"upload", cli_cmd_upload},   {"status", cli_cmd_status},
+    {"batch", cli_cmd_batch},   {"serve", cli_cmd_serve},     {"keygen", cli_cmd_keygen},
+    {"export", cli_cmd_export}, {"preview", cli_cmd_preview},
 };
 
 static int s_run (int argc, char **argv);

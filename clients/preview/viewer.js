@@ -1,0 +1,1 @@
+// placeholder: the preview viewer (issue 6)
