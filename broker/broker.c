@@ -2,6 +2,7 @@
     commands, and the drain that ends it. */
 #include "broker_internal.h"
 #include "broker_log.h"
+#include "broker_status.h"
 
 #include "ff_version.h"
 
@@ -20,6 +21,9 @@
 #define S_BURST 256
 //  The most --max-queries may be.
 #define S_MAX_QUERIES 10000000
+
+_Static_assert(sizeof ((broker_config_t *) 0)->http == BROKER_HTTP_ADDRESS_MAX,
+               "broker_config_t.http holds an --http value");
 
 void
 broker_config_defaults (broker_config_t *config)
@@ -87,6 +91,8 @@ broker_config_check (const broker_config_t *config, char *error, size_t error_si
         snprintf (error, error_size, "%s", why);
         return -1;
     }
+    if (config->http[0] && broker_http_address_check (config->http, error, error_size))
+        return -1;
     return broker_curve_check (config, NULL, error, error_size);
 }
 
@@ -128,6 +134,24 @@ s_bind (broker_t *self, char *error, size_t error_size)
                     "traffic is neither encrypted nor authenticated: use --curve "
                     "(docs/security.md)",
                     self->config.endpoint);
+    return 0;
+}
+
+//  --http: start the dashboard, warning when it is reachable from other
+//  hosts (it has no authentication). 0, or -1 with error.
+static int
+s_http_start (broker_t *self, char *error, size_t error_size)
+{
+    if (!self->config.http[0])
+        return 0;
+    self->http = broker_http_new (self->config.http, error, error_size);
+    if (!self->http)
+        return -1;
+    if (!broker_http_is_local (self->http))
+        broker_log ("warning: --http %s is reachable from other hosts, and the dashboard has no "
+                    "authentication: anyone who reaches it reads the farm's status (workers, "
+                    "clients, terrain ids); bind it to loopback (docs/broker.md)",
+                    self->config.http);
     return 0;
 }
 
@@ -174,11 +198,12 @@ s_broker_new (const broker_config_t *config, char *error, size_t error_size)
         s_broker_destroy (&self);
         return NULL;
     }
-    if (s_bind (self, error, error_size)) {
+    if (s_bind (self, error, error_size) || s_http_start (self, error, error_size)) {
         s_broker_destroy (&self);
         return NULL;
     }
     self->started = zclock_mono ();
+    self->next_publish = self->started;
     self->next_tick = self->started + config->heartbeat_ms;
     return self;
 }
@@ -188,6 +213,7 @@ s_broker_destroy (broker_t **self_p)
 {
     if (self_p && *self_p) {
         broker_t *self = *self_p;
+        broker_http_destroy (&self->http); //  first: its thread ends before anything else does
         broker_curve_stop (self);
         zsock_destroy (&self->router);
         zactor_destroy (&self->auth);
@@ -198,6 +224,40 @@ s_broker_destroy (broker_t **self_p)
         free (self);
         *self_p = NULL;
     }
+}
+
+//  -------------------------------------------------------------------------
+//  The status, for clients and for the dashboard
+
+int
+broker_status_reply (broker_t *self, ff_buf_t *out)
+{
+    broker_status_source_t source = {
+        .endpoint = self->endpoint,
+        .uptime_s = (double) (zclock_mono () - self->started) / 1000.0,
+        .shutting_down = self->draining,
+        .cache_hits = self->cache_hits,
+        .cache_misses = self->cache_misses,
+        .unsent_bytes = broker_unsent_total (self->unsent),
+        .jobs = self->jobs,
+        .workers = self->workers,
+        .store = self->store,
+    };
+    ff_buf_init (out, self->config.max_message);
+    return broker_status_encode (&source, out);
+}
+
+//  Hand the dashboard the status as it is now. A status that does not fit
+//  (or no memory) leaves the dashboard its previous one, with a log line.
+static void
+s_publish (broker_t *self, int64_t now)
+{
+    ff_buf_t out;
+    if (broker_status_reply (self, &out) || broker_http_publish (self->http, out.data, out.length))
+        broker_log ("dashboard: the status could not be published (larger than --max-message, "
+                    "or out of memory): it shows the one before");
+    ff_buf_free (&out);
+    self->next_publish = now + BROKER_HTTP_PUBLISH_MS;
 }
 
 //  -------------------------------------------------------------------------
@@ -286,6 +346,8 @@ s_pipe_command (broker_t *self, zsock_t *pipe)
     bool term = !msg || (command && streq (command, "$TERM"));
     if (command && streq (command, "ENDPOINT"))
         zstr_send (pipe, self->endpoint);
+    else if (command && streq (command, "HTTP_PORT"))
+        zstr_sendf (pipe, "%u", self->http ? (unsigned) broker_http_port (self->http) : 0u);
     else if (command && streq (command, "PORT")) {
         const char *colon = strrchr (self->endpoint, ':');
         zstr_send (pipe, colon && strncmp (self->endpoint, "tcp://", 6) == 0 ? colon + 1 : "0");
@@ -346,6 +408,8 @@ s_run (broker_t *self, zsock_t *pipe)
         if (self->draining && (s_running (self) == 0 || now >= self->drain_deadline))
             break;
         int64_t wait = self->next_tick - now;
+        if (self->http && self->next_publish - now < wait)
+            wait = self->next_publish - now;
         if (self->draining && self->drain_deadline - now < wait)
             wait = self->drain_deadline - now;
         if (router_more || pipe_more)
@@ -369,6 +433,8 @@ s_run (broker_t *self, zsock_t *pipe)
         now = zclock_mono ();
         if (now >= self->next_tick)
             s_tick (self, now);
+        if (self->http && now >= self->next_publish)
+            s_publish (self, now);
         router_more = s_router_burst (self);
         if (router_more < 0) {
             broker_log ("the ROUTER failed: %s", zmq_strerror (zmq_errno ()));
@@ -410,6 +476,8 @@ broker_actor (zsock_t *pipe, void *args)
     broker_log ("footfall-broker %s on %s, store %s (%zu terrains, %llu bytes)", FF_VERSION,
                 self->endpoint, self->config.data_dir, broker_store_count (self->store),
                 (unsigned long long) broker_store_bytes (self->store));
+    if (self->http)
+        broker_log ("dashboard on %s (/status, /metrics)", broker_http_url (self->http));
     s_run (self, pipe);
     s_broker_destroy (&self);
 }

@@ -24,6 +24,8 @@
                     or "!" and the reason when the broker failed to start
         "PORT"      replies with the bound TCP port as text ("0" when none),
                     or "!" and the reason
+        "HTTP_PORT" replies with the dashboard's port as text ("0" when
+                    --http is off), or "!" and the reason
         "$TERM"     stop taking work (new jobs are answered shutting_down,
                     queued ones too), let running jobs finish for at most
                     drain_timeout_ms, answer what is left shutting_down, send
@@ -64,6 +66,7 @@ typedef struct
     char cert[1024];           //  --cert: the broker's certificate (with its secret key)
     char allow[1024];          //  --allow: the directory of allowed public certificates
     bool verbose;              //  --verbose: a log line per message
+    char http[128];            //  --http: the dashboard's address (broker_http.h); "" is off
 } broker_config_t;
 
 //  The defaults: loopback port 5555, no data directory (it must be given),
@@ -71,7 +74,7 @@ typedef struct
 //  limits, a 30 s drain, 64 MiB of results, 1 GiB of queued bodies, 4096
 //  worker connections, 64 MiB of unsent replies a connection and 1 GiB in
 //  all, 10 minute uploads, the protocol's steps and queries, no CURVE,
-//  quiet.
+//  quiet, no dashboard.
 void broker_config_defaults (broker_config_t *config);
 
 //  Check a configuration's values against each other and their ranges,

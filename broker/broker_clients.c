@@ -343,20 +343,8 @@ s_status_request (broker_t *self, zframe_t *from, const void *body, size_t size)
                            err.message);
         return;
     }
-    broker_status_source_t source = {
-        .endpoint = self->endpoint,
-        .uptime_s = (double) (zclock_mono () - self->started) / 1000.0,
-        .shutting_down = self->draining,
-        .cache_hits = self->cache_hits,
-        .cache_misses = self->cache_misses,
-        .unsent_bytes = broker_unsent_total (self->unsent),
-        .jobs = self->jobs,
-        .workers = self->workers,
-        .store = self->store,
-    };
     ff_buf_t out;
-    ff_buf_init (&out, self->config.max_message);
-    if (broker_status_encode (&source, &out) == 0)
+    if (broker_status_reply (self, &out) == 0)
         broker_send_client (self, from, FF_MDPC_FINAL, FF_SERVICE_STATUS, out.data, out.length);
     else
         broker_send_error (self, from, FF_SERVICE_STATUS, "", FF_PROTO_INTERNAL,

@@ -12,10 +12,12 @@
 #define BROKER_INTERNAL_H_INCLUDED
 
 #include "broker.h"
+#include "broker_http.h"
 #include "broker_jobs.h"
 #include "broker_store.h"
 #include "broker_unsent.h"
 #include "broker_workers.h"
+#include "ff_buf.h"
 #include "ff_curve.h"
 #include "ff_proto.h"
 
@@ -43,7 +45,15 @@ typedef struct
     int64_t notes_second; //  broker_note's rate limit: the current second,
     unsigned notes;       //  the lines written in it,
     uint64_t notes_held;  //  and the lines held back since the last one written
+    broker_http_t *http;  //  --http: the dashboard, fed a snapshot at next_publish
+    int64_t next_publish;
 } broker_t;
+
+//  The footfall.status reply (PROTOCOL.md §4.5) as it is now: what a
+//  client asking gets, and what the dashboard shows. out is initialised
+//  here (bounded by --max-message) and the caller frees it, also after -1,
+//  which says the reply did not fit.
+int broker_status_reply (broker_t *self, ff_buf_t *out);
 
 //  -------------------------------------------------------------------------
 //  broker_wire.c

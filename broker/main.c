@@ -61,13 +61,19 @@ static const char *s_help =
     "                         (footfall keygen NAME writes NAME and NAME_secret)\n"
     "  --allow DIR            the directory of allowed public certificates (read\n"
     "                         again when it changes)\n"
+    "  --http ADDRESS         serve the dashboard: a status page at /, the status\n"
+    "                         as JSON at /status (what `footfall status --json`\n"
+    "                         prints), Prometheus metrics at /metrics; ADDRESS is\n"
+    "                         PORT (on 127.0.0.1), HOST:PORT or [IPV6]:PORT; off\n"
+    "                         by default; no authentication (docs/broker.md)\n"
     "  --verbose              a log line for every message\n"
     "  --help                 this text\n"
     "\n"
     "BYTES may end in K, M, G or T (powers of 1024). Binding to anything but\n"
-    "loopback without --curve prints a warning. Logs go to stderr. SIGTERM or\n"
-    "SIGINT: new jobs are refused (shutting_down), running jobs may finish, workers\n"
-    "are sent DISCONNECT, and the broker exits 0.\n";
+    "loopback without --curve prints a warning, and so does --http beyond\n"
+    "loopback. Logs go to stderr. SIGTERM or SIGINT: new jobs are refused\n"
+    "(shutting_down), running jobs may finish, workers are sent DISCONNECT, and\n"
+    "the broker exits 0.\n";
 
 //  A count or a size: digits, and for sizes an optional K, M, G or T.
 //  0 with *value, or -1 when the text is not one.
@@ -118,6 +124,7 @@ typedef enum
     S_CURVE,
     S_CERT,
     S_ALLOW,
+    S_HTTP,
     S_VERBOSE,
     S_HELP
 } s_option_t;
@@ -144,6 +151,7 @@ static const struct option s_options[] = {
     {"curve", no_argument, NULL, S_CURVE},
     {"cert", required_argument, NULL, S_CERT},
     {"allow", required_argument, NULL, S_ALLOW},
+    {"http", required_argument, NULL, S_HTTP},
     {"verbose", no_argument, NULL, S_VERBOSE},
     {"help", no_argument, NULL, S_HELP},
     {NULL, 0, NULL, 0},
@@ -240,13 +248,17 @@ s_parse (int argc, char **argv, broker_config_t *config)
             config->verbose = true;
         else if (option == S_CURVE)
             config->curve = true;
-        else if (option == S_BIND || option == S_DATA || option == S_CERT || option == S_ALLOW) {
+        else if (option == S_BIND || option == S_DATA || option == S_CERT || option == S_ALLOW
+                 || option == S_HTTP) {
             char *field = option == S_BIND   ? config->endpoint
                           : option == S_DATA ? config->data_dir
                           : option == S_CERT ? config->cert
+                          : option == S_HTTP ? config->http
                                              : config->allow;
             //  data_dir, cert and allow are the same size
-            size_t size = option == S_BIND ? sizeof config->endpoint : sizeof config->data_dir;
+            size_t size = option == S_BIND   ? sizeof config->endpoint
+                          : option == S_HTTP ? sizeof config->http
+                                             : sizeof config->data_dir;
             if (strlen (optarg) >= size) {
                 fprintf (stderr, "footfall-broker: %s: too long\n", name);
                 return -1;
