@@ -1,9 +1,11 @@
-/*  ff_write.c - choosing a writer by format. */
+/*  ff_write.c - choosing a writer by format, and what the exporters share. */
 #include "ff_writers.h"
 
+#include <stdio.h>
 #include <string.h>
 
-static const char *s_names[FF_FORMAT_COUNT] = {"json", "mel", "anim", "csv", "svg"};
+static const char *s_names[FF_FORMAT_COUNT] = {"json", "mel",  "anim", "csv",
+                                               "svg",  "usda", "gltf", "glb"};
 
 int
 ff_walk_format_from_name (const char *name, ff_walk_format_t *format)
@@ -22,11 +24,19 @@ ff_walk_format_name (ff_walk_format_t format)
     return (unsigned) format < FF_FORMAT_COUNT ? s_names[format] : "unknown";
 }
 
-int
-ff_walk_write (const ff_walk_t *walk, ff_walk_format_t format, const ff_grid_t *grid, ff_buf_t *out,
-               ff_err_t *err)
+bool
+ff_walk_format_takes_terrain (ff_walk_format_t format)
+{
+    return format == FF_FORMAT_USDA || format == FF_FORMAT_GLTF || format == FF_FORMAT_GLB;
+}
+
+//  grid: what svg draws; terrain: what usda/gltf/glb include (NULL: none).
+static int
+s_write (const ff_walk_t *walk, ff_walk_format_t format, const ff_grid_t *grid,
+         const ff_grid_t *terrain, ff_buf_t *out, ff_err_t *err)
 {
     int rc;
+    ff_err_t writer_err = {0};
     switch (format) {
         case FF_FORMAT_JSON:
             rc = ff_write_json (walk, out);
@@ -43,11 +53,112 @@ ff_walk_write (const ff_walk_t *walk, ff_walk_format_t format, const ff_grid_t *
         case FF_FORMAT_SVG:
             rc = ff_write_svg (walk, grid, out);
             break;
+        case FF_FORMAT_USDA:
+            rc = ff_write_usda (walk, terrain, out, &writer_err);
+            break;
+        case FF_FORMAT_GLTF:
+        case FF_FORMAT_GLB:
+            rc = ff_write_gltf (walk, terrain, format == FF_FORMAT_GLB, out, &writer_err);
+            break;
         default:
             return ff_err_set (err, FF_EINVAL, "unknown output format %d", (int) format);
+    }
+    //  a writer's own reason (a track it cannot write) comes first; a full
+    //  buffer is said the same way for every format
+    if (rc && !out->failed && writer_err.code != FF_OK) {
+        *err = writer_err;
+        return -1;
     }
     if (rc || out->failed)
         return ff_err_set (err, FF_ELIMIT, "the %s output exceeds its size limit of %zu bytes",
                            ff_walk_format_name (format), out->limit);
     return 0;
+}
+
+int
+ff_walk_write (const ff_walk_t *walk, ff_walk_format_t format, const ff_grid_t *grid, ff_buf_t *out,
+               ff_err_t *err)
+{
+    return s_write (walk, format, grid, NULL, out, err);
+}
+
+int
+ff_walk_write_with_terrain (const ff_walk_t *walk, ff_walk_format_t format,
+                            const ff_grid_t *terrain, ff_buf_t *out, ff_err_t *err)
+{
+    return s_write (walk, format, terrain, ff_walk_format_takes_terrain (format) ? terrain : NULL,
+                    out, err);
+}
+
+//  A rig name as a USD identifier: ':' and '|' (namespaces, DAG paths) and
+//  anything else outside [A-Za-z0-9_] become '_'; a leading digit gets '_'.
+void
+ff__export_identifier (const char *name, char id[FF__EXPORT_NAME_MAX])
+{
+    size_t size = FF_RIG_NAME_MAX + 1;
+    size_t n = 0;
+    if (!(*name >= 'A' && *name <= 'Z') && !(*name >= 'a' && *name <= 'z') && *name != '_')
+        id[n++] = '_';
+    for (const char *c = name; *c && n + 1 < size; c++) {
+        bool ok = (*c >= 'A' && *c <= 'Z') || (*c >= 'a' && *c <= 'z') || (*c >= '0' && *c <= '9')
+                  || *c == '_';
+        id[n++] = ok ? *c : '_';
+    }
+    id[n] = '\0';
+}
+
+static bool
+s_taken (char names[FF__EXPORT_NODES_MAX][FF__EXPORT_NAME_MAX], int count, const char *name)
+{
+    for (int i = 0; i < count; i++)
+        if (strcmp (names[i], name) == 0)
+            return true;
+    return false;
+}
+
+int
+ff__export_names (const ff_walk_t *walk, bool with_terrain, bool identifiers,
+                  char names[FF__EXPORT_NODES_MAX][FF__EXPORT_NAME_MAX])
+{
+    const ff_rig_t *rig = &walk->rig;
+    int count = 0;
+    int wanted = rig->foot_count + 1 + (with_terrain ? 1 : 0);
+    for (int i = 0; i < wanted; i++) {
+        const char *name = i < rig->foot_count    ? rig->feet[i].name
+                           : i == rig->foot_count ? rig->body_name
+                                                  : "terrain";
+        char base[FF__EXPORT_NAME_MAX];
+        if (identifiers)
+            ff__export_identifier (name, base);
+        else
+            snprintf (base, sizeof base, "%s", name);
+        //  at most FF__EXPORT_NODES_MAX names, so a free suffix is found
+        //  within that many tries
+        snprintf (names[count], FF__EXPORT_NAME_MAX, "%s", base);
+        for (int n = 2; s_taken (names, count, names[count]) && n <= FF__EXPORT_NODES_MAX + 1; n++)
+            snprintf (names[count], FF__EXPORT_NAME_MAX, "%.*s_%d", FF_RIG_NAME_MAX, base, n);
+        count++;
+    }
+    return count;
+}
+
+bool
+ff__export_key_kept (const ff_track_t *track, int k)
+{
+    return k + 1 >= track->count || track->keys[k + 1].frame != track->keys[k].frame;
+}
+
+int
+ff__export_check_track (const ff_track_t *track, const char *name, ff_err_t *err)
+{
+    int kept = 0;
+    for (int k = 0; k < track->count; k++) {
+        if (k > 0 && track->keys[k].frame < track->keys[k - 1].frame)
+            return ff_err_set (err, FF_EINVAL,
+                               "%s: key %d's frame %g is before the previous key's (%g): an "
+                               "animation's keys go forward in time",
+                               name, k, track->keys[k].frame, track->keys[k - 1].frame);
+        kept += ff__export_key_kept (track, k);
+    }
+    return kept;
 }

@@ -9,9 +9,15 @@
     csv   one row per key, for spreadsheets and game pipelines
     svg   the terrain samples and the footsteps from above and from the side,
           coloured by foot, for a look without Maya
+    usda  a USD ASCII layer: an Xform per foot and the body under one root,
+          time-sampled translate and rotateXYZ (docs/output-formats.md)
+    gltf  glTF 2.0 JSON with its buffer embedded as a base64 data: URI: a node
+          per foot and the body, one animation (translation, rotation)
+    glb   the same glTF 2.0 as one binary file (a JSON chunk, a BIN chunk)
 
-    Every writer appends to an ff_buf_t and returns 0, or -1 with err filled
-    (the buffer's limit reached). None allocates anything else it keeps.
+    Every writer appends to an ff_buf_t and returns 0, or -1 (the buffer's
+    limit reached, or for usda/gltf/glb a walk they cannot write: err says
+    why). None allocates anything else it keeps.
 */
 #ifndef FF_WRITERS_H_INCLUDED
 #define FF_WRITERS_H_INCLUDED
@@ -27,17 +33,33 @@ typedef enum
     FF_FORMAT_ANIM,
     FF_FORMAT_CSV,
     FF_FORMAT_SVG,
+    FF_FORMAT_USDA,
+    FF_FORMAT_GLTF,
+    FF_FORMAT_GLB,
     FF_FORMAT_COUNT
 } ff_walk_format_t;
 
-//  The format for a name ("json", "mel", "anim", "csv", "svg"); -1 if none.
+//  The format for a name ("json", "mel", "anim", "csv", "svg", "usda", "gltf",
+//  "glb"); -1 if none.
 int ff_walk_format_from_name (const char *name, ff_walk_format_t *format);
 const char *ff_walk_format_name (ff_walk_format_t format);
 
+//  True for the formats that can carry the terrain's samples (usda, gltf,
+//  glb: ff_walk_write_with_terrain).
+bool ff_walk_format_takes_terrain (ff_walk_format_t format);
+
 //  Write the walk in a format. grid is the terrain the walk was made on; only
 //  svg uses it (to draw the samples) and it may be NULL (no terrain drawn).
+//  usda, gltf and glb never include the terrain here, so this is the same
+//  bytes in-process and on the farm (the worker calls this).
 int ff_walk_write (const ff_walk_t *walk, ff_walk_format_t format, const ff_grid_t *grid,
                    ff_buf_t *out, ff_err_t *err);
+
+//  ff_walk_write, and for usda, gltf and glb the terrain's samples with their
+//  normals too when terrain is not NULL (a UsdGeomPoints prim; a POINTS
+//  primitive with NORMAL). Other formats: as ff_walk_write with grid terrain.
+int ff_walk_write_with_terrain (const ff_walk_t *walk, ff_walk_format_t format,
+                                const ff_grid_t *terrain, ff_buf_t *out, ff_err_t *err);
 
 //  The writers themselves.
 int ff_write_json (const ff_walk_t *walk, ff_buf_t *out);
@@ -45,5 +67,38 @@ int ff_write_mel (const ff_walk_t *walk, ff_buf_t *out);
 int ff_write_anim (const ff_walk_t *walk, ff_buf_t *out);
 int ff_write_csv (const ff_walk_t *walk, ff_buf_t *out);
 int ff_write_svg (const ff_walk_t *walk, const ff_grid_t *grid, ff_buf_t *out);
+
+//  terrain: the samples to include, or NULL. -1 with err filled when the
+//  walk cannot be written (a track's frames go backwards, the output is past
+//  its limit).
+int ff_write_usda (const ff_walk_t *walk, const ff_grid_t *terrain, ff_buf_t *out, ff_err_t *err);
+int ff_write_gltf (const ff_walk_t *walk, const ff_grid_t *terrain, bool binary, ff_buf_t *out,
+                   ff_err_t *err);
+
+//  -------------------------------------------------------------------------
+//  Shared by the usda and gltf writers (ff_write.c).
+
+//  The nodes an export names: the feet in rig order, then the body, then
+//  the terrain when there is one.
+#define FF__EXPORT_NODES_MAX (FF_RIG_MAX_FEET + 2)
+#define FF__EXPORT_NAME_MAX (FF_RIG_NAME_MAX + 8)
+
+//  The nodes' names, made unique (a name met before gets "_2", "_3", ...
+//  appended); with identifiers, each first made a valid USD identifier
+//  ([A-Za-z_][A-Za-z0-9_]*: ':' and '|' become '_', a leading digit gets
+//  '_' in front). Returns the count of names (feet + body + terrain).
+//  A name as a USD identifier (the same rule, without the uniqueness).
+void ff__export_identifier (const char *name, char id[FF__EXPORT_NAME_MAX]);
+
+int ff__export_names (const ff_walk_t *walk, bool with_terrain, bool identifiers,
+                      char names[FF__EXPORT_NODES_MAX][FF__EXPORT_NAME_MAX]);
+
+//  Whether key k of a track is written: a key is dropped when the next key
+//  has the same frame (the later key at a frame wins, as a second
+//  setKeyframe at a frame replaces the first). -1 with err filled when a
+//  key's frame is before the previous one's (name: the node, for the
+//  message); else the number of keys kept.
+int ff__export_check_track (const ff_track_t *track, const char *name, ff_err_t *err);
+bool ff__export_key_kept (const ff_track_t *track, int k);
 
 #endif

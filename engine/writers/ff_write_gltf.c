@@ -1,0 +1,391 @@
+/*  ff_write_gltf.c - the walk as glTF 2.0: .gltf (JSON, the buffer embedded
+    as a base64 data: URI) or .glb (the binary container: a JSON chunk, then
+    a BIN chunk).
+
+    The scene has a node per foot and one for the body (named from the rig,
+    made unique), and the terrain's node with one POINTS primitive (POSITION
+    and NORMAL) when it is given. One animation has, per node with keys, a
+    translation and a rotation sampler over the same input:
+    - input: each kept key's frame / fps in seconds (float32). glTF wants
+      them strictly increasing: of two keys at one frame the later is kept
+      (ff__export_key_kept); a walk starting before frame 0 is shifted so its
+      start frame is time 0 (glTF times are never negative), and the shift
+      is in asset.extras.footfall.time_zero_frame;
+    - translation: the key's position, float32 (the walk's values exactly);
+    - rotation: the key's Euler xyz angles as a unit quaternion (x, y, z, w),
+      each on the same side as the one before so LINEAR (slerp) turns the
+      short way between keys;
+    - interpolation LINEAR.
+    Every accessor has its own buffer view (all data are float32, so every
+    view starts on a multiple of 4); the animation inputs and POSITION carry
+    min and max, written as the exact float32 values. The node's own
+    translation and rotation are its first key's, so a reader that ignores
+    the animation still sees the first pose. The document is Y-up and in
+    metres, as glTF is and the walk is.
+*/
+#include "ff_version.h"
+#include "ff_writers.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#define S_ARRAY_BUFFER 34962
+#define S_FLOAT 5126
+#define S_GLB_MAGIC 0x46546C67u //  "glTF"
+#define S_GLB_JSON 0x4E4F534Au  //  "JSON"
+#define S_GLB_BIN 0x004E4942u   //  "BIN\0"
+
+typedef struct
+{
+    ff_buf_t bin;       //  the buffer's bytes
+    ff_buf_t views;     //  the bufferViews array's items
+    ff_buf_t accessors; //  the accessors array's items
+    int accessor_count; //  = buffer views
+    const ff_walk_t *walk;
+    double time_zero; //  the frame at time 0
+} s_gltf_t;
+
+static void
+s_u32 (ff_buf_t *out, uint32_t v)
+{
+    unsigned char b[4] = {(unsigned char) v, (unsigned char) (v >> 8), (unsigned char) (v >> 16),
+                          (unsigned char) (v >> 24)};
+    ff_buf_append (out, b, 4);
+}
+
+//  A float32, little-endian whatever the host.
+static void
+s_f32 (ff_buf_t *out, float value)
+{
+    uint32_t bits;
+    memcpy (&bits, &value, 4);
+    s_u32 (out, bits);
+}
+
+//  The exact value of a float32, so a reader's min/max check compares
+//  equal values (the shortest decimal would read back as another double).
+static void
+s_exact (ff_buf_t *out, float value)
+{
+    ff_buf_printf (out, "%.17g", (double) value);
+}
+
+//  Start an accessor over what was appended to bin since `start`: its buffer
+//  view and the accessor itself, min and max (components values each) when
+//  given. Returns the accessor's index.
+static int
+s_accessor (s_gltf_t *self, size_t start, size_t count, const char *type, int components,
+            const float *min, const float *max, bool vertex)
+{
+    int index = self->accessor_count++;
+    ff_buf_printf (&self->views, "%s\n    {\"buffer\": 0, \"byteOffset\": %zu, \"byteLength\": %zu",
+                   index ? "," : "", start, self->bin.length - start);
+    if (vertex)
+        ff_buf_printf (&self->views, ", \"target\": %d", S_ARRAY_BUFFER);
+    ff_buf_puts (&self->views, "}");
+    ff_buf_printf (&self->accessors,
+                   "%s\n    {\"bufferView\": %d, \"componentType\": %d, \"count\": %zu, "
+                   "\"type\": \"%s\"",
+                   index ? "," : "", index, S_FLOAT, count, type);
+    for (int bound = 0; min && bound < 2; bound++) {
+        ff_buf_puts (&self->accessors, bound ? ", \"max\": [" : ", \"min\": [");
+        for (int c = 0; c < components; c++) {
+            ff_buf_puts (&self->accessors, c ? ", " : "");
+            s_exact (&self->accessors, bound ? max[c] : min[c]);
+        }
+        ff_buf_puts (&self->accessors, "]");
+    }
+    ff_buf_puts (&self->accessors, "}");
+    return index;
+}
+
+//  The unit quaternion of a key's rotation, on the same side as prev's.
+static void
+s_quat (ff_vec3 degrees, float prev[4], bool first, float q[4])
+{
+    ff_quat_t r = ff_euler_xyz_to_quat (degrees);
+    double len = sqrt (r.w * r.w + r.x * r.x + r.y * r.y + r.z * r.z);
+    double v[4] = {r.x / len, r.y / len, r.z / len, r.w / len};
+    double dot = 0;
+    for (int c = 0; c < 4; c++)
+        dot += v[c] * prev[c];
+    for (int c = 0; c < 4; c++)
+        q[c] = (float) (!first && dot < 0 ? -v[c] : v[c]);
+    memcpy (prev, q, sizeof (float) * 4);
+}
+
+//  A node's three accessors (times, translations, rotations) into the
+//  buffer; their indices into acc. -1 with err filled when two kept keys
+//  fall on the same float32 time.
+static int
+s_track_data (s_gltf_t *self, const ff_track_t *track, const char *name, int acc[3], ff_err_t *err)
+{
+    size_t start = self->bin.length;
+    size_t count = 0;
+    float first = 0, last = 0;
+    for (int k = 0; k < track->count; k++) {
+        if (!ff__export_key_kept (track, k))
+            continue;
+        float t = (float) ((track->keys[k].frame - self->time_zero) / self->walk->fps);
+        if (count > 0 && !(t > last))
+            return ff_err_set (err, FF_EINVAL,
+                               "%s: key %d's frame %g is not after the previous key's in glTF's "
+                               "float32 seconds (%.9g s)",
+                               name, k, track->keys[k].frame, (double) t);
+        first = count ? first : t;
+        last = t;
+        s_f32 (&self->bin, t);
+        count++;
+    }
+    acc[0] = s_accessor (self, start, count, "SCALAR", 1, &first, &last, false);
+    start = self->bin.length;
+    for (int k = 0; k < track->count; k++)
+        if (ff__export_key_kept (track, k)) {
+            s_f32 (&self->bin, (float) track->keys[k].pos.x);
+            s_f32 (&self->bin, (float) track->keys[k].pos.y);
+            s_f32 (&self->bin, (float) track->keys[k].pos.z);
+        }
+    acc[1] = s_accessor (self, start, count, "VEC3", 3, NULL, NULL, false);
+    start = self->bin.length;
+    float prev[4] = {0, 0, 0, 1}, q[4];
+    bool at_first = true;
+    for (int k = 0; k < track->count; k++)
+        if (ff__export_key_kept (track, k)) {
+            s_quat (track->keys[k].rot, prev, at_first, q);
+            at_first = false;
+            for (int c = 0; c < 4; c++)
+                s_f32 (&self->bin, q[c]);
+        }
+    acc[2] = s_accessor (self, start, count, "VEC4", 4, NULL, NULL, false);
+    return 0;
+}
+
+//  The terrain's samples (in its order) as POSITION and NORMAL accessors.
+static int
+s_terrain_data (s_gltf_t *self, const ff_grid_t *grid, int acc[2], ff_err_t *err)
+{
+    ff_terrain_t *terrain = ff_grid_terrain (grid);
+    if (!terrain)
+        return ff_err_set (err, FF_ENOMEM, "out of memory copying the terrain's samples");
+    float min[3] = {INFINITY, INFINITY, INFINITY}, max[3] = {-INFINITY, -INFINITY, -INFINITY};
+    size_t start = self->bin.length;
+    for (size_t i = 0; i < terrain->count * 3 && !self->bin.failed; i++) {
+        float v = terrain->xyz[i];
+        min[i % 3] = v < min[i % 3] ? v : min[i % 3];
+        max[i % 3] = v > max[i % 3] ? v : max[i % 3];
+        s_f32 (&self->bin, v);
+    }
+    acc[0] = s_accessor (self, start, terrain->count, "VEC3", 3, min, max, true);
+    start = self->bin.length;
+    for (size_t i = 0; i < terrain->count * 3 && !self->bin.failed; i++)
+        s_f32 (&self->bin, terrain->nrm[i]);
+    acc[1] = s_accessor (self, start, terrain->count, "VEC3", 3, NULL, NULL, true);
+    ff_terrain_destroy (&terrain);
+    return 0;
+}
+
+//  A node: its name, and its first key's pose when it has one (numbers that
+//  read back as the same float32 values as the buffer's).
+static void
+s_node (ff_buf_t *json, int index, const char *name, const ff_track_t *track)
+{
+    ff_buf_puts (json, index ? ",\n    {\"name\": " : "\n    {\"name\": ");
+    ff_buf_json_string (json, name);
+    if (track && track->count > 0) {
+        const ff_key_t *key = &track->keys[0];
+        float prev[4] = {0, 0, 0, 1}, q[4];
+        s_quat (key->rot, prev, true, q);
+        ff_buf_puts (json, ", \"translation\": [");
+        ff_buf_number (json, key->pos.x);
+        ff_buf_puts (json, ", ");
+        ff_buf_number (json, key->pos.y);
+        ff_buf_puts (json, ", ");
+        ff_buf_number (json, key->pos.z);
+        ff_buf_puts (json, "], \"rotation\": [");
+        for (int c = 0; c < 4; c++) {
+            ff_buf_puts (json, c ? ", " : "");
+            ff_buf_number (json, q[c]);
+        }
+        ff_buf_puts (json, "]");
+    }
+    if (!track)
+        ff_buf_puts (json, ", \"mesh\": 0");
+    ff_buf_puts (json, "}");
+}
+
+static const char s_base64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+
+static void
+s_base64_append (ff_buf_t *out, const unsigned char *data, size_t length)
+{
+    char chunk[4];
+    for (size_t i = 0; i < length && !out->failed; i += 3) {
+        uint32_t v = (uint32_t) data[i] << 16;
+        if (i + 1 < length)
+            v |= (uint32_t) data[i + 1] << 8;
+        if (i + 2 < length)
+            v |= data[i + 2];
+        chunk[0] = s_base64[(v >> 18) & 63];
+        chunk[1] = s_base64[(v >> 12) & 63];
+        chunk[2] = i + 1 < length ? s_base64[(v >> 6) & 63] : '=';
+        chunk[3] = i + 2 < length ? s_base64[v & 63] : '=';
+        ff_buf_append (out, chunk, 4);
+    }
+}
+
+//  The JSON document: everything but the buffer's bytes, which the .gltf
+//  embeds (uri) and the .glb carries in its BIN chunk.
+static void
+s_document (s_gltf_t *self, const ff_grid_t *terrain, const int (*acc)[3], const int *terrain_acc,
+            char names[FF__EXPORT_NODES_MAX][FF__EXPORT_NAME_MAX], bool binary, ff_buf_t *json)
+{
+    const ff_walk_t *walk = self->walk;
+    const ff_rig_t *rig = &walk->rig;
+    int nodes = rig->foot_count + 1 + (terrain ? 1 : 0);
+    ff_buf_puts (json,
+                 "{\n  \"asset\": {\"version\": \"2.0\", \"generator\": \"footfall " FF_VERSION
+                 "\", \"extras\": {\"footfall\": {\"terrain\": ");
+    ff_buf_json_string (json, walk->terrain);
+    ff_buf_puts (json, ", \"rig\": ");
+    ff_buf_json_string (json, rig->name);
+    ff_buf_puts (json, ", \"fps\": ");
+    ff_buf_number (json, walk->fps);
+    ff_buf_puts (json, ", \"start_frame\": ");
+    ff_buf_number (json, walk->start_frame);
+    ff_buf_puts (json, ", \"end_frame\": ");
+    ff_buf_number (json, walk->end_frame);
+    ff_buf_puts (json, ", \"time_zero_frame\": ");
+    ff_buf_number (json, self->time_zero);
+    ff_buf_puts (json, "}}},\n  \"scene\": 0,\n  \"scenes\": [{\"nodes\": [");
+    for (int n = 0; n < nodes; n++)
+        ff_buf_printf (json, n ? ", %d" : "%d", n);
+    ff_buf_puts (json, "]}],\n  \"nodes\": [");
+    for (int n = 0; n < nodes; n++)
+        s_node (json, n, names[n],
+                n < rig->foot_count    ? &walk->feet[n]
+                : n == rig->foot_count ? &walk->body
+                                       : NULL);
+    ff_buf_puts (json, "\n  ],\n");
+    if (terrain)
+        ff_buf_printf (json,
+                       "  \"meshes\": [{\"name\": \"terrain\", \"primitives\": [{\"attributes\": "
+                       "{\"POSITION\": %d, \"NORMAL\": %d}, \"mode\": 0}]}],\n",
+                       terrain_acc[0], terrain_acc[1]);
+    //  an animation must have a channel: none when no node has a key
+    int channels = 0;
+    for (int n = 0; n <= rig->foot_count; n++)
+        channels += acc[n][0] >= 0;
+    if (channels) {
+        ff_buf_puts (json, "  \"animations\": [{\"name\": ");
+        ff_buf_json_string (json, rig->name);
+        ff_buf_puts (json, ", \"samplers\": [");
+        int sampler = 0;
+        for (int n = 0; n <= rig->foot_count; n++)
+            for (int path = 0; acc[n][0] >= 0 && path < 2; path++)
+                ff_buf_printf (json,
+                               "%s\n      {\"input\": %d, \"output\": %d, \"interpolation\": "
+                               "\"LINEAR\"}",
+                               sampler++ ? "," : "", acc[n][0], acc[n][1 + path]);
+        ff_buf_puts (json, "\n    ], \"channels\": [");
+        sampler = 0;
+        for (int n = 0; n <= rig->foot_count; n++)
+            for (int path = 0; acc[n][0] >= 0 && path < 2; path++, sampler++)
+                ff_buf_printf (json,
+                               "%s\n      {\"sampler\": %d, \"target\": {\"node\": %d, "
+                               "\"path\": \"%s\"}}",
+                               sampler ? "," : "", sampler, n, path ? "rotation" : "translation");
+        ff_buf_puts (json, "\n    ]}],\n");
+    }
+    ff_buf_puts (json, "  \"accessors\": [");
+    ff_buf_append (json, self->accessors.data ? self->accessors.data : "", self->accessors.length);
+    ff_buf_puts (json, "\n  ],\n  \"bufferViews\": [");
+    ff_buf_append (json, self->views.data ? self->views.data : "", self->views.length);
+    ff_buf_printf (json, "\n  ],\n  \"buffers\": [{\"byteLength\": %zu", self->bin.length);
+    if (!binary) {
+        ff_buf_puts (json, ", \"uri\": \"data:application/octet-stream;base64,");
+        s_base64_append (json, (const unsigned char *) self->bin.data, self->bin.length);
+        ff_buf_puts (json, "\"");
+    }
+    ff_buf_puts (json, "}]\n}\n");
+}
+
+//  The .glb container: header, JSON chunk padded with spaces, BIN chunk
+//  padded with zeros (chunks are 4-byte aligned).
+static void
+s_glb (const ff_buf_t *json, const ff_buf_t *bin, ff_buf_t *out)
+{
+    size_t json_padded = (json->length + 3) & ~(size_t) 3;
+    size_t bin_padded = (bin->length + 3) & ~(size_t) 3;
+    size_t total = 12 + 8 + json_padded + (bin->length ? 8 + bin_padded : 0);
+    if (total > UINT32_MAX) {
+        out->failed = true; //  a glb's length is 32 bits
+        return;
+    }
+    s_u32 (out, S_GLB_MAGIC);
+    s_u32 (out, 2);
+    s_u32 (out, (uint32_t) total);
+    s_u32 (out, (uint32_t) json_padded);
+    s_u32 (out, S_GLB_JSON);
+    ff_buf_append (out, json->data, json->length);
+    ff_buf_append (out, "   ", json_padded - json->length);
+    if (bin->length) {
+        s_u32 (out, (uint32_t) bin_padded);
+        s_u32 (out, S_GLB_BIN);
+        ff_buf_append (out, bin->data, bin->length);
+        ff_buf_append (out, "\0\0\0", bin_padded - bin->length);
+    }
+}
+
+int
+ff_write_gltf (const ff_walk_t *walk, const ff_grid_t *terrain, bool binary, ff_buf_t *out,
+               ff_err_t *err)
+{
+    const ff_rig_t *rig = &walk->rig;
+    char names[FF__EXPORT_NODES_MAX][FF__EXPORT_NAME_MAX];
+    ff__export_names (walk, terrain != NULL, false, names);
+    s_gltf_t self = {.walk = walk, .time_zero = walk->start_frame < 0 ? walk->start_frame : 0};
+    ff_buf_init (&self.bin, out->limit);
+    ff_buf_init (&self.views, out->limit);
+    ff_buf_init (&self.accessors, out->limit);
+    ff_buf_t json;
+    ff_buf_init (&json, out->limit);
+    int acc[FF_RIG_MAX_FEET + 1][3];
+    int terrain_acc[2] = {-1, -1};
+    int rc = -1;
+    for (int n = 0; n <= rig->foot_count; n++) {
+        const ff_track_t *track = n < rig->foot_count ? &walk->feet[n] : &walk->body;
+        int kept = ff__export_check_track (track, names[n], err);
+        if (kept < 0)
+            goto done;
+        acc[n][0] = acc[n][1] = acc[n][2] = -1;
+        //  a frame before time zero would be a negative time: the reader
+        //  may hold keys before the start frame
+        if (kept > 0 && track->keys[0].frame < self.time_zero)
+            self.time_zero = track->keys[0].frame;
+    }
+    for (int n = 0; n <= rig->foot_count; n++) {
+        const ff_track_t *track = n < rig->foot_count ? &walk->feet[n] : &walk->body;
+        if (track->count > 0 && s_track_data (&self, track, names[n], acc[n], err))
+            goto done;
+    }
+    if (terrain && s_terrain_data (&self, terrain, terrain_acc, err))
+        goto done;
+    s_document (&self, terrain, (const int (*)[3]) acc, terrain_acc, names, binary, &json);
+    if (self.bin.failed || self.views.failed || self.accessors.failed || json.failed) {
+        out->failed = true;
+        goto done;
+    }
+    if (binary)
+        s_glb (&json, &self.bin, out);
+    else
+        ff_buf_append (out, json.data, json.length);
+    rc = out->failed ? -1 : 0;
+done:
+    ff_buf_free (&json);
+    ff_buf_free (&self.accessors);
+    ff_buf_free (&self.views);
+    ff_buf_free (&self.bin);
+    return rc;
+}
