@@ -74,6 +74,7 @@ HELP_H  := $(BUILD)/gen/ff_help_text.h
 # comes from the npm registry, pinned by clients/preview/package-lock.json.
 PREVIEW_NPM    := clients/preview/node_modules/.package-lock.json
 PREVIEW_ASSETS := ff_asset_three_js=clients/preview/node_modules/three/build/three.module.min.js \
+                  ff_asset_orbit_js=clients/preview/node_modules/three/examples/jsm/controls/OrbitControls.js \
                   ff_asset_viewer_js=clients/preview/viewer.js \
                   ff_asset_page_html=clients/preview/page.html
 PREVIEW_H      := $(BUILD)/gen/ff_preview_assets.h
