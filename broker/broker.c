@@ -91,7 +91,7 @@ broker_config_check (const broker_config_t *config, char *error, size_t error_si
         snprintf (error, error_size, "%s", why);
         return -1;
     }
-    if (config->http[0] && broker_http_address_check (config->http, error, error_size))
+    if (config->http[0] && broker_http_address_check (config->http, NULL, error, error_size))
         return -1;
     return broker_curve_check (config, NULL, error, error_size);
 }

@@ -138,10 +138,14 @@ bad:
 }
 
 int
-broker_http_address_check (const char *address, char *error, size_t error_size)
+broker_http_address_check (const char *address, bool *local, char *error, size_t error_size)
 {
     s_address_t parsed;
-    return s_address_parse (address, &parsed, error, error_size);
+    if (s_address_parse (address, &parsed, error, error_size))
+        return -1;
+    if (local)
+        *local = parsed.local;
+    return 0;
 }
 
 //  A listening socket on the address; its port read back (the address may

@@ -42,9 +42,10 @@ typedef struct _broker_http_t broker_http_t;
 #define BROKER_HTTP_ADDRESS_MAX 128
 
 //  Check an --http value: PORT (on 127.0.0.1), IPV4:PORT, localhost:PORT
-//  or [IPV6]:PORT, the port from 0 (any free one) to 65535. 0, or -1 with
-//  error naming what is wrong.
-int broker_http_address_check (const char *address, char *error, size_t error_size);
+//  or [IPV6]:PORT, the port from 0 (any free one) to 65535. 0 with *local
+//  (when local is not NULL) true for a loopback address, or -1 with error
+//  naming what is wrong.
+int broker_http_address_check (const char *address, bool *local, char *error, size_t error_size);
 
 //  Listen on address (as broker_http_address_check takes it) and serve on
 //  a new thread. /status and /metrics answer 503 until the first snapshot.
