@@ -2,6 +2,7 @@
 #include "cli.h"
 #include "cli_remote.h"
 #include "cli_terrain_load.h"
+#include "ff_walk_read.h"
 #include "ff_writers.h"
 
 #include <errno.h>
@@ -23,6 +24,7 @@ typedef struct
     long max_points;
     bool strict;
     bool steps_given;
+    bool with_terrain;
     ff_walk_params_t params;
     cli_server_t server;
 } s_options_t;
@@ -112,14 +114,21 @@ s_format_for (const s_options_t *o, ff_walk_format_t *format)
 {
     if (o->format) {
         if (ff_walk_format_from_name (o->format, format))
-            return cli_usage (S_COMMAND, "--format: '%s' is not one of json, mel, anim, csv, svg",
+            return cli_usage (S_COMMAND,
+                              "--format: '%s' is not one of json, mel, anim, csv, svg, usda, "
+                              "gltf, glb",
                               o->format);
-        return 0;
-    }
-    *format = FF_FORMAT_JSON;
-    const char *dot = o->output ? strrchr (o->output, '.') : NULL;
-    if (dot && ff_walk_format_from_name (dot + 1, format))
+    } else {
         *format = FF_FORMAT_JSON;
+        const char *dot = o->output ? strrchr (o->output, '.') : NULL;
+        if (dot && ff_walk_format_from_name (dot + 1, format))
+            *format = FF_FORMAT_JSON;
+    }
+    if (o->with_terrain && !ff_walk_format_takes_terrain (*format))
+        return cli_usage (S_COMMAND,
+                          "--with-terrain: only usda, gltf and glb carry the terrain "
+                          "(the output is %s)",
+                          ff_walk_format_name (*format));
     return 0;
 }
 
@@ -146,6 +155,7 @@ s_parse (int argc, char **argv, s_options_t *o)
         O_FORMAT,
         O_MAX_POINTS,
         O_STRICT,
+        O_WITH_TERRAIN,
         O_SERVER,
         O_TIMEOUT,
         O_RETRIES,
@@ -170,6 +180,7 @@ s_parse (int argc, char **argv, s_options_t *o)
                                             {"output", required_argument, 0, 'o'},
                                             {"max-points", required_argument, 0, O_MAX_POINTS},
                                             {"strict", no_argument, 0, O_STRICT},
+                                            {"with-terrain", no_argument, 0, O_WITH_TERRAIN},
                                             {"server", required_argument, 0, O_SERVER},
                                             {"timeout", required_argument, 0, O_TIMEOUT},
                                             {"retries", required_argument, 0, O_RETRIES},
@@ -212,6 +223,9 @@ s_parse (int argc, char **argv, s_options_t *o)
                 break;
             case O_STRICT:
                 o->strict = true;
+                break;
+            case O_WITH_TERRAIN:
+                o->with_terrain = true;
                 break;
             case O_STEPS:
                 if (cli_parse_int (S_COMMAND, "--steps", optarg, 0, FF_WALK_MAX_STEPS, &value))
@@ -293,6 +307,35 @@ s_parse (int argc, char **argv, s_options_t *o)
     return 0;
 }
 
+//  --with-terrain on a farm: the farm's workers write no terrain (the output
+//  is the same bytes as in-process without it), so the walk comes back as
+//  JSON and is converted here, with the terrain file read here too. out
+//  holds the JSON and is replaced by the format asked. Returns an exit code.
+static int
+s_with_local_terrain (const s_options_t *o, ff_walk_format_t format, ff_buf_t *out)
+{
+    ff_err_t err;
+    int rc = CLI_OK;
+    ff_walk_t *walk =
+        ff_walk_read_json (out->data ? out->data : "", out->length, "the farm's walk", &err);
+    ff_grid_t *grid = walk ? cli_load_grid (o->terrain, (size_t) o->max_points, &err) : NULL;
+    ff_buf_t converted;
+    ff_buf_init (&converted, 0);
+    if (!walk || !grid)
+        rc = cli_fail_err (&err);
+    else if (ff_walk_write_with_terrain (walk, format, grid, &converted, &err))
+        rc = cli_fail_err (&err);
+    else {
+        ff_buf_free (out);
+        *out = converted;
+        ff_buf_init (&converted, 0);
+    }
+    ff_buf_free (&converted);
+    ff_grid_destroy (&grid);
+    ff_walk_destroy (&walk);
+    return rc;
+}
+
 int
 cli_cmd_walk (int argc, char **argv)
 {
@@ -333,9 +376,11 @@ cli_cmd_walk (int argc, char **argv)
         int warnings = 0;
         ff_client_t *client = cli_connect (&o.server, &rc);
         if (client)
-            rc = cli_remote_walk (client, o.terrain, (size_t) o.max_points, rig, &o.params, format,
-                                  &out, &warnings);
+            rc = cli_remote_walk (client, o.terrain, (size_t) o.max_points, rig, &o.params,
+                                  o.with_terrain ? FF_FORMAT_JSON : format, &out, &warnings);
         ff_client_destroy (&client);
+        if (rc == CLI_OK && o.with_terrain)
+            rc = s_with_local_terrain (&o, format, &out);
         if (rc == CLI_OK && warnings)
             cli_warn ("the walk has %d warning(s): they are in its output", warnings);
         if (rc == CLI_OK)
@@ -356,7 +401,8 @@ cli_cmd_walk (int argc, char **argv)
     }
     for (int w = 0; w < walk->warning_count; w++)
         cli_warn ("%s", walk->warnings[w]);
-    if (ff_walk_write (walk, format, grid, &out, &err)) {
+    if (o.with_terrain ? ff_walk_write_with_terrain (walk, format, grid, &out, &err)
+                       : ff_walk_write (walk, format, grid, &out, &err)) {
         rc = cli_fail_err (&err);
         goto done;
     }
