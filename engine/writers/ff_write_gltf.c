@@ -101,11 +101,20 @@ s_accessor (s_gltf_t *self, size_t start, size_t count, const char *type, int co
     return index;
 }
 
-//  The unit quaternion of a key's rotation, on the same side as prev's.
+//  A value as the walk JSON holds it (float32), so that a walk written here
+//  and one read back from its JSON give the same bytes.
+static double
+s_f (double v)
+{
+    return (double) (float) v;
+}
+
+//  The unit quaternion of a key's rotation (its angles as float32, as the
+//  JSON has them), on the same side as prev's.
 static void
 s_quat (ff_vec3 degrees, float prev[4], bool first, float q[4])
 {
-    ff_quat_t r = ff_euler_xyz_to_quat (degrees);
+    ff_quat_t r = ff_euler_xyz_to_quat (ff_v3 (s_f (degrees.x), s_f (degrees.y), s_f (degrees.z)));
     double len = sqrt (r.w * r.w + r.x * r.x + r.y * r.y + r.z * r.z);
     double v[4] = {r.x / len, r.y / len, r.z / len, r.w / len};
     double dot = 0;
@@ -128,7 +137,8 @@ s_track_data (s_gltf_t *self, const ff_track_t *track, const char *name, int acc
     for (int k = 0; k < track->count; k++) {
         if (!ff__export_key_kept (track, k))
             continue;
-        float t = (float) ((track->keys[k].frame - self->time_zero) / self->walk->fps);
+        float t =
+            (float) ((s_f (track->keys[k].frame) - s_f (self->time_zero)) / s_f (self->walk->fps));
         if (count > 0 && !(t > last))
             return ff_err_set (err, FF_EINVAL,
                                "%s: key %d's frame %g is not after the previous key's in glTF's "
