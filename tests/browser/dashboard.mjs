@@ -1,0 +1,80 @@
+// dashboard.mjs - open footfall-broker's dashboard in headless Chromium, driven line by line.
+//
+//   node tests/browser/dashboard.mjs URL SCREENSHOT.png      (what test_dashboard.py runs)
+//
+// Opens URL (the broker's --http address) and prints one JSON line on stdout each time the page
+// shows what the test waits for; reads its orders on stdin, one a line:
+//   (at start)    waits until the page has shown a status, then prints
+//                 {"event": "shown", "workers": "N", "connections": "M", "updates": K}
+//   expect N      waits until the page's worker count reads N (DEADLINE_MS at most), then
+//                 prints "shown" as above, or {"event": "timeout", ...} with what it shows
+//   done          saves the screenshot and prints {"event": "end", "refused": [...],
+//                 "console": [...], "errors": [...]} and exits
+// Every request to another origin than the dashboard's is refused and listed, so a page that
+// needs anything beyond its broker fails the test instead of fetching it.
+import { createInterface } from "node:readline";
+import { launchChromium } from "./chromium.mjs";
+
+const DEADLINE_MS = 10000;
+const [url, screenshot] = process.argv.slice(2);
+const origin = new URL(url).origin;
+const seen = { refused: [], console: [], errors: [] };
+
+function say(event) {
+    process.stdout.write(JSON.stringify(event) + "\n");
+}
+
+async function shown(page) {
+    return page.evaluate(() => ({
+        workers: document.getElementById("worker-count").textContent,
+        connections: document.getElementById("connection-count").textContent,
+        updates: Number(document.body.dataset.updates || 0),
+        live: document.body.dataset.live === "true",
+    }));
+}
+
+async function expectWorkers(page, count) {
+    try {
+        await page.waitForFunction(n => document.getElementById("worker-count").textContent === n,
+                                   count, { timeout: DEADLINE_MS, polling: 50 });
+        say({ event: "shown", ...(await shown(page)) });
+    } catch (error) {
+        say({ event: "timeout", expected: count, ...(await shown(page)), why: String(error) });
+    }
+}
+
+const browser = await launchChromium();
+try {
+    const page = await browser.context.newPage();
+    await page.route("**/*", route => {
+        if (new URL(route.request().url()).origin === origin)
+            return route.continue();
+        seen.refused.push(route.request().url());
+        return route.abort("blockedbyclient");
+    });
+    page.on("console", message => {
+        if (message.type() === "error" || message.type() === "warning")
+            seen.console.push(`${message.type()}: ${message.text()}`);
+    });
+    page.on("pageerror", error => seen.errors.push(String(error)));
+    await page.goto(url, { waitUntil: "load", timeout: DEADLINE_MS });
+    await page.waitForFunction(() => document.body.dataset.live === "true", null,
+                               { timeout: DEADLINE_MS });
+    say({ event: "shown", ...(await shown(page)) });
+    for await (const line of createInterface({ input: process.stdin })) {
+        const [order, argument] = line.trim().split(/\s+/);
+        if (order === "expect") {
+            await expectWorkers(page, argument);
+        } else if (order === "done") {
+            await page.screenshot({ path: screenshot, fullPage: true });
+            break;
+        }
+    }
+} catch (error) {
+    seen.errors.push(`dashboard.mjs: ${error}`);
+} finally {
+    say({ event: "end", ...seen });
+    await browser.close();
+}
+// stdin's reader would keep node waiting for more orders.
+process.exit(seen.errors.length ? 1 : 0);
