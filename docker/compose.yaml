@@ -7,9 +7,12 @@ services:
       context: ..
       dockerfile: docker/Dockerfile.broker
     image: footfall-broker
-    command: ["--bind", "tcp://0.0.0.0:5555", "--data", "/data"]
+    # The dashboard (docs/broker.md) at http://127.0.0.1:8080/ on this host only:
+    # it has no authentication, so its port is published to loopback.
+    command: ["--bind", "tcp://0.0.0.0:5555", "--data", "/data", "--http", "0.0.0.0:8080"]
     ports:
       - "127.0.0.1:5555:5555"
+      - "127.0.0.1:8080:8080"
     volumes:
       - store:/data
     stop_signal: SIGTERM
