@@ -1,0 +1,29 @@
+"""The Khronos glTF validator (gltf-validator from npm) on every .gltf and
+.glb export, with and without the terrain: no error, no warning, and of the
+informational notes only NODE_EMPTY (the feet and the body are transforms
+with no mesh: locators, as in Maya), one per such node."""
+
+import itertools
+
+import pytest
+
+from conftest import WALKS
+
+CASES = list(itertools.product(WALKS, ["gltf", "glb"], [False, True], ["walk", "export"]))
+IDS = [f"{w}-{f}-{'terrain' if t else 'plain'}-{h}" for w, f, t, h in CASES]
+
+
+@pytest.mark.parametrize("case", CASES, ids=IDS)
+def test_valid_gltf(exports, validation, case):
+    report = validation[str(exports.files[case])]
+    walk = exports.walks[case[0]]
+    assert report["errors"] == 0 and report["warnings"] == 0, report["messages"]
+    assert report["hints"] == 0, report["messages"]
+    nodes = len(walk["feet"]) + 1
+    assert report["infos"] == nodes, report["messages"]
+    assert all(" NODE_EMPTY " in m for m in report["messages"]), report["messages"]
+    info = report["info"]
+    assert info["animationCount"] == 1
+    assert info["totalVertexCount"] == (3600 if case[2] else 0)
+    storage = info["resources"][0]["storage"]
+    assert storage == ("glb" if case[1] == "glb" else "data-uri")
