@@ -18,7 +18,8 @@
 //   footPositions()     {foot name: [x, y, z]} as drawn
 //   bodyPosition()      [x, y, z] as drawn
 //   samples             {shown, total}: terrain samples drawn, and in the file
-//   framesRendered()    frames drawn so far
+//   framesRendered()    frames drawn so far (the page draws only when something
+//                       changed: playing, the scrubber, the camera, the size)
 import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
 
@@ -108,7 +109,7 @@ function buildTerrain(scene) {
     const size = geometry.boundingBox.getSize(new THREE.Vector3()).toArray().sort((x, y) => y - x);
     const area = Math.max(size[0] * Math.max(size[1], size[0] * 0.01), 1e-6);
     const spacing = Math.sqrt(area / Math.max(shown, 1));
-    const material = new THREE.PointsMaterial({ size: spacing * 1.4, vertexColors: true, sizeAttenuation: true });
+    const material = new THREE.PointsMaterial({ size: spacing * 1.8, vertexColors: true, sizeAttenuation: true });
     scene.add(new THREE.Points(geometry, material));
     return geometry.boundingBox;
 }
@@ -151,7 +152,7 @@ function buildRig(scene, colours, scale) {
         scene.add(mesh);
         return mesh;
     });
-    const body = new THREE.Mesh(new THREE.BoxGeometry(s * 0.4, s * 0.2, s * 0.5),
+    const body = new THREE.Mesh(new THREE.BoxGeometry(s * 0.25, s * 0.12, s * 0.3),
         new THREE.MeshStandardMaterial({ color: 0xdddddd, roughness: 0.5 }));
     body.name = walk.body.name;
     scene.add(body);
@@ -203,6 +204,7 @@ function start() {
     const controls = new OrbitControls(camera, canvas);
     controls.target.copy(centre);
     controls.update();
+    controls.addEventListener("change", () => { state.dirty = true; });
 
     const first = walk.start_frame, last = walk.end_frame;
     const scrubber = document.getElementById("scrubber");
@@ -211,7 +213,8 @@ function start() {
     const speed = document.getElementById("speed");
     scrubber.min = String(first);
     scrubber.max = String(last);
-    const state = { frame: first, playing: true, rendered: 0, clock: performance.now() };
+    // drawn only when something changed: a paused page costs nothing
+    const state = { frame: first, playing: true, rendered: 0, dirty: true, clock: performance.now() };
 
     function show(frame) {
         state.frame = Math.min(Math.max(frame, first), last);
@@ -227,6 +230,7 @@ function start() {
         legs.needsUpdate = true;
         scrubber.value = String(state.frame);
         shownFrame.value = formatFrame(state.frame);
+        state.dirty = true;
     }
     function setPlaying(on) {
         state.playing = on;
@@ -246,6 +250,7 @@ function start() {
             renderer.setSize(width, height, false);
             camera.aspect = width / Math.max(height, 1);
             camera.updateProjectionMatrix();
+            state.dirty = true;
         }
     }
     function tick(now) {
@@ -258,9 +263,11 @@ function start() {
         }
         state.clock = now;
         resize();
-        controls.update();
-        renderer.render(scene, camera);
-        state.rendered++;
+        if (state.dirty) {
+            renderer.render(scene, camera);
+            state.rendered++;
+            state.dirty = false;
+        }
         requestAnimationFrame(tick);
     }
     show(first);
