@@ -180,3 +180,24 @@ def test_export_help():
     assert out.startswith("footfall export - ")
     for word in ("usda", "gltf", "glb", "--with-terrain", "--terrain"):
         assert word in out
+
+
+def test_rig_names_become_usd_identifiers_and_stay_gltf_names(hills, tmp_path):
+    rig = json.loads(run_ok(["rig", "template", "biped"]))
+    rig["name"] = "crowd:biped"
+    rig["body"]["name"] = "crowd:hips"
+    rig["feet"][0]["name"] = "crowd:L_foot"
+    rig["feet"][1]["name"] = "crowd_L_foot"  # the same identifier once ':' is '_'
+    path = tmp_path / "rig.json"
+    path.write_text(json.dumps(rig))
+    code, out, err = run(["walk", "--terrain", hills, "--rig", path, "--steps", 2,
+                          "--format", "usda"])
+    assert code == EXIT_OK, err
+    assert 'defaultPrim = "crowd_biped"' in out and '\ndef Xform "crowd_biped"\n' in out
+    for name in ("crowd_L_foot", "crowd_L_foot_2", "crowd_hips"):
+        assert f'    def Xform "{name}"\n' in out
+    code, out, err = run(["walk", "--terrain", hills, "--rig", path, "--steps", 2,
+                          "--format", "gltf"])
+    assert code == EXIT_OK, err
+    nodes = [node["name"] for node in json.loads(out)["nodes"]]
+    assert nodes == ["crowd:L_foot", "crowd_L_foot", "crowd:hips"]
