@@ -94,6 +94,8 @@ function walkScale() {
     return { box, diagonal, step };
 }
 
+const FOV = 50; // the camera's vertical field of view, degrees
+
 function buildTerrain(scene) {
     const positions = decodeBase64("ff-positions");
     const colours = decodeBase64("ff-colours");
@@ -104,17 +106,20 @@ function buildTerrain(scene) {
     geometry.setAttribute("position", new THREE.BufferAttribute(new Float32Array(positions.buffer), 3));
     geometry.setAttribute("color", new THREE.BufferAttribute(colours, 3, true));
     geometry.computeBoundingBox();
-    // a point about as wide as the spacing of the samples shown over the
-    // terrain's two largest extents
+    // a point a little wider than the spacing of the samples shown over the
+    // terrain's two largest extents, so they close into a surface. three.js
+    // draws an attenuated point `size` pixels wide at (viewport height / 2)
+    // units away, which is tan (fov / 2) times narrower than a world length.
     const size = geometry.boundingBox.getSize(new THREE.Vector3()).toArray().sort((x, y) => y - x);
     const area = Math.max(size[0] * Math.max(size[1], size[0] * 0.01), 1e-6);
     const spacing = Math.sqrt(area / Math.max(shown, 1));
-    const material = new THREE.PointsMaterial({ size: spacing * 1.8, vertexColors: true, sizeAttenuation: true });
+    const width = spacing * 1.3 / Math.tan(THREE.MathUtils.degToRad(FOV / 2));
+    const material = new THREE.PointsMaterial({ size: width, vertexColors: true, sizeAttenuation: true });
     scene.add(new THREE.Points(geometry, material));
-    return geometry.boundingBox;
+    return spacing;
 }
 
-function buildSteps(scene, colours, scale) {
+function buildSteps(scene, colours, scale, spacing) {
     const radius = scale.step * 0.1;
     const disc = new THREE.CircleGeometry(radius, 20);
     const up = new THREE.Vector3(0, 0, 1); // the disc's own normal
@@ -130,8 +135,9 @@ function buildSteps(scene, colours, scale) {
         steps.forEach((step, i) => {
             const normal = new THREE.Vector3(...step.normal_end).normalize();
             const turn = new THREE.Quaternion().setFromUnitVectors(up, normal);
-            // lifted off the surface a little so the samples do not hide it
-            const at = new THREE.Vector3(...step.end).addScaledVector(normal, radius * 0.05);
+            // lifted off the surface by about a sample's spacing: the points
+            // are squares facing the camera, and would hide it
+            const at = new THREE.Vector3(...step.end).addScaledVector(normal, Math.min(spacing * 0.7, radius));
             markers.setMatrixAt(i, matrix.compose(at, turn, new THREE.Vector3(1, 1, 1)));
             const segments = 16;
             for (let k = 0; k < segments; k++)
@@ -190,16 +196,16 @@ function start() {
     scene.add(sun);
 
     const scale = walkScale();
-    buildTerrain(scene);
+    const spacing = buildTerrain(scene);
     const colours = walk.feet.map((_, f) => footColour(f, walk.feet.length));
-    buildSteps(scene, colours, scale);
+    buildSteps(scene, colours, scale, spacing);
     const rig = buildRig(scene, colours, scale);
     fillLegend(colours);
 
     // frame the walk: from behind its start, above, looking at its middle
-    const camera = new THREE.PerspectiveCamera(50, 1, scale.diagonal / 1000, scale.diagonal * 100);
+    const camera = new THREE.PerspectiveCamera(FOV, 1, scale.diagonal / 1000, scale.diagonal * 100);
     const centre = scale.box.getCenter(new THREE.Vector3());
-    const distance = Math.max(scale.diagonal, scale.step * 4) * 1.1;
+    const distance = Math.max(scale.diagonal, scale.step * 4) * 0.9;
     camera.position.copy(centre).add(new THREE.Vector3(0.9, 0.7, -0.8).normalize().multiplyScalar(distance));
     const controls = new OrbitControls(camera, canvas);
     controls.target.copy(centre);
@@ -214,7 +220,7 @@ function start() {
     scrubber.min = String(first);
     scrubber.max = String(last);
     // drawn only when something changed: a paused page costs nothing
-    const state = { frame: first, playing: true, rendered: 0, dirty: true, clock: performance.now() };
+    const state = { frame: first, playing: false, rendered: 0, dirty: true, clock: performance.now() };
 
     function show(frame) {
         state.frame = Math.min(Math.max(frame, first), last);
@@ -271,6 +277,9 @@ function start() {
         requestAnimationFrame(tick);
     }
     show(first);
+    // a walk of no steps is one pose: nothing to play
+    setPlaying(last > first);
+    play.disabled = !(last > first);
 
     window.footfall = Object.freeze({
         frameRange: Object.freeze([first, last]),

@@ -48,7 +48,7 @@ async function openPage(context, html, viewport) {
     });
     page.on("pageerror", error => seen.errors.push(String(error)));
     await page.goto(url, { waitUntil: "load", timeout: DEADLINE_MS });
-    await page.waitForFunction(() => window.footfall && window.footfall.framesRendered() >= 3,
+    await page.waitForFunction(() => window.footfall && window.footfall.framesRendered() >= 1,
         null, { timeout: DEADLINE_MS });
     return { page, seen };
 }
@@ -120,6 +120,7 @@ async function checkPage(context, spec) {
         scrubber: { min: document.getElementById("scrubber").min, max: document.getElementById("scrubber").max,
                     type: document.getElementById("scrubber").type },
         playingAtLoad: window.footfall.playing(),
+        playDisabled: document.getElementById("play").disabled,
         frozen: Object.isFrozen(window.footfall),
         injected: window.injected ?? null,
     }));
@@ -129,7 +130,7 @@ async function checkPage(context, spec) {
         frames.push({ asked: frame, ...(await setScrubber(page, frame)) });
     process.stderr.write(`${spec.html}: ${frames.length} frames in ${Date.now() - t0} ms\n`);
     let t1 = Date.now();
-    const play = await checkPlay(page);
+    const play = spec.play === false ? null : await checkPlay(page);
     process.stderr.write(`play ${Date.now() - t1} ms\n`);
     let drawn = null;
     if (spec.screenshot) {

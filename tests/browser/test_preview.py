@@ -100,7 +100,7 @@ def pages(tmp_path_factory):
 
     made = {}
 
-    def page(name, terrain, walk_args, preview_args=(), edit=None, frames=12):
+    def page(name, terrain, walk_args, preview_args=(), edit=None, frames=12, play=True):
         walk = directory / f"{name}.json"
         ff("walk", "--terrain", terrain, *walk_args, "-o", walk)
         if edit:
@@ -110,25 +110,29 @@ def pages(tmp_path_factory):
         html = directory / f"{name}.html"
         ff("preview", walk, "--terrain", terrain, *preview_args, "-o", html)
         info = json.loads(ff("terrain", "info", terrain).stdout)
-        made[name] = (json.loads(walk.read_text()), info, html, frames)
+        made[name] = (json.loads(walk.read_text()), info, html, frames, play)
 
     # a biped at 11 frames a step: its mid keys fall on half frames
     page("biped", hills, ["--rig", "biped", "--steps", 5, "--frames-per-step", 11])
-    # six feet, three a step, coloured by normal, drawn from 5000 of the samples
-    page("hexapod", hills, ["--rig", "hexapod", "--steps", 3], ["--colour", "normal",
-                                                               "--max-samples", 5000], frames=8)
-    page("big", big, ["--rig", "quadruped", "--steps", 2], frames=3)
-
     def spoil(data):
         data["warnings"] = ["</script><script>window.injected = 1</script><!-- a"]
 
-    page("markup", hills, ["--rig", "biped", "--steps", 1], edit=spoil, frames=3)
+    # six feet, three a step, coloured by normal, drawn from 5000 of the samples,
+    # with markup in its warnings
+    page("hexapod", hills, ["--rig", "hexapod", "--steps", 3], ["--colour", "normal",
+                                                               "--max-samples", 5000],
+         edit=spoil, frames=8)
+    page("big", big, ["--rig", "quadruped", "--steps", 2], frames=3)
+    # no steps: one pose, nothing to play
+    plane = directory / "plane.ffb"
+    ff("terrain", "gen", "plane", "--size", 2, "--separation", 0.05, "-o", plane)
+    page("still", plane, ["--rig", "spider", "--steps", 0], frames=1, play=False)
 
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     spec = {"pages": [{"html": str(html), "frames": frames_to_check(walk, frames),
                        "screenshot": str(ARTIFACTS / "preview.png") if name == "biped" else None,
-                       "screenshotFrame": 20}
-                      for name, (walk, _, html, frames) in made.items()]}
+                       "screenshotFrame": 20, "play": play}
+                      for name, (walk, _, html, frames, play) in made.items()]}
     spec_path = directory / "spec.json"
     spec_path.write_text(json.dumps(spec))
     result = subprocess.run([NODE, str(SCRIPT), "check", str(spec_path)], capture_output=True,
@@ -136,10 +140,11 @@ def pages(tmp_path_factory):
     assert result.returncode == 0, f"preview.mjs failed:\n{result.stderr}"
     shown = json.loads(result.stdout)["pages"]
     return {name: (walk, info, one)
-            for (name, (walk, info, _, _)), one in zip(made.items(), shown)}
+            for (name, (walk, info, *_)), one in zip(made.items(), shown)}
 
 
-NAMES = ["biped", "hexapod", "big", "markup"]
+NAMES = ["biped", "hexapod", "big", "still"]
+PLAYING = ["biped", "hexapod", "big"]
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -160,13 +165,14 @@ def test_the_page_describes_the_walk(pages, name):
     assert page["scrubber"] == {"type": "range", "min": str(walk["start_frame"]),
                                 "max": str(walk["end_frame"])}
     assert page["frozen"]
-    assert page["playingAtLoad"]
+    assert page["playingAtLoad"] == (walk["end_frame"] > walk["start_frame"])
+    assert page["playDisabled"] == (walk["end_frame"] == walk["start_frame"])
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_the_scrubber_puts_each_foot_where_the_json_says(pages, name):
     walk, _, page = pages[name]
-    assert len(page["frames"]) >= 3
+    assert len(page["frames"]) >= min(3, walk["steps_done"] + 1)
     exact = 0
     for shown in page["frames"]:
         frame = shown["asked"]
@@ -194,7 +200,7 @@ def test_half_frame_keys_are_reached(pages):
     assert set(halves) <= asked
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", PLAYING)
 def test_play_moves_the_frame_and_pause_stops_it(pages, name):
     assert pages[name][2]["play"] == {"moved": True, "stopped": True}
 
@@ -219,10 +225,11 @@ def test_samples_decimated_to_max_samples(pages):
 
 
 def test_walk_text_cannot_end_the_script(pages):
-    walk, _, page = pages["markup"]
+    walk, _, page = pages["hexapod"]
     assert "</script>" in walk["warnings"][0]
     assert page["injected"] is None
     assert page["errors"] == []
+    assert pages["biped"][2]["injected"] is None
 
 
 def test_screenshot_kept_as_an_artifact(pages):
