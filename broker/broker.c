@@ -248,16 +248,27 @@ broker_status_reply (broker_t *self, ff_buf_t *out)
 }
 
 //  Hand the dashboard the status as it is now. A status that does not fit
-//  (or no memory) leaves the dashboard its previous one, with a log line.
+//  (or no memory) leaves the dashboard its previous one, with a log line
+//  when that starts and when it ends. The next publication is due in
+//  BROKER_HTTP_PUBLISH_MS, or in ten times what this one took when that is
+//  longer: a farm whose status is large spends at most a tenth of its
+//  loop on the dashboard.
 static void
 s_publish (broker_t *self, int64_t now)
 {
+    int64_t start = zclock_usecs ();
     ff_buf_t out;
-    if (broker_status_reply (self, &out) || broker_http_publish (self->http, out.data, out.length))
-        broker_log ("dashboard: the status could not be published (larger than --max-message, "
-                    "or out of memory): it shows the one before");
+    bool failed =
+        broker_status_reply (self, &out) || broker_http_publish (self->http, out.data, out.length);
     ff_buf_free (&out);
-    self->next_publish = now + BROKER_HTTP_PUBLISH_MS;
+    if (failed != self->publish_failed)
+        broker_log (failed ? "dashboard: the status could not be published (larger than "
+                             "--max-message, or out of memory): it shows the last one until it can"
+                           : "dashboard: the status is published again");
+    self->publish_failed = failed;
+    int64_t took_ms = (zclock_usecs () - start) / 1000;
+    self->next_publish =
+        now + (10 * took_ms > BROKER_HTTP_PUBLISH_MS ? 10 * took_ms : BROKER_HTTP_PUBLISH_MS);
 }
 
 //  -------------------------------------------------------------------------

@@ -31,7 +31,8 @@
 
 typedef struct _broker_http_t broker_http_t;
 
-//  How often the broker's loop publishes a snapshot.
+//  How often the broker's loop publishes a snapshot (less often when the
+//  status takes longer than a tenth of this to write: broker.c).
 #define BROKER_HTTP_PUBLISH_MS 250
 //  Connections served at once, in all and from one address.
 #define BROKER_HTTP_MAX_CONNECTIONS 128

@@ -47,6 +47,7 @@ typedef struct
     uint64_t notes_held;  //  and the lines held back since the last one written
     broker_http_t *http;  //  --http: the dashboard, fed a snapshot at next_publish
     int64_t next_publish;
+    bool publish_failed; //  the last snapshot could not be made
 } broker_t;
 
 //  The footfall.status reply (PROTOCOL.md §4.5) as it is now: what a
