@@ -226,15 +226,30 @@ typedef enum
     S_METHOD, //  405: says which methods are allowed
 } s_kind_t;
 
-//  Queue a response of size bytes (copied, unless persistent).
+//  Whose the bytes of a response are.
+typedef enum
+{
+    S_STATIC, //  the program's: used where they are
+    S_COPY,   //  the caller's: copied
+    S_TAKE,   //  malloc'ed, taken: freed by libmicrohttpd once sent (or here on failure)
+} s_body_t;
+
+//  Queue a response of size bytes.
 static enum MHD_Result
 s_respond (struct MHD_Connection *connection, unsigned status, const char *type, const void *data,
-           size_t size, bool persistent, s_kind_t kind)
+           size_t size, s_body_t body, s_kind_t kind)
 {
-    struct MHD_Response *response = MHD_create_response_from_buffer (
-        size, (void *) data, persistent ? MHD_RESPMEM_PERSISTENT : MHD_RESPMEM_MUST_COPY);
-    if (!response)
+    struct MHD_Response *response =
+        body == S_TAKE
+            ? MHD_create_response_from_buffer_with_free_callback (size, (void *) data, free)
+            : MHD_create_response_from_buffer (size, (void *) data,
+                                               body == S_STATIC ? MHD_RESPMEM_PERSISTENT
+                                                                : MHD_RESPMEM_MUST_COPY);
+    if (!response) {
+        if (body == S_TAKE)
+            free ((void *) data);
         return MHD_NO;
+    }
     MHD_add_response_header (response, MHD_HTTP_HEADER_CONTENT_TYPE, type);
     MHD_add_response_header (response, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
     MHD_add_response_header (response, "X-Content-Type-Options", "nosniff");
@@ -253,7 +268,7 @@ s_respond (struct MHD_Connection *connection, unsigned status, const char *type,
 static enum MHD_Result
 s_text (struct MHD_Connection *connection, unsigned status, const char *text, s_kind_t kind)
 {
-    return s_respond (connection, status, "text/plain; charset=utf-8", text, strlen (text), false,
+    return s_respond (connection, status, "text/plain; charset=utf-8", text, strlen (text), S_COPY,
                       kind);
 }
 
@@ -302,15 +317,17 @@ s_status (broker_http_t *self, struct MHD_Connection *connection, bool metrics)
     s_snapshot_release (snapshot);
     enum MHD_Result answer;
     if (rc) {
-        ff_buf_printf (&text, "the status cannot be shown: %s\n", err.message);
-        answer = s_text (connection, MHD_HTTP_INTERNAL_SERVER_ERROR,
-                         text.failed ? "the status cannot be shown\n" : text.data, S_PLAIN);
-    } else if (metrics)
-        answer = s_respond (connection, MHD_HTTP_OK, BROKER_METRICS_CONTENT_TYPE, text.data,
-                            text.length, false, S_PLAIN);
-    else
-        answer = s_respond (connection, MHD_HTTP_OK, "application/json", json.data, json.length,
-                            false, S_PLAIN);
+        char message[FF_ERR_MESSAGE_MAX + 64];
+        snprintf (message, sizeof message, "the status cannot be shown: %s\n", err.message);
+        answer = s_text (connection, MHD_HTTP_INTERNAL_SERVER_ERROR, message, S_PLAIN);
+    } else {
+        ff_buf_t *body = metrics ? &text : &json;
+        size_t length = body->length;
+        char *data = ff_buf_take (body, &length);
+        answer = s_respond (connection, MHD_HTTP_OK,
+                            metrics ? BROKER_METRICS_CONTENT_TYPE : "application/json", data,
+                            length, S_TAKE, S_PLAIN);
+    }
     ff_buf_free (&json);
     ff_buf_free (&text);
     return answer;
@@ -354,7 +371,7 @@ s_answer (void *cls, struct MHD_Connection *connection, const char *url, const c
                        S_PLAIN);
     if (strcmp (url, "/") == 0)
         return s_respond (connection, MHD_HTTP_OK, "text/html; charset=utf-8",
-                          ff_asset_dashboard_html, ff_asset_dashboard_html_size, true, S_PAGE);
+                          ff_asset_dashboard_html, ff_asset_dashboard_html_size, S_STATIC, S_PAGE);
     if (strcmp (url, "/status") == 0)
         return s_status (self, connection, false);
     if (strcmp (url, "/metrics") == 0)
