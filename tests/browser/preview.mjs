@@ -130,6 +130,8 @@ async function checkPage(context, spec) {
         frames.push({ asked: frame, ...(await setScrubber(page, frame)) });
     process.stderr.write(`${spec.html}: ${frames.length} frames in ${Date.now() - t0} ms\n`);
     let t1 = Date.now();
+    // the hook clamps to the walk's frames, and says where it went
+    const clamped = await page.evaluate(() => [window.footfall.setFrame(-1e9), window.footfall.setFrame(1e9)]);
     const play = spec.play === false ? null : await checkPlay(page);
     process.stderr.write(`play ${Date.now() - t1} ms\n`);
     let drawn = null;
@@ -140,7 +142,7 @@ async function checkPage(context, spec) {
         drawn = await drawnFraction(page);
     }
     await page.close();
-    return { ...facts, frames, play, drawn, ...seen };
+    return { ...facts, frames, clamped, play, drawn, ...seen };
 }
 
 async function check(specPath) {

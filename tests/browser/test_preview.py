@@ -167,6 +167,7 @@ def test_the_page_describes_the_walk(pages, name):
     assert page["frozen"]
     assert page["playingAtLoad"] == (walk["end_frame"] > walk["start_frame"])
     assert page["playDisabled"] == (walk["end_frame"] == walk["start_frame"])
+    assert page["clamped"] == [walk["start_frame"], walk["end_frame"]]
 
 
 @pytest.mark.parametrize("name", NAMES)
