@@ -158,3 +158,8 @@ FF_TEST (security_certificate_reader_refuses_what_it_must)
 /* walk JSON read back (issue 6) */
 FF_TEST (walk_read_gives_back_the_walk_written)
 FF_TEST (walk_read_names_what_is_wrong)
+/* farm dashboard: footfall-broker --http (issue 6) */
+FF_TEST (dashboard_http_addresses)
+FF_TEST (dashboard_metrics_are_the_status_in_prometheus_text)
+FF_TEST (dashboard_serves_the_latest_snapshot)
+FF_TEST (dashboard_broker_publishes_its_status)
