@@ -3,7 +3,8 @@
 //   node tests/browser/preview.mjs check SPEC.json      (what test_preview.py runs)
 //   node tests/browser/preview.mjs screenshot PAGE.html OUT.png [FRAME]
 //
-// check: SPEC is {"pages": [{"html": path, "frames": [f, ...], "screenshot": path|null}]};
+// check: SPEC is {"pages": [{"html": path, "frames": [f, ...], "screenshot": path|null,
+// "play": false to skip the play check, "fromFile": true to open it as a file:// URL}]};
 // prints one JSON object {"pages": [result, ...]} on stdout. Each page is served
 // from http://footfall.invalid/ by the test itself (context.route): every other
 // request the page makes is refused and listed in the result, so a page that
@@ -13,15 +14,18 @@
 //
 // screenshot: the image in the README (docs/preview.md says how it is made).
 import { readFileSync } from "node:fs";
+import { pathToFileURL } from "node:url";
 import { launchChromium } from "./chromium.mjs";
 
 const ORIGIN = "http://footfall.invalid";
 const DEADLINE_MS = 30000; // for a page to load and draw its first frames
 const PLAY_DEADLINE_MS = 15000; // for a playing page to move on (software WebGL, pages side by side)
 
-async function openPage(context, html, viewport) {
+// fromFile: open it as a file:// URL, as someone double-clicking it would
+// (every other request is still refused and listed)
+async function openPage(context, html, viewport, fromFile = false) {
     const body = readFileSync(html);
-    const url = `${ORIGIN}/walk.html`;
+    const url = fromFile ? pathToFileURL(html).href : `${ORIGIN}/walk.html`;
     const seen = { requests: [], refused: [], console: [], errors: [], driverNotes: 0 };
     const page = await context.newPage();
     if (viewport)
@@ -109,9 +113,11 @@ async function checkPlay(page) {
 async function checkPage(context, spec) {
     const opened = Date.now();
     // software WebGL draws a small page faster; the screenshot's is the browser's size
-    const { page, seen } = await openPage(context, spec.html, spec.screenshot ? null : { width: 480, height: 320 });
+    const { page, seen } = await openPage(context, spec.html, spec.screenshot ? null : { width: 480, height: 320 },
+        spec.fromFile === true);
     process.stderr.write(`${spec.html}: drawn in ${Date.now() - opened} ms\n`);
     const facts = await page.evaluate(() => ({
+        url: location.href,
         title: document.title,
         frameRange: window.footfall.frameRange,
         samples: window.footfall.samples,

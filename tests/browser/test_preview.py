@@ -6,7 +6,8 @@ One module fixture makes the walks and their pages with the binary under test
 browser run, which is most of the suite's time; the tests then judge what
 each page showed:
 - it loaded with no console error or warning and no page error, and asked
-  for nothing beyond itself (every other request is refused and listed);
+  for nothing beyond itself (every other request is refused and listed),
+  served over http or opened as a file:// URL;
 - setting the scrubber (an <input type=range>, filled as a user would) to a
   frame puts each foot exactly where the JSON's key says at a key's frame,
   and on the straight line between two keys in between (the page's own
@@ -100,7 +101,8 @@ def pages(tmp_path_factory):
 
     made = {}
 
-    def page(name, terrain, walk_args, preview_args=(), edit=None, frames=12, play=True):
+    def page(name, terrain, walk_args, preview_args=(), edit=None, frames=12, play=True,
+             from_file=False):
         walk = directory / f"{name}.json"
         ff("walk", "--terrain", terrain, *walk_args, "-o", walk)
         if edit:
@@ -110,7 +112,7 @@ def pages(tmp_path_factory):
         html = directory / f"{name}.html"
         ff("preview", walk, "--terrain", terrain, *preview_args, "-o", html)
         info = json.loads(ff("terrain", "info", terrain).stdout)
-        made[name] = (json.loads(walk.read_text()), info, html, frames, play)
+        made[name] = (json.loads(walk.read_text()), info, html, frames, play, from_file)
 
     # a biped at 11 frames a step: its mid keys fall on half frames
     page("biped", hills, ["--rig", "biped", "--steps", 5, "--frames-per-step", 11])
@@ -123,16 +125,16 @@ def pages(tmp_path_factory):
                                                                "--max-samples", 5000],
          edit=spoil, frames=8)
     page("big", big, ["--rig", "quadruped", "--steps", 2], frames=3)
-    # no steps: one pose, nothing to play
+    # no steps: one pose, nothing to play; opened from its file, as a double-click would
     plane = directory / "plane.ffb"
     ff("terrain", "gen", "plane", "--size", 2, "--separation", 0.05, "-o", plane)
-    page("still", plane, ["--rig", "spider", "--steps", 0], frames=1, play=False)
+    page("still", plane, ["--rig", "spider", "--steps", 0], frames=1, play=False, from_file=True)
 
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     spec = {"pages": [{"html": str(html), "frames": frames_to_check(walk, frames),
                        "screenshot": str(ARTIFACTS / "preview.png") if name == "biped" else None,
-                       "screenshotFrame": 20, "play": play}
-                      for name, (walk, _, html, frames, play) in made.items()]}
+                       "screenshotFrame": 20, "play": play, "fromFile": from_file}
+                      for name, (walk, _, html, frames, play, from_file) in made.items()]}
     spec_path = directory / "spec.json"
     spec_path.write_text(json.dumps(spec))
     result = subprocess.run([NODE, str(SCRIPT), "check", str(spec_path)], capture_output=True,
@@ -153,7 +155,11 @@ def test_page_loads_clean_and_asks_for_nothing(pages, name):
     assert page["errors"] == []
     assert page["console"] == []
     assert page["refused"] == []
-    assert page["requests"] == ["http://footfall.invalid/walk.html"]
+    assert page["requests"] == [page["url"]]
+    if name == "still":
+        assert page["url"].startswith("file:///")
+    else:
+        assert page["url"] == "http://footfall.invalid/walk.html"
 
 
 @pytest.mark.parametrize("name", NAMES)
