@@ -6,8 +6,9 @@
 // shows what the test waits for; reads its orders on stdin, one a line:
 //   (at start)    waits until the page has shown a status, then prints
 //                 {"event": "shown", "workers": "N", "connections": "M", "updates": K}
-//   expect N      waits until the page's worker count reads N (DEADLINE_MS at most), then
-//                 prints "shown" as above, or {"event": "timeout", ...} with what it shows
+//   expect ID T   waits until the element ID's text is T (DEADLINE_MS at most), then prints
+//                 "shown" as above, or {"event": "timeout", ...} with what it shows
+//   expect-not ID T   the same, until its text is anything but T
 //   done          saves the screenshot and prints {"event": "end", "refused": [...],
 //                 "console": [...], "errors": [...]} and exits
 // Every request to another origin than the dashboard's is refused and listed, so a page that
@@ -25,21 +26,27 @@ function say(event) {
 }
 
 async function shown(page) {
-    return page.evaluate(() => ({
-        workers: document.getElementById("worker-count").textContent,
-        connections: document.getElementById("connection-count").textContent,
-        updates: Number(document.body.dataset.updates || 0),
-        live: document.body.dataset.live === "true",
-    }));
+    return page.evaluate(() => {
+        const text = id => document.getElementById(id).textContent;
+        return {
+            workers: text("worker-count"),
+            connections: text("connection-count"),
+            done: text("jobs-done"),
+            rate: text("jobs-rate"),
+            updates: Number(document.body.dataset.updates || 0),
+            live: document.body.dataset.live === "true",
+        };
+    });
 }
 
-async function expectWorkers(page, count) {
+async function expectText(page, id, text, equal) {
     try {
-        await page.waitForFunction(n => document.getElementById("worker-count").textContent === n,
-                                   count, { timeout: DEADLINE_MS, polling: 50 });
+        await page.waitForFunction(
+            ([id, text, equal]) => (document.getElementById(id).textContent === text) === equal,
+            [id, text, equal], { timeout: DEADLINE_MS, polling: 50 });
         say({ event: "shown", ...(await shown(page)) });
     } catch (error) {
-        say({ event: "timeout", expected: count, ...(await shown(page)), why: String(error) });
+        say({ event: "timeout", id, text, equal, ...(await shown(page)), why: String(error) });
     }
 }
 
@@ -62,9 +69,9 @@ try {
                                { timeout: DEADLINE_MS });
     say({ event: "shown", ...(await shown(page)) });
     for await (const line of createInterface({ input: process.stdin })) {
-        const [order, argument] = line.trim().split(/\s+/);
-        if (order === "expect") {
-            await expectWorkers(page, argument);
+        const [order, id, ...text] = line.trim().split(/\s+/);
+        if (order === "expect" || order === "expect-not") {
+            await expectText(page, id, text.join(" "), order === "expect");
         } else if (order === "done") {
             await page.screenshot({ path: screenshot, fullPage: true });
             break;

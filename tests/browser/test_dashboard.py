@@ -3,7 +3,8 @@ driven by playwright-core: tests/browser/dashboard.mjs).
 
 A broker with the dashboard and no worker: the page shows 0 workers; a
 worker starts and the page, refreshing by itself, shows 1 (waited for with
-a deadline, no reload); a second worker, 2. Meanwhile the page logs no
+a deadline, no reload); a second worker, 2; four walks through the farm,
+and the page counts 4 jobs done at a rate above 0. Meanwhile the page logs no
 console error and asks nothing of any origin but its broker's. A
 screenshot is kept in build/test-artifacts/dashboard.png.
 """
@@ -27,6 +28,7 @@ NODE = os.environ.get("FF_NODE", "/usr/bin/node")
 SCRIPT = REPO / "tests" / "browser" / "dashboard.mjs"
 BUILD = Path(os.environ.get("FF_BUILD_DIR", REPO / "build"))
 BIN = Path(os.environ.get("FF_FARM_BIN", BUILD / "bin"))
+FOOTFALL = Path(os.environ.get("FOOTFALL_BIN", BIN / "footfall"))
 ARTIFACTS = (BUILD if BUILD.is_absolute() else REPO / BUILD) / "test-artifacts"
 LINE_TIMEOUT = 40  # for one line from the browser script (a browser start is most of it)
 
@@ -85,6 +87,13 @@ def tell(process, order):
     process.stdin.flush()
 
 
+def footfall(args):
+    result = subprocess.run([str(FOOTFALL)] + [str(a) for a in args], capture_output=True,
+                            timeout=60)
+    assert result.returncode == 0, (args, result.stderr.decode())
+    return result
+
+
 def start_worker(processes, endpoint, name):
     return processes.spawn([BIN / "footfall-worker", "--connect", endpoint, "--threads", 2,
                             "--heartbeat", 250, "--liveness", 4], name)
@@ -115,7 +124,7 @@ def test_the_page_shows_the_live_worker_count(processes):
     assert first["workers"] == "0" and first["connections"] == "0", first
 
     start_worker(processes, endpoint, "worker0")
-    tell(browser, "expect 1")
+    tell(browser, "expect worker-count 1")
     one = read_event(browser)
     assert one["event"] == "shown", one
     assert one["updates"] > first["updates"]  # the page refreshed itself, no reload
@@ -123,8 +132,20 @@ def test_the_page_shows_the_live_worker_count(processes):
 
     start_worker(processes, endpoint, "worker1")
     until(lambda: len(status()["workers"]) == 2, 20, "the second worker in /status")
-    tell(browser, "expect 2")
+    tell(browser, "expect worker-count 2")
     assert read_event(browser)["event"] == "shown"
+
+    # Walks through the farm: the page counts them, and their rate.
+    terrain = processes.directory / "small.ffb"
+    footfall(["terrain", "gen", "plane", "--size", 4, "--separation", 0.1, "-o", terrain])
+    for steps in range(3, 7):
+        footfall(["walk", "--terrain", terrain, "--rig", "biped", "--steps", steps, "--server",
+                  endpoint])
+    tell(browser, "expect jobs-done 4")
+    assert read_event(browser)["event"] == "shown"
+    tell(browser, "expect-not jobs-rate 0.0")
+    rated = read_event(browser)
+    assert rated["event"] == "shown" and float(rated["rate"]) > 0, rated
 
     tell(browser, "done")
     end = read_event(browser)
