@@ -2,7 +2,8 @@
 
 /status is the text `footfall status --json` prints; /metrics parses as
 Prometheus text and says the same numbers; only GET and HEAD, 404 elsewhere;
-off unless asked (no port open); and a slowloris client, many connections
+off unless asked (no port open); it serves through a drain (shutting_down
+shown while a job finishes); and a slowloris client, many connections
 dribbling bytes, slows neither walks through the broker nor /status for
 others. Every wait has a deadline.
 """
@@ -11,6 +12,7 @@ import http.client
 import json
 import os
 import re
+import signal
 import socket
 import statistics
 import subprocess
@@ -220,6 +222,34 @@ def test_queues_per_client_are_labelled_samples(farm, terrains, clients):
     assert value(families, "footfall_jobs_queued") == 4
     assert value(families, "footfall_clients") == 3
     assert all(s.value == 0 for s in families["footfall_client_jobs_running"].samples)
+
+
+def test_the_dashboard_serves_through_a_drain(farm, terrains, clients):
+    # A silent worker holds the one job for as long as the test needs: its
+    # liveness (10 s) outlasts it, and SIGCONT lets it finish.
+    farm.start_broker("--http", "127.0.0.1:0", "--liveness", 40, "--drain-timeout", 20000)
+    address = dashboard(farm)
+    worker = farm.start_worker(threads=1)
+    farm.wait_for_workers(1)
+    run(["upload", terrains["small"], "--server", farm.endpoint])
+    tid, rig = terrain_id(terrains["small"]), rig_text()
+    c = clients(farm.endpoint)
+    worker.send_signal(signal.SIGSTOP)
+    try:
+        c.send("footfall.walk", msgpack.packb(walk_body("held", tid, rig)))
+        until(lambda: json.loads(request(address, "/status")[2])["jobs"]["running"] == 1, 10,
+              "the job running on the stopped worker")
+        farm.broker.send_signal(signal.SIGTERM)
+        until(lambda: json.loads(request(address, "/status")[2])["broker"]["shutting_down"], 10,
+              "/status to say shutting_down while the broker drains")
+        _, families = metrics(address)
+        assert value(families, "footfall_broker_shutting_down") == 1
+        assert value(families, "footfall_jobs_running") == 1
+    finally:
+        worker.send_signal(signal.SIGCONT)
+    reply = c.final(timeout_s=20)
+    assert reply and reply["ok"], reply
+    assert farm.broker.wait(timeout=20) == 0
 
 
 # ---------------------------------------------------------------------------
