@@ -480,6 +480,20 @@ ff_terrain_write (const ff_terrain_t *self, const char *path, ff_terrain_format_
 {
     if (strcmp (path, "-") == 0)
         return ff_terrain_write_stream (self, stdout, format, err);
+    //  A device or a FIFO is written to as it is: renaming over it would
+    //  replace the node (as root, -o /dev/null left a regular file in /dev).
+    struct stat info;
+    if (stat (path, &info) == 0 && !S_ISREG (info.st_mode) && !S_ISDIR (info.st_mode)) {
+        FILE *node = fopen (path, "wb");
+        if (!node)
+            return ff_err_set (err, FF_EIO, "%s: %s", path, strerror (errno));
+        int rc = ff_terrain_write_stream (self, node, format, err);
+        if (rc)
+            ff_err_prefix (err, "%s: ", path);
+        if (fclose (node) != 0 && rc == 0)
+            rc = ff_err_set (err, FF_EIO, "%s: %s", path, strerror (errno));
+        return rc ? -1 : 0;
+    }
     //  Write beside the target and rename, so a failed write never leaves a
     //  half terrain under the real name.
     char temp[4096];
@@ -498,5 +512,4 @@ ff_terrain_write (const ff_terrain_t *self, const char *path, ff_terrain_format_
     if (rc)
         remove (temp);
     return rc ? -1 : 0;
-    return 0;
 }

@@ -9,6 +9,7 @@
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 int
@@ -156,6 +157,21 @@ cli_write_output (const char *path, const ff_buf_t *buf)
         if (fwrite (buf->data ? buf->data : "", 1, buf->length, stdout) != buf->length
             || fflush (stdout))
             return cli_fail (CLI_CANTCREAT, "cannot write to stdout: %s", strerror (errno));
+        return CLI_OK;
+    }
+    //  A device, a FIFO or a socket is written to as it is: renaming a file
+    //  over it would replace the node itself (as root, -o /dev/null once left
+    //  a regular file in /dev).
+    struct stat info;
+    if (stat (path, &info) == 0 && !S_ISREG (info.st_mode)) {
+        if (S_ISDIR (info.st_mode))
+            return cli_fail (CLI_CANTCREAT, "%s: is a directory", path);
+        FILE *node = fopen (path, "wb");
+        if (!node)
+            return cli_fail (CLI_CANTCREAT, "%s: %s", path, strerror (errno));
+        bool written = fwrite (buf->data ? buf->data : "", 1, buf->length, node) == buf->length;
+        if (fclose (node) != 0 || !written)
+            return cli_fail (CLI_CANTCREAT, "%s: %s", path, strerror (errno));
         return CLI_OK;
     }
     char temp[PATH_MAX];
