@@ -367,8 +367,7 @@ s_read_walk (s_reader_t *self, json_t *root)
     if (!json_is_integer (version))
         return s_fail (self, FF_EINVAL, "version: expected an integer");
     if (json_integer_value (version) != S_VERSION)
-        return s_fail (self, FF_EINVAL,
-                       "version: %lld, and this footfall reads walk version %d",
+        return s_fail (self, FF_EINVAL, "version: %lld, and this footfall reads walk version %d",
                        (long long) json_integer_value (version), S_VERSION);
     if (s_known_keys (self, root, known, ""))
         return -1;
