@@ -153,7 +153,9 @@ broker_http_address_check (const char *address, bool *local, char *error, size_t
 static int
 s_listen (s_address_t *address, const char *text, char *error, size_t error_size)
 {
-    int fd = socket (address->addr.ss_family, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    //  Non-blocking, as libmicrohttpd wants a listening socket it is given:
+    //  an accept of a connection already gone must fail, not wait for the next.
+    int fd = socket (address->addr.ss_family, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
     int on = 1;
     if (fd < 0)
         goto failed;
@@ -440,6 +442,8 @@ broker_http_new (const char *text, char *error, size_t error_size)
         snprintf (self->hosts[2], sizeof self->hosts[2], "%s",
                   address.addr.ss_family == AF_INET6 ? "[::1]" : "127.0.0.1");
     }
+    //  AUTO is epoll on Linux: a broker with thousands of ZeroMQ peers has
+    //  descriptors past select's FD_SETSIZE.
     unsigned flags = MHD_USE_AUTO_INTERNAL_THREAD | MHD_USE_ERROR_LOG;
     if (address.addr.ss_family == AF_INET6)
         flags |= MHD_USE_IPv6;
