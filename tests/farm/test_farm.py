@@ -46,7 +46,7 @@ def running(farm):
 # ---------------------------------------------------------------------------
 # The same bytes
 
-@pytest.mark.parametrize("fmt", ["json", "mel", "anim", "csv", "svg"])
+@pytest.mark.parametrize("fmt", ["json", "mel", "anim", "csv", "svg", "usda", "gltf", "glb"])
 def test_remote_walk_is_the_in_process_walk_byte_for_byte(running, terrains, fmt):
     args = walk_args(terrains["hills"], "biped", 10, "--turn", "4", "--format", fmt)
     assert remote(running, args) == local(args)

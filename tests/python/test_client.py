@@ -14,7 +14,7 @@ import pytest
 from conftest import footfall, parallel, until
 from footfall import BatchError, Client, FootfallError, FootfallTimeout, Rig, Terrain, Walk
 
-FORMATS = ["json", "mel", "anim", "csv", "svg"]
+FORMATS = ["json", "mel", "anim", "csv", "svg", "usda", "gltf", "glb"]
 
 
 def in_process(terrain, rig, *extra):

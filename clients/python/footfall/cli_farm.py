@@ -246,7 +246,7 @@ class _Batch:
             raise ValueError(f"\"job\": '{given[:64]}' is not a job id")
         fmt = fmt if isinstance(fmt, str) else None
         if fmt is not None and fmt not in FORMATS:
-            raise ValueError(f"\"format\": '{fmt[:20]}' is not json, mel, anim, csv or svg")
+            raise ValueError(f"\"format\": '{fmt[:20]}' is not one of {', '.join(FORMATS)}")
         out = out if isinstance(out, str) else None
         if out is not None and ("/" in out or out in ("..", "")):
             raise ValueError(f"\"out\": '{out[:60]}' must be a plain file name")

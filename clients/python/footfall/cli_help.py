@@ -107,8 +107,8 @@ Placement (one rig serves a whole crowd):
 On a farm:
 """ + _FARM + """
 Output:
-  --format F             json (default), mel, anim, csv, svg; by default
-                         chosen from OUT's extension
+  --format F             json (default), mel, anim, csv, svg, usda, gltf,
+                         glb; by default chosen from OUT's extension
   -o, --output OUT       write here (default: stdout); files are written
                          whole or not at all
   --strict               exit 65 when the walk has warnings
@@ -206,7 +206,8 @@ One walk job a line, a JSON object:
   terrain    a terrain file (uploaded once if the farm lacks it)
   rig        a rig file, or a template name (biped, quadruped, ...)
   out        the output's file name in DIR (default JOB.FORMAT)
-  format     json, mel, anim, csv, svg (default: from out, else json)
+  format     json, mel, anim, csv, svg, usda, gltf, glb (default: from
+             out, else json)
   job        a job id (default: derived from the line, so a run again
              asks for the same job)
   and the walk's parameters: steps, step_length, step_height,

@@ -105,7 +105,7 @@ def cmd_walk(argv):
     output = values.get("output")
     format = values.get("format")
     if format is not None and format not in FORMATS:
-        raise Usage("walk", f"--format: '{format}' is not one of json, mel, anim, csv, svg")
+        raise Usage("walk", f"--format: '{format}' is not one of {', '.join(FORMATS)}")
     if format is None:
         dot = output.rfind(".") if output else -1
         extension = output[dot + 1:] if dot >= 0 else ""

@@ -281,8 +281,8 @@ class Client:
         """Generate a walk on the farm.
 
         Returns a ``Walk`` for ``format="json"``, else the output's bytes
-        (``mel``, ``anim``, ``csv``, ``svg``): the same bytes ``footfall
-        walk`` writes in-process. Parameters (PROTOCOL.md §4.1, all
+        (``mel``, ``anim``, ``csv``, ``svg``, ``usda``, ``gltf``, ``glb``):
+        the same bytes ``footfall walk`` writes in-process. Parameters (PROTOCOL.md §4.1, all
         optional): ``steps`` (8), ``frames_per_step`` (12), ``start_frame``
         (1), ``fps`` (24), ``step_length``, ``step_height`` (the rig's),
         ``turn`` (degrees a step), ``max_turn`` (30), ``slope_adapt`` (0),

@@ -28,7 +28,7 @@ REQUEST, PARTIAL, FINAL = b"\x01", b"\x02", b"\x03"
 WALK, QUERY, TERRAIN, STATUS = "footfall.walk", "footfall.query", "footfall.terrain", \
     "footfall.status"
 VERSION = 1
-FORMATS = ("json", "mel", "anim", "csv", "svg")
+FORMATS = ("json", "mel", "anim", "csv", "svg", "usda", "gltf", "glb")
 MAX_MESSAGE = 64 << 20
 MAX_CHUNK = 4 << 20
 MAX_QUERIES = 100_000

@@ -94,16 +94,18 @@ def _canonical(points, normals):
             index = int(np.argmin(ok))
             values = [float(v) for v in points[index]] + [float(v) for v in normals[index]]
             raise _BadSample(index, _sample_message(values))
-        n = normals
-        huge = largest > 1e100
+        n = np.array(normals, dtype=np.float64)
+        huge = largest > 1e30
         if huge.any():
-            n = n.copy()
             n[huge] = n[huge] * (1.0 / largest[huge])[:, None]
+        # the length is judged on the float32 values that will be stored, as
+        # the engine does (a normal unit to 1e-6 in float64 may not be once
+        # rounded, and its canonical file would read back as another id)
+        n = n.astype(np.float32).astype(np.float64)
         # the engine's order: (x*x + y*y) + z*z, then a scale by 1 / length
         length = np.sqrt((n[:, 0] * n[:, 0] + n[:, 1] * n[:, 1]) + n[:, 2] * n[:, 2])
         off = np.abs(length - 1.0) > _UNIT_TOLERANCE
         if off.any():
-            n = n.copy() if n is normals else n
             n[off] = n[off] * (1.0 / length[off])[:, None]
         # adding +0 makes -0 into +0: one value to every reader, and to the id
         p32 = points.astype(np.float32) + np.float32(0)
