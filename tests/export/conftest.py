@@ -2,8 +2,10 @@
 walk` and `footfall export`, then read by readers that are not Footfall's:
 Blender 3.4's glTF importer (one headless Blender run imports every glTF and
 glb file and reports the objects' world poses at the frames asked), the
-Khronos glTF validator (one node run over every file), and, for USD, the
-strict reader in usda_reader.py (Debian's Blender is built without USD).
+Khronos glTF validator (one node run over every file), and, for USD,
+TinyUSDZ (an independent C++ USD reader, as WebAssembly in headless Chromium:
+test_usd_tinyusdz.py) and the strict reader in usda_reader.py (Debian's
+Blender is built without USD, and OpenUSD is not packaged for Debian 12).
 
 Run: FOOTFALL_BIN=build/bin/footfall /usr/bin/python3 -m pytest -q -p no:cacheprovider tests/export
 (tests/run sets FOOTFALL_BIN and FF_FARM_BIN to the sanitizer builds.)

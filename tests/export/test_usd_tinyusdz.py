@@ -1,0 +1,131 @@
+"""The .usda files read by a USD implementation that is not ours: TinyUSDZ
+(usd_tinyusdz.mjs runs its WebAssembly build in headless Chromium).
+
+TinyUSDZ evaluates a stage at the default time: an attribute with only time
+samples gives its earliest. So to read every key through it, each file is
+also read cut at each key frame t (every time sample before t left out,
+which is still a valid layer): the node's matrix must then be its first key
+at or after t, as the walk JSON has it. That checks, for every key of every
+foot and the body, that TinyUSDZ parses our syntax, finds the prims under the
+defaultPrim, and composes xformOp:translate and xformOp:rotateXYZ into the
+transform the walk means (R = Rz Ry Rx, degrees)."""
+
+import json
+import re
+import subprocess
+
+import pytest
+
+from conftest import HERE, NODE, REPO, node_names
+from walk_math import euler_xyz_matrix, max_difference, transpose
+
+TINYUSDZ = REPO / "tests" / "browser" / "node_modules" / "tinyusdz" / "tinyusdz.wasm"
+SAMPLE = re.compile(r"^(\s*)(-?[0-9.e+-]+): \(")
+
+
+def cut_before(text, frame):
+    """The layer with every time sample before `frame` left out."""
+    lines = []
+    for line in text.splitlines(keepends=True):
+        match = SAMPLE.match(line)
+        if match and float(match.group(2)) < frame:
+            continue
+        lines.append(line)
+    return "".join(lines)
+
+
+def identifiers(text, kind="Xform"):
+    """The names the layer gives the prims of a kind under its root, in order."""
+    return re.findall(rf'^    def {kind} "([^"]+)"', text, re.MULTILINE)
+
+
+@pytest.fixture(scope="module")
+def cases(exports, tmp_path_factory):
+    """[(walk name, path, frame or None)], each file once whole and once cut
+    at each of its walk's key frames."""
+    directory = tmp_path_factory.mktemp("tinyusdz")
+    found = []
+    for (name, fmt, with_terrain, how), path in sorted(exports.paths({"usda"}).items()):
+        found.append((name, path, None))
+        if with_terrain or how != "walk":
+            continue
+        walk = exports.walks[name]
+        text = path.read_text()
+        frames = sorted({key["frame"] for foot in walk["feet"] for key in foot["keys"]}
+                        | {key["frame"] for key in walk["body"]["keys"]})
+        for frame in frames:
+            cut = directory / f"{name}_from_{frame:g}.usda"
+            cut.write_text(cut_before(text, frame))
+            found.append((name, cut, frame))
+    return found
+
+
+@pytest.fixture(scope="module")
+def report(cases):
+    if not TINYUSDZ.is_file():
+        pytest.fail(f"{TINYUSDZ} is missing: make deps installs it (npm ci in tests/browser)")
+    result = subprocess.run([NODE, str(HERE / "usd_tinyusdz.mjs"),
+                             *[str(path) for _, path, _ in cases]],
+                            capture_output=True, timeout=120)
+    assert result.returncode == 0, result.stderr.decode(errors="replace")[-3000:]
+    return json.loads(result.stdout)
+
+
+def first_key_from(keys, frame):
+    return next(key for key in keys if key["frame"] >= frame)
+
+
+def expected_matrix(key):
+    """USD's row-vector matrix: the rotation transposed, the translation last."""
+    rotation = transpose(euler_xyz_matrix(key["rot"]))
+    return [row + [0.0] for row in rotation] + [list(key["pos"]) + [1.0]]
+
+
+def test_tinyusdz_reads_every_file_and_finds_the_walks_nodes(exports, cases, report):
+    assert len(report) == len(cases)
+    for name, path, _ in cases:
+        record = report[str(path)]
+        assert record["ok"], f"{path.name}: {record['error']}"
+        root = record["root"]
+        text = path.read_text()
+        assert root["primName"] == re.search(r'defaultPrim = "([^"]+)"', text).group(1)
+        # (TinyUSDZ builds no geometry for a Points prim: it lists it as a node)
+        names = [child["primName"] for child in root["children"]]
+        assert names == identifiers(text) + identifiers(text, "Points")
+        assert len(identifiers(text)) == len(node_names(exports.walks[name]))
+        assert len(identifiers(text, "Points")) == ("_terrain" in path.name)
+
+
+def test_every_key_is_the_transform_tinyusdz_composes(exports, cases, report):
+    checked = 0
+    for name, path, frame in cases:
+        walk = exports.walks[name]
+        tracks = [foot["keys"] for foot in walk["feet"]] + [walk["body"]["keys"]]
+        children = report[str(path)]["root"]["children"]
+        assert len(children) >= len(tracks)
+        for track, child in zip(tracks, children):
+            key = first_key_from(track, walk["start_frame"] if frame is None else frame)
+            flat = child["localMatrix"]
+            got = [flat[row * 4:row * 4 + 4] for row in range(4)]
+            difference = max_difference(got, expected_matrix(key))
+            assert difference < 1e-5, (f"{path.name}: {child['primName']} at frame "
+                                       f"{key['frame']}: off by {difference}\n{got}")
+            checked += 1
+    # every key frame of both walks was read, each node at each
+    assert checked > 200
+
+
+def test_a_cut_the_reader_would_see_wrongly_is_caught(exports, report, tmp_path):
+    """The comparison can fail: a layer whose first sample was changed is off."""
+    path = exports.files[("spider", "usda", False, "walk")]
+    text = path.read_text()
+    match = re.search(r"^(\s*)(-?[0-9.e+-]+): \((-?[0-9.e+-]+), ", text, re.MULTILINE)
+    spoilt = tmp_path / "spoilt.usda"
+    spoilt.write_text(text[:match.start(3)] + str(float(match.group(3)) + 0.5)
+                      + text[match.end(3):])
+    result = subprocess.run([NODE, str(HERE / "usd_tinyusdz.mjs"), str(spoilt)],
+                            capture_output=True, timeout=120)
+    assert result.returncode == 0, result.stderr.decode(errors="replace")
+    child = json.loads(result.stdout)[str(spoilt)]["root"]["children"][0]
+    key = exports.walks["spider"]["feet"][0]["keys"][0]
+    assert abs(child["localMatrix"][12] - (key["pos"][0] + 0.5)) < 1e-5
