@@ -324,6 +324,18 @@ s_read_steps (s_reader_t *self, json_t *steps)
                            step->end_frame, step->start_frame);
         walk->step_count++;
     }
+    //  A foot that never stepped is in group 0, and a walk with no steps has
+    //  one group named after nothing (as the header says): every foot's
+    //  group indexes rig->groups, so a writer of the rig cannot read
+    //  groups[-1].
+    ff_rig_t *rig = &walk->rig;
+    if (rig->group_count == 0) {
+        rig->groups[0][0] = '\0';
+        rig->group_count = 1;
+    }
+    for (int f = 0; f < rig->foot_count; f++)
+        if (rig->feet[f].group < 0)
+            rig->feet[f].group = 0;
     //  The frames per step are not written out: any step's length is it.
     if (count) {
         double length = walk->steps[0].end_frame - walk->steps[0].start_frame;
@@ -442,12 +454,15 @@ ff_walk_load_json (const char *path, ff_err_t *err)
         if (total <= FF_WALK_JSON_MAX)
             ff_buf_append (&text, chunk, got);
     }
+    //  errno as fread left it: a directory opens, and fails here (EISDIR)
+    int read_errno = ferror (file) ? errno : 0;
     bool failed = ferror (file);
     if (!use_stdin)
         fclose (file);
     ff_walk_t *walk = NULL;
     if (failed)
-        ff_err_set (err, FF_EIO, "%s: read error", path);
+        ff_err_set (err, FF_EIO, "%s: read error: %s", path,
+                    read_errno ? strerror (read_errno) : "unknown");
     else if (total > FF_WALK_JSON_MAX)
         ff_err_set (err, FF_ELIMIT, "%s: larger than the %u-byte limit for a walk", path,
                     FF_WALK_JSON_MAX);

@@ -76,6 +76,13 @@ test_walk_read_gives_back_the_walk_written (void)
             for (int f = 0; f < walk->rig.foot_count; f++)
                 FF_CHECK_INT (again->rig.feet[f].group, walk->rig.feet[f].group);
         }
+        //  every foot's group is one of the rig's, stepped or not (none
+        //  stepped in a walk of 0 steps): a rig writer indexes groups by it
+        FF_CHECK (again->rig.group_count >= 1);
+        for (int f = 0; f < again->rig.foot_count; f++)
+            FF_CHECK_MSG (again->rig.feet[f].group >= 0
+                              && again->rig.feet[f].group < again->rig.group_count,
+                          "case %zu: feet[%d].group %d", c, f, again->rig.feet[f].group);
         free (json);
         free (json_again);
         ff_walk_destroy (&walk);
@@ -194,6 +201,9 @@ test_walk_read_names_what_is_wrong (void)
     FF_CHECK_CONTAINS (err.message, "more than the 67108864-byte limit");
     FF_CHECK (!ff_walk_load_json ("/nonexistent/walk.json", &err));
     FF_CHECK_CONTAINS (err.message, "/nonexistent/walk.json: No such file or directory");
+    //  a directory opens, and its read says why it failed
+    FF_CHECK (!ff_walk_load_json (".", &err));
+    FF_CHECK_CONTAINS (err.message, ".: read error: Is a directory");
     free (json);
     ff_walk_destroy (&walk);
     ff_grid_destroy (&plane);
