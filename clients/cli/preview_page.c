@@ -15,37 +15,10 @@
 #include <string.h>
 #include <strings.h>
 
-//  Samples encoded per base64 chunk: 12 position bytes (and 3 colour bytes)
-//  a sample are whole groups of 3, so chunks need no padding between them.
+//  Samples encoded per base64 chunk (ff_write_base64): 12 position bytes
+//  (and 3 colour bytes) a sample are whole groups of 3, so chunks need no
+//  padding between them.
 #define S_CHUNK_SAMPLES 256
-
-static const char s_b64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-
-//  Append data as base64 (RFC 4648, padded). 0, or -1 past the limit.
-static int
-s_base64 (ff_buf_t *out, const unsigned char *data, size_t size)
-{
-    char text[1024];
-    size_t used = 0;
-    for (size_t i = 0; i < size; i += 3) {
-        size_t left = size - i;
-        uint32_t v = (uint32_t) data[i] << 16;
-        if (left > 1)
-            v |= (uint32_t) data[i + 1] << 8;
-        if (left > 2)
-            v |= data[i + 2];
-        text[used++] = s_b64[(v >> 18) & 63];
-        text[used++] = s_b64[(v >> 12) & 63];
-        text[used++] = left > 1 ? s_b64[(v >> 6) & 63] : '=';
-        text[used++] = left > 2 ? s_b64[v & 63] : '=';
-        if (used + 4 > sizeof text) {
-            ff_buf_append (out, text, used);
-            used = 0;
-        }
-    }
-    ff_buf_append (out, text, used);
-    return out->failed ? -1 : 0;
-}
 
 int
 cli_colour_from_name (const char *name, cli_colour_t *colour)
@@ -130,12 +103,12 @@ s_samples (ff_buf_t *out, const ff_terrain_t *terrain, size_t shown, size_t max_
             used += 12;
         }
         if (used == sizeof bytes || (colours && used == S_CHUNK_SAMPLES * 3)) {
-            if (s_base64 (out, bytes, used))
+            if (ff_write_base64 (out, bytes, used))
                 return -1;
             used = 0;
         }
     }
-    return s_base64 (out, bytes, used);
+    return ff_write_base64 (out, bytes, used);
 }
 
 //  Text for HTML element content and attribute values.
@@ -207,7 +180,7 @@ static int
 s_data_module (ff_buf_t *out, const char *name, const unsigned char *source, size_t size)
 {
     ff_buf_printf (out, "\"%s\": \"data:text/javascript;base64,", name);
-    s_base64 (out, source, size);
+    ff_write_base64 (out, source, size);
     ff_buf_puts (out, "\"");
     return out->failed ? -1 : 0;
 }

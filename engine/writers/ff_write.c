@@ -1,6 +1,7 @@
 /*  ff_write.c - choosing a writer by format, and what the exporters share. */
 #include "ff_writers.h"
 
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -88,6 +89,36 @@ ff_walk_write_with_terrain (const ff_walk_t *walk, ff_walk_format_t format,
 {
     return s_write (walk, format, terrain, ff_walk_format_takes_terrain (format) ? terrain : NULL,
                     out, err);
+}
+
+static const char s_base64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+
+int
+ff_write_base64 (ff_buf_t *out, const void *data, size_t size)
+{
+    //  encoded a kilobyte at a time: an append per 4 characters would be
+    //  hundreds of millions of calls for a large terrain's buffer
+    const unsigned char *bytes = data;
+    char text[1024];
+    size_t used = 0;
+    for (size_t i = 0; i < size && !out->failed; i += 3) {
+        size_t left = size - i;
+        uint32_t v = (uint32_t) bytes[i] << 16;
+        if (left > 1)
+            v |= (uint32_t) bytes[i + 1] << 8;
+        if (left > 2)
+            v |= bytes[i + 2];
+        text[used++] = s_base64[(v >> 18) & 63];
+        text[used++] = s_base64[(v >> 12) & 63];
+        text[used++] = left > 1 ? s_base64[(v >> 6) & 63] : '=';
+        text[used++] = left > 2 ? s_base64[v & 63] : '=';
+        if (used + 4 > sizeof text) {
+            ff_buf_append (out, text, used);
+            used = 0;
+        }
+    }
+    ff_buf_append (out, text, used);
+    return out->failed ? -1 : 0;
 }
 
 //  A rig name as a USD identifier: ':' and '|' (namespaces, DAG paths) and

@@ -196,15 +196,19 @@ s_terrain_data (s_gltf_t *self, const ff_grid_t *grid, int acc[2], ff_err_t *err
     return 0;
 }
 
-//  A node: its name, and its first key's pose when it has one (numbers that
-//  read back as the same float32 values as the buffer's).
+//  A node: its name, and its first kept key's pose when it has one (the
+//  animation's first sample: of two keys at the first frame, the later;
+//  numbers that read back as the same float32 values as the buffer's).
 static void
 s_node (ff_buf_t *json, int index, const char *name, const ff_track_t *track)
 {
     ff_buf_puts (json, index ? ",\n    {\"name\": " : "\n    {\"name\": ");
     ff_buf_json_string (json, name);
-    if (track && track->count > 0) {
-        const ff_key_t *key = &track->keys[0];
+    int first = 0;
+    while (track && first < track->count && !ff__export_key_kept (track, first))
+        first++;
+    if (track && first < track->count) {
+        const ff_key_t *key = &track->keys[first];
         float prev[4] = {0, 0, 0, 1}, q[4];
         s_quat (key->rot, prev, true, q);
         ff_buf_puts (json, ", \"translation\": [");
@@ -223,26 +227,6 @@ s_node (ff_buf_t *json, int index, const char *name, const ff_track_t *track)
     if (!track)
         ff_buf_puts (json, ", \"mesh\": 0");
     ff_buf_puts (json, "}");
-}
-
-static const char s_base64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-
-static void
-s_base64_append (ff_buf_t *out, const unsigned char *data, size_t length)
-{
-    char chunk[4];
-    for (size_t i = 0; i < length && !out->failed; i += 3) {
-        uint32_t v = (uint32_t) data[i] << 16;
-        if (i + 1 < length)
-            v |= (uint32_t) data[i + 1] << 8;
-        if (i + 2 < length)
-            v |= data[i + 2];
-        chunk[0] = s_base64[(v >> 18) & 63];
-        chunk[1] = s_base64[(v >> 12) & 63];
-        chunk[2] = i + 1 < length ? s_base64[(v >> 6) & 63] : '=';
-        chunk[3] = i + 2 < length ? s_base64[v & 63] : '=';
-        ff_buf_append (out, chunk, 4);
-    }
 }
 
 //  The JSON document: everything but the buffer's bytes, which the .gltf
@@ -277,18 +261,20 @@ s_document (s_gltf_t *self, const ff_grid_t *terrain, const int (*acc)[3], const
                 n < rig->foot_count    ? &walk->feet[n]
                 : n == rig->foot_count ? &walk->body
                                        : NULL);
-    ff_buf_puts (json, "\n  ],\n");
+    //  each member after this one starts with its comma
+    ff_buf_puts (json, "\n  ]");
     if (terrain)
-        ff_buf_printf (json,
-                       "  \"meshes\": [{\"name\": \"terrain\", \"primitives\": [{\"attributes\": "
-                       "{\"POSITION\": %d, \"NORMAL\": %d}, \"mode\": 0}]}],\n",
-                       terrain_acc[0], terrain_acc[1]);
+        ff_buf_printf (
+            json,
+            ",\n  \"meshes\": [{\"name\": \"terrain\", \"primitives\": [{\"attributes\": "
+            "{\"POSITION\": %d, \"NORMAL\": %d}, \"mode\": 0}]}]",
+            terrain_acc[0], terrain_acc[1]);
     //  an animation must have a channel: none when no node has a key
     int channels = 0;
     for (int n = 0; n <= rig->foot_count; n++)
         channels += acc[n][0] >= 0;
     if (channels) {
-        ff_buf_puts (json, "  \"animations\": [{\"name\": ");
+        ff_buf_puts (json, ",\n  \"animations\": [{\"name\": ");
         ff_buf_json_string (json, rig->name);
         ff_buf_puts (json, ", \"samplers\": [");
         int sampler = 0;
@@ -306,33 +292,42 @@ s_document (s_gltf_t *self, const ff_grid_t *terrain, const int (*acc)[3], const
                                "%s\n      {\"sampler\": %d, \"target\": {\"node\": %d, "
                                "\"path\": \"%s\"}}",
                                sampler ? "," : "", sampler, n, path ? "rotation" : "translation");
-        ff_buf_puts (json, "\n    ]}],\n");
+        ff_buf_puts (json, "\n    ]}]");
     }
-    ff_buf_puts (json, "  \"accessors\": [");
+    //  glTF arrays are never empty and a buffer has at least a byte: a walk
+    //  with no key at all (and no terrain) has none of the three
+    if (self->accessor_count == 0) {
+        ff_buf_puts (json, "\n}\n");
+        return;
+    }
+    ff_buf_puts (json, ",\n  \"accessors\": [");
     ff_buf_append (json, self->accessors.data ? self->accessors.data : "", self->accessors.length);
     ff_buf_puts (json, "\n  ],\n  \"bufferViews\": [");
     ff_buf_append (json, self->views.data ? self->views.data : "", self->views.length);
     ff_buf_printf (json, "\n  ],\n  \"buffers\": [{\"byteLength\": %zu", self->bin.length);
     if (!binary) {
         ff_buf_puts (json, ", \"uri\": \"data:application/octet-stream;base64,");
-        s_base64_append (json, (const unsigned char *) self->bin.data, self->bin.length);
+        ff_write_base64 (json, self->bin.data, self->bin.length);
         ff_buf_puts (json, "\"");
     }
     ff_buf_puts (json, "}]\n}\n");
 }
 
 //  The .glb container: header, JSON chunk padded with spaces, BIN chunk
-//  padded with zeros (chunks are 4-byte aligned).
-static void
-s_glb (const ff_buf_t *json, const ff_buf_t *bin, ff_buf_t *out)
+//  padded with zeros (chunks are 4-byte aligned). -1 with err when it
+//  would pass the 32-bit length a glb's header holds (a buffer limit past
+//  4 GiB lets it be reached: this is glTF's own limit, not the buffer's).
+static int
+s_glb (const ff_buf_t *json, const ff_buf_t *bin, ff_buf_t *out, ff_err_t *err)
 {
     size_t json_padded = (json->length + 3) & ~(size_t) 3;
     size_t bin_padded = (bin->length + 3) & ~(size_t) 3;
     size_t total = 12 + 8 + json_padded + (bin->length ? 8 + bin_padded : 0);
-    if (total > UINT32_MAX) {
-        out->failed = true; //  a glb's length is 32 bits
-        return;
-    }
+    if (total > UINT32_MAX)
+        return ff_err_set (err, FF_ELIMIT,
+                           "the glb would be %zu bytes, past the %lu a glb's 32-bit length can "
+                           "say (write gltf, or fewer terrain samples)",
+                           total, (unsigned long) UINT32_MAX);
     s_u32 (out, S_GLB_MAGIC);
     s_u32 (out, 2);
     s_u32 (out, (uint32_t) total);
@@ -346,6 +341,7 @@ s_glb (const ff_buf_t *json, const ff_buf_t *bin, ff_buf_t *out)
         ff_buf_append (out, bin->data, bin->length);
         ff_buf_append (out, "\0\0\0", bin_padded - bin->length);
     }
+    return 0;
 }
 
 int
@@ -359,8 +355,11 @@ ff_write_gltf (const ff_walk_t *walk, const ff_grid_t *terrain, bool binary, ff_
     ff_buf_init (&self.bin, out->limit);
     ff_buf_init (&self.views, out->limit);
     ff_buf_init (&self.accessors, out->limit);
+    //  the glb's JSON chunk; a .gltf's document goes straight into out
+    //  (with a large terrain it is most of the output: no second copy)
     ff_buf_t json;
     ff_buf_init (&json, out->limit);
+    ff_buf_t *document = binary ? &json : out;
     int acc[FF_RIG_MAX_FEET + 1][3];
     int terrain_acc[2] = {-1, -1};
     int rc = -1;
@@ -382,15 +381,13 @@ ff_write_gltf (const ff_walk_t *walk, const ff_grid_t *terrain, bool binary, ff_
     }
     if (terrain && s_terrain_data (&self, terrain, terrain_acc, err))
         goto done;
-    s_document (&self, terrain, (const int (*)[3]) acc, terrain_acc, names, binary, &json);
-    if (self.bin.failed || self.views.failed || self.accessors.failed || json.failed) {
+    s_document (&self, terrain, (const int (*)[3]) acc, terrain_acc, names, binary, document);
+    if (self.bin.failed || self.views.failed || self.accessors.failed || document->failed) {
         out->failed = true;
         goto done;
     }
-    if (binary)
-        s_glb (&json, &self.bin, out);
-    else
-        ff_buf_append (out, json.data, json.length);
+    if (binary && s_glb (&json, &self.bin, out, err))
+        goto done;
     rc = out->failed ? -1 : 0;
 done:
     ff_buf_free (&json);

@@ -75,6 +75,12 @@ int ff_write_usda (const ff_walk_t *walk, const ff_grid_t *terrain, ff_buf_t *ou
 int ff_write_gltf (const ff_walk_t *walk, const ff_grid_t *terrain, bool binary, ff_buf_t *out,
                    ff_err_t *err);
 
+//  Append size bytes as base64 (RFC 4648, padded with '='): the .gltf's
+//  data: URI, and the preview page's modules and samples. Nothing it
+//  writes is markup (no '<', '&' or quote), so it goes into HTML as it is.
+//  0, or -1 past out's limit.
+int ff_write_base64 (ff_buf_t *out, const void *data, size_t size);
+
 //  -------------------------------------------------------------------------
 //  Shared by the usda and gltf writers (ff_write.c).
 

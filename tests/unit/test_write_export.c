@@ -431,6 +431,8 @@ s_check_animation (const s_gltf_t *g, const ff_walk_t *walk, double time_zero)
     FF_CHECK (json_array_size (channels) == (size_t) animated * 2);
 }
 
+static void s_check_nothing_to_animate (void);
+
 void
 test_export_gltf_nodes_and_animation (void)
 {
@@ -455,7 +457,94 @@ test_export_gltf_nodes_and_animation (void)
     s_check_animation (&g, walk, 0);
     s_gltf_free (&g);
     ff_buf_free (&out);
+    //  two keys at the first frame: the node's pose is the later one's, the
+    //  animation's first sample (not the key dropped)
+    walk->body.keys[1].frame = 1;
+    out = s_write (walk, FF_FORMAT_GLTF, NULL);
+    g = s_read_gltf (&out);
+    json_t *body = s_at (g.root, "nodes", 3);
+    json_t *translation = json_object_get (body, "translation");
+    FF_CHECK ((float) json_number_value (json_array_get (translation, 2)) == 0.5f);
+    ff_quat_t want = ff_euler_xyz_to_quat (ff_v3 (0, 10, 0));
+    json_t *rotation = json_object_get (body, "rotation");
+    FF_CHECK_NEAR (json_number_value (json_array_get (rotation, 1)), want.y, 1e-7);
+    FF_CHECK_NEAR (json_number_value (json_array_get (rotation, 3)), want.w, 1e-7);
+    s_check_animation (&g, walk, 0);
+    s_gltf_free (&g);
+    ff_buf_free (&out);
     s_walk_free (&walk);
+    s_check_nothing_to_animate ();
+}
+
+//  A walk with no key at all (and no terrain) has nothing for a buffer:
+//  glTF wants no empty accessors, bufferViews or buffers array and no
+//  buffer of 0 bytes, so there are none, and the glb has no BIN chunk.
+static void
+s_check_nothing_to_animate (void)
+{
+    ff_walk_t *walk = s_walk ();
+    for (int n = 0; n <= walk->rig.foot_count; n++) {
+        ff_track_t *track = n < walk->rig.foot_count ? &walk->feet[n] : &walk->body;
+        track->count = 0;
+    }
+    ff_buf_t text = s_write (walk, FF_FORMAT_GLTF, NULL);
+    json_error_t error;
+    json_t *root = json_loadb (text.data, text.length, JSON_REJECT_DUPLICATES, &error);
+    FF_CHECK_MSG (root, "line %d: %s", error.line, error.text);
+    FF_CHECK (json_array_size (json_object_get (root, "nodes")) == 4);
+    static const char *const absent[] = {"accessors", "bufferViews", "buffers", "animations"};
+    for (size_t a = 0; a < sizeof absent / sizeof absent[0]; a++)
+        FF_CHECK_MSG (!json_object_get (root, absent[a]), "%s is there", absent[a]);
+    ff_buf_t binary = s_write (walk, FF_FORMAT_GLB, NULL);
+    const unsigned char *p = (const unsigned char *) binary.data;
+    FF_CHECK (binary.length >= 20 && s_u32 (p + 8) == binary.length);
+    FF_CHECK (20 + (size_t) s_u32 (p + 12) == binary.length); //  the JSON chunk alone
+    json_t *chunk = json_loadb ((const char *) p + 20, s_u32 (p + 12), 0, &error);
+    FF_CHECK_MSG (chunk && json_equal (chunk, root), "%s", error.text);
+    json_decref (chunk);
+    json_decref (root);
+    ff_buf_free (&binary);
+    ff_buf_free (&text);
+    s_walk_free (&walk);
+}
+
+//  ff_write_base64 against RFC 4648's vectors, and across its kilobyte
+//  chunks (the decoder here reads it back).
+static void
+s_check_base64 (void)
+{
+    static const char *const vectors[][2] = {{"", ""},
+                                             {"f", "Zg=="},
+                                             {"fo", "Zm8="},
+                                             {"foo", "Zm9v"},
+                                             {"foob", "Zm9vYg=="},
+                                             {"fooba", "Zm9vYmE="},
+                                             {"foobar", "Zm9vYmFy"}};
+    for (size_t v = 0; v < sizeof vectors / sizeof vectors[0]; v++) {
+        ff_buf_t out;
+        ff_buf_init (&out, 0);
+        FF_CHECK (ff_write_base64 (&out, vectors[v][0], strlen (vectors[v][0])) == 0);
+        FF_CHECK_STR (out.data ? out.data : "", vectors[v][1]);
+        ff_buf_free (&out);
+    }
+    unsigned char bytes[3001];
+    for (size_t i = 0; i < sizeof bytes; i++)
+        bytes[i] = (unsigned char) (i * 7 + 3);
+    for (size_t size = 760; size < sizeof bytes; size += 113) {
+        ff_buf_t out;
+        ff_buf_init (&out, 0);
+        FF_CHECK (ff_write_base64 (&out, bytes, size) == 0);
+        size_t length;
+        unsigned char *back = s_base64_decode (out.data, &length);
+        FF_CHECK (length == size && memcmp (back, bytes, size) == 0);
+        free (back);
+        ff_buf_free (&out);
+    }
+    //  and a limit: refused, not cut
+    ff_buf_t small;
+    ff_buf_init (&small, 7);
+    FF_CHECK (ff_write_base64 (&small, "foobar", 6) == -1 && small.failed);
+    ff_buf_free (&small);
 }
 
 void
@@ -463,6 +552,7 @@ test_export_glb_is_the_gltf_in_a_container (void)
 {
     ff_walk_t *walk = s_walk ();
     ff_grid_t *grid = s_plane ();
+    s_check_base64 ();
     for (int terrain = 0; terrain < 2; terrain++) {
         ff_buf_t text = s_write (walk, FF_FORMAT_GLTF, terrain ? grid : NULL);
         ff_buf_t binary = s_write (walk, FF_FORMAT_GLB, terrain ? grid : NULL);
