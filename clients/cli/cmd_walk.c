@@ -129,6 +129,12 @@ s_format_for (const s_options_t *o, ff_walk_format_t *format)
                           "--with-terrain: only usda, gltf and glb carry the terrain "
                           "(the output is %s)",
                           ff_walk_format_name (*format));
+    //  on a farm the terrain is read twice (sent, then its samples added
+    //  here): standard input would be empty the second time
+    if (o->with_terrain && o->server.endpoint && strcmp (o->terrain, "-") == 0)
+        return cli_usage (S_COMMAND, "--with-terrain with --server reads the terrain twice (to "
+                                     "send it, then to add its samples): give --terrain a file, "
+                                     "not -");
     return 0;
 }
 
@@ -323,6 +329,13 @@ s_with_local_terrain (const s_options_t *o, ff_walk_format_t format, ff_buf_t *o
     ff_buf_init (&converted, 0);
     if (!walk || !grid)
         rc = cli_fail_err (&err);
+    else if (strcmp (ff_grid_terrain_id (grid), walk->terrain) != 0)
+        //  read again after it was sent: a file replaced meanwhile is not
+        //  the terrain the farm walked on
+        rc = cli_fail (CLI_DATA,
+                       "%s: its terrain id is now %s, but the farm walked on terrain %s (was "
+                       "the file replaced while the walk ran?)",
+                       o->terrain, ff_grid_terrain_id (grid), walk->terrain);
     else if (ff_walk_write_with_terrain (walk, format, grid, &converted, &err))
         rc = cli_fail_err (&err);
     else {

@@ -169,6 +169,17 @@ def test_walk_with_terrain_only_for_the_formats_that_carry_it(hills, fmt):
     assert "--with-terrain: only usda, gltf and glb carry the terrain" in err
 
 
+def test_walk_with_terrain_on_a_farm_refuses_a_terrain_on_stdin(hills):
+    # The farm is sent the terrain, and its samples are read again here to
+    # be added: a second read of standard input would find it empty. Refused
+    # as usage before any connection (nothing listens on the endpoint).
+    code, out, err = run(["walk", "--terrain", "-", "--rig", "biped", "--format", "glb",
+                          "--with-terrain", "--server", "tcp://127.0.0.1:9", "--timeout", 1,
+                          "--retries", 0], input=hills.read_bytes())
+    assert code == EXIT_USAGE and out == "", err
+    assert "give --terrain a file, not -" in err, err
+
+
 def test_walk_names_the_new_formats_when_refusing_one(hills):
     code, _, err = run(["walk", "--terrain", hills, "--rig", "biped", "--format", "fbx"])
     assert code == EXIT_USAGE
