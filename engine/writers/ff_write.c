@@ -173,6 +173,18 @@ ff__export_names (const ff_walk_t *walk, bool with_terrain, bool identifiers,
     return count;
 }
 
+void
+ff__export_vec3 (ff_buf_t *out, ff_vec3 v, const char *open, const char *close)
+{
+    ff_buf_puts (out, open);
+    ff_buf_number (out, v.x);
+    ff_buf_puts (out, ", ");
+    ff_buf_number (out, v.y);
+    ff_buf_puts (out, ", ");
+    ff_buf_number (out, v.z);
+    ff_buf_puts (out, close);
+}
+
 bool
 ff__export_key_kept (const ff_track_t *track, int k)
 {

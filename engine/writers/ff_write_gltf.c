@@ -211,13 +211,8 @@ s_node (ff_buf_t *json, int index, const char *name, const ff_track_t *track)
         const ff_key_t *key = &track->keys[first];
         float prev[4] = {0, 0, 0, 1}, q[4];
         s_quat (key->rot, prev, true, q);
-        ff_buf_puts (json, ", \"translation\": [");
-        ff_buf_number (json, key->pos.x);
-        ff_buf_puts (json, ", ");
-        ff_buf_number (json, key->pos.y);
-        ff_buf_puts (json, ", ");
-        ff_buf_number (json, key->pos.z);
-        ff_buf_puts (json, "], \"rotation\": [");
+        ff__export_vec3 (json, key->pos, ", \"translation\": [", "]");
+        ff_buf_puts (json, ", \"rotation\": [");
         for (int c = 0; c < 4; c++) {
             ff_buf_puts (json, c ? ", " : "");
             ff_buf_number (json, q[c]);

@@ -41,13 +41,7 @@
 static void
 s_tuple (ff_buf_t *out, ff_vec3 v)
 {
-    ff_buf_puts (out, "(");
-    ff_buf_number (out, v.x);
-    ff_buf_puts (out, ", ");
-    ff_buf_number (out, v.y);
-    ff_buf_puts (out, ", ");
-    ff_buf_number (out, v.z);
-    ff_buf_puts (out, ")");
+    ff__export_vec3 (out, v, "(", ")");
 }
 
 //  One attribute's time samples: the kept keys' positions or rotations.
