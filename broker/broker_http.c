@@ -297,6 +297,28 @@ s_host_allowed (broker_http_t *self, struct MHD_Connection *connection)
     return false;
 }
 
+static enum MHD_Result
+s_count_host (void *cls, enum MHD_ValueKind kind, const char *key, const char *value)
+{
+    (void) kind;
+    (void) value;
+    if (strcasecmp (key, MHD_HTTP_HEADER_HOST) == 0)
+        (*(int *) cls)++;
+    return MHD_YES;
+}
+
+//  Whether the request names one Host at most. libmicrohttpd looks up the
+//  first of several, so "Host: 127.0.0.1:P" then "Host: other" would pass
+//  the loopback check while a proxy or cache beside it may go by the
+//  other: RFC 9112 3.2 says to refuse such a request (400).
+static bool
+s_one_host (struct MHD_Connection *connection)
+{
+    int hosts = 0;
+    MHD_get_connection_values (connection, MHD_HEADER_KIND, s_count_host, &hosts);
+    return hosts <= 1;
+}
+
 //  /status and /metrics: the latest snapshot as JSON, and as metrics.
 static enum MHD_Result
 s_status (broker_http_t *self, struct MHD_Connection *connection, bool metrics)
@@ -366,6 +388,8 @@ s_answer (void *cls, struct MHD_Connection *connection, const char *url, const c
     }
     if (*upload_data_size)
         return MHD_NO; //  a body after all: close the connection unread
+    if (!s_one_host (connection))
+        return s_text (connection, MHD_HTTP_BAD_REQUEST, "more than one Host header\n", S_PLAIN);
     if (self->local && !s_host_allowed (self, connection))
         return s_text (connection, MHD_HTTP_FORBIDDEN,
                        "this dashboard answers only to a loopback name (127.0.0.1, localhost, "

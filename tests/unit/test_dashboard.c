@@ -264,6 +264,16 @@ test_dashboard_serves_the_latest_snapshot (void)
     s_http (port, "GET /status HTTP/1.1\r\nHost: attacker.example\r\nConnection: close\r\n\r\n",
             &reply);
     FF_CHECK_INT (reply.status, 403);
+    //  two Hosts, the loopback one first (the one libmicrohttpd looks up):
+    //  refused, whatever the order
+    char two_hosts[192];
+    snprintf (two_hosts, sizeof two_hosts,
+              "GET /status HTTP/1.1\r\nHost: 127.0.0.1:%u\r\nHost: attacker.example\r\n"
+              "Connection: close\r\n\r\n",
+              (unsigned) port);
+    s_http (port, two_hosts, &reply);
+    FF_CHECK_INT (reply.status, 400);
+    FF_CHECK_CONTAINS (reply.body, "more than one Host header");
     s_http (port,
             "GET /status HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: 3\r\nConnection: "
             "close\r\n\r\nabc",
