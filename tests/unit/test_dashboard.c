@@ -14,6 +14,8 @@
 #include <arpa/inet.h>
 #include <czmq.h>
 #include <netinet/in.h>
+#include <pthread.h>
+#include <stdatomic.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -203,6 +205,65 @@ test_dashboard_metrics_are_the_status_in_prometheus_text (void)
 //  -------------------------------------------------------------------------
 //  The server, fed by hand
 
+typedef struct
+{
+    broker_http_t *http;
+    atomic_int stop;
+    int published;
+} s_publisher_t;
+
+//  Publish snapshot after snapshot until told to stop, as the broker's
+//  loop does, but as fast as it can: the old one is freed while requests
+//  on libmicrohttpd's thread may hold it.
+static void *
+s_publisher (void *arg)
+{
+    s_publisher_t *self = arg;
+    while (!atomic_load (&self->stop)) {
+        ff_buf_t status;
+        ff_buf_init (&status, 0);
+        ff_mp_write_map (&status, 1);
+        ff_mp_write_str (&status, "round");
+        ff_mp_write_int (&status, ++self->published);
+        FF_CHECK (broker_http_publish (self->http, status.data, status.length) == 0);
+        ff_buf_free (&status);
+    }
+    return NULL;
+}
+
+//  Requests while snapshots are replaced beneath them: every answer is one
+//  whole snapshot, never a freed or half-made one (run under ASan, and
+//  TSan, for the reference counts and the swap).
+static void
+s_check_snapshots_under_publication (broker_http_t *http, uint16_t port)
+{
+    s_publisher_t publisher = {.http = http};
+    ff_buf_t first;
+    ff_buf_init (&first, 0);
+    ff_mp_write_map (&first, 1);
+    ff_mp_write_str (&first, "round");
+    ff_mp_write_int (&first, 0);
+    FF_CHECK (broker_http_publish (http, first.data, first.length) == 0);
+    ff_buf_free (&first);
+    pthread_t thread;
+    FF_CHECK (pthread_create (&thread, NULL, s_publisher, &publisher) == 0);
+    int last = 0;
+    for (int i = 0; i < 100; i++) {
+        s_reply_t reply;
+        s_get (port, "/status", &reply);
+        FF_CHECK_INT (reply.status, 200);
+        int round = 0;
+        char end = 0;
+        FF_CHECK_MSG (sscanf (reply.body, "{\"round\":%d}%c", &round, &end) == 2 && end == '\n',
+                      "\"%s\"", reply.body);
+        FF_CHECK (round >= last); //  never an older one than seen before
+        last = round;
+    }
+    atomic_store (&publisher.stop, 1);
+    FF_CHECK (pthread_join (thread, NULL) == 0);
+    FF_CHECK (publisher.published > 0);
+}
+
 void
 test_dashboard_serves_the_latest_snapshot (void)
 {
@@ -250,6 +311,7 @@ test_dashboard_serves_the_latest_snapshot (void)
                   round);
         FF_CHECK_STR (reply.body, expected);
     }
+    s_check_snapshots_under_publication (http, port);
     //  Not a status: /metrics says why rather than guess.
     s_get (port, "/metrics", &reply);
     FF_CHECK_INT (reply.status, 500);
