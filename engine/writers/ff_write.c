@@ -31,6 +31,35 @@ ff_walk_format_takes_terrain (ff_walk_format_t format)
     return format == FF_FORMAT_USDA || format == FF_FORMAT_GLTF || format == FF_FORMAT_GLB;
 }
 
+//  The fewest bytes a terrain sample takes in a format: its position and
+//  normal as 6 float32 (glb), those in base64 (gltf), or as two tuples of
+//  one-digit numbers at the least, "(0, 1, 0), " (usda).
+static size_t
+s_sample_bytes (ff_walk_format_t format)
+{
+    return format == FF_FORMAT_GLB ? 24 : format == FF_FORMAT_GLTF ? 32 : 18;
+}
+
+//  A terrain too large for out's limit is refused before anything is
+//  written: with tens of millions of samples the writer would fill a
+//  gigabyte (and take its time) only to fail at the limit. 0 when it may
+//  fit, else -1 with err naming the samples and the limit.
+static int
+s_terrain_fits (ff_walk_format_t format, const ff_grid_t *terrain, const ff_buf_t *out,
+                ff_err_t *err)
+{
+    size_t count = ff_grid_count (terrain);
+    size_t room = out->limit > out->length ? out->limit - out->length : 0;
+    size_t per = s_sample_bytes (format);
+    if (count <= room / per)
+        return 0;
+    //  count * per: a terrain has fewer than 2^32 samples, so no overflow
+    return ff_err_set (err, FF_ELIMIT,
+                       "the %s output exceeds its size limit of %zu bytes: the terrain's %zu "
+                       "samples alone take at least %zu",
+                       ff_walk_format_name (format), out->limit, count, count * per);
+}
+
 //  grid: what svg draws; terrain: what usda/gltf/glb include (NULL: none).
 static int
 s_write (const ff_walk_t *walk, ff_walk_format_t format, const ff_grid_t *grid,
@@ -38,6 +67,8 @@ s_write (const ff_walk_t *walk, ff_walk_format_t format, const ff_grid_t *grid,
 {
     int rc;
     ff_err_t writer_err = {0};
+    if (terrain && s_terrain_fits (format, terrain, out, err))
+        return -1;
     switch (format) {
         case FF_FORMAT_JSON:
             rc = ff_write_json (walk, out);

@@ -662,6 +662,26 @@ test_export_refuses_what_it_cannot_write (void)
             FF_CHECK_CONTAINS (err.message, "exceeds its size limit");
             ff_buf_free (&out);
         }
+        //  a terrain whose samples alone are past the limit: refused at
+        //  once, the samples named (nothing written)
+        size_t samples = ff_grid_count (grid);
+        size_t per = formats[f] == FF_FORMAT_GLB ? 24 : formats[f] == FF_FORMAT_GLTF ? 32 : 18;
+        ff_buf_t out;
+        ff_buf_init (&out, samples * per - 1);
+        ff_err_t err;
+        FF_CHECK (ff_walk_write_with_terrain (walk, formats[f], grid, &out, &err) == -1);
+        FF_CHECK (err.code == FF_ELIMIT && out.length == 0);
+        char message[160];
+        snprintf (message, sizeof message,
+                  "size limit of %zu bytes: the terrain's %zu samples alone take at least %zu",
+                  samples * per - 1, samples, samples * per);
+        FF_CHECK_CONTAINS (err.message, message);
+        //  and one byte more may fit them: the writer is the judge then
+        ff_buf_free (&out);
+        ff_buf_init (&out, samples * per);
+        FF_CHECK (ff_walk_write_with_terrain (walk, formats[f], grid, &out, &err) == -1);
+        FF_CHECK (!strstr (err.message, "samples alone"));
+        ff_buf_free (&out);
     }
     //  a key before the one before it
     walk->feet[1].keys[1].frame = 0;
