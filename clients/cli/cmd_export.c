@@ -4,7 +4,7 @@
     its content id must be the walk's).
 */
 #include "cli.h"
-#include "cli_terrain_load.h"
+#include "ff_terrain_io.h"
 #include "ff_walk_read.h"
 #include "ff_writers.h"
 
@@ -113,24 +113,27 @@ s_parse (int argc, char **argv, s_options_t *o)
     return 0;
 }
 
-//  The terrain file, which must be the one the walk was made on.
-static ff_grid_t *
+//  The terrain file, which must be the one the walk was made on. Its
+//  samples are all the writers read: no grid is built.
+static ff_terrain_t *
 s_load_terrain (const s_options_t *o, const ff_walk_t *walk, int *rc)
 {
     ff_err_t err;
-    ff_grid_t *grid = cli_load_grid (o->terrain, (size_t) o->max_points, &err);
-    if (!grid) {
+    ff_terrain_t *terrain = ff_terrain_read (o->terrain, (size_t) o->max_points, &err);
+    if (!terrain) {
         *rc = cli_fail_err (&err);
         return NULL;
     }
-    if (strcmp (ff_grid_terrain_id (grid), walk->terrain) != 0) {
+    char id[FF_TERRAIN_ID_HEX];
+    ff_terrain_id_hex (terrain, id);
+    if (strcmp (id, walk->terrain) != 0) {
         *rc = cli_fail (CLI_DATA,
                         "%s: its terrain id is %s, but %s was made on terrain %s: give the "
                         "walk's own terrain",
-                        o->terrain, ff_grid_terrain_id (grid), o->walk, walk->terrain);
-        ff_grid_destroy (&grid);
+                        o->terrain, id, o->walk, walk->terrain);
+        ff_terrain_destroy (&terrain);
     }
-    return grid;
+    return terrain;
 }
 
 int
@@ -147,7 +150,7 @@ cli_cmd_export (int argc, char **argv)
         return cli_usage (S_COMMAND, "--with-terrain: json does not carry the terrain");
 
     ff_err_t err;
-    ff_grid_t *grid = NULL;
+    ff_terrain_t *terrain = NULL;
     ff_buf_t out;
     ff_buf_init (&out, 0);
     ff_walk_t *walk = ff_walk_load_json (o.walk, &err);
@@ -155,16 +158,16 @@ cli_cmd_export (int argc, char **argv)
         rc = cli_fail_err (&err);
         goto done;
     }
-    if (o.with_terrain && !(grid = s_load_terrain (&o, walk, &rc)))
+    if (o.with_terrain && !(terrain = s_load_terrain (&o, walk, &rc)))
         goto done;
-    if (ff_walk_write_with_terrain (walk, format, grid, &out, &err)) {
+    if (ff_walk_write_with_terrain (walk, format, terrain, &out, &err)) {
         rc = cli_fail_err (&err);
         goto done;
     }
     rc = cli_write_output (o.output, &out);
 done:
     ff_buf_free (&out);
-    ff_grid_destroy (&grid);
+    ff_terrain_destroy (&terrain);
     ff_walk_destroy (&walk);
     return rc;
 }

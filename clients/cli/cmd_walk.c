@@ -2,6 +2,7 @@
 #include "cli.h"
 #include "cli_remote.h"
 #include "cli_terrain_load.h"
+#include "ff_terrain_io.h"
 #include "ff_walk_read.h"
 #include "ff_writers.h"
 
@@ -324,19 +325,24 @@ s_with_local_terrain (const s_options_t *o, ff_walk_format_t format, ff_buf_t *o
     int rc = CLI_OK;
     ff_walk_t *walk =
         ff_walk_read_json (out->data ? out->data : "", out->length, "the farm's walk", &err);
-    ff_grid_t *grid = walk ? cli_load_grid (o->terrain, (size_t) o->max_points, &err) : NULL;
+    //  the samples are all the writer reads: no grid is built
+    ff_terrain_t *terrain =
+        walk ? ff_terrain_read (o->terrain, (size_t) o->max_points, &err) : NULL;
+    char id[FF_TERRAIN_ID_HEX] = "";
+    if (terrain)
+        ff_terrain_id_hex (terrain, id);
     ff_buf_t converted;
     ff_buf_init (&converted, 0);
-    if (!walk || !grid)
+    if (!walk || !terrain)
         rc = cli_fail_err (&err);
-    else if (strcmp (ff_grid_terrain_id (grid), walk->terrain) != 0)
+    else if (strcmp (id, walk->terrain) != 0)
         //  read again after it was sent: a file replaced meanwhile is not
         //  the terrain the farm walked on
         rc = cli_fail (CLI_DATA,
                        "%s: its terrain id is now %s, but the farm walked on terrain %s (was "
                        "the file replaced while the walk ran?)",
-                       o->terrain, ff_grid_terrain_id (grid), walk->terrain);
-    else if (ff_walk_write_with_terrain (walk, format, grid, &converted, &err))
+                       o->terrain, id, walk->terrain);
+    else if (ff_walk_write_with_terrain (walk, format, terrain, &converted, &err))
         rc = cli_fail_err (&err);
     else {
         ff_buf_free (out);
@@ -344,8 +350,24 @@ s_with_local_terrain (const s_options_t *o, ff_walk_format_t format, ff_buf_t *o
         ff_buf_init (&converted, 0);
     }
     ff_buf_free (&converted);
-    ff_grid_destroy (&grid);
+    ff_terrain_destroy (&terrain);
     ff_walk_destroy (&walk);
+    return rc;
+}
+
+//  The walk made here, in its format; with_terrain: the grid's samples in it
+//  too (copied out of the grid for the writer). 0, or -1 with err.
+static int
+s_write_walk (const ff_walk_t *walk, ff_walk_format_t format, const ff_grid_t *grid,
+              bool with_terrain, ff_buf_t *out, ff_err_t *err)
+{
+    if (!with_terrain)
+        return ff_walk_write (walk, format, grid, out, err);
+    ff_terrain_t *terrain = ff_grid_terrain (grid);
+    if (!terrain)
+        return ff_err_set (err, FF_ENOMEM, "out of memory copying the terrain's samples");
+    int rc = ff_walk_write_with_terrain (walk, format, terrain, out, err);
+    ff_terrain_destroy (&terrain);
     return rc;
 }
 
@@ -414,8 +436,7 @@ cli_cmd_walk (int argc, char **argv)
     }
     for (int w = 0; w < walk->warning_count; w++)
         cli_warn ("%s", walk->warnings[w]);
-    if (o.with_terrain ? ff_walk_write_with_terrain (walk, format, grid, &out, &err)
-                       : ff_walk_write (walk, format, grid, &out, &err)) {
+    if (s_write_walk (walk, format, grid, o.with_terrain, &out, &err)) {
         rc = cli_fail_err (&err);
         goto done;
     }

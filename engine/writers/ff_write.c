@@ -45,10 +45,10 @@ s_sample_bytes (ff_walk_format_t format)
 //  gigabyte (and take its time) only to fail at the limit. 0 when it may
 //  fit, else -1 with err naming the samples and the limit.
 static int
-s_terrain_fits (ff_walk_format_t format, const ff_grid_t *terrain, const ff_buf_t *out,
+s_terrain_fits (ff_walk_format_t format, const ff_terrain_t *terrain, const ff_buf_t *out,
                 ff_err_t *err)
 {
-    size_t count = ff_grid_count (terrain);
+    size_t count = terrain->count;
     size_t room = out->limit > out->length ? out->limit - out->length : 0;
     size_t per = s_sample_bytes (format);
     if (count <= room / per)
@@ -63,7 +63,7 @@ s_terrain_fits (ff_walk_format_t format, const ff_grid_t *terrain, const ff_buf_
 //  grid: what svg draws; terrain: what usda/gltf/glb include (NULL: none).
 static int
 s_write (const ff_walk_t *walk, ff_walk_format_t format, const ff_grid_t *grid,
-         const ff_grid_t *terrain, ff_buf_t *out, ff_err_t *err)
+         const ff_terrain_t *terrain, ff_buf_t *out, ff_err_t *err)
 {
     int rc;
     ff_err_t writer_err = {0};
@@ -116,10 +116,10 @@ ff_walk_write (const ff_walk_t *walk, ff_walk_format_t format, const ff_grid_t *
 
 int
 ff_walk_write_with_terrain (const ff_walk_t *walk, ff_walk_format_t format,
-                            const ff_grid_t *terrain, ff_buf_t *out, ff_err_t *err)
+                            const ff_terrain_t *terrain, ff_buf_t *out, ff_err_t *err)
 {
-    return s_write (walk, format, terrain, ff_walk_format_takes_terrain (format) ? terrain : NULL,
-                    out, err);
+    return s_write (walk, format, NULL, ff_walk_format_takes_terrain (format) ? terrain : NULL, out,
+                    err);
 }
 
 static const char s_base64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";

@@ -173,12 +173,9 @@ s_track_data (s_gltf_t *self, const ff_track_t *track, const char *name, int acc
 }
 
 //  The terrain's samples (in its order) as POSITION and NORMAL accessors.
-static int
-s_terrain_data (s_gltf_t *self, const ff_grid_t *grid, int acc[2], ff_err_t *err)
+static void
+s_terrain_data (s_gltf_t *self, const ff_terrain_t *terrain, int acc[2])
 {
-    ff_terrain_t *terrain = ff_grid_terrain (grid);
-    if (!terrain)
-        return ff_err_set (err, FF_ENOMEM, "out of memory copying the terrain's samples");
     float min[3] = {INFINITY, INFINITY, INFINITY}, max[3] = {-INFINITY, -INFINITY, -INFINITY};
     size_t start = self->bin.length;
     for (size_t i = 0; i < terrain->count * 3 && !self->bin.failed; i++) {
@@ -192,8 +189,6 @@ s_terrain_data (s_gltf_t *self, const ff_grid_t *grid, int acc[2], ff_err_t *err
     for (size_t i = 0; i < terrain->count * 3 && !self->bin.failed; i++)
         s_f32 (&self->bin, terrain->nrm[i]);
     acc[1] = s_accessor (self, start, terrain->count, "VEC3", 3, NULL, NULL, true);
-    ff_terrain_destroy (&terrain);
-    return 0;
 }
 
 //  A node: its name, and its first kept key's pose when it has one (the
@@ -227,8 +222,9 @@ s_node (ff_buf_t *json, int index, const char *name, const ff_track_t *track)
 //  The JSON document: everything but the buffer's bytes, which the .gltf
 //  embeds (uri) and the .glb carries in its BIN chunk.
 static void
-s_document (s_gltf_t *self, const ff_grid_t *terrain, const int (*acc)[3], const int *terrain_acc,
-            char names[FF__EXPORT_NODES_MAX][FF__EXPORT_NAME_MAX], bool binary, ff_buf_t *json)
+s_document (s_gltf_t *self, const ff_terrain_t *terrain, const int (*acc)[3],
+            const int *terrain_acc, char names[FF__EXPORT_NODES_MAX][FF__EXPORT_NAME_MAX],
+            bool binary, ff_buf_t *json)
 {
     const ff_walk_t *walk = self->walk;
     const ff_rig_t *rig = &walk->rig;
@@ -340,7 +336,7 @@ s_glb (const ff_buf_t *json, const ff_buf_t *bin, ff_buf_t *out, ff_err_t *err)
 }
 
 int
-ff_write_gltf (const ff_walk_t *walk, const ff_grid_t *terrain, bool binary, ff_buf_t *out,
+ff_write_gltf (const ff_walk_t *walk, const ff_terrain_t *terrain, bool binary, ff_buf_t *out,
                ff_err_t *err)
 {
     const ff_rig_t *rig = &walk->rig;
@@ -374,8 +370,8 @@ ff_write_gltf (const ff_walk_t *walk, const ff_grid_t *terrain, bool binary, ff_
         if (track->count > 0 && s_track_data (&self, track, names[n], acc[n], err))
             goto done;
     }
-    if (terrain && s_terrain_data (&self, terrain, terrain_acc, err))
-        goto done;
+    if (terrain)
+        s_terrain_data (&self, terrain, terrain_acc);
     s_document (&self, terrain, (const int (*)[3]) acc, terrain_acc, names, binary, document);
     if (self.bin.failed || self.views.failed || self.accessors.failed || document->failed) {
         out->failed = true;

@@ -79,13 +79,10 @@ s_xform (ff_buf_t *out, const char *name, const ff_track_t *track)
 //  The terrain's samples as a Points prim, in the terrain's order (sample i
 //  is point i), with its extent (USD's boundable prims carry one).
 static int
-s_points (ff_buf_t *out, const char *name, const ff_grid_t *grid, ff_err_t *err)
+s_points (ff_buf_t *out, const char *name, const ff_terrain_t *terrain)
 {
-    ff_terrain_t *terrain = ff_grid_terrain (grid);
-    if (!terrain)
-        return ff_err_set (err, FF_ENOMEM, "out of memory copying the terrain's samples");
     ff_vec3 lo, hi;
-    ff_grid_bounds (grid, &lo, &hi);
+    ff_terrain_bounds (terrain, &lo, &hi);
     ff_buf_printf (out, "\n    def Points \"%s\"\n    {\n        float3[] extent = [", name);
     s_tuple (out, lo);
     ff_buf_puts (out, ", ");
@@ -102,12 +99,11 @@ s_points (ff_buf_t *out, const char *name, const ff_grid_t *grid, ff_err_t *err)
         s_tuple (out, ff_terrain_point (terrain, i));
     }
     ff_buf_puts (out, "]\n    }\n");
-    ff_terrain_destroy (&terrain);
     return out->failed ? -1 : 0;
 }
 
 int
-ff_write_usda (const ff_walk_t *walk, const ff_grid_t *terrain, ff_buf_t *out, ff_err_t *err)
+ff_write_usda (const ff_walk_t *walk, const ff_terrain_t *terrain, ff_buf_t *out, ff_err_t *err)
 {
     const ff_rig_t *rig = &walk->rig;
     char names[FF__EXPORT_NODES_MAX][FF__EXPORT_NAME_MAX];
@@ -135,7 +131,7 @@ ff_write_usda (const ff_walk_t *walk, const ff_grid_t *terrain, ff_buf_t *out, f
     ff_buf_printf (out, "\n    upAxis = \"Y\"\n)\n\ndef Xform \"%s\"\n{", root);
     for (int f = 0; f <= rig->foot_count; f++)
         s_xform (out, names[f], f < rig->foot_count ? &walk->feet[f] : &walk->body);
-    if (terrain && s_points (out, names[rig->foot_count + 1], terrain, err))
+    if (terrain && s_points (out, names[rig->foot_count + 1], terrain))
         return -1;
     ff_buf_puts (out, "}\n");
     return out->failed ? -1 : 0;

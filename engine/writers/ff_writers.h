@@ -24,6 +24,7 @@
 
 #include "ff_buf.h"
 #include "ff_grid.h"
+#include "ff_terrain.h"
 #include "ff_walk.h"
 
 typedef enum
@@ -57,9 +58,12 @@ int ff_walk_write (const ff_walk_t *walk, ff_walk_format_t format, const ff_grid
 
 //  ff_walk_write, and for usda, gltf and glb the terrain's samples with their
 //  normals too when terrain is not NULL (a UsdGeomPoints prim; a POINTS
-//  primitive with NORMAL). Other formats: as ff_walk_write with grid terrain.
+//  primitive with NORMAL), in the terrain's order. A terrain, not a grid:
+//  the samples are all a writer reads, and a grid of tens of millions of
+//  samples takes longer to build than the export to write. Other formats:
+//  as ff_walk_write with no grid.
 int ff_walk_write_with_terrain (const ff_walk_t *walk, ff_walk_format_t format,
-                                const ff_grid_t *terrain, ff_buf_t *out, ff_err_t *err);
+                                const ff_terrain_t *terrain, ff_buf_t *out, ff_err_t *err);
 
 //  The writers themselves.
 int ff_write_json (const ff_walk_t *walk, ff_buf_t *out);
@@ -71,8 +75,9 @@ int ff_write_svg (const ff_walk_t *walk, const ff_grid_t *grid, ff_buf_t *out);
 //  terrain: the samples to include, or NULL. -1 with err filled when the
 //  walk cannot be written (a track's frames go backwards, the output is past
 //  its limit).
-int ff_write_usda (const ff_walk_t *walk, const ff_grid_t *terrain, ff_buf_t *out, ff_err_t *err);
-int ff_write_gltf (const ff_walk_t *walk, const ff_grid_t *terrain, bool binary, ff_buf_t *out,
+int ff_write_usda (const ff_walk_t *walk, const ff_terrain_t *terrain, ff_buf_t *out,
+                   ff_err_t *err);
+int ff_write_gltf (const ff_walk_t *walk, const ff_terrain_t *terrain, bool binary, ff_buf_t *out,
                    ff_err_t *err);
 
 //  Append size bytes as base64 (RFC 4648, padded with '='): the .gltf's

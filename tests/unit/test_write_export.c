@@ -98,8 +98,11 @@ s_write (const ff_walk_t *walk, ff_walk_format_t format, const ff_grid_t *grid)
     ff_buf_t out;
     ff_buf_init (&out, 0);
     ff_err_t err;
-    int rc = grid ? ff_walk_write_with_terrain (walk, format, grid, &out, &err)
+    ff_terrain_t *terrain = grid ? ff_grid_terrain (grid) : NULL;
+    FF_CHECK (terrain || !grid);
+    int rc = grid ? ff_walk_write_with_terrain (walk, format, terrain, &out, &err)
                   : ff_walk_write (walk, format, NULL, &out, &err);
+    ff_terrain_destroy (&terrain);
     FF_CHECK_MSG (rc == 0, "%s: %s", ff_walk_format_name (format), err.message);
     return out;
 }
@@ -646,6 +649,8 @@ test_export_refuses_what_it_cannot_write (void)
     static const ff_walk_format_t formats[] = {FF_FORMAT_USDA, FF_FORMAT_GLTF, FF_FORMAT_GLB};
     ff_walk_t *walk = s_walk ();
     ff_grid_t *grid = s_plane ();
+    ff_terrain_t *terrain = ff_grid_terrain (grid);
+    FF_CHECK (terrain);
     for (size_t f = 0; f < sizeof formats / sizeof formats[0]; f++) {
         //  a buffer too small, by a little or by much
         ff_buf_t whole = s_write (walk, formats[f], grid);
@@ -657,7 +662,7 @@ test_export_refuses_what_it_cannot_write (void)
             ff_buf_t out;
             ff_buf_init (&out, limit);
             ff_err_t err;
-            FF_CHECK (ff_walk_write_with_terrain (walk, formats[f], grid, &out, &err) == -1);
+            FF_CHECK (ff_walk_write_with_terrain (walk, formats[f], terrain, &out, &err) == -1);
             FF_CHECK (err.code == FF_ELIMIT);
             FF_CHECK_CONTAINS (err.message, "exceeds its size limit");
             ff_buf_free (&out);
@@ -669,7 +674,7 @@ test_export_refuses_what_it_cannot_write (void)
         ff_buf_t out;
         ff_buf_init (&out, samples * per - 1);
         ff_err_t err;
-        FF_CHECK (ff_walk_write_with_terrain (walk, formats[f], grid, &out, &err) == -1);
+        FF_CHECK (ff_walk_write_with_terrain (walk, formats[f], terrain, &out, &err) == -1);
         FF_CHECK (err.code == FF_ELIMIT && out.length == 0);
         char message[160];
         snprintf (message, sizeof message,
@@ -679,7 +684,7 @@ test_export_refuses_what_it_cannot_write (void)
         //  and one byte more may fit them: the writer is the judge then
         ff_buf_free (&out);
         ff_buf_init (&out, samples * per);
-        FF_CHECK (ff_walk_write_with_terrain (walk, formats[f], grid, &out, &err) == -1);
+        FF_CHECK (ff_walk_write_with_terrain (walk, formats[f], terrain, &out, &err) == -1);
         FF_CHECK (!strstr (err.message, "samples alone"));
         ff_buf_free (&out);
     }
@@ -695,6 +700,7 @@ test_export_refuses_what_it_cannot_write (void)
         FF_CHECK_CONTAINS (err.message, formats[f] == FF_FORMAT_USDA ? "a_foot_2" : "a_foot");
         ff_buf_free (&out);
     }
+    ff_terrain_destroy (&terrain);
     ff_grid_destroy (&grid);
     s_walk_free (&walk);
 }
