@@ -408,6 +408,11 @@ s_read_walk (s_reader_t *self, json_t *root)
         || s_name (self, json_object_get (body, "name"), "body.name", walk->rig.body_name)
         || s_read_track (self, json_object_get (body, "keys"), "body", &walk->body))
         return -1;
+    //  as a rig refuses it: MEL would key one node from two tracks
+    for (int f = 0; f < walk->rig.foot_count; f++)
+        if (strcmp (walk->rig.feet[f].name, walk->rig.body_name) == 0)
+            return s_fail (self, FF_EINVAL, "body.name: '%s' is also the name of feet[%d]",
+                           walk->rig.body_name, f);
     return s_read_warnings (self, json_object_get (root, "warnings"));
 }
 

@@ -159,6 +159,8 @@ test_walk_read_names_what_is_wrong (void)
          "\"body\": {\"name\": \"biped_body\", \"keys\": [], \"k\": [", "body: 'k' is not"},
         {"\"body\": {\"name\": \"biped_body\"", "\"body\": {\"name\": \"9body\"",
          "body.name: '9body' is not a valid name"},
+        {"\"body\": {\"name\": \"biped_body\"", "\"body\": {\"name\": \"L_foot\"",
+         "body.name: 'L_foot' is also the name of feet["},
         {"\"warnings\": []", "\"warnings\": [3]", "warnings[0]: expected a string"},
     };
     for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
