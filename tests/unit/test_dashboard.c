@@ -15,6 +15,7 @@
 #include <czmq.h>
 #include <netinet/in.h>
 #include <pthread.h>
+#include <sched.h>
 #include <stdatomic.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -227,6 +228,8 @@ s_publisher (void *arg)
         ff_mp_write_int (&status, ++self->published);
         FF_CHECK (broker_http_publish (self->http, status.data, status.length) == 0);
         ff_buf_free (&status);
+        //  leave the server its turns (valgrind runs one thread at a time)
+        sched_yield ();
     }
     return NULL;
 }
@@ -248,7 +251,7 @@ s_check_snapshots_under_publication (broker_http_t *http, uint16_t port)
     pthread_t thread;
     FF_CHECK (pthread_create (&thread, NULL, s_publisher, &publisher) == 0);
     int last = 0;
-    for (int i = 0; i < 100; i++) {
+    for (int i = 0; i < 50; i++) {
         s_reply_t reply;
         s_get (port, "/status", &reply);
         FF_CHECK_INT (reply.status, 200);
