@@ -110,6 +110,8 @@ s_parse (int argc, char **argv, s_options_t *o)
         return cli_usage (S_COMMAND, "--with-terrain needs --terrain T (the walk's terrain file)");
     if (o->terrain && !o->with_terrain)
         return cli_usage (S_COMMAND, "--terrain is read only with --with-terrain");
+    if (o->terrain && strcmp (o->walk, "-") == 0 && strcmp (o->terrain, "-") == 0)
+        return cli_usage (S_COMMAND, "the walk and --terrain cannot both be standard input (-)");
     return 0;
 }
 

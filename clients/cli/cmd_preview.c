@@ -99,6 +99,8 @@ s_parse (int argc, char **argv, s_options_t *o)
                           "a walk JSON file is required (footfall walk ... -o walk.json)");
     if (!o->terrain)
         return cli_usage (S_COMMAND, "--terrain is required (the terrain the walk was made on)");
+    if (strcmp (o->walk, "-") == 0 && strcmp (o->terrain, "-") == 0)
+        return cli_usage (S_COMMAND, "the walk and --terrain cannot both be standard input (-)");
     return 0;
 }
 

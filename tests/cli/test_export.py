@@ -153,10 +153,13 @@ def test_export_unwritable_output_leaves_nothing(walk_file, tmp_path):
     (["WALK", "--format"], "--format needs a value"),
     (["WALK", "--frobnicate"], "unknown"),
     (["WALK", "--max-points", "0", "--format", "usda"], "--max-points"),
+    # both from standard input: the second read would find it empty
+    (["-", "--format", "glb", "--with-terrain", "--terrain", "-"],
+     "the walk and --terrain cannot both be standard input (-)"),
 ])
 def test_export_usage_errors(walk_file, args, message):
     args = [str(walk_file) if a == "WALK" else a for a in args]
-    code, out, err = run(["export", *args])
+    code, out, err = run(["export", *args], input=b"")  # never read: usage comes first
     assert code == EXIT_USAGE and out == "", err
     assert message in err, err
 

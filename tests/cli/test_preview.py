@@ -165,9 +165,11 @@ def test_an_unwritable_output(hills, walk, tmp_path):
     (["WALK", "--terrain", "T", "--bogus"], "--bogus"),
     (["WALK", "EXTRA", "--terrain", "T"], "unexpected argument 'EXTRA'"),
     (["WALK", "--terrain"], "--terrain needs a value"),
+    # both from standard input: the second read would find it empty
+    (["-", "--terrain", "-"], "the walk and --terrain cannot both be standard input (-)"),
 ])
 def test_usage_errors(args, words):
-    code, out, err = run(["preview", *args])
+    code, out, err = run(["preview", *args], input=b"")  # never read: usage comes first
     assert code == EXIT_USAGE and words in err and out == ""
 
 
