@@ -95,6 +95,10 @@ function walkScale() {
 }
 
 const FOV = 50; // the camera's vertical field of view, degrees
+const SRGB_TO_LINEAR = Float32Array.from({ length: 256 }, (_, byte) => {
+    const c = byte / 255;
+    return c <= 0.04045 ? c / 12.92 : Math.pow((c + 0.055) / 1.055, 2.4);
+});
 
 function buildTerrain(scene) {
     const positions = decodeBase64("ff-positions");
@@ -104,7 +108,13 @@ function buildTerrain(scene) {
         throw new Error(`the page's samples are truncated: ${positions.length} position bytes and ${colours.length} colour bytes for ${shown} samples`);
     const geometry = new THREE.BufferGeometry();
     geometry.setAttribute("position", new THREE.BufferAttribute(new Float32Array(positions.buffer), 3));
-    geometry.setAttribute("color", new THREE.BufferAttribute(colours, 3, true));
+    // The page carries sRGB bytes (the ramps as published); three.js works in
+    // linear light and takes vertex colours as linear, so they are converted
+    // once here, or every sample shows too bright (viridis' dark purple as mauve).
+    const linear = new Float32Array(colours.length);
+    for (let i = 0; i < colours.length; i++)
+        linear[i] = SRGB_TO_LINEAR[colours[i]];
+    geometry.setAttribute("color", new THREE.BufferAttribute(linear, 3));
     geometry.computeBoundingBox();
     // a point a little wider than the spacing of the samples shown over the
     // terrain's two largest extents, so they close into a surface. three.js
