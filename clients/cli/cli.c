@@ -150,6 +150,60 @@ cli_parse_vector (const char *command, const char *option, const char *text, ff_
     return 0;
 }
 
+//  The extension of an output name's last part, without the dot, or NULL.
+static const char *
+s_extension (const char *output)
+{
+    if (!output || strcmp (output, "-") == 0)
+        return NULL;
+    const char *slash = strrchr (output, '/');
+    const char *dot = strrchr (slash ? slash : output, '.');
+    return dot ? dot + 1 : NULL;
+}
+
+//  The format an extension names, if any.
+static bool
+s_format_of_extension (const char *extension, ff_walk_format_t *format)
+{
+    if (!extension)
+        return false;
+    if (strcmp (extension, "usd") == 0) {
+        *format = FF_FORMAT_USDA;
+        return true;
+    }
+    return ff_walk_format_from_name (extension, format) == 0;
+}
+
+int
+cli_output_format (const char *command, const char *given, const char *output, int fallback,
+                   ff_walk_format_t *format)
+{
+    const char *extension = s_extension (output);
+    if (extension && (strcmp (extension, "usdc") == 0 || strcmp (extension, "usdz") == 0))
+        return cli_usage (command,
+                          "-o %s: Footfall writes USD as text, in a .usda or .usd file "
+                          "(usdcat converts it to .usdc; usdzip packs a .usdz)",
+                          output);
+    ff_walk_format_t named;
+    bool has_named = s_format_of_extension (extension, &named);
+    if (given) {
+        if (ff_walk_format_from_name (given, format))
+            return cli_usage (command, "--format: '%s' is not a format", given);
+        if (has_named && named != *format)
+            cli_warn ("-o %s ends in .%s, but --format %s writes %s there", output, extension,
+                      given, ff_walk_format_name (*format));
+        return 0;
+    }
+    if (has_named) {
+        *format = named;
+        return 0;
+    }
+    if (fallback < 0)
+        return 1;
+    *format = (ff_walk_format_t) fallback;
+    return 0;
+}
+
 int
 cli_write_output (const char *path, const ff_buf_t *buf)
 {

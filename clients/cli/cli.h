@@ -18,6 +18,7 @@
 #include "ff_buf.h"
 #include "ff_error.h"
 #include "ff_vec.h"
+#include "ff_writers.h"
 
 #include <stdbool.h>
 #include <stdio.h>
@@ -60,6 +61,16 @@ int cli_parse_double (const char *command, const char *option, const char *text,
 int cli_parse_int (const char *command, const char *option, const char *text, long lo, long hi,
                    long *value);
 int cli_parse_vector (const char *command, const char *option, const char *text, ff_vec3 *value);
+
+//  The output's format: --format when given (`given`, already a format's
+//  name), else OUT's extension (`.usd` is USD's text form too: USD reads
+//  either from it), else `fallback`. Refused as usage: `.usdc` and `.usdz`
+//  (USD's binary and zip forms, which Footfall does not write). A --format
+//  that disagrees with an extension naming another format is obeyed, with a
+//  warning. Returns 0, 1 when neither --format nor the extension gave a
+//  format and fallback is -1 (the caller says what it wants), or CLI_USAGE.
+int cli_output_format (const char *command, const char *given, const char *output, int fallback,
+                       ff_walk_format_t *format);
 
 //  Write the buffer to path ("-" or NULL: stdout), atomically for files
 //  (beside it, then renamed). Returns 0, or CLI_CANTCREAT after printing why.

@@ -36,17 +36,16 @@ s_exported (ff_walk_format_t format)
 static int
 s_format_for (const s_options_t *o, ff_walk_format_t *format)
 {
-    if (o->format) {
-        if (ff_walk_format_from_name (o->format, format) || !s_exported (*format))
-            return cli_usage (S_COMMAND, "--format: '%s' is not one of usda, gltf, glb, json",
-                              o->format);
+    if (o->format && (ff_walk_format_from_name (o->format, format) || !s_exported (*format)))
+        return cli_usage (S_COMMAND, "--format: '%s' is not one of usda, gltf, glb, json",
+                          o->format);
+    int rc = cli_output_format (S_COMMAND, o->format, o->output, -1, format);
+    if (rc == CLI_USAGE)
+        return rc;
+    if (rc == 0 && s_exported (*format))
         return 0;
-    }
-    const char *dot = o->output ? strrchr (o->output, '.') : NULL;
-    if (dot && ff_walk_format_from_name (dot + 1, format) == 0 && s_exported (*format))
-        return 0;
-    return cli_usage (S_COMMAND, "give --format usda|gltf|glb, or an -o ending in .usda, .gltf or "
-                                 ".glb");
+    return cli_usage (S_COMMAND, "give --format usda|gltf|glb, or an -o ending in .usda, .usd, "
+                                 ".gltf or .glb");
 }
 
 static int

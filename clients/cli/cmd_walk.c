@@ -113,18 +113,13 @@ done:
 static int
 s_format_for (const s_options_t *o, ff_walk_format_t *format)
 {
-    if (o->format) {
-        if (ff_walk_format_from_name (o->format, format))
-            return cli_usage (S_COMMAND,
-                              "--format: '%s' is not one of json, mel, anim, csv, svg, usda, "
-                              "gltf, glb",
-                              o->format);
-    } else {
-        *format = FF_FORMAT_JSON;
-        const char *dot = o->output ? strrchr (o->output, '.') : NULL;
-        if (dot && ff_walk_format_from_name (dot + 1, format))
-            *format = FF_FORMAT_JSON;
-    }
+    if (o->format && ff_walk_format_from_name (o->format, format))
+        return cli_usage (S_COMMAND,
+                          "--format: '%s' is not one of json, mel, anim, csv, svg, usda, "
+                          "gltf, glb",
+                          o->format);
+    if (cli_output_format (S_COMMAND, o->format, o->output, FF_FORMAT_JSON, format))
+        return CLI_USAGE;
     if (o->with_terrain && !ff_walk_format_takes_terrain (*format))
         return cli_usage (S_COMMAND,
                           "--with-terrain: only usda, gltf and glb carry the terrain "
