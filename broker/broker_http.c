@@ -274,9 +274,11 @@ s_text (struct MHD_Connection *connection, unsigned status, const char *text, s_
                       kind);
 }
 
-//  True when a request to a loopback dashboard names it by a loopback name
-//  (or names nothing, as HTTP/1.0 may). A page on another site that made
-//  its name resolve to 127.0.0.1 still sends its own name, and is refused.
+//  True when a request to a loopback dashboard names it by a loopback name,
+//  with any port or none (or names nothing, as HTTP/1.0 may). A page on
+//  another site that made its name resolve to 127.0.0.1 still sends its own
+//  name, and is refused; the port is not what tells them apart, and an ssh
+//  tunnel from another local port sends that port.
 static bool
 s_host_allowed (broker_http_t *self, struct MHD_Connection *connection)
 {
@@ -288,10 +290,12 @@ s_host_allowed (broker_http_t *self, struct MHD_Connection *connection)
         size_t length = strlen (self->hosts[i]);
         if (!length || strncasecmp (host, self->hosts[i], length))
             continue;
-        //  "HOST:PORT", or "HOST" alone when the port is HTTP's own
-        char port[16];
-        snprintf (port, sizeof port, ":%u", (unsigned) self->port);
-        if (strcmp (host + length, port) == 0 || (self->port == 80 && host[length] == 0))
+        //  "HOST", or "HOST:PORT" with a port of 1 to 5 digits
+        const char *rest = host + length;
+        if (*rest == 0)
+            return true;
+        size_t digits = rest[0] == ':' ? strspn (rest + 1, "0123456789") : 0;
+        if (digits >= 1 && digits <= 5 && rest[1 + digits] == 0)
             return true;
     }
     return false;

@@ -263,6 +263,11 @@ s_parse (int argc, char **argv, broker_config_t *config)
                 fprintf (stderr, "footfall-broker: %s: too long\n", name);
                 return -1;
             }
+            //  an empty value would quietly mean "no dashboard"
+            if (option == S_HTTP && !*optarg) {
+                fprintf (stderr, "footfall-broker: --http: needs PORT or HOST:PORT\n");
+                return -1;
+            }
             snprintf (field, size, "%s", optarg);
         } else if (option == '?' || option == ':') {
             fprintf (stderr, "footfall-broker: %s: %s (see --help)\n", name,

@@ -270,7 +270,13 @@ def test_only_get_and_head_and_only_three_routes(served):
     assert "default-src 'none'" in headers["content-security-policy"]
     # Bound to loopback, it answers only to loopback names (DNS rebinding).
     assert request(address, "/status", headers={"Host": "attacker.example"})[0] == 403
+    assert request(address, "/status", headers={"Host": f"attacker.example:{address[1]}"})[0] == 403
+    assert request(address, "/status", headers={"Host": "localhost.attacker.example"})[0] == 403
+    assert request(address, "/status", headers={"Host": "localhost:99999x"})[0] == 403
     assert request(address, "/status", headers={"Host": f"localhost:{address[1]}"})[0] == 200
+    # an ssh tunnel from another local port sends that port: served
+    assert request(address, "/status", headers={"Host": "localhost:9000"})[0] == 200
+    assert request(address, "/status", headers={"Host": "127.0.0.1"})[0] == 200
 
 
 def test_the_dashboard_is_off_by_default(farm):
@@ -290,6 +296,9 @@ def test_a_bad_or_taken_address_is_a_clear_error(tmp_path):
                             capture_output=True, timeout=30)
     assert result.returncode == 64
     assert b"--http 'example.com:80': not PORT, HOST:PORT" in result.stderr
+    result = subprocess.run([str(BROKER), "--data", tmp_path / "d", "--http", ""],
+                            capture_output=True, timeout=30)
+    assert result.returncode == 64 and b"--http: needs PORT or HOST:PORT" in result.stderr
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))
         taken.listen()
