@@ -84,7 +84,7 @@ s_number (s_reader_t *self, json_t *value, const char *field, double lo, double 
         return s_fail (self, FF_EINVAL, "%s: %s", field, value ? "expected a number" : "missing");
     double v = json_number_value (value);
     if (!(v >= lo && v <= hi))
-        return s_fail (self, FF_EINVAL, "%s: %g is outside [%g, %g]", field, v, lo, hi);
+        return s_fail (self, FF_EINVAL, "%s: %.9g is outside [%.9g, %.9g]", field, v, lo, hi);
     *out = v;
     return 0;
 }
@@ -115,7 +115,7 @@ s_vector (s_reader_t *self, json_t *value, const char *field, double limit, ff_v
             return s_fail (self, FF_EINVAL, "%s[%d]: expected a number", field, i);
         v[i] = json_number_value (item);
         if (!(fabs (v[i]) <= limit))
-            return s_fail (self, FF_EINVAL, "%s[%d]: %g is outside [-%g, %g]", field, i, v[i],
+            return s_fail (self, FF_EINVAL, "%s[%d]: %.9g is outside [-%.9g, %.9g]", field, i, v[i],
                            limit, limit);
     }
     *out = ff_v3 (v[0], v[1], v[2]);
@@ -190,7 +190,7 @@ s_read_track (s_reader_t *self, json_t *keys, const char *where, ff_track_t *tra
         //  left out, never doubled); frames going back never do.
         if (k > 0 && key->frame < track->keys[k - 1].frame)
             return s_fail (self, FF_EINVAL,
-                           "%s.frame: frame %g comes before the previous key's (%g)", field,
+                           "%s.frame: frame %.9g comes before the previous key's (%.9g)", field,
                            key->frame, track->keys[k - 1].frame);
         track->count++;
     }
@@ -320,8 +320,8 @@ s_read_steps (s_reader_t *self, json_t *steps)
         if (s_frame (self, json_object_get (record, "end_frame"), item, &step->end_frame))
             return -1;
         if (step->end_frame <= step->start_frame)
-            return s_fail (self, FF_EINVAL, "%s: end_frame %g is not after start_frame %g", field,
-                           step->end_frame, step->start_frame);
+            return s_fail (self, FF_EINVAL, "%s: end_frame %.9g is not after start_frame %.9g",
+                           field, step->end_frame, step->start_frame);
         walk->step_count++;
     }
     //  A foot that never stepped is in group 0, and a walk with no steps has
@@ -396,8 +396,8 @@ s_read_walk (s_reader_t *self, json_t *root)
         || s_string_is (self, json_object_get (root, "rotation_order"), "rotation_order", "xyz"))
         return -1;
     if (walk->end_frame < walk->start_frame)
-        return s_fail (self, FF_EINVAL, "end_frame: %g is before start_frame %g", walk->end_frame,
-                       walk->start_frame);
+        return s_fail (self, FF_EINVAL, "end_frame: %.9g is before start_frame %.9g",
+                       walk->end_frame, walk->start_frame);
     //  The feet first: the steps refer to them by name.
     if (s_read_feet (self, json_object_get (root, "feet"))
         || s_read_steps (self, json_object_get (root, "steps")))
