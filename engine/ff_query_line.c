@@ -1,5 +1,6 @@
 /*  ff_query_line.c - JSON-lines queries. */
 #include "ff_query_line.h"
+#include "ff_json_fields.h"
 
 #include <jansson.h>
 #include <string.h>
@@ -41,16 +42,9 @@ s_number (json_t *root, const char *field, bool required, double *out, ff_err_t 
 static int
 s_known (json_t *root, const char *const *known, ff_err_t *err)
 {
-    const char *key;
-    json_t *value;
-    json_object_foreach (root, key, value)
-    {
-        bool found = false;
-        for (int i = 0; known[i] && !found; i++)
-            found = strcmp (key, known[i]) == 0;
-        if (!found)
-            return ff_err_set (err, FF_EINVAL, "\"%.60s\" is not a field of this query", key);
-    }
+    const char *key = ff_json_unknown_key (root, known);
+    if (key)
+        return ff_err_set (err, FF_EINVAL, "\"%.60s\" is not a field of this query", key);
     return 0;
 }
 

@@ -1,5 +1,6 @@
 /*  ff_rig.c - rigs: JSON in and out, validation, templates. */
 #include "ff_rig.h"
+#include "ff_json_fields.h"
 #include "ff_terrain.h"
 
 #include <errno.h>
@@ -93,17 +94,10 @@ s_name (json_t *value, const char *field, char out[FF_RIG_NAME_MAX], ff_err_t *e
 static int
 s_known_keys (json_t *object, const char *const *known, const char *where, ff_err_t *err)
 {
-    const char *key;
-    json_t *value;
-    json_object_foreach (object, key, value)
-    {
-        bool found = false;
-        for (int i = 0; known[i] && !found; i++)
-            found = strcmp (key, known[i]) == 0;
-        if (!found)
-            return ff_err_set (err, FF_EINVAL, "%s%s'%.60s' is not a rig field", where,
-                               *where ? ": " : "", key);
-    }
+    const char *key = ff_json_unknown_key (object, known);
+    if (key)
+        return ff_err_set (err, FF_EINVAL, "%s%s'%.60s' is not a rig field", where,
+                           *where ? ": " : "", key);
     return 0;
 }
 

@@ -1,5 +1,6 @@
 /*  ff_walk_read.c - the walk JSON, read back and checked field by field. */
 #include "ff_walk_read.h"
+#include "ff_json_fields.h"
 #include "ff_terrain.h"
 
 #include <errno.h>
@@ -44,17 +45,10 @@ s_fail (s_reader_t *self, ff_status_t code, const char *format, ...)
 static int
 s_known_keys (s_reader_t *self, json_t *object, const char *const *known, const char *where)
 {
-    const char *key;
-    json_t *value;
-    json_object_foreach (object, key, value)
-    {
-        bool found = false;
-        for (int i = 0; known[i] && !found; i++)
-            found = strcmp (key, known[i]) == 0;
-        if (!found)
-            return s_fail (self, FF_EINVAL, "%s%s'%.60s' is not a walk field", where,
-                           *where ? ": " : "", key);
-    }
+    const char *key = ff_json_unknown_key (object, known);
+    if (key)
+        return s_fail (self, FF_EINVAL, "%s%s'%.60s' is not a walk field", where,
+                       *where ? ": " : "", key);
     return 0;
 }
 
