@@ -161,17 +161,19 @@ s_extension (const char *output)
     return dot ? dot + 1 : NULL;
 }
 
-//  The format an extension names, if any.
-static bool
-s_format_of_extension (const char *extension, ff_walk_format_t *format)
+int
+cli_format_of_output (const char *output, ff_walk_format_t *format)
 {
+    const char *extension = s_extension (output);
     if (!extension)
-        return false;
+        return 0;
+    if (strcmp (extension, "usdc") == 0 || strcmp (extension, "usdz") == 0)
+        return -1;
     if (strcmp (extension, "usd") == 0) {
         *format = FF_FORMAT_USDA;
-        return true;
+        return 1;
     }
-    return ff_walk_format_from_name (extension, format) == 0;
+    return ff_walk_format_from_name (extension, format) == 0 ? 1 : 0;
 }
 
 int
@@ -179,13 +181,11 @@ cli_output_format (const char *command, const char *given, const char *output, i
                    ff_walk_format_t *format)
 {
     const char *extension = s_extension (output);
-    if (extension && (strcmp (extension, "usdc") == 0 || strcmp (extension, "usdz") == 0))
-        return cli_usage (command,
-                          "-o %s: Footfall writes USD as text, in a .usda or .usd file "
-                          "(usdcat converts it to .usdc; usdzip packs a .usdz)",
-                          output);
     ff_walk_format_t named;
-    bool has_named = s_format_of_extension (extension, &named);
+    int found = cli_format_of_output (output, &named);
+    if (found < 0)
+        return cli_usage (command, "-o %s: %s", output, CLI_USD_AS_TEXT);
+    bool has_named = found > 0;
     if (given) {
         if (ff_walk_format_from_name (given, format))
             return cli_usage (command, "--format: '%s' is not a format", given);

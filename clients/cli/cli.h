@@ -72,6 +72,14 @@ int cli_parse_vector (const char *command, const char *option, const char *text,
 int cli_output_format (const char *command, const char *given, const char *output, int fallback,
                        ff_walk_format_t *format);
 
+//  The format an output name's extension gives, as cli_output_format reads
+//  it: 1 (and format) when it names one (.usd: usda), 0 when it names none,
+//  -1 for .usdc and .usdz (say CLI_USD_AS_TEXT).
+int cli_format_of_output (const char *output, ff_walk_format_t *format);
+#define CLI_USD_AS_TEXT                                                                            \
+    "Footfall writes USD as text, in a .usda or .usd file (usdcat converts it to .usdc; "          \
+    "usdzip packs a .usdz)"
+
 //  Write the buffer to path ("-" or NULL: stdout), atomically for files
 //  (beside it, then renamed). Returns 0, or CLI_CANTCREAT after printing why.
 int cli_write_output (const char *path, const ff_buf_t *buf);

@@ -271,19 +271,17 @@ s_read_job (s_batch_t *self, s_job_t *job, const char *text, size_t length)
         snprintf (job->error, sizeof job->error, "\"job\": '%.64s' is not a job id", given);
     else if (format_name && ff_walk_format_from_name (format_name, &request.format))
         snprintf (job->error, sizeof job->error,
-                  "\"format\": '%.20s' is not json, mel, anim, csv "
-                  "or svg",
+                  "\"format\": '%.20s' is not json, mel, anim, csv, svg, usda, gltf or glb",
                   format_name);
+    else if (!format_name && out && cli_format_of_output (out, &request.format) < 0)
+        snprintf (job->error, sizeof job->error, "\"out\": '%.60s': %s", out, CLI_USD_AS_TEXT);
     else if (out && (strchr (out, '/') || !strcmp (out, "..") || !*out))
         snprintf (job->error, sizeof job->error, "\"out\": '%.60s' must be a plain file name", out);
     else if (s_params (line, &request, &path, job->error) == 0
              && (rig = s_rig (self, rig_spec, job->error))
              && (rc = s_terrain (self, terrain, request.terrain)) == CLI_OK) {
-        if (!format_name && out) {
-            const char *dot = strrchr (out, '.');
-            if (!dot || ff_walk_format_from_name (dot + 1, &request.format))
-                request.format = FF_FORMAT_JSON;
-        }
+        if (!format_name && out && cli_format_of_output (out, &request.format) == 0)
+            request.format = FF_FORMAT_JSON;
         //  the id: given, or the hash of what the job is, so a run again
         //  asks for the same job and finds the broker's recent result
         if (given)

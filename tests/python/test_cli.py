@@ -174,6 +174,24 @@ def test_batch_writes_the_same_outputs_and_summary(farm, terrains, tmp_path):
     assert b"0 written, 4 skipped (already there), 6 failed" in again.stderr
 
 
+def test_batch_reads_usd_names_as_the_walk_command_does(farm, terrains, tmp_path):
+    """out "w.usd" is USD text (usda), "w.usdz" a failed job saying why, in
+    both commands."""
+    jobs = tmp_path / "jobs.jsonl"
+    lines = [{"terrain": str(terrains["hills"]), "rig": "biped", "out": "w.usd", "steps": 3},
+             {"terrain": str(terrains["hills"]), "rig": "biped", "out": "w.usdz", "steps": 3}]
+    jobs.write_text("".join(json.dumps(line) + "\n" for line in lines))
+    c = footfall(["batch", jobs, "--server", farm.endpoint, "-o", tmp_path / "c"], check=False)
+    py = pyfootfall(["batch", jobs, "--server", farm.endpoint, "-o", tmp_path / "py"])
+    assert py.returncode == c.returncode == 65
+    for directory in ("c", "py"):
+        assert sorted(p.name for p in (tmp_path / directory).iterdir()) == ["w.usd"]
+    usd = (tmp_path / "c" / "w.usd").read_bytes()
+    assert usd.startswith(b"#usda 1.0\n") and (tmp_path / "py" / "w.usd").read_bytes() == usd
+    for run in (c, py):
+        assert b"'w.usdz': Footfall writes USD as text, in a .usda or .usd file" in run.stderr
+
+
 def test_rig_templates_are_the_c_commands():
     runs = [["rig", "template", kind, *scale] for kind in ("biped", "quadruped", "hexapod",
                                                            "spider") for scale in ([], ["--scale=0.25"])]

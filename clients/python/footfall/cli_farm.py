@@ -16,7 +16,7 @@ from .cli import (CANTCREAT, DATA, NOINPUT, OK, Failed, Progress, Usage, farm_fa
 from .errors import FootfallError, FootfallTimeout
 from .number import format_number
 from .params import rig_named, walk_params
-from .protocol import FORMATS, is_id
+from .protocol import FORMATS, format_of_output, is_id
 
 __all__ = ["cmd_upload", "cmd_status", "cmd_batch", "status_json", "status_table"]
 
@@ -254,8 +254,10 @@ class _Batch:
         rig_json = self.rig_json(rig)
         terrain_id = self.terrain_id(terrain)
         if fmt is None:
-            extension = out.rsplit(".", 1)[1] if out and "." in out else ""
-            fmt = extension if extension in FORMATS else "json"
+            try:
+                fmt = format_of_output(out) or "json"
+            except ValueError as e:
+                raise ValueError(f"\"out\": '{out[:60]}': {e}") from None
         # the id: given, or the hash of what the job is, so a run again asks
         # for the same job and finds the broker's recent result
         job.job = given or hashlib.blake2b(raw + terrain_id.encode() + rig_json.encode(),

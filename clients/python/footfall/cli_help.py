@@ -207,7 +207,7 @@ One walk job a line, a JSON object:
   rig        a rig file, or a template name (biped, quadruped, ...)
   out        the output's file name in DIR (default JOB.FORMAT)
   format     json, mel, anim, csv, svg, usda, gltf, glb (default: from
-             out, else json)
+             out's extension, .usd giving usda; else json)
   job        a job id (default: derived from the line, so a run again
              asks for the same job)
   and the walk's parameters: steps, step_length, step_height,

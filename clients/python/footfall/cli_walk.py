@@ -18,7 +18,7 @@ from .cli import (CANTCREAT, DATA, NOINPUT, OK, UNAVAILABLE, Failed, Progress, U
 from .errors import FootfallError
 from .number import format_number
 from .params import rig_named
-from .protocol import FORMATS
+from .protocol import FORMATS, format_of_output
 
 __all__ = ["cmd_walk", "cmd_query"]
 
@@ -106,10 +106,12 @@ def cmd_walk(argv):
     format = values.get("format")
     if format is not None and format not in FORMATS:
         raise Usage("walk", f"--format: '{format}' is not one of {', '.join(FORMATS)}")
-    if format is None:
-        dot = output.rfind(".") if output else -1
-        extension = output[dot + 1:] if dot >= 0 else ""
-        format = extension if extension in FORMATS else "json"
+    if format is None and output != "-":
+        try:
+            format = format_of_output(output)
+        except ValueError as e:
+            raise Usage("walk", f"-o {output}: {e}") from None
+    format = format or "json"
     if server.endpoint is None:
         code = forward(["walk"] + list(argv))
         if code is None:

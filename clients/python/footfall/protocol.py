@@ -21,7 +21,8 @@ from .errors import KNOWN_CODES, FootfallError
 __all__ = ["MDP_CLIENT", "REQUEST", "PARTIAL", "FINAL", "is_id", "packb", "unpack_reply",
            "walk_request", "query_request", "terrain_request", "status_request",
            "reply_error", "failure", "WALK", "QUERY", "TERRAIN", "STATUS", "FORMATS", "PARAMS",
-           "MAX_MESSAGE", "MAX_CHUNK", "MAX_QUERIES", "REPLY_KEYS"]
+           "MAX_MESSAGE", "MAX_CHUNK", "MAX_QUERIES", "REPLY_KEYS", "USD_AS_TEXT",
+           "format_of_output"]
 
 MDP_CLIENT = b"MDPC02"
 REQUEST, PARTIAL, FINAL = b"\x01", b"\x02", b"\x03"
@@ -29,6 +30,22 @@ WALK, QUERY, TERRAIN, STATUS = "footfall.walk", "footfall.query", "footfall.terr
     "footfall.status"
 VERSION = 1
 FORMATS = ("json", "mel", "anim", "csv", "svg", "usda", "gltf", "glb")
+USD_AS_TEXT = ("Footfall writes USD as text, in a .usda or .usd file (usdcat converts it to "
+               ".usdc; usdzip packs a .usdz)")
+
+
+def format_of_output(name):
+    """The format an output file's extension gives, as the footfall command
+    reads it: a format's own name, or usda for .usd (USD reads its text form
+    from a .usd too); None when it names none. Raises ValueError (saying
+    USD_AS_TEXT) for .usdc and .usdz, which are never written."""
+    base = name.rsplit("/", 1)[-1] if name else ""
+    extension = base.rsplit(".", 1)[1] if "." in base else ""
+    if extension in ("usdc", "usdz"):
+        raise ValueError(USD_AS_TEXT)
+    if extension == "usd":
+        return "usda"
+    return extension if extension in FORMATS else None
 MAX_MESSAGE = 64 << 20
 MAX_CHUNK = 4 << 20
 MAX_QUERIES = 100_000
