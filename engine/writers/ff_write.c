@@ -205,7 +205,7 @@ ff__export_names (const ff_walk_t *walk, bool with_terrain, bool identifiers,
 }
 
 void
-ff__export_vec3 (ff_buf_t *out, ff_vec3 v, const char *open, const char *close)
+ff__write_vec3 (ff_buf_t *out, ff_vec3 v, const char *open, const char *close)
 {
     ff_buf_puts (out, open);
     ff_buf_number (out, v.x);

@@ -206,7 +206,7 @@ s_node (ff_buf_t *json, int index, const char *name, const ff_track_t *track)
         const ff_key_t *key = &track->keys[first];
         float prev[4] = {0, 0, 0, 1}, q[4];
         s_quat (key->rot, prev, true, q);
-        ff__export_vec3 (json, key->pos, ", \"translation\": [", "]");
+        ff__write_vec3 (json, key->pos, ", \"translation\": [", "]");
         ff_buf_puts (json, ", \"rotation\": [");
         for (int c = 0; c < 4; c++) {
             ff_buf_puts (json, c ? ", " : "");

@@ -9,13 +9,7 @@
 static void
 s_vector (ff_buf_t *out, ff_vec3 v)
 {
-    ff_buf_puts (out, "[");
-    ff_buf_number (out, v.x);
-    ff_buf_puts (out, ", ");
-    ff_buf_number (out, v.y);
-    ff_buf_puts (out, ", ");
-    ff_buf_number (out, v.z);
-    ff_buf_puts (out, "]");
+    ff__write_vec3 (out, v, "[", "]");
 }
 
 static void

@@ -41,7 +41,7 @@
 static void
 s_tuple (ff_buf_t *out, ff_vec3 v)
 {
-    ff__export_vec3 (out, v, "(", ")");
+    ff__write_vec3 (out, v, "(", ")");
 }
 
 //  One attribute's time samples: the kept keys' positions or rotations.

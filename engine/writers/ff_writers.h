@@ -113,7 +113,8 @@ int ff__export_check_track (const ff_track_t *track, const char *name, ff_err_t 
 bool ff__export_key_kept (const ff_track_t *track, int k);
 
 //  Three numbers as ff_buf_number writes them, between open and close:
-//  "(x, y, z)" for a USD tuple, "[x, y, z]" for a JSON array.
-void ff__export_vec3 (ff_buf_t *out, ff_vec3 v, const char *open, const char *close);
+//  "(x, y, z)" for a USD tuple, "[x, y, z]" for a JSON array (the walk
+//  JSON's and glTF's).
+void ff__write_vec3 (ff_buf_t *out, ff_vec3 v, const char *open, const char *close);
 
 #endif
