@@ -8,6 +8,7 @@
     inlined as source, is refused if it holds "</script" or "<!--".
 */
 #include "preview_page.h"
+#include "ff_bytes.h"
 #include "ff_preview_assets.h"
 #include "ff_writers.h"
 
@@ -40,15 +41,6 @@ cli_preview_pick (size_t count, size_t max_samples, size_t i)
     //  i * count / max_samples in 64 bits: i < max_samples <= CLI_PREVIEW_MAX_SAMPLES
     //  and count is a terrain's (at most 2^32), so the product cannot overflow
     return (size_t) ((uint64_t) i * count / max_samples);
-}
-
-static void
-s_put_float (unsigned char *to, float value)
-{
-    uint32_t bits;
-    memcpy (&bits, &value, sizeof bits);
-    for (int b = 0; b < 4; b++)
-        to[b] = (unsigned char) (bits >> (8 * b)); //  little-endian, as Float32Array reads it
 }
 
 //  A colour from a low-to-high ramp (viridis' five stops), t in [0, 1].
@@ -90,7 +82,7 @@ s_samples (ff_buf_t *out, const ff_terrain_t *terrain, size_t shown, size_t max_
 {
     ff_vec3 min, max;
     ff_terrain_bounds (terrain, &min, &max);
-    unsigned char bytes[S_CHUNK_SAMPLES * 12];
+    uint8_t bytes[S_CHUNK_SAMPLES * 12];
     size_t used = 0;
     for (size_t s = 0; s < shown; s++) {
         size_t i = cli_preview_pick (terrain->count, max_samples, s);
@@ -99,7 +91,7 @@ s_samples (ff_buf_t *out, const ff_terrain_t *terrain, size_t shown, size_t max_
             used += 3;
         } else {
             for (int c = 0; c < 3; c++)
-                s_put_float (bytes + used + 4 * c, terrain->xyz[3 * i + c]);
+                ff_put_f32le (bytes + used + 4 * c, terrain->xyz[3 * i + c]);
             used += 12;
         }
         if (used == sizeof bytes || (colours && used == S_CHUNK_SAMPLES * 3)) {

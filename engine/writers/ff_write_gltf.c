@@ -23,6 +23,7 @@
     the animation still sees the first pose. The document is Y-up and in
     metres, as glTF is and the walk is.
 */
+#include "ff_bytes.h"
 #include "ff_version.h"
 #include "ff_writers.h"
 
@@ -50,8 +51,8 @@ typedef struct
 static void
 s_u32 (ff_buf_t *out, uint32_t v)
 {
-    unsigned char b[4] = {(unsigned char) v, (unsigned char) (v >> 8), (unsigned char) (v >> 16),
-                          (unsigned char) (v >> 24)};
+    uint8_t b[4];
+    ff_put_u32le (b, v);
     ff_buf_append (out, b, 4);
 }
 
@@ -59,9 +60,9 @@ s_u32 (ff_buf_t *out, uint32_t v)
 static void
 s_f32 (ff_buf_t *out, float value)
 {
-    uint32_t bits;
-    memcpy (&bits, &value, 4);
-    s_u32 (out, bits);
+    uint8_t b[4];
+    ff_put_f32le (b, value);
+    ff_buf_append (out, b, 4);
 }
 
 //  The exact value of a float32, so a reader's min/max check compares
