@@ -143,6 +143,28 @@ ff_buf_json_string (ff_buf_t *self, const char *text)
     return ff_buf_json_bytes (self, text, strlen (text));
 }
 
+int
+ff_buf_xml_text (ff_buf_t *self, const char *text)
+{
+    for (const unsigned char *c = (const unsigned char *) text; *c; c++) {
+        if (*c == '&')
+            ff_buf_puts (self, "&amp;");
+        else if (*c == '<')
+            ff_buf_puts (self, "&lt;");
+        else if (*c == '>')
+            ff_buf_puts (self, "&gt;");
+        else if (*c == '"')
+            ff_buf_puts (self, "&quot;");
+        else if (*c == '\'')
+            ff_buf_puts (self, "&apos;");
+        else if (*c < 0x20 || *c == 0x7f)
+            ff_buf_puts (self, " ");
+        else
+            ff_buf_append (self, c, 1);
+    }
+    return self->failed ? -1 : 0;
+}
+
 char *
 ff_buf_take (ff_buf_t *self, size_t *length)
 {

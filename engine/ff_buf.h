@@ -43,6 +43,11 @@ int ff_buf_number (ff_buf_t *self, double value);
 int ff_buf_json_string (ff_buf_t *self, const char *text);
 int ff_buf_json_bytes (ff_buf_t *self, const void *text, size_t length);
 
+//  Append text escaped for XML and HTML content and attribute values (& < >
+//  " ' as entities); control characters (not allowed in XML 1.0) become
+//  spaces.
+int ff_buf_xml_text (ff_buf_t *self, const char *text);
+
 //  Hand the contents over: the caller frees the returned text; the buffer is
 //  left empty. NULL when nothing was ever appended.
 char *ff_buf_take (ff_buf_t *self, size_t *length);

@@ -103,31 +103,6 @@ s_samples (ff_buf_t *out, const ff_terrain_t *terrain, size_t shown, size_t max_
     return ff_write_base64 (out, bytes, used);
 }
 
-//  Text for HTML element content and attribute values.
-static int
-s_html_text (ff_buf_t *out, const char *text)
-{
-    for (const char *c = text; *c; c++) {
-        switch (*c) {
-            case '&':
-                ff_buf_puts (out, "&amp;");
-                break;
-            case '<':
-                ff_buf_puts (out, "&lt;");
-                break;
-            case '>':
-                ff_buf_puts (out, "&gt;");
-                break;
-            case '"':
-                ff_buf_puts (out, "&quot;");
-                break;
-            default:
-                ff_buf_append (out, c, 1);
-        }
-    }
-    return out->failed ? -1 : 0;
-}
-
 //  The walk's JSON, every '<' as \u003c so no "</script>" can end the
 //  element early.
 static int
@@ -186,7 +161,7 @@ s_fill (ff_buf_t *out, const char *name, size_t length, const ff_walk_t *walk,
 #define S_IS(token) (length == strlen (token) && strncmp (name, token, length) == 0)
     if (S_IS ("TITLE")) {
         ff_buf_puts (out, "footfall preview: ");
-        s_html_text (out, walk->rig.name);
+        ff_buf_xml_text (out, walk->rig.name);
         ff_buf_printf (out, ", %d steps", walk->steps_done);
     } else if (S_IS ("IMPORTS")) {
         ff_buf_puts (out, "{\"imports\": {");

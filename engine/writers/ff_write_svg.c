@@ -98,29 +98,6 @@ s_px (ff_buf_t *out, double v)
     ff_buf_append (out, p, (size_t) (text + sizeof text - p));
 }
 
-//  Text escaped for XML content and attribute values; control characters
-//  (not allowed in XML 1.0) become spaces.
-static void
-s_text (ff_buf_t *out, const char *text)
-{
-    for (const unsigned char *c = (const unsigned char *) text; *c; c++) {
-        if (*c == '&')
-            ff_buf_puts (out, "&amp;");
-        else if (*c == '<')
-            ff_buf_puts (out, "&lt;");
-        else if (*c == '>')
-            ff_buf_puts (out, "&gt;");
-        else if (*c == '"')
-            ff_buf_puts (out, "&quot;");
-        else if (*c == '\'')
-            ff_buf_puts (out, "&apos;");
-        else if (*c < 0x20 || *c == 0x7f)
-            ff_buf_puts (out, " ");
-        else
-            ff_buf_append (out, c, 1);
-    }
-}
-
 //  A foot's colour: a fixed palette, repeating after ten feet.
 static const char *
 s_foot_colour (int foot)
@@ -612,7 +589,7 @@ s_head (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, int height)
                    "viewBox=\"0 0 %d %d\" font-family=\"sans-serif\" font-size=\"12\">\n",
                    S_WIDTH, height, S_WIDTH, height);
     ff_buf_puts (out, "<title>Footfall walk: ");
-    s_text (out, walk->rig.name);
+    ff_buf_xml_text (out, walk->rig.name);
     ff_buf_puts (out, "</title>\n<style>.t{fill:none;stroke-width:2.2;stroke-linecap:round;"
                       "opacity:.7}.s{fill:none;stroke-width:1.4}.b{fill:none;stroke:#222;"
                       "stroke-width:1.4;stroke-dasharray:5 3}.o{fill:none;stroke-width:1.4}"
@@ -640,9 +617,9 @@ s_titles (ff_buf_t *out, const ff_walk_t *walk)
     char terrain[13] = {0};
     memcpy (terrain, walk->terrain, strnlen (walk->terrain, 12));
     ff_buf_puts (out, "<text x=\"24\" y=\"30\" font-size=\"20\" font-weight=\"bold\">");
-    s_text (out, walk->rig.name);
+    ff_buf_xml_text (out, walk->rig.name);
     ff_buf_puts (out, " on terrain ");
-    s_text (out, terrain[0] ? terrain : "(none)");
+    ff_buf_xml_text (out, terrain[0] ? terrain : "(none)");
     ff_buf_printf (out, ", %d steps</text>\n<text x=\"24\" y=\"50\" fill=\"#555\">",
                    walk->steps_done);
     ff_buf_printf (out, "%d landings, ", walk->step_count);
@@ -667,7 +644,7 @@ s_legend (ff_buf_t *out, const ff_walk_t *walk, const s_terrain_t *terrain)
         ff_buf_printf (out, "<rect x=\"%d\" y=\"%d\" width=\"12\" height=\"12\" fill=\"%s\"/>", x,
                        y - 10, s_foot_colour (f));
         ff_buf_printf (out, "<text x=\"%d\" y=\"%d\">", x + 18, y);
-        s_text (out, walk->rig.feet[f].name);
+        ff_buf_xml_text (out, walk->rig.feet[f].name);
         ff_buf_puts (out, "</text>\n");
     }
     int y = S_LEGEND_Y + 20 * s_legend_rows (walk) + 4;
@@ -699,7 +676,7 @@ s_warnings (ff_buf_t *out, const ff_walk_t *walk)
         walk->warning_count < S_MAX_WARNING_LINES ? walk->warning_count : S_MAX_WARNING_LINES;
     for (int w = 0; w < shown && !out->failed; w++) {
         ff_buf_printf (out, "<text x=\"24\" y=\"%d\">", y + 18 * (w + 1));
-        s_text (out, walk->warnings[w]);
+        ff_buf_xml_text (out, walk->warnings[w]);
         ff_buf_puts (out, "</text>\n");
     }
     if (walk->warning_count > shown)
