@@ -177,8 +177,8 @@ cli_format_of_output (const char *output, ff_walk_format_t *format)
 }
 
 int
-cli_output_format (const char *command, const char *given, const char *output, int fallback,
-                   ff_walk_format_t *format)
+cli_output_format (const char *command, const ff_walk_format_t *given, const char *output,
+                   int fallback, ff_walk_format_t *format)
 {
     const char *extension = s_extension (output);
     ff_walk_format_t named;
@@ -187,11 +187,11 @@ cli_output_format (const char *command, const char *given, const char *output, i
         return cli_usage (command, "-o %s: %s", output, CLI_USD_AS_TEXT);
     bool has_named = found > 0;
     if (given) {
-        if (ff_walk_format_from_name (given, format))
-            return cli_usage (command, "--format: '%s' is not a format", given);
+        *format = *given;
+        const char *name = ff_walk_format_name (*format);
         if (has_named && named != *format)
-            cli_warn ("-o %s ends in .%s, but --format %s writes %s there", output, extension,
-                      given, ff_walk_format_name (*format));
+            cli_warn ("-o %s ends in .%s, but --format %s writes %s there", output, extension, name,
+                      name);
         return 0;
     }
     if (has_named) {

@@ -62,15 +62,15 @@ int cli_parse_int (const char *command, const char *option, const char *text, lo
                    long *value);
 int cli_parse_vector (const char *command, const char *option, const char *text, ff_vec3 *value);
 
-//  The output's format: --format when given (`given`, already a format's
-//  name), else OUT's extension (`.usd` is USD's text form too: USD reads
+//  The output's format: --format when given (`given`, the format the caller
+//  parsed from it, or NULL), else OUT's extension (`.usd` is USD's text form too: USD reads
 //  either from it), else `fallback`. Refused as usage: `.usdc` and `.usdz`
 //  (USD's binary and zip forms, which Footfall does not write). A --format
 //  that disagrees with an extension naming another format is obeyed, with a
 //  warning. Returns 0, 1 when neither --format nor the extension gave a
 //  format and fallback is -1 (the caller says what it wants), or CLI_USAGE.
-int cli_output_format (const char *command, const char *given, const char *output, int fallback,
-                       ff_walk_format_t *format);
+int cli_output_format (const char *command, const ff_walk_format_t *given, const char *output,
+                       int fallback, ff_walk_format_t *format);
 
 //  The format an output name's extension gives, as cli_output_format reads
 //  it: 1 (and format) when it names one (.usd: usda), 0 when it names none,

@@ -36,10 +36,11 @@ s_exported (ff_walk_format_t format)
 static int
 s_format_for (const s_options_t *o, ff_walk_format_t *format)
 {
-    if (o->format && (ff_walk_format_from_name (o->format, format) || !s_exported (*format)))
+    ff_walk_format_t given;
+    if (o->format && (ff_walk_format_from_name (o->format, &given) || !s_exported (given)))
         return cli_usage (S_COMMAND, "--format: '%s' is not one of usda, gltf, glb, json",
                           o->format);
-    int rc = cli_output_format (S_COMMAND, o->format, o->output, -1, format);
+    int rc = cli_output_format (S_COMMAND, o->format ? &given : NULL, o->output, -1, format);
     if (rc == CLI_USAGE)
         return rc;
     if (rc == 0 && s_exported (*format))

@@ -113,12 +113,13 @@ done:
 static int
 s_format_for (const s_options_t *o, ff_walk_format_t *format)
 {
-    if (o->format && ff_walk_format_from_name (o->format, format))
+    ff_walk_format_t given;
+    if (o->format && ff_walk_format_from_name (o->format, &given))
         return cli_usage (S_COMMAND,
                           "--format: '%s' is not one of json, mel, anim, csv, svg, usda, "
                           "gltf, glb",
                           o->format);
-    if (cli_output_format (S_COMMAND, o->format, o->output, FF_FORMAT_JSON, format))
+    if (cli_output_format (S_COMMAND, o->format ? &given : NULL, o->output, FF_FORMAT_JSON, format))
         return CLI_USAGE;
     if (o->with_terrain && !ff_walk_format_takes_terrain (*format))
         return cli_usage (S_COMMAND,
