@@ -19,6 +19,14 @@ import zmq
 
 from conftest import FOOTFALL, run, until
 
+# How long a reply "at once" is awaited (s). The test that uses it starts no
+# worker, and the broker never expires a queued job, so a job it queued
+# instead of refusing would never be answered: a reply at all, and the queue
+# not grown, are what show "refused at once", not the clock. The round trip
+# takes milliseconds; 5 s is the margin for the ASan broker on two shared,
+# loaded cores; a broker that held the job would not answer late but never.
+AT_ONCE = 5
+
 
 def terrain_id(path):
     return json.loads(run(["terrain", "info", path]).stdout)["id"]
@@ -49,14 +57,14 @@ def test_past_max_queue_a_request_is_busy_at_once_and_the_cli_exits_75(farm, ter
     for i in range(3):
         c.send("footfall.walk", walk_body(f"queued-{i}", tid))
     until(lambda: farm.status()["jobs"]["queued"] == 3, 10, "three jobs queued")
-    started = time.monotonic()
     c.send("footfall.walk", walk_body("one-too-many", tid))
-    reply = c.final(5)
-    assert reply is not None, "no reply to the fourth job"
-    assert time.monotonic() - started < 2
+    reply = c.final(AT_ONCE)
+    assert reply is not None, f"no reply to the fourth job within {AT_ONCE} s"
     assert reply["ok"] is False and reply["job"] == "one-too-many"
     assert reply["error"]["code"] == "busy"
     assert "queue" in reply["error"]["message"]
+    jobs = farm.status()["jobs"]
+    assert jobs["queued"] == 3 and jobs["rejected_busy"] == 1, jobs  # refused, not queued
     result = run(["walk", "--terrain", terrains["small"], "--rig", "biped", "--server",
                   farm.endpoint, "--timeout", 5], check=False)
     assert result.returncode == 75, result.stderr

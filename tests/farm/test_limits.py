@@ -10,11 +10,20 @@ wait has a deadline.
 """
 
 import json
-import time
 
 import msgpack
 
 from conftest import run, until
+
+# How long a refusal "at once" is awaited (s). The broker refuses these jobs
+# before queueing them; the tests that await them start no worker, and a
+# queued job is never expired, so one queued instead would never be
+# answered: a reply at all, and an empty queue after it, are what show
+# "refused before queueing", not the clock. The round trip takes
+# milliseconds (the 8 MB batch about 0.1 s); 5 s is the margin for the
+# ASan broker on two shared, loaded cores; a broker that queued the job
+# would not answer late but never.
+AT_ONCE = 5
 
 
 def terrain_id(path):
@@ -37,9 +46,8 @@ def test_the_broker_refuses_too_many_steps_before_queueing(farm, terrains, clien
     run(["upload", terrains["small"], "--server", farm.endpoint])
     tid = terrain_id(terrains["small"])
     c = clients(farm.endpoint)
-    started = time.monotonic()
-    reply = c.ask("footfall.walk", walk("eleven", tid, 11))
-    assert reply is not None and time.monotonic() - started < 2
+    reply = c.ask("footfall.walk", walk("eleven", tid, 11), AT_ONCE)
+    assert reply is not None, f"no refusal within {AT_ONCE} s"
     assert reply["ok"] is False and reply["job"] == "eleven"
     assert reply["error"]["code"] == "too_large"
     assert "params.steps: 11" in reply["error"]["message"]
@@ -72,9 +80,9 @@ def test_the_broker_refuses_too_many_queries_before_queueing(farm, terrains, cli
     # A huge declared batch is refused from its header alone, at once.
     big = queries("huge", tid, 1)
     big["queries"] = big["queries"] * 200000
-    started = time.monotonic()
-    reply = c.ask("footfall.query", big)
-    assert reply["error"]["code"] == "too_large" and time.monotonic() - started < 5
+    reply = c.ask("footfall.query", big, AT_ONCE)
+    assert reply is not None, f"no refusal of the huge batch within {AT_ONCE} s"
+    assert reply["error"]["code"] == "too_large"
     assert "queries: 200000" in reply["error"]["message"]
     assert farm.status()["jobs"]["queued"] == 0
     c.send("footfall.query", msgpack.packb(queries("five", tid, 5)))

@@ -8,8 +8,12 @@ and ``.count`` (how many requests came before). ``answer`` returns a list of
 replies to send, each ``(delay_seconds, frames)``; ``final(...)``,
 ``partial(...)`` and ``body(...)`` build the frames. Replies are sent in
 time order from the same thread. ``undelivered`` counts the replies whose
-client socket had gone. ``stop()`` (or the context manager) ends the
-thread and closes the socket; every wait is bounded.
+client socket had gone; ``sent`` lists every reply as it went out (a
+``Sent``: the request it answers, its frames, whether a socket took it), so
+a test can wait until a reply it scripted has really happened; ``idle()``
+is true when no reply scheduled so far is still to go. ``stop()`` (or the
+context manager) ends the thread and closes the socket; every wait is
+bounded.
 """
 
 import threading
@@ -58,15 +62,30 @@ class Request:
             self.body = None
 
 
+class Sent:
+    """A reply as it went out: ``request`` (the Request it answers),
+    ``frames``, ``delivered`` (False: its client's socket was gone) and
+    ``at`` (time.monotonic() just after the send)."""
+
+    def __init__(self, request, frames, delivered):
+        self.request = request
+        self.frames = frames
+        self.delivered = delivered
+        self.at = time.monotonic()
+
+
 class FakeBroker:
     def __init__(self, answer, keep=True):
         self.answer = answer
-        self.keep = keep      # False: requests are answered, not kept (a long batch)
+        self.keep = keep      # False: requests and replies are not kept (a long batch)
         self.port = free_port()
         self.endpoint = f"tcp://127.0.0.1:{self.port}"
         self.requests = []   # every Request, in arrival order
         self.undelivered = 0  # replies for a client whose socket was gone
         self.count = 0        # requests received
+        self.sent = []        # every Sent, in the order they went (when keep)
+        self._scheduled = 0   # replies answer() asked for
+        self._out = 0         # ... of them, gone out (sent, or found their client gone)
         self._stop = threading.Event()
         self._ready = threading.Event()
         self._failure = None
@@ -90,18 +109,23 @@ class FakeBroker:
             socket.close(0)
             return
         self._ready.set()
-        due = []  # (when, order, identity, frames)
+        due = []  # (when, order, identity, request, frames)
         order = 0
         try:
             while not self._stop.is_set():
                 now = time.monotonic()
                 due.sort(key=lambda d: (d[0], d[1]))
                 while due and due[0][0] <= now:
-                    _, _, identity, frames = due.pop(0)
+                    _, _, identity, request, frames = due.pop(0)
                     try:
                         socket.send_multipart([identity] + frames)
+                        delivered = True
                     except zmq.ZMQError:
                         self.undelivered += 1
+                        delivered = False
+                    if self.keep:
+                        self.sent.append(Sent(request, frames, delivered))
+                    self._out += 1  # last: idle() is never true before the record
                 wait = 50 if not due else max(0, min(50, int((due[0][0] - now) * 1000)))
                 if not socket.poll(wait):
                     continue
@@ -114,10 +138,16 @@ class FakeBroker:
                 if self.keep:
                     self.requests.append(request)
                 for delay, reply in self.answer(request) or []:
-                    due.append((time.monotonic() + delay, order, identity, reply))
+                    due.append((time.monotonic() + delay, order, identity, request, reply))
+                    self._scheduled += 1
                     order += 1
         finally:
             socket.close(0)
+
+    def idle(self):
+        """True when every reply scheduled so far has gone out (or found its
+        client gone): nothing more will come unless another request does."""
+        return self._out == self._scheduled
 
     def services(self):
         return [r.service for r in self.requests]

@@ -15,10 +15,39 @@ from conftest import footfall, parallel, until
 from footfall import BatchError, Client, FootfallError, FootfallTimeout, Rig, Terrain, Walk
 
 FORMATS = ["json", "mel", "anim", "csv", "svg", "usda", "gltf", "glb"]
+WALK = "footfall.walk"
+
+# Time. A call's rules say when it must give up: timeout x attempts, a lower
+# bound held exactly (ROUNDING is only the float sums' error, no tolerance).
+# Above it a bound tells "gives up" from "hangs" or "waits once per job", and
+# nothing finer, so it is that time plus MARGIN: the farm here is the ASan
+# build on two cores shared with other suites, where a process can wait a
+# few hundred ms for its turn; 3 s is several times that, and the regressions
+# these bounds are for (a hang; a wait per job, 20 x 0.6 s below) are far
+# beyond it. "Together" and "a retry" are asserted by counting what the
+# client sent (`sends`), not by a clock.
+ROUNDING = 1e-9
+MARGIN = 3.0
 
 
 def in_process(terrain, rig, *extra):
     return footfall(["walk", "--terrain", terrain, "--rig", rig, *extra]).stdout
+
+
+def sends(monkeypatch, client):
+    """A list that gets (service, job) for each request the client sends
+    from now on, a retry as another (for the rest of the test)."""
+    sent = []
+    transport = client._transport
+    send = transport._send
+
+    def counted(call, now, count=True):
+        went = send(call, now, count)
+        if went:
+            sent.append((call.service, call.job))
+        return went
+    monkeypatch.setattr(transport, "_send", counted)
+    return sent
 
 
 @pytest.fixture(scope="module")
@@ -221,23 +250,31 @@ def test_bad_queries_are_refused_before_they_are_sent(client, terrains):
 # Batches
 
 
-def test_a_batch_of_200_jobs_in_flight_together(client, terrains):
+def test_a_batch_of_200_jobs_in_flight_together(client, terrains, monkeypatch):
     kinds = [("biped", "hills"), ("quadruped", "hills"), ("spider", "fine")]
     specs = [(kinds[i % 3], 1 + i // 3 % 2, (i // 6 % 2) * 3) for i in range(200)]
     jobs = [{"terrain": terrains[t], "rig": r, "steps": s, "turn": turn}
             for (r, t), s, turn in specs]
-    seen = []
-    started = time.monotonic()
-    results = client.batch(jobs, on_progress=lambda done, total: seen.append((done, total)))
-    elapsed = time.monotonic() - started
+    sent = sends(monkeypatch, client)
+    seen, flying = [], []
+
+    def progress(done, total):
+        seen.append((done, total))
+        walks = sum(service == WALK for service, _ in sent)
+        flying.append(walks - (done - 1))  # in flight when this one came back
+    results = client.batch(jobs, on_progress=progress)
     assert seen == [(n, 200) for n in range(1, 201)]
+    # Together: the client's whole window was on the farm at once. Each job
+    # went once: none waited out its 10 s timeout to be sent again.
+    assert max(flying) == client.in_flight == 32, max(flying)
+    walks = [job for service, job in sent if service == WALK]
+    assert len(walks) == len(set(walks)) == 200, len(walks)
     distinct = sorted(set(specs))
     outputs = parallel(lambda spec: in_process(terrains[spec[0][1]], spec[0][0], "--steps",
                                                spec[1], "--turn", spec[2]), distinct)
     expected = {(rig, steps, turn): out for ((rig, _), steps, turn), out in zip(distinct, outputs)}
     for ((rig, _), steps, turn), result in zip(specs, results):
         assert result.to_json().encode() == expected[(rig, steps, turn)]
-    assert elapsed < 30
 
 
 def test_a_batch_reports_each_failed_job_and_keeps_the_others(client, terrains):
@@ -328,22 +365,31 @@ def test_bad_arguments_are_refused_here_naming_them(client, terrains, tmp_path):
 
 
 def test_no_broker_raises_after_timeout_times_attempts(free_endpoint, terrains):
-    with Client(free_endpoint, timeout=0.2, retries=2) as c:
+    gives_up = 0.2 * 3  # timeout x attempts
+
+    def timed(call):
         started = time.monotonic()
+        call()
+        elapsed = time.monotonic() - started
+        assert gives_up - ROUNDING <= elapsed < gives_up + MARGIN, elapsed
+
+    def status():
         with pytest.raises(FootfallTimeout) as e:
             c.status()
-        elapsed = time.monotonic() - started
-        assert 0.55 <= elapsed < 1.5
         assert e.value.code == "timeout" and "3 attempts of 0.2 s" in e.value.message
-        started = time.monotonic()
+
+    def walk():
         with pytest.raises(FootfallTimeout):
             c.walk(terrains["small"], "biped")  # the upload's `has` finds no one
-        assert time.monotonic() - started < 1.5
-        started = time.monotonic()
+
+    def batch():
         with pytest.raises(BatchError) as e:  # 20 jobs, 32 in flight: one wait for all
             c.batch([{"terrain": "ab" * 32, "rig": "biped", "steps": i} for i in range(20)])
-        assert time.monotonic() - started < 1.5
+        assert len(e.value.failures) == 20
         assert all(isinstance(err, FootfallTimeout) for _, err in e.value.failures)
+    with Client(free_endpoint, timeout=0.2, retries=2) as c:
+        for call in (status, walk, batch):
+            timed(call)
 
 
 @pytest.fixture
@@ -376,7 +422,9 @@ def test_a_broker_stopped_mid_batch_times_out_and_a_resumed_one_serves(make_farm
         waited = time.monotonic() - stopped
     finally:
         farm.broker.send_signal(signal.SIGCONT)
-    assert waited < 0.5 * 2 + 1.5
+    # Gone is seen one call's timeout x attempts after the last reply (the
+    # workers' ASan jobs still run on these two cores meanwhile).
+    assert waited < 0.5 * 2 + MARGIN, waited
     error = outcome["error"]
     assert error.failures and all(isinstance(f, FootfallTimeout) for _, f in error.failures)
     assert any(isinstance(r, Walk) for r in error.results)
@@ -385,23 +433,29 @@ def test_a_broker_stopped_mid_batch_times_out_and_a_resumed_one_serves(make_farm
 
 
 def test_a_stopped_broker_then_resumed_gets_the_retry_with_the_same_job_id(make_farm,
-                                                                             terrains):
+                                                                             terrains,
+                                                                             monkeypatch):
     farm = make_farm("--verbose")
     farm.start_worker(1).wait_for_workers(1)
     with Client(farm.endpoint, timeout=0.4, retries=5) as c:
         tid = c.upload_terrain(terrains["small"])
         done_before = farm.status()["jobs"]["done"]
+        sent = sends(monkeypatch, c)
         farm.broker.send_signal(signal.SIGSTOP)
+        stopped = time.monotonic()
         timer = threading.Timer(0.7, farm.broker.send_signal, (signal.SIGCONT,))
         timer.start()
         try:
-            started = time.monotonic()
-            walk = c.walk(tid, "biped", steps=3)
-            assert time.monotonic() - started < 0.4 * 6
+            walk = c.walk(tid, "biped", steps=3)  # it returns within its 6 attempts, or raises
+            walked = time.monotonic() - stopped
         finally:
             timer.join()
             farm.broker.send_signal(signal.SIGCONT)
     assert walk.steps_done == 3
+    # The walk ended only once the broker resumed, so its first attempt (0.4 s)
+    # met the stopped broker and the walk was sent again, with the same job id.
+    assert walked >= 0.7, walked
+    assert len(sent) >= 2 and len(set(sent)) == 1 and sent[0][0] == WALK, sent
     assert farm.status()["jobs"]["done"] == done_before + 1  # one job, however many sends
 
 

@@ -12,12 +12,26 @@ import tracemalloc
 
 import pytest
 
-from conftest import PACKAGE
+from conftest import PACKAGE, until
 from fake_broker import FakeBroker, body, error, final, ok_walk, partial
 from footfall import BatchError, Client, FootfallError, FootfallTimeout, Terrain
 
 TERRAIN = "ab" * 32
 WALK = "footfall.walk"
+
+# Time. A call's rules say when it must give up: timeout x attempts, a lower
+# bound these tests hold exactly (ROUNDING is only the float sums' error).
+# Above it a bound tells "gives up" from "hangs" or "waits once per job", and
+# nothing finer, so it is that time plus MARGIN: these tests share two cores
+# with ASan farms and other suites, where a thread can wait a few hundred ms
+# for its turn; 3 s is several times that, and the regressions these bounds
+# are for (a hang, stopped by `bounded` at 10 s; a wait per job) are far
+# beyond it. What must happen "at once" is asserted by what the fake broker
+# saw, not by a clock. DEADLINE: how long a test waits for something due
+# within a second before it fails naming it.
+ROUNDING = 1e-9
+MARGIN = 3.0
+DEADLINE = 10
 
 
 def walk_on(endpoint, **options):
@@ -65,7 +79,7 @@ def test_what_is_not_a_reply_is_skipped_and_the_call_times_out(reply):
         with pytest.raises(FootfallTimeout) as e:
             bounded(lambda: walk_on(farm.endpoint, timeout=0.2, retries=1))
         elapsed = time.monotonic() - started
-    assert 0.4 <= elapsed < 1.5
+    assert 0.2 * 2 - ROUNDING <= elapsed < 0.2 * 2 + MARGIN, elapsed
     assert "after 2 attempts of 0.2 s" in e.value.message
     assert [r.body["job"] for r in farm.requests] == [farm.requests[0].body["job"]] * 2
 
@@ -124,10 +138,15 @@ def test_a_late_reply_is_never_taken_for_the_next_call():
             return [(0.4 if late else 0.1, final(r.service, body(
                 ok=True, has=late, size=100 if late else 0)))]
         return [(0, final(r.service, body(ok=True, broker={}, jobs={})))]
+
+    def late_sent():
+        return [s for s in farm.sent if s.request.body.get("terrain") == TERRAIN]
     with FakeBroker(reply) as farm, Client(farm.endpoint, timeout=0.25, retries=0) as c:
         with pytest.raises(FootfallTimeout):
             c.has_terrain(TERRAIN)
-        time.sleep(0.3)  # the late `has: true` arrives now
+        # the next call only once the late reply has happened: a Client that
+        # kept its socket would find it there, and take it
+        until(late_sent, DEADLINE, "the late `has: true` to be sent")
         assert c.has_terrain(other) is False
         assert c.status() == {"broker": {}, "jobs": {}}
 
@@ -187,9 +206,16 @@ def test_a_farm_gone_mid_batch_still_fails_the_batch_at_once():
         started = time.monotonic()
         with pytest.raises(BatchError) as e:
             bounded(lambda: c.batch(jobs))
-        assert time.monotonic() - started < 2.5
+        elapsed = time.monotonic() - started
     assert len(e.value.failures) == 18
     assert all(isinstance(f, FootfallTimeout) for _, f in e.value.failures)
+    # At once: the first window (4) and the two sent in the answered jobs'
+    # places were all that went; the other 14 failed with them, unsent. A
+    # batch that let each job wait out its own attempts would send all 20.
+    sent = {r.body["job"] for r in farm.requests if r.service == WALK}
+    assert len(sent) <= 4 + 2, len(sent)
+    # Gone is seen one call's timeout x attempts after the farm fell silent.
+    assert elapsed < 0.2 * 2 + MARGIN, elapsed
 
 
 # ---------------------------------------------------------------------------
@@ -210,8 +236,12 @@ def test_an_interrupted_batch_leaves_nothing_in_flight_on_the_client():
         with pytest.raises(KeyboardInterrupt):
             c.batch(jobs, on_progress=stop)
         assert threading.enumerate() == threads  # the Client runs none of its own
-        time.sleep(0.7)
-        assert farm.undelivered == 7  # their socket was closed: the replies go nowhere
+        # their socket was closed: the 7 replies due at 0.5 s go nowhere, and
+        # once the fake has sent all it scheduled, no more than those 7
+        until(lambda: farm.undelivered >= 7, DEADLINE, "the 7 late replies to find no client")
+        until(farm.idle, DEADLINE, "the fake broker to send every reply it scheduled")
+        assert farm.undelivered == 7
+        assert [s.delivered for s in farm.sent] == [True] + [False] * 7
         assert c.status() == {"broker": {}, "jobs": {}}  # and the Client goes on, on a new one
 
 
@@ -230,10 +260,7 @@ def test_ctrl_c_ends_the_command_at_once_with_130():
              "--timeout", "30"], env={"PYTHONPATH": str(PACKAGE), "PATH": "/usr/bin:/bin"},
             stderr=subprocess.PIPE)
         try:
-            deadline = time.monotonic() + 10
-            while not farm.requests and time.monotonic() < deadline:
-                time.sleep(0.02)
-            assert farm.requests, "the command never asked"
+            until(lambda: farm.requests, DEADLINE, "the command to ask")
             process.send_signal(subprocess.signal.SIGINT)
             assert process.wait(timeout=5) == 130
             assert process.stderr.read().endswith(b"footfall: interrupted\n")
@@ -264,12 +291,17 @@ def test_an_unclosed_client_does_not_hold_up_the_interpreters_exit():
                   f"c = Client({farm.endpoint!r}, timeout=0.1, retries=0)\n"
                   f"c.batch([{{'terrain': {TERRAIN!r}, 'rig': 'biped'}}] * 50, "
                   f"raise_errors=False)\n"
-                  f"c._transport.socket()  # a socket open, with requests queued on it\n")
-        started = time.monotonic()
+                  f"c._transport.socket()  # a socket open, with requests queued on it\n"
+                  f"import time; print(time.monotonic())  # the exit begins\n")
         result = subprocess.run([sys.executable, "-c", script], timeout=20,
                                 env={"PYTHONPATH": str(PACKAGE)}, capture_output=True)
+        ended = time.monotonic()  # CLOCK_MONOTONIC: one clock for both processes
         assert result.returncode == 0, result.stderr
-        assert time.monotonic() - started < 5
+        # Only the exit is timed (not the start, not the batch): it has
+        # nothing to wait for. One held up by the socket (LINGER -1) would
+        # wait for ever, stopped by run's timeout.
+        exit_took = ended - float(result.stdout.split()[-1])
+        assert exit_took < MARGIN, exit_took
 
 
 def test_a_bad_in_flight_is_refused_before_anything_is_sent():
