@@ -174,11 +174,34 @@ demo: deps
 	@tools/demo.sh $(CLI)
 
 test: deps
-	@$(MAKE) --no-print-directory all $(UNIT) $(SAN_UNIT) $(SAN_PROGRAMS) $(FUZZ_REPLAY)
+	@$(MAKE) --no-print-directory all $(UNIT) $(SAN_UNIT) $(SAN_PROGRAMS) $(FUZZ_REPLAY) $(CANARIES)
 	@tests/run --build $(BUILD)
 
-test-quick: all $(UNIT)
+test-quick: all $(UNIT) $(SAN_UNIT) $(SAN_PROGRAMS) $(FUZZ_REPLAY) $(CANARIES)
 	@tests/run --build $(BUILD) --quick
+
+# Rewrite the expected files from what the code writes now: the writers'
+# goldens, proto/examples.md, the MEL tool's goldens and pictures. Never part
+# of a test run (tests/run refuses these switches), and it reports no passes:
+# what it rewrote is for you to read (git diff) before committing.
+regen: all $(UNIT)
+	@tools/regen.sh $(BUILD)
+
+# The tests' own canaries (tests/canary): a process that misbehaves on demand,
+# and the unit runner built with a list of tests that fail on purpose, both
+# with ASan + UBSan. tests/meta checks that the suites catch each failure.
+CANARY      := $(BUILD)/san/bin/ff-canary
+UNIT_CANARY := $(BUILD)/san/bin/footfall-unit-canary
+CANARIES    := $(CANARY) $(UNIT_CANARY)
+CANARY_CFLAGS = -std=c11 -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE $(WARN) $(CFLAGS) $(SAN_FLAGS)
+$(CANARY): tests/canary/ff_canary.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CANARY_CFLAGS) -o $@ $<
+$(UNIT_CANARY): tests/unit/runner.c tests/canary/canary_tests.c tests/unit/ff_test.h \
+                tests/canary/canary_list.h
+	@mkdir -p $(dir $@)
+	$(CC) $(CANARY_CFLAGS) -Itests/unit -Itests/canary -DFF_TEST_LIST='"canary_list.h"' \
+	    -o $@ tests/unit/runner.c tests/canary/canary_tests.c
 
 # Fuzz targets (tests/fuzz/fuzz_*.c). Built with the ordinary compiler and
 # tests/fuzz/replay.c as main, each replays its committed corpus: a test like

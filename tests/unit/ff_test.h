@@ -15,9 +15,13 @@
 #include <stdlib.h>
 #include <string.h>
 
-//  Every test's prototype, from the one list.
+//  Every test's prototype, from the one list. FF_TEST_LIST names another
+//  list for the runner's own canaries (tests/canary/canary_list.h).
+#ifndef FF_TEST_LIST
+#    define FF_TEST_LIST "test_list.h"
+#endif
 #define FF_TEST(name) void test_##name (void);
-#include "test_list.h"
+#include FF_TEST_LIST
 #undef FF_TEST
 
 //  Fail the running test: print where and why, end its process.

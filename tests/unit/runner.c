@@ -4,8 +4,23 @@
 
     NAME selects tests whose name starts with it. The last line printed is
     the summary CI reads: "N passed, N failed".
+
+    In an AddressSanitizer build each test's process ends with a leak check
+    (LeakSanitizer): the child leaves by _exit, which skips the check ASan
+    would make at exit, so a leak would otherwise pass unseen.
 */
 #include "ff_test.h"
+
+#if defined(__SANITIZE_ADDRESS__)
+#    define S_LEAK_CHECK 1
+#elif defined(__has_feature)
+#    if __has_feature(address_sanitizer)
+#        define S_LEAK_CHECK 1
+#    endif
+#endif
+#ifdef S_LEAK_CHECK
+#    include <sanitizer/lsan_interface.h>
+#endif
 
 #include <errno.h>
 #include <signal.h>
@@ -24,7 +39,7 @@ typedef struct
 
 static const s_test_t s_tests[] = {
 #define FF_TEST(name) {#name, test_##name},
-#include "test_list.h"
+#include FF_TEST_LIST
 #undef FF_TEST
 };
 
@@ -82,6 +97,21 @@ s_now (void)
     return ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
+//  The exit status of a test that returned: 0, or 1 when LeakSanitizer
+//  found memory it no longer reaches (the report is on stderr). A no-op
+//  without ASan, and when ASAN_OPTIONS says detect_leaks=0.
+static int
+s_leak_status (void)
+{
+#ifdef S_LEAK_CHECK
+    if (__lsan_do_recoverable_leak_check ()) {
+        fprintf (stderr, "    leaked memory: LeakSanitizer's report above\n");
+        return 1;
+    }
+#endif
+    return 0;
+}
+
 //  Run one test in a child; 0 when it passed.
 static int
 s_run_forked (const s_test_t *test, int timeout)
@@ -95,8 +125,9 @@ s_run_forked (const s_test_t *test, int timeout)
     if (pid == 0) {
         alarm ((unsigned) timeout); //  a hang ends in SIGALRM, reported below
         test->run ();
+        int status = s_leak_status ();
         fflush (NULL);
-        _exit (0);
+        _exit (status);
     }
     int status = 0;
     while (waitpid (pid, &status, 0) < 0 && errno == EINTR)
@@ -168,7 +199,7 @@ main (int argc, char **argv)
             rc = s_run_forked (test, timeout);
         else {
             test->run ();
-            rc = 0;
+            rc = s_leak_status () ? -1 : 0;
         }
         double elapsed = s_now () - start;
         printf ("%s %-44s %7.3f s\n", rc == 0 ? "ok  " : "FAIL", test->name, elapsed);
