@@ -23,6 +23,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tests" / "lib"))
 from farmproc import free_port, until  # noqa: E402
+import processes  # noqa: E402
 
 NODE = os.environ.get("FF_NODE", "/usr/bin/node")
 SCRIPT = REPO / "tests" / "browser" / "dashboard.mjs"
@@ -33,32 +34,12 @@ ARTIFACTS = (BUILD if BUILD.is_absolute() else REPO / BUILD) / "test-artifacts"
 LINE_TIMEOUT = 40  # for one line from the browser script (a browser start is most of it)
 
 
-class Processes:
-    """The broker, its workers and the browser script; killed at teardown."""
-
-    def __init__(self, directory):
-        self.directory = directory
-        self.running = []
-        self.logs = []
-
-    def spawn(self, args, name, **kwargs):
-        log = open(self.directory / f"{name}.log", "ab")
-        self.logs.append(log)
-        kwargs.setdefault("stdout", log)
-        process = subprocess.Popen([str(a) for a in args], stderr=log, **kwargs)
-        self.running.append(process)
-        return process
+class Processes(processes.Processes):
+    """The broker, its workers and the browser script: stopped with SIGTERM
+    at teardown and judged (tests/lib/processes.py)."""
 
     def log(self, name):
-        return (self.directory / f"{name}.log").read_text(errors="replace")
-
-    def stop(self):
-        for process in reversed(self.running):
-            if process.poll() is None:
-                process.kill()
-            process.wait(timeout=10)
-        for log in self.logs:
-            log.close()
+        return self.log_path(name).read_text(errors="replace")
 
 
 @pytest.fixture
@@ -118,7 +99,8 @@ def test_the_page_shows_the_live_worker_count(processes):
     if screenshot.exists():
         screenshot.unlink()
     browser = processes.spawn([NODE, SCRIPT, url, screenshot], "browser", cwd=REPO,
-                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                              handles_term=False)
     first = read_event(browser)
     assert first["event"] == "shown" and first["live"], first
     assert first["workers"] == "0" and first["connections"] == "0", first
@@ -156,5 +138,4 @@ def test_the_page_shows_the_live_worker_count(processes):
     browser.wait(timeout=20)
     assert browser.returncode == 0
     assert screenshot.stat().st_size > 10000
-    for name in ("worker0", "worker1", "broker"):
-        assert "AddressSanitizer" not in processes.log(name)
+    # (how the broker and workers end, and their logs, are judged at teardown)

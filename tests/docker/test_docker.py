@@ -11,6 +11,7 @@ import os
 import re
 import socket
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -19,6 +20,8 @@ import yaml
 
 REPO = Path(__file__).resolve().parents[2]
 DOCKER = REPO / "docker"
+sys.path.insert(0, str(REPO / "tests" / "lib"))
+from processes import Processes  # noqa: E402
 
 
 def dockerfile(role):
@@ -118,15 +121,11 @@ def test_the_curve_override_runs_the_farm_with_the_keys_its_comment_makes(tmp_pa
                for a in command]
         return [a.replace("tcp://0.0.0.0:5555", f"tcp://127.0.0.1:{port}")
                  .replace("tcp://broker:5555", f"tcp://127.0.0.1:{port}") for a in out]
-    log = tmp_path / "broker.log"
-    processes = []
+    processes = Processes(tmp_path)
+    log = processes.log_path("broker")
     try:
-        with open(log, "wb") as out:
-            processes.append(subprocess.Popen([str(build / "footfall-broker")] + mapped(broker),
-                                              stdout=out, stderr=subprocess.STDOUT))
-        processes.append(subprocess.Popen([str(build / "footfall-worker")] + mapped(worker)
-                                          + ["--threads", "1"],
-                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        processes.spawn([build / "footfall-broker", *mapped(broker)], "broker")
+        processes.spawn([build / "footfall-worker", *mapped(worker), "--threads", "1"], "worker")
         # an artist's key, allowed the way the comment says (the broker re-reads the directory)
         subprocess.run([str(build / "footfall"), "keygen", str(keys / "anna")], check=True,
                        capture_output=True, timeout=30)
@@ -142,7 +141,5 @@ def test_the_curve_override_runs_the_farm_with_the_keys_its_comment_makes(tmp_pa
             assert time.monotonic() < deadline, "no CURVE worker registered with the override"
             time.sleep(0.2)
     finally:
-        for process in processes:
-            process.terminate()
-            process.wait(timeout=30)
+        processes.stop()   # SIGTERM: each must exit 0, with no sanitizer report
     assert "CURVE: refused" not in log.read_text()

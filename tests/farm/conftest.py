@@ -1,7 +1,9 @@
 """Fixtures of the farm's integration tests: real footfall-broker and
 footfall-worker processes on loopback, on free ports, each test's own, and
-cleaned up whatever happens (killed at teardown, their data directories in
-pytest's tmp_path).
+cleaned up whatever happens (their data directories in
+pytest's tmp_path). Every process is stopped at teardown with SIGTERM and
+judged (tests/lib/processes.py): it must exit 0, or by the signal the test
+sent it, and leave no sanitizer report.
 
 Every wait has a deadline: `until (condition, seconds)` polls and fails the
 test with what it was waiting for. Nothing sleeps and hopes.
@@ -9,7 +11,6 @@ test with what it was waiting for. Nothing sleeps and hopes.
 
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -22,6 +23,7 @@ import zmq
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tests" / "lib"))
 from farmproc import free_port, until  # noqa: E402,F401  (the tests import them from here)
+from processes import Processes  # noqa: E402
 BUILD = Path(os.environ.get("FF_BUILD_DIR", REPO / "build"))
 BIN = Path(os.environ.get("FF_FARM_BIN", BUILD / "bin"))
 FOOTFALL = BIN / "footfall"
@@ -47,13 +49,10 @@ class Farm:
         self.data = self.directory / "store"
         self.broker = None
         self.workers = []
-        self.logs = []
+        self.processes = Processes(self.directory)
 
     def _spawn(self, program, args, name):
-        log = open(self.directory / f"{name}.log", "ab")
-        self.logs.append(log)
-        return subprocess.Popen([str(program)] + [str(a) for a in args], stdout=log,
-                                stderr=subprocess.STDOUT)
+        return self.processes.spawn([program, *args], name)
 
     def start_broker(self, *extra):
         self.broker = self._spawn(BROKER, ["--bind", self.endpoint, "--data", self.data,
@@ -83,12 +82,8 @@ class Farm:
         until(ready, seconds, f"{connections} worker connections")
 
     def stop(self):
-        for process in self.workers + ([self.broker] if self.broker else []):
-            if process.poll() is None:
-                process.kill()
-            process.wait(timeout=10)
-        for log in self.logs:
-            log.close()
+        """SIGTERM to every process still running, then judge each (raises)."""
+        self.processes.stop()
 
     def log(self, name):
         return (self.directory / f"{name}.log").read_text(errors="replace")

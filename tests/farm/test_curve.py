@@ -25,7 +25,7 @@ import time
 import pytest
 import zmq.auth
 
-from conftest import BROKER, FOOTFALL, WORKER, Farm, free_port, run, until
+from conftest import BROKER, FOOTFALL, WORKER, Farm, Processes, free_port, run, until
 
 FEET = ("Zebra_left_hoof", "Zebra_right_hoof")  # plain text a capture can look for
 
@@ -500,18 +500,16 @@ def test_a_flood_of_refusals_is_logged_at_a_bounded_rate_and_counted(curve_farm,
 
 def test_binding_beyond_loopback_without_curve_warns(tmp_path, keys):
     def broker_log(bind, *extra):
-        log = tmp_path / f"broker-{time.monotonic_ns()}.log"
-        with open(log, "wb") as out:
-            process = subprocess.Popen([str(BROKER), "--bind", bind, "--data", tmp_path / "store",
-                                        *map(str, extra)], stdout=out, stderr=subprocess.STDOUT)
+        processes = Processes(tmp_path)
+        process = processes.spawn([BROKER, "--bind", bind, "--data", tmp_path / "store", *extra],
+                                  f"broker-{time.monotonic_ns()}")
         try:
-            until(lambda: "footfall-broker 0" in log.read_text(errors="replace")
-                  or process.poll() is not None, 20, "the broker to start")
-            assert process.poll() is None, log.read_text()
+            until(lambda: "footfall-broker 0" in process.log() or process.poll() is not None,
+                  20, "the broker to start")
+            assert process.poll() is None, process.log()
         finally:
-            process.kill()
-            process.wait(timeout=10)
-        return log.read_text(errors="replace")
+            processes.stop()   # SIGTERM: exit 0 and no sanitizer report, or this fails
+        return process.log()
 
     text = broker_log(f"tcp://0.0.0.0:{free_port()}")
     assert "warning: --bind tcp://0.0.0.0:" in text and "use --curve" in text

@@ -1,6 +1,7 @@
 """footfall serve: a broker and worker threads in one process, for an artist
 without a farm. Started for real on a free loopback port; every wait has a
-deadline; the process is killed at teardown whatever happens."""
+deadline; the process is stopped at teardown with SIGTERM and judged
+(tests/lib/processes.py) whatever happens."""
 
 import json
 import signal
@@ -8,18 +9,18 @@ import subprocess
 
 import pytest
 
-from conftest import FOOTFALL, free_port, run, until
+from conftest import FOOTFALL, Processes, free_port, run, until
 
 
 class Serve:
-    def __init__(self, directory, *extra):
+    def __init__(self, directory, *extra, expected=(0,)):
         self.endpoint = f"tcp://127.0.0.1:{free_port()}"
         self.store = directory / "store"
-        self.log_path = directory / "serve.log"
-        self._log = open(self.log_path, "wb")
-        self.process = subprocess.Popen(
-            [str(FOOTFALL), "serve", "--bind", self.endpoint, "--data", str(self.store)]
-            + [str(a) for a in extra], stdout=self._log, stderr=subprocess.STDOUT)
+        self.processes = Processes(directory)
+        self.process = self.processes.spawn(
+            [FOOTFALL, "serve", "--bind", self.endpoint, "--data", self.store, *extra],
+            f"serve-{self.endpoint.rsplit(':', 1)[1]}", expected=expected)
+        self.log_path = self.process.log_path
 
     def status(self):
         result = subprocess.run([str(FOOTFALL), "status", "--server", self.endpoint, "--json",
@@ -39,18 +40,15 @@ class Serve:
         return self.log_path.read_text(errors="replace")
 
     def close(self):
-        if self.process.poll() is None:
-            self.process.kill()
-            self.process.wait(timeout=10)
-        self._log.close()
+        self.processes.stop()
 
 
 @pytest.fixture
 def serve(tmp_path):
     made = []
 
-    def start(*extra):
-        s = Serve(tmp_path, *extra)
+    def start(*extra, expected=(0,)):
+        s = Serve(tmp_path, *extra, expected=expected)
         made.append(s)
         return s
     yield start
@@ -83,8 +81,8 @@ def test_serve_stops_on_sigterm_with_exit_0(serve):
 def test_a_second_serve_on_the_same_endpoint_is_a_clear_error(serve):
     first = serve("--workers", 1)
     until(lambda: first.status() is not None, 20, "the first serve to answer")
-    second = serve("--bind", first.endpoint, "--workers", 1)
-    assert second.process.wait(timeout=30) != 0
+    second = serve("--bind", first.endpoint, "--workers", 1, expected=(69,))
+    assert second.process.wait(timeout=30) == 69   # EX_UNAVAILABLE
     assert first.endpoint.split(":")[-1] in second.log()
     assert first.status() is not None
 

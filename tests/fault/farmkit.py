@@ -1,7 +1,9 @@
 """Real footfall-broker and footfall-worker processes for the fault and load
 suites, optionally inside network namespaces the test creates
-(tests/fault/README.md). Everything started here is killed at stop(), and
-every namespace, veth and relay removed, whatever the test did.
+(tests/fault/README.md). Everything started here is stopped at stop() with
+SIGTERM and judged (tests/lib/processes.py: exit 0 or the signal the test
+sent, no sanitizer report), and every namespace, veth and relay removed,
+whatever the test did.
 """
 
 import ctypes
@@ -19,6 +21,9 @@ from pathlib import Path
 import zmq
 
 from jobstream import BIN, FOOTFALL, footfall, status, wait_for
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "lib"))
+from processes import Processes  # noqa: E402
 
 BROKER = BIN / "footfall-broker"
 WORKER = BIN / "footfall-worker"
@@ -191,28 +196,16 @@ class Farm:
         self.data = self.directory / "store"
         self.broker = None
         self.broker_log = None
-        self.workers = []          # [(Popen, log path)]
+        self.workers = []          # [(Process, log path)]
         self.others = []           # relays and the like
-        self.logs = []
+        self.processes = Processes(self.directory)
         self.ctx = netns.context() if netns else zmq.Context.instance()
         self.serial = 0
 
     def _spawn(self, program, args, name, ns=None):
-        path = self.directory / f"{name}.log"
-        log = open(path, "ab")
-        self.logs.append(log)
         prefix = ["ip", "netns", "exec", ns] if ns else []
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                p = subprocess.Popen(prefix + [str(program)] + [str(a) for a in args],
-                                     stdout=log, stderr=subprocess.STDOUT)
-                return p, path
-            except (PermissionError, FileNotFoundError, OSError) as e:
-                # another session may be relinking the binary just now
-                if time.monotonic() > deadline:
-                    raise AssertionError(f"cannot run {program}: {e}")
-                time.sleep(0.2)
+        p = self.processes.spawn([program, *args], name, prefix=prefix)
+        return p, p.log_path
 
     def status(self, timeout=1.0):
         return status(self.endpoint, self.ctx, timeout)
@@ -232,9 +225,11 @@ class Farm:
 
     def start_worker(self, threads=1, *extra):
         self.serial += 1
+        # --verbose: each job it runs is a log line, counted by executions()
         p, path = self._spawn(WORKER, ["--connect", self.worker_endpoint, "--threads", threads,
                                        "--heartbeat", self.heartbeat, "--liveness",
-                                       self.liveness, *extra], f"worker{self.serial}",
+                                       self.liveness, "--verbose", *extra],
+                              f"worker{self.serial}",
                               self.netns.ns_w if self.netns else None)
         self.workers.append((p, path))
         return p
@@ -263,6 +258,10 @@ class Farm:
             return s is not None and sum(w["connections"] for w in s["workers"]) >= connections
         wait_for(ready, seconds, f"{connections} worker connections")
 
+    def worker_logs(self):
+        """The text of every worker's log, those killed or replaced too."""
+        return [p.log() for p in self.processes.all if p.name.startswith("worker")]
+
     def alive_workers(self):
         return [p for p, _ in self.workers if p.poll() is None]
 
@@ -282,22 +281,9 @@ class Farm:
             return ""
 
     def stop(self):
-        procs = [p for p, _ in self.workers] + self.others + ([self.broker] if self.broker else [])
-        for p in procs:
-            if p.poll() is None:
-                try:
-                    p.send_signal(signal.SIGCONT)
-                    p.kill()
-                except ProcessLookupError:
-                    pass
-        for p in procs:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                pass
-        for log in self.logs:
-            log.close()
-        self.logs = []
+        """Stop and judge every process this farm started (processes.py);
+        raises naming each that ended badly."""
+        self.processes.stop()
 
 
 __all__ = ["Farm", "Netns", "free_port", "footfall", "HERE", "PY"]

@@ -8,7 +8,7 @@ chunk read (at most 64 KiB) is written on DELAY_MS after it was read while
 the delay is on, at once while it is off: SIGUSR1 turns the delay on,
 SIGUSR2 off (it starts off). Buffers are bounded: 64 chunks a direction (a
 reader waits when its writer is that far behind), 64 connections at once.
-Prints "relay ready" once listening; runs until killed.
+Prints "relay ready" once listening; runs until SIGTERM (exit 0).
 """
 
 import queue
@@ -99,6 +99,8 @@ def main(argv):
     delay = int(argv[5]) / 1000.0
     signal.signal(signal.SIGUSR1, lambda *_: delay_s.__setitem__(0, delay))
     signal.signal(signal.SIGUSR2, lambda *_: delay_s.__setitem__(0, 0.0))
+    # the suites stop every process with SIGTERM and expect exit 0 (processes.py)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     server = socket.socket()
     server.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     server.bind(listen)

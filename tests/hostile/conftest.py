@@ -4,8 +4,8 @@ while (every walk must equal the in-process bytes), the broker's log read as
 it grows, and a fake broker (a ROUTER) that a second footfall-worker connects
 to, so that bad jobs can be sent at a worker too.
 
-Every wait has a deadline; every process is killed at teardown, also on
-failure. The binaries come from FF_FARM_BIN (footfall-broker,
+Every wait has a deadline; every process is stopped at teardown with
+SIGTERM and judged (tests/lib/processes.py), also on failure. The binaries come from FF_FARM_BIN (footfall-broker,
 footfall-worker; default build/bin) and FOOTFALL_BIN (the footfall command;
 default build/bin/footfall). Under ASan a memory error aborts the process,
 and the survival checks fail.
@@ -29,6 +29,7 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "clients" / "python"))
 sys.path.insert(0, str(REPO / "tests" / "lib"))
 from farmproc import free_port, until  # noqa: E402  (shared with the other suites)
+import processes  # noqa: E402
 
 BIN = Path(os.environ.get("FF_FARM_BIN", REPO / "build" / "bin"))
 FOOTFALL = Path(os.environ.get("FOOTFALL_BIN", REPO / "build" / "bin" / "footfall"))
@@ -76,29 +77,13 @@ class Log:
         return len(self.text())
 
 
-class Processes:
-    """Every process the suite starts, killed at teardown."""
-
-    def __init__(self, directory):
-        self.directory = Path(directory)
-        self.running = []
-        self.files = []
+class Processes(processes.Processes):
+    """Every process the suite starts, stopped with SIGTERM at teardown and
+    judged (tests/lib/processes.py); spawn also hands back its Log."""
 
     def spawn(self, program, args, name):
-        log = open(self.directory / f"{name}.log", "ab")
-        self.files.append(log)
-        process = subprocess.Popen([str(program)] + [str(a) for a in args], stdout=log,
-                                   stderr=subprocess.STDOUT)
-        self.running.append(process)
-        return process, Log(self.directory / f"{name}.log")
-
-    def stop(self):
-        for process in self.running:
-            if process.poll() is None:
-                process.kill()
-            process.wait(timeout=10)
-        for f in self.files:
-            f.close()
+        process = super().spawn([program, *args], name)
+        return process, Log(process.log_path)
 
 
 class Bystander(threading.Thread):

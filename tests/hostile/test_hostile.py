@@ -817,7 +817,5 @@ def test_the_farm_survived_and_the_bystander_never_failed(suite):
         p.send_signal(signal.SIGTERM)
     for p in processes:
         assert p.wait(timeout=60) == 0, (p.args[0], p.returncode)
-    for log in [farm.broker_log, farm.worker_log] + ([suite.fake.log] if suite.fake else []):
-        text = log.text()
-        assert "AddressSanitizer" not in text and "runtime error:" not in text, \
-            (log.path.name, text[-3000:])
+    for p in processes:
+        assert not p.reports(), (p.name, p.reports(), p.log()[-3000:])

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pytest
 
+from processes import Processes
+
 
 def free_port():
     """A TCP port on 127.0.0.1 that nothing listens on just now."""
@@ -42,23 +44,18 @@ class SmallFarm:
 
     bin_dir holds footfall-broker and footfall-worker; footfall is the
     command that asks the broker for its status. Each process logs to
-    NAME.log in directory; stop() kills whatever is still running."""
+    NAME.log in directory; stop() stops every one with SIGTERM and judges
+    how it ended (processes.py), raising when one ended badly."""
 
     def __init__(self, directory, bin_dir, footfall):
         self.directory = Path(directory)
         self.bin_dir = Path(bin_dir)
         self.footfall = Path(footfall)
         self.endpoint = f"tcp://127.0.0.1:{free_port()}"
-        self.processes = []
-        self.logs = []
+        self.processes = Processes(self.directory)
 
     def spawn(self, program, args, name):
-        log = open(self.directory / f"{name}.log", "ab")
-        self.logs.append(log)
-        process = subprocess.Popen([str(self.bin_dir / program)] + [str(a) for a in args],
-                                   stdout=log, stderr=subprocess.STDOUT)
-        self.processes.append(process)
-        return process
+        return self.processes.spawn([self.bin_dir / program, *args], name)
 
     def status(self):
         """footfall status --json as a dict, or None while the broker does not answer."""
@@ -85,9 +82,4 @@ class SmallFarm:
         return self
 
     def stop(self):
-        for process in self.processes:
-            if process.poll() is None:
-                process.kill()
-            process.wait(timeout=10)
-        for log in self.logs:
-            log.close()
+        self.processes.stop()

@@ -5,7 +5,9 @@ compare with, and a few terrains.
 Binaries: the farm's from $FF_FARM_BIN (default build/bin), the command from
 $FOOTFALL_BIN (default the farm's directory's footfall). Each is copied once
 for the session (others rebuild build/ while the suite runs). Every wait has
-a deadline (`until`); every process is killed at teardown.
+a deadline (`until`); every process is stopped at teardown with SIGTERM and
+judged (tests/lib/processes.py: exit 0 or the signal the test sent, no
+sanitizer report).
 
 Run: PYTHONPATH=clients/python /usr/bin/python3 -m pytest -q -p no:cacheprovider tests/python
 """
@@ -13,7 +15,6 @@ Run: PYTHONPATH=clients/python /usr/bin/python3 -m pytest -q -p no:cacheprovider
 import json
 import os
 import shutil
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -25,6 +26,7 @@ PACKAGE = REPO / "clients" / "python"
 sys.path.insert(0, str(PACKAGE))
 sys.path.insert(0, str(REPO / "tests" / "lib"))
 from farmproc import free_port, until  # noqa: E402  (shared with the other suites)
+from processes import Processes, sanitizer_reports  # noqa: E402
 
 
 def _path(variable, default):
@@ -37,7 +39,6 @@ SOURCES = {"footfall": _path("FOOTFALL_BIN", FARM_BIN / "footfall"),
            "footfall-broker": FARM_BIN / "footfall-broker",
            "footfall-worker": FARM_BIN / "footfall-worker"}
 BIN = {}
-SANITIZER_MARKS = ("AddressSanitizer", "LeakSanitizer", "runtime error")
 
 
 def parallel(function, items, workers=4):
@@ -50,8 +51,7 @@ def parallel(function, items, workers=4):
 
 def check_stderr(stderr):
     text = stderr.decode("utf-8", "replace") if isinstance(stderr, bytes) else stderr
-    for mark in SANITIZER_MARKS:
-        assert mark not in text, text
+    assert not sanitizer_reports(text), text
 
 
 def footfall(args, input=None, check=True, cwd=None, timeout=120):
@@ -127,13 +127,10 @@ class Farm:
         self.endpoint = f"tcp://127.0.0.1:{self.port}"
         self.broker = None
         self.workers = []
-        self.logs = []
+        self.processes = Processes(self.directory)
 
     def _spawn(self, program, args, name):
-        log = open(self.directory / f"{name}.log", "ab")
-        self.logs.append(log)
-        return subprocess.Popen([str(BIN[program])] + [str(a) for a in args], stdout=log,
-                                stderr=subprocess.STDOUT)
+        return self.processes.spawn([BIN[program], *args], name)
 
     def start_broker(self, *extra, store="store"):
         self.broker = self._spawn("footfall-broker", [
@@ -162,21 +159,9 @@ class Farm:
         return self
 
     def stop(self):
-        processes = self.workers + ([self.broker] if self.broker else [])
-        for process in processes:
-            if process.poll() is None:
-                try:
-                    process.send_signal(signal.SIGCONT)  # a stopped one must die too
-                except ProcessLookupError:
-                    pass
-                process.kill()
-            process.wait(timeout=10)
-        for log in self.logs:
-            log.close()
-        for name in ["broker"] + [f"worker{i}" for i in range(len(self.workers))]:
-            path = self.directory / f"{name}.log"
-            if path.exists():
-                check_stderr(path.read_bytes())
+        """SIGTERM (after SIGCONT) to every process still running, then judge
+        each: raises naming any that ended badly."""
+        self.processes.stop()
 
     def log(self, name):
         return (self.directory / f"{name}.log").read_text(errors="replace")
