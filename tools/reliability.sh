@@ -11,7 +11,8 @@
 # Full scale measures the plain builds (the figures); the short scale, which
 # `make test` runs, the ASan + UBSan builds (a memory error fails it). The
 # hostile corpus always runs against the ASan builds: surviving it there is
-# the stronger claim. Ends with "N passed, N failed".
+# the stronger claim. Ends with "N passed, N failed, N skipped" (pytest's
+# skips listed with their reasons, -rs, for tests/run to judge).
 set -u
 cd "$(dirname "$0")/.."
 build=build
@@ -34,6 +35,7 @@ rm -rf "$fragments"
 mkdir -p "$fragments"
 passed=0
 failed=0
+skipped=0
 
 plain="$build/bin"
 san="$build/san/bin"
@@ -48,16 +50,21 @@ suite() {
     echo "== reliability: $name ($scale, $bin)"
     env FF_RELIABILITY_OUT="$PWD/$fragments" FF_RELIABILITY_SCALE="$scale" \
         FF_FARM_BIN="$bin" FOOTFALL_BIN="$bin/footfall" FF_BUILD_DIR="$build" \
-        PYTHONPATH="$PWD/clients/python" ASAN_OPTIONS=detect_leaks=1 \
-        "$python" -m pytest -q -p no:cacheprovider "$@" 2>&1 | tee "$log"
+        PYTHONPATH="$PWD/clients/python" ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1}" \
+        "$python" -m pytest -q -rs -p no:cacheprovider "$@" 2>&1 | tee "$log"
     status=${PIPESTATUS[0]}
-    p=$(grep -Eo '[0-9]+ passed' "$log" | tail -n 1 | grep -Eo '[0-9]+' || true)
-    f=$(grep -Eo '[0-9]+ failed' "$log" | tail -n 1 | grep -Eo '[0-9]+' || true)
+    # pytest's last line: "N failed, N passed, N skipped, N errors in T s"
+    last=$(grep -E ' in [0-9.]+s' "$log" | tail -n 1)
+    p=$(echo "$last" | grep -Eo '[0-9]+ passed' | grep -Eo '[0-9]+' || true)
+    f=$(echo "$last" | grep -Eo '[0-9]+ (failed|errors?)' | awk '{n += $1} END {print n + 0}')
+    s=$(echo "$last" | grep -Eo '[0-9]+ skipped' | grep -Eo '[0-9]+' || true)
     p=${p:-0}
     f=${f:-0}
+    s=${s:-0}
     [ "$status" -ne 0 ] && [ "$f" -eq 0 ] && f=1
     passed=$((passed + p))
     failed=$((failed + f))
+    skipped=$((skipped + s))
     rm -f "$log"
 }
 
@@ -82,5 +89,5 @@ if "$python" tools/reliability_report.py --fragments "$fragments" --fuzz "$fuzz_
 else
     failed=$((failed + 1))
 fi
-echo "$passed passed, $failed failed"
+echo "$passed passed, $failed failed, $skipped skipped"
 [ "$failed" -eq 0 ]
