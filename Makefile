@@ -82,7 +82,7 @@ DASHBOARD_ASSETS := ff_asset_dashboard_html=broker/dashboard.html
 DASHBOARD_H    := $(BUILD)/gen/ff_dashboard_assets.h
 GEN_H   := $(HELP_H) $(PREVIEW_H) $(DASHBOARD_H)
 
-.PHONY: all deps demo test test-quick bench fuzz reliability install format format-check docs clean
+.PHONY: all deps demo test test-quick regen reliability-readme bench fuzz reliability install format format-check docs clean
 .DEFAULT_GOAL := all
 
 all: $(LIB) $(CLI) $(if $(wildcard broker/main.c),$(BROKER)) $(if $(wildcard worker/main.c),$(WORKER))
@@ -245,6 +245,13 @@ fuzz: $(FUZZ_BINS)
 reliability: deps
 	@$(MAKE) --no-print-directory all $(SAN_PROGRAMS) $(FUZZ_BINS)
 	@tools/reliability.sh --build $(BUILD) --scale full --fuzz-seconds $(FUZZ_SECONDS)
+
+# The README's reliability figures from the last full run (never pasted):
+# a full-scale build/reliability.json with no problems, kept as
+# docs/reliability.json, which tests/meta checks the README against.
+reliability-readme:
+	@/usr/bin/python3 tools/reliability_report.py --readme README.md \
+	    --report $(BUILD)/reliability.json --keep docs/reliability.json
 
 # The benchmarks and their peers (nanoflann; the farm's raw ZeroMQ echo) are
 # built only here.

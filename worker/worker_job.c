@@ -195,6 +195,15 @@ worker_job_run (worker_context_t *ctx, const void *service, size_t service_size,
     ff_buf_init (reply, s_reply_limit (ctx));
     char name[68];
     s_printable (service, service_size, name, sizeof name);
+    if (ctx->config.log_level >= WORKER_LOG_VERBOSE) {
+        //  Before the work, so that a job this process never finishes (it
+        //  crashed, or was killed) is still seen to have run: the tests count
+        //  executions at the source from these lines (tests/fault/README.md).
+        char job[FF_JOB_ID_MAX];
+        ff_proto_peek_job (body, size, job);
+        worker_log (ctx, WORKER_LOG_VERBOSE, "job %s: %s: running", job[0] ? job : "(none)",
+                    name);
+    }
     if (s_is (service, service_size, FF_SERVICE_WALK))
         s_walk (ctx, &self, body, size, reply);
     else if (s_is (service, service_size, FF_SERVICE_QUERY))

@@ -4,7 +4,7 @@ conftests import them from here), the scale's sizes and the farm set-up."""
 import pytest
 
 from farmkit import Farm
-from jobstream import FULL, make_variants, stop_streams, wait_for
+from jobstream import FULL, executions, make_variants, stop_streams, wait_for
 
 #: jobs per client of a scenario's stream, and kills/stalls, by scale
 JOBS = 400 if FULL else 40
@@ -56,6 +56,12 @@ def populate(farm, terrains, workers=4, threads=1, worker_args=()):
     for path in terrains:
         farm.upload(path)
     return farm
+
+
+def runs(farm, stream, reruns_allowed):
+    """The stream's jobs as the farm's workers ran them (jobstream.executions):
+    reruns_allowed is what the faults explain, the broker's requeues first."""
+    return executions(stream, farm.worker_logs(), reruns_allowed)
 
 
 def requeued(farm):

@@ -22,13 +22,18 @@ compared byte for byte with the in-process result of the same request (the
 ``footfall walk`` command, computed once per variant by ``make_variants``).
 
 Counts (``Stream.counts``): sent, completed, failed (an error FINAL other
-than busy/shutting_down), lost, duplicates, mismatched, retries.
+than busy/shutting_down), lost, duplicates, mismatched, retries. What the
+clients see cannot show a job run twice whose second answer went to a
+socket already closed by a retry, so ``executions`` counts runs at the
+source too: every worker logs each job as it starts (--verbose).
 """
 
+import collections
 import dataclasses
 import hashlib
 import json
 import os
+import re
 import subprocess
 import sys
 import threading
@@ -461,6 +466,34 @@ class Stream:
         return c
 
 
+#: The worker's line as a job starts (footfall-worker --verbose, docs/worker.md).
+RUN_LINE = re.compile(r" footfall-worker: job (\S+): footfall\.walk: running$", re.MULTILINE)
+
+
+def executions(stream, worker_logs, reruns_allowed):
+    """The stream's jobs as the workers ran them, from their logs' texts:
+    {"executions": runs in all, "reruns_allowed": ..., "unexecuted": jobs
+    completed that no worker logged running}. Asserts that every completed
+    job was run, and that no job was run more often than the farm's own
+    requeues (and the scenario's other reasons, in reruns_allowed) explain:
+    a job the broker handed out twice while its first run was healthy is a
+    duplicate, whether or not any client saw its second answer."""
+    ids = {j.id for j in stream.jobs}
+    runs = collections.Counter(m.group(1) for text in worker_logs
+                               for m in RUN_LINE.finditer(text) if m.group(1) in ids)
+    completed = [j for j in stream.jobs if j.result is not None]
+    unexecuted = [j.id for j in completed if runs[j.id] == 0]
+    reruns = sum(n - 1 for n in runs.values() if n > 1)
+    record = {"executions": sum(runs.values()), "reruns_allowed": reruns_allowed,
+              "unexecuted": len(unexecuted)}
+    assert not unexecuted, (f"{len(unexecuted)} completed job(s) no worker logged running "
+                            f"(is --verbose on?): {unexecuted[:5]}")
+    twice = sorted((j, n) for j, n in runs.items() if n > 1)
+    assert reruns <= reruns_allowed, (
+        f"{reruns} rerun(s), more than the {reruns_allowed} the faults explain: {twice[:10]}")
+    return record
+
+
 def percentile(values, p):
     """The p-th percentile (nearest rank) of sorted values, or None."""
     if not values:
@@ -544,10 +577,12 @@ def write_fragment(section, scenario, record):
     return record
 
 
-def fault_record(stream, detect_ms, recover_ms, note, extra=None):
+def fault_record(stream, detect_ms, recover_ms, note, runs, extra=None):
+    """A fault scenario's fragment: the stream's counts, the runs counted at
+    the source (executions()), the times and the note."""
     c = stream.counts()
     record = {"sent": c["sent"], "completed": c["completed"], "lost": c["lost"],
-              "duplicates": c["duplicates"], "mismatched": c["mismatched"],
+              "duplicates": c["duplicates"], "mismatched": c["mismatched"], **runs,
               "detect_ms": None if detect_ms is None else round(detect_ms, 1),
               "recover_ms": None if recover_ms is None else round(recover_ms, 1),
               "note": note}

@@ -7,7 +7,7 @@ import hashlib
 import time
 from datetime import datetime
 
-from common import JOBS, start_farm
+from common import JOBS, runs, start_farm
 from jobstream import (FULL, Stream, call, fault_record, make_terrain, protocol, wait_for,
                        write_fragment)
 
@@ -43,6 +43,11 @@ def test_broker_restart(farms, walk_variants):
     stream = Stream(farm.endpoint, variants, clients=4, jobs_per_client=1000000, window=4,
                     attempt_s=1.0, total_s=120.0).start()
     detects, restarts = [], []
+    # Jobs a restart makes run twice: those the dying broker had requeued,
+    # and those running on the workers at the kill (their FINALs go to the
+    # dead broker; the clients' retries run them again): at most one a
+    # worker connection.
+    reruns_allowed = 0
     for k in range(RESTARTS):
         stream.wait_completed(stream.completed_count() + JOBS, 60)
         data = fresh[k][0].read_bytes()   # one chunk, on the test's own DEALER (fast)
@@ -53,6 +58,8 @@ def test_broker_restart(farms, walk_variants):
         ids.append(fresh[k][1])
         hashes = store_hashes(farm)
         assert len(hashes) == len(ids)
+        before = farm.status()
+        reruns_allowed += before["jobs"]["requeued"] + farm.connections(before)
         farm.broker.kill()
         t0, wall0 = time.monotonic(), time.time()
         farm.broker.wait(10)
@@ -81,6 +88,7 @@ def test_broker_restart(farms, walk_variants):
         assert reply and reply.get("ok") and reply["has"] is True, reply
     s = farm.status()
     assert s["broker"]["store_terrains"] == len(ids)
+    reruns_allowed += s["jobs"]["requeued"]
     note = (f"{RESTARTS} broker SIGKILL(s) + restart on the same port and --data mid-batch, "
             f"4 workers, heartbeat {farm.heartbeat} ms x {farm.liveness}, client attempt "
             f"deadline {stream.attempt_s:g} s; last restart answered in {restart_ms:.0f} ms; "
@@ -90,4 +98,5 @@ def test_broker_restart(farms, walk_variants):
             f"a worker's 'connecting again' log line or a client's retry; recover = kill -> "
             f"last job in flight at the kill answered")
     write_fragment("fault", "broker_restart",
-                   fault_record(stream, max(detects), max(recovers), note))
+                   fault_record(stream, max(detects), max(recovers), note,
+                                runs(farm, stream, reruns_allowed)))

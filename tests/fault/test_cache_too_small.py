@@ -5,7 +5,8 @@ and stays up, serving walks on a small terrain afterwards."""
 
 import time
 
-from jobstream import Stream, call, make_terrain, protocol, write_fragment
+from common import runs
+from jobstream import RUN_LINE, Stream, call, make_terrain, protocol, write_fragment
 
 CACHE_MB = 1
 
@@ -16,16 +17,17 @@ def test_cache_too_small(farms, walk_variants, tmp_path):
     big, big_id = make_terrain(tmp_path, "big", "hills", 20, 0.05)
     farm = farms()
     farm.start_broker()
-    worker = farm.start_worker(1, "--cache-mb", CACHE_MB, "--verbose")
+    worker = farm.start_worker(1, "--cache-mb", CACHE_MB)
     farm.wait_for_workers(1)
     for path in terrains + [big]:
         farm.upload(path)
     wid = farm.worker_id(worker)
     rig = variants[0].rig_json
-    replies, times = [], []
+    replies, times, big_jobs = [], [], []
     for k in range(3):   # the first and two retries under new ids: each refused, quickly
-        body = protocol.walk_request(f"big{k}.{time.monotonic_ns()}", "cachetest", big_id, rig,
-                                     "json", {"steps": 4})
+        big_jobs.append(f"big{k}.{time.monotonic_ns()}")
+        body = protocol.walk_request(big_jobs[-1], "cachetest", big_id, rig, "json",
+                                     {"steps": 4})
         t = time.monotonic()
         reply = call(farm.endpoint, protocol.WALK, body, farm.ctx, timeout=30)
         times.append((time.monotonic() - t) * 1000)
@@ -50,6 +52,9 @@ def test_cache_too_small(farms, walk_variants, tmp_path):
     stream = Stream(farm.endpoint, variants, clients=2, jobs_per_client=20, window=2,
                     attempt_s=5.0, total_s=60.0, ctx=farm.ctx).run()
     c = stream.assert_clean(40)
+    stream_runs = runs(farm, stream, 0)   # one worker, no fault: each job run once
+    big_runs = [m.group(1) for m in RUN_LINE.finditer(log)]
+    assert big_runs == big_jobs, (big_runs, big_jobs)   # each refused walk reached it once
     recover = (min(stream.completions) - t_error) * 1000
     assert worker.poll() is None
     message = protocol.failure(replies[0]["error"])[1]
@@ -62,5 +67,7 @@ def test_cache_too_small(farms, walk_variants, tmp_path):
             f"first small walk answered")
     record = {"sent": c["sent"] + 3, "completed": c["completed"] + 3, "lost": c["lost"],
               "duplicates": c["duplicates"], "mismatched": c["mismatched"],
+              "executions": stream_runs["executions"] + len(big_runs), "reruns_allowed": 0,
+              "unexecuted": stream_runs["unexecuted"],
               "detect_ms": round(times[0], 1), "recover_ms": round(recover, 1), "note": note}
     write_fragment("fault", "cache_too_small", record)

@@ -9,7 +9,7 @@ import re
 import subprocess
 import time
 
-from common import populate, requeued
+from common import populate, requeued, runs
 from farmkit import HERE, PY, free_port
 from jobstream import FULL, Stream, fault_record, wait_for, write_fragment
 
@@ -101,6 +101,7 @@ def test_net_partition(netns, farms, walk_variants):
             f"answered")
     write_fragment("fault", "net_partition",
                    fault_record(stream, (t_detect - t0) * 1000, recover, note,
+                                runs(farm, stream, requeues),
                                 {"reconnect_ms": round((t_back - t_heal) * 1000, 1)}))
 
 
@@ -147,6 +148,7 @@ def test_net_delay(netns, farms, walk_variants):
             f"slower than both the pre-fault maximum ({max0:.0f} ms) and the delay; recover = "
             f"delay on -> last job in flight at that moment answered")
     write_fragment("fault", "net_delay", fault_record(stream, detect, recover, note,
+                                                      runs(farm, stream, requeues),
                                                       {"mechanism": mechanism}))
 
 
@@ -206,4 +208,5 @@ def test_net_loss(netns, farms, walk_variants):
             f"first (null when neither happened); recover = loss on -> last job in flight at "
             f"that moment answered")
     write_fragment("fault", "net_loss", fault_record(stream, detect, recover, note,
+                                                     runs(farm, stream, requeues),
                                                      {"mechanism": mechanism}))

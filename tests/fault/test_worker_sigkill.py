@@ -3,7 +3,7 @@ replacement started each time); its jobs complete on the other workers."""
 
 import time
 
-from common import JOBS, KILLS, busy_worker, gone, start_farm
+from common import JOBS, KILLS, busy_worker, gone, runs, start_farm
 from jobstream import Stream, fault_record, wait_for, write_fragment
 
 
@@ -40,4 +40,4 @@ def test_worker_sigkill(farms, walk_variants):
             f"jobs.requeued up (max of {KILLS}: {[round(d) for d in detects]}); recover = kill "
             f"-> last job in flight at the kill answered (max: {[round(r) for r in recovers]})")
     write_fragment("fault", "worker_sigkill", fault_record(stream, max(detects), max(recovers),
-                                                           note))
+                                                           note, runs(farm, stream, requeued)))

@@ -10,7 +10,7 @@ exists), the stop is repeated, at most 3 times in all."""
 import signal
 import time
 
-from common import busy_worker, gone, start_farm
+from common import busy_worker, gone, runs, start_farm
 from jobstream import FULL, Stream, fault_record, wait_for, write_fragment
 
 STALL_S = 3.0 if FULL else 1.0
@@ -20,7 +20,7 @@ DROP_WORKER = "a result for a connection since replaced: dropped"
 
 def test_worker_sigstop(farms, heavy_variants):
     variants, terrains = heavy_variants
-    farm = start_farm(farms, variants, terrains, workers=4, worker_args=("--verbose",))
+    farm = start_farm(farms, variants, terrains, workers=4)   # --verbose: the drop is logged
     logs = dict(farm.workers)
     requeued0 = farm.status()["jobs"]["requeued"]
     stream = Stream(farm.endpoint, variants, clients=4, jobs_per_client=100000, window=2,
@@ -86,5 +86,6 @@ def test_worker_sigstop(farms, heavy_variants):
             f"jobs.requeued up; recover = SIGSTOP -> last job in flight at the stop answered")
     write_fragment("fault", "worker_sigstop",
                    fault_record(stream, last["detect_ms"], recovers[-1], note,
+                                runs(farm, stream, requeued),
                                 {"rejoin_ms": round(last["rejoin_ms"], 1),
                                  "stops": len(cycles)}))

@@ -8,7 +8,7 @@ in-process one; p50 and p99 latency and throughput reported."""
 import os
 import time
 
-from common import busy_worker, requeued, start_farm
+from common import busy_worker, requeued, runs, start_farm
 from jobstream import FULL, Stream, write_fragment
 
 CLIENTS = 32
@@ -46,8 +46,15 @@ def run(farm, variants, scenario, kill):
     requeues = requeued(farm) - requeued0
     if kill:
         assert kills >= 1 and requeues >= 1, (kills, requeues)
+    else:
+        # Nothing failed, so nothing may have been requeued or run twice: a
+        # worker that died on its own (a sanitizer abort) shows here first.
+        assert requeues == 0, f"{requeues} job(s) requeued in a run without faults"
+    executed = runs(farm, stream, requeues)
+    if not kill:
+        assert executed["executions"] == total, executed
     record = {"clients": CLIENTS, "jobs": total, "completed": c["completed"], "lost": c["lost"],
-              "duplicates": c["duplicates"], "mismatched": c["mismatched"],
+              "duplicates": c["duplicates"], "mismatched": c["mismatched"], **executed,
               "p50_ms": c["p50_ms"], "p99_ms": c["p99_ms"],
               "jobs_per_s": round(stream.jobs_per_s(), 1),
               "kills": kills, "requeued": requeues, "retries": c["retries"],
