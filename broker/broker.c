@@ -216,7 +216,7 @@ s_broker_destroy (broker_t **self_p)
         broker_http_destroy (&self->http); //  first: its thread ends before anything else does
         broker_curve_stop (self);
         zsock_destroy (&self->router);
-        zactor_destroy (&self->auth);
+        zactor_destroy (&self->zap); //  after the ROUTER, never left without it
         broker_workers_destroy (&self->workers);
         broker_jobs_destroy (&self->jobs);
         broker_store_destroy (&self->store);

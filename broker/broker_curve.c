@@ -1,10 +1,12 @@
-/*  broker_curve.c - --curve: the ROUTER made a CURVE server, czmq's zauth
-    allowing the public certificates in --allow, and the refused handshakes
-    logged from the socket monitor. Also which endpoints reach only this
-    host (a bind beyond them without --curve is warned about).
+/*  broker_curve.c - --curve: the ROUTER made a CURVE server, our ZAP
+    handler (broker_zap.h) allowing the public certificates in --allow, and
+    the refused handshakes logged from the socket monitor. Also which
+    endpoints reach only this host (a bind beyond them without --curve is
+    warned about).
 */
 #include "broker_internal.h"
 #include "broker_log.h"
+#include "broker_zap.h"
 
 #include "ff_curve.h"
 
@@ -155,22 +157,20 @@ broker_curve_setup (broker_t *self, char *error, size_t error_size)
     ff_curve_cert_t cert;
     if (broker_curve_check (&self->config, &cert, error, error_size))
         return -1;
-    self->auth = zactor_new (zauth, NULL);
-    if (!self->auth) {
+    //  The handler first: a CURVE socket with no ZAP handler in its
+    //  context lets every key in. The directory is opened by its path as
+    //  given, so a directory named "*" is one like any other (czmq's zauth
+    //  read that name as "allow any key").
+    self->zap = broker_zap_start (self->config.allow, error, error_size);
+    if (!self->zap) {
         ff_curve_cert_wipe (&cert);
-        snprintf (error, error_size, "--curve: cannot start czmq's zauth");
         return -1;
     }
-    //  zauth reads a location of "*" as "allow any key": a directory of
-    //  that name is named so that it cannot be.
-    const char *allow = streq (self->config.allow, "*") ? "./*" : self->config.allow;
-    zstr_sendx (self->auth, "CURVE", allow, NULL);
-    zsock_wait (self->auth);
     zsock_set_curve_server (self->router, 1);
     zsock_set_curve_publickey (self->router, cert.public_key);
     zsock_set_curve_secretkey (self->router, cert.secret_key);
     ff_curve_cert_wipe (&cert);
-    zsock_set_zap_domain (self->router, "footfall");
+    zsock_set_zap_domain (self->router, BROKER_ZAP_DOMAIN);
     char endpoint[64];
     snprintf (endpoint, sizeof endpoint, "inproc://footfall-broker-refusals-%p", (void *) self);
     if (zmq_socket_monitor (zsock_resolve (self->router), endpoint,

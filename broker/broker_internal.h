@@ -6,7 +6,7 @@
     broker_wire.c      a bounded receive, non-blocking sends, MDP replies
     broker_clients.c   client requests: jobs, the store, status, mmi
     broker_dispatch.c  worker traffic, and the dispatch of jobs to workers
-    broker_curve.c     --curve: the CURVE server, zauth, refusals logged
+    broker_curve.c     --curve: the CURVE server, the ZAP handler, refusals logged
 */
 #ifndef BROKER_INTERNAL_H_INCLUDED
 #define BROKER_INTERNAL_H_INCLUDED
@@ -30,7 +30,7 @@ typedef struct
     broker_config_t config;
     ff_proto_limits_t limits;
     zsock_t *router;
-    zactor_t *auth;     //  --curve: czmq's zauth, allowing the certificates in --allow
+    zactor_t *zap;      //  --curve: the ZAP handler (broker_zap.h), allowing --allow's keys
     zactor_t *refusals; //  --curve: logs the peers whose handshake failed
     char endpoint[256];
     broker_store_t *store;
@@ -179,12 +179,13 @@ int broker_curve_check (const broker_config_t *config, ff_curve_cert_t *cert, ch
                         size_t error_size);
 
 //  Make the unbound ROUTER a CURVE server with the broker's certificate,
-//  with a zauth actor allowing the public certificates in --allow (zauth
-//  reads the directory again when it changes; an empty one allows no one),
-//  and the refusals logged. 0, or -1 with error.
+//  with the ZAP handler (broker_zap.h) allowing the public certificates in
+//  --allow (read again within a second of a change; an empty directory
+//  allows no one), and the refusals logged. 0, or -1 with error.
 int broker_curve_setup (broker_t *self, char *error, size_t error_size);
 
-//  Stop logging refusals (before the ROUTER and zauth are destroyed).
+//  Stop logging refusals (before the ROUTER and the ZAP handler are
+//  destroyed: the ROUTER first, so that it is never without a handler).
 void broker_curve_stop (broker_t *self);
 
 //  True when a bound endpoint (as zsock_last_endpoint resolves it) reaches

@@ -4,42 +4,53 @@
 
 #include <czmq.h>
 #include <errno.h>
+#include <fcntl.h>
 #include <sodium.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
-//  The most a certificate file may hold (zcert writes about 400 bytes).
-#define S_CERT_MAX 65536
-
 //  The text of a file, NUL-terminated (malloc'ed, *size bytes with the
-//  terminator), its mode in *mode; NULL with errno.
+//  terminator), its mode in *mode; NULL with why it could not be read in
+//  *why. Opened without blocking, so that a FIFO put where a certificate
+//  was expected is refused rather than waited on for ever.
 static char *
-s_read_small (const char *path, size_t *size, mode_t *mode)
+s_read_small (const char *path, size_t *size, mode_t *mode, const char **why)
 {
-    FILE *file = fopen (path, "rb");
-    if (!file)
+    int fd = open (path, O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0) {
+        *why = strerror (errno);
         return NULL;
+    }
     struct stat info;
-    int error = fstat (fileno (file), &info)                           ? errno
-                : S_ISDIR (info.st_mode)                               ? EISDIR
-                : !S_ISREG (info.st_mode) || info.st_size > S_CERT_MAX ? EFBIG
-                                                                       : 0;
-    if (error) {
-        fclose (file);
-        errno = error;
-        return NULL;
+    *why = fstat (fd, &info)                  ? strerror (errno)
+           : S_ISDIR (info.st_mode)           ? "a directory, not a certificate"
+           : !S_ISREG (info.st_mode)          ? "not a regular file"
+           : info.st_size > FF_CURVE_CERT_MAX ? "larger than a certificate can be (64 KiB)"
+                                              : NULL;
+    char *text = NULL;
+    if (!*why) {
+        *size = (size_t) info.st_size + 1;
+        *mode = info.st_mode;
+        text = calloc (1, *size);
+        size_t got = 0;
+        while (text && got < *size - 1) {
+            ssize_t n = read (fd, text + got, *size - 1 - got);
+            if (n < 0 && errno == EINTR)
+                continue;
+            if (n <= 0)
+                break;
+            got += (size_t) n;
+        }
+        if (!text || got != *size - 1) {
+            *why = text ? "it changed while it was read" : "out of memory";
+            if (text)
+                sodium_memzero (text, *size);
+            free (text);
+            text = NULL;
+        }
     }
-    *size = (size_t) info.st_size + 1;
-    *mode = info.st_mode;
-    char *text = calloc (1, *size);
-    size_t got = text ? fread (text, 1, *size - 1, file) : 0;
-    fclose (file);
-    if (!text || got != *size - 1) {
-        free (text);
-        errno = EIO;
-        return NULL;
-    }
+    close (fd);
     return text;
 }
 
@@ -154,10 +165,10 @@ s_cert_file (const char *path, bool want_secret, ff_curve_cert_t *cert, ff_err_t
     memset (cert, 0, sizeof *cert);
     size_t size = 0;
     mode_t mode = 0;
-    char *text = s_read_small (path, &size, &mode);
+    const char *why = NULL;
+    char *text = s_read_small (path, &size, &mode, &why);
     if (!text)
-        return ff_err_set (err, FF_EINVAL, "%s: %s", path,
-                           errno == EFBIG ? "larger than a certificate can be" : strerror (errno));
+        return ff_err_set (err, FF_EINVAL, "%s: %s", path, why);
     int rc = s_parse_cert (text, cert);
     sodium_memzero (text, size);
     free (text);

@@ -16,6 +16,10 @@
 
 #include <stdbool.h>
 
+//  The most a certificate file may hold (zcert writes about 400 bytes):
+//  a larger file is not read, and is refused as none.
+#define FF_CURVE_CERT_MAX 65536
+
 //  A key as Z85 text: 40 characters (32 bytes) and the terminator.
 #define FF_CURVE_KEY_TXT 41
 
@@ -32,7 +36,9 @@ typedef struct
 //  is taken only from a file no other user may read or write (mode 0600,
 //  as keygen writes it: ssh's rule), and only when it is the public key's
 //  own (the pair checked with libsodium). need_secret false (the server's
-//  key): only the public key is read, never a secret file.
+//  key, a certificate in the broker's --allow): only the public key is
+//  read, never a secret file. Only a regular file of at most
+//  FF_CURVE_CERT_MAX bytes is read (a FIFO is refused, not waited on).
 //  0, or -1 with err (FF_EINVAL) naming the file and what was wrong (the
 //  errno text when it cannot be read). *cert is zeroed first.
 int ff_curve_cert_load (const char *path, bool need_secret, ff_curve_cert_t *cert, ff_err_t *err);

@@ -155,6 +155,11 @@ FF_TEST (security_peek_steps_and_queries)
 FF_TEST (security_certificates_load_as_keygen_writes_them)
 FF_TEST (security_broker_and_worker_check_their_options)
 FF_TEST (security_certificate_reader_refuses_what_it_must)
+/* --allow read by our own ZAP handler, not czmq's zauth */
+FF_TEST (zap_allowed_dir_reader_keeps_only_certificates)
+FF_TEST (zap_allowed_dir_reader_is_bounded)
+FF_TEST (zap_handler_answers_every_request)
+FF_TEST (zap_handler_lets_in_only_allowed_curve_clients)
 /* walk JSON read back (issue 6) */
 FF_TEST (walk_read_gives_back_the_walk_written)
 FF_TEST (walk_read_names_what_is_wrong)
