@@ -186,10 +186,13 @@ ff_client_send (ff_client_t *self, const char *service, const ff_buf_t *body, ff
                                "%s: the request cannot be sent: the broker refused this client's "
                                "CURVE handshake%s, or %d requests already wait",
                                self->endpoint, S_CURVE_HINT, S_QUEUE_MAX);
+        //  EAGAIN also when no connection has completed: a plain client of a
+        //  CURVE broker is refused at its greeting, and can be before it sends.
         if (why == EAGAIN)
             return ff_err_set (err, FF_EUNAVAILABLE,
-                               "%s: %d requests already wait to be sent: the broker is not "
-                               "taking them",
+                               "%s: the request cannot be sent: no connection to the broker "
+                               "completed (a broker run with --curve answers only CURVE "
+                               "clients: docs/security.md), or %d requests already wait",
                                self->endpoint, S_QUEUE_MAX);
         return ff_err_set (err, FF_EUNAVAILABLE, "cannot send to %s: %s", self->endpoint,
                            zmq_strerror (why));
