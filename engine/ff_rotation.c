@@ -117,6 +117,18 @@ s_nearest_turn (double a, double reference)
     return a + 360.0 * round ((reference - a) / 360.0);
 }
 
+//  An unwrapped angle kept within FF_EULER_LIMIT, so that every walk can be
+//  read back: a turn back where it passed it. Within it, the angle as it is.
+static double
+s_within_limit (double a)
+{
+    if (a > FF_EULER_LIMIT)
+        a -= 360;
+    else if (a < -FF_EULER_LIMIT)
+        a += 360;
+    return fabs (a) <= FF_EULER_LIMIT ? a : remainder (a, 360);
+}
+
 ff_vec3
 ff_quat_to_euler_xyz (ff_quat_t q, const ff_vec3 *previous)
 {
@@ -147,7 +159,8 @@ ff_quat_to_euler_xyz (ff_quat_t q, const ff_vec3 *previous)
         ff_v3 (s_nearest_turn (e.x, p.x), s_nearest_turn (e.y, p.y), s_nearest_turn (e.z, p.z));
     ff_vec3 two = ff_v3 (s_nearest_turn (e.x + 180, p.x), s_nearest_turn (180 - e.y, p.y),
                          s_nearest_turn (e.z + 180, p.z));
-    return ff_v3_dist2 (one, p) <= ff_v3_dist2 (two, p) ? one : two;
+    ff_vec3 r = ff_v3_dist2 (one, p) <= ff_v3_dist2 (two, p) ? one : two;
+    return ff_v3 (s_within_limit (r.x), s_within_limit (r.y), s_within_limit (r.z));
 }
 
 static ff_quat_t

@@ -34,9 +34,27 @@ ff_quat_t ff_quat_slerp (ff_quat_t a, ff_quat_t b, double t);
 //  Rotate v by q.
 ff_vec3 ff_quat_apply (ff_quat_t q, ff_vec3 v);
 
+//  The largest Euler angle ff_quat_to_euler_xyz returns, in degrees, and so
+//  the largest in any walk: readers of walks accept every angle within it
+//  (ff_walk_read.c, and footfall.walk.EULER_LIMIT in Python, which must
+//  equal it). Unwrapped angles grow as a node keeps turning or rolling, and
+//  this is more than the longest walk can unwrap: a track's first key is
+//  within 180 of zero and each later one within 180 of the key before; a
+//  step computes two keys of a foot (mid-swing, landing: the lift copies
+//  the landing before it) and one of the body, so FF_WALK_MAX_STEPS steps
+//  reach at most 180 + 360 x FF_WALK_MAX_STEPS. It is 360 x
+//  (FF_WALK_MAX_STEPS + 1): the spare half turn covers rounding to float32
+//  when written (4 degrees apart at this size), and it is a float32 itself,
+//  so an angle within it stays within it once rounded.
+#define FF_EULER_LIMIT 36000360
+
 //  Euler XYZ in degrees. `previous` (may be NULL) picks, among the angle
 //  triples giving this rotation, the one nearest the previous key's, so that
-//  curves never jump by 360 degrees or flip (Maya's Euler filter).
+//  curves never jump by 360 degrees or flip (Maya's Euler filter). No angle
+//  is ever past ±FF_EULER_LIMIT: one that unwrapping would take past it is
+//  taken a turn back towards zero instead (the curve's one jump of 360, and
+//  one more each turn it goes on, at a size no walk reaches; an angle still
+//  past it, after a previous key past it, is given as its principal value).
 ff_vec3 ff_quat_to_euler_xyz (ff_quat_t q, const ff_vec3 *previous);
 
 //  The quaternion for Euler XYZ angles in degrees.

@@ -18,6 +18,13 @@
 #define S_MAX_STEP_RECORDS (FF_WALK_MAX_STEPS * FF_RIG_MAX_FEET)
 #define S_FIELD_MAX 96
 
+//  Angles are read within what the longest walk can unwrap (ff_rotation.h):
+//  a walk of more steps could pass FF_EULER_LIMIT, and its curves would then
+//  jump by a turn where they met it.
+_Static_assert (FF_EULER_LIMIT >= 360LL * FF_WALK_MAX_STEPS + 180,
+                "FF_EULER_LIMIT is less than FF_WALK_MAX_STEPS steps can unwrap: raise it, "
+                "and footfall.walk.EULER_LIMIT with it");
+
 typedef struct
 {
     const char *source;
@@ -178,7 +185,7 @@ s_read_track (s_reader_t *self, json_t *keys, const char *where, ff_track_t *tra
         if (s_vector (self, json_object_get (record, "pos"), item, FF_COORD_LIMIT, &key->pos))
             return -1;
         snprintf (item, sizeof item, "%s.rot", field);
-        if (s_vector (self, json_object_get (record, "rot"), item, 360, &key->rot))
+        if (s_vector (self, json_object_get (record, "rot"), item, FF_EULER_LIMIT, &key->rot))
             return -1;
         //  Equal frames happen (a lift on the frame of the previous landing is
         //  left out, never doubled); frames going back never do.

@@ -6,7 +6,8 @@
     field is checked before it is used: its type, its range, the names the
     writers will put into MEL or USD, the references between steps and feet,
     and the limits the generator itself keeps (FF_WALK_MAX_STEPS steps,
-    FF_RIG_MAX_FEET feet, FF_WALK_LAST_FRAME). A bad field is named with its
+    FF_RIG_MAX_FEET feet, FF_WALK_LAST_FRAME, angles within FF_EULER_LIMIT:
+    every walk the engine writes reads back). A bad field is named with its
     path: "walk.json: feet[1].keys[3].pos[2]: expected a number".
 
     Read back and written again as JSON, a walk is the same bytes: every

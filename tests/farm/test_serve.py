@@ -98,3 +98,18 @@ def test_bad_serve_options_are_usage_errors_naming_the_option(args, named):
     result = run(["serve", *args], check=False, timeout=30)
     assert result.returncode == 64, result.stderr
     assert named in result.stderr.decode()
+
+
+def test_a_walk_past_a_turn_comes_back_from_the_farm_with_its_terrain(serve, tmp_path):
+    """walk --server --with-terrain reads the farm's walk JSON back to write
+    it here: the spider's walk round the ball unwraps past 360 degrees, and
+    once made the reader refuse it (issue 13). The same file as in-process."""
+    ball = tmp_path / "ball.ffb"
+    run(["terrain", "gen", "sphere", "--size", 2, "--separation", 0.02, "-o", ball])
+    s = serve("--workers", 1)
+    until(lambda: s.threads() == 1, 20, "serve's worker thread to report")
+    walk = ["walk", "--terrain", ball, "--rig", "spider", "--steps", 200, "--at", "0,1.06,0",
+            "--format", "glb", "--with-terrain"]
+    local = run(walk).stdout
+    remote = run(walk + ["--server", s.endpoint, "--timeout", 30]).stdout
+    assert remote == local and local[:4] == b"glTF"

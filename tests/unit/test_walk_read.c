@@ -9,21 +9,29 @@
 #include "ff_walk_read.h"
 #include "ff_writers.h"
 
+#include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 static ff_grid_t *
-s_grid (ff_gen_kind_t kind, double size)
+s_grid_at (ff_gen_kind_t kind, double size, double separation)
 {
     ff_gen_options_t options = ff_gen_options_default ();
     options.size = size;
-    options.separation = 0.05;
+    options.separation = separation;
     ff_err_t err;
     ff_terrain_t *terrain = ff_terrain_generate (kind, &options, &err);
     FF_CHECK_MSG (terrain, "%s", err.message);
     ff_grid_t *grid = ff_grid_new (&terrain, NULL, &err);
     FF_CHECK_MSG (grid, "%s", err.message);
     return grid;
+}
+
+static ff_grid_t *
+s_grid (ff_gen_kind_t kind, double size)
+{
+    return s_grid_at (kind, size, 0.05);
 }
 
 static char *
@@ -149,7 +157,8 @@ test_walk_read_names_what_is_wrong (void)
          "feet[0].keys[1].frame: frame 0.5 comes before the previous key's (1)"},
         {"\"rot\": [0, 0, 0]}", "\"rot\": [0, 0, 0], \"scale\": 1}",
          "feet[0].keys[0]: 'scale' is not a walk field"},
-        {"\"rot\": [0, 0, 0]}", "\"rot\": [0, 0, 400]}", "feet[0].keys[0].rot[2]: 400 is outside"},
+        {"\"rot\": [0, 0, 0]}", "\"rot\": [0, 0, 36000361]}",
+         "feet[0].keys[0].rot[2]: 36000361 is outside [-36000360, 36000360]"},
         {"{\"name\": \"R_foot\"", "{\"name\": \"L_foot\"",
          "feet[1].name: 'L_foot' is also the name of feet[0]"},
         {"{\"name\": \"R_foot\", \"keys\": [", "{\"name\": \"R_foot\", \"keys\": [], \"k\": [",
@@ -209,4 +218,82 @@ test_walk_read_names_what_is_wrong (void)
     free (json);
     ff_walk_destroy (&walk);
     ff_grid_destroy (&plane);
+}
+
+//  The largest angle of a walk's keys.
+static double
+s_largest_angle (const ff_walk_t *walk)
+{
+    double largest = 0;
+    for (int t = 0; t <= walk->rig.foot_count; t++) {
+        const ff_track_t *track = t < walk->rig.foot_count ? &walk->feet[t] : &walk->body;
+        for (int k = 0; k < track->count; k++)
+            largest = fmax (largest, fmax (fabs (track->keys[k].rot.x),
+                                           fmax (fabs (track->keys[k].rot.y),
+                                                 fabs (track->keys[k].rot.z))));
+    }
+    return largest;
+}
+
+//  Angles are unwrapped from key to key, so a walk that turns or rolls for
+//  long goes past a whole turn (issue 13: its own readers refused it). It is
+//  read back, and written again the same bytes; so are angles at the limit.
+void
+test_walk_read_takes_angles_unwrapped_past_a_turn (void)
+{
+    ff_grid_t *plane = s_grid (FF_GEN_PLANE, 6);
+    ff_grid_t *ball = s_grid_at (FF_GEN_SPHERE, 2, 0.02);
+    struct
+    {
+        const ff_grid_t *grid;
+        ff_rig_template_t rig;
+        int steps;
+        double turn;
+        bool has_at;
+        ff_vec3 at;
+        double past; //  the walk's angles go beyond this
+    } cases[] = {{plane, FF_RIG_QUADRUPED, 300, 30, false, {0, 0, 0}, 4000},
+                 //  the walk of issue 13, rolling round the ball
+                 {ball, FF_RIG_SPIDER, 200, 0, true, {0, 1.06, 0}, 400}};
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        ff_rig_t rig;
+        ff_err_t err;
+        FF_CHECK (ff_rig_template (&rig, cases[c].rig, 1, &err) == 0);
+        ff_walk_params_t params = ff_walk_params_default ();
+        params.steps = cases[c].steps;
+        params.turn = cases[c].turn;
+        params.has_at = cases[c].has_at;
+        params.at = cases[c].at;
+        ff_walk_t *walk = ff_walk_generate (cases[c].grid, &rig, &params, &err);
+        FF_CHECK_MSG (walk, "%s", err.message);
+        FF_CHECK_INT (walk->steps_done, cases[c].steps);
+        FF_CHECK_MSG (s_largest_angle (walk) > cases[c].past, "case %zu: angles within %g", c,
+                      s_largest_angle (walk));
+        FF_CHECK (s_largest_angle (walk) <= FF_EULER_LIMIT);
+        char *json = s_json (walk);
+        ff_walk_t *again = ff_walk_read_json (json, strlen (json), "walk.json", &err);
+        FF_CHECK_MSG (again, "case %zu: %s", c, err.message);
+        char *json_again = s_json (again);
+        FF_CHECK_STR (json_again, json);
+        ff_walk_destroy (&again);
+        //  and angles at the limit itself: read, and written again as they were
+        if (c == 0) {
+            char at_limit[64];
+            snprintf (at_limit, sizeof at_limit, "\"rot\": [%d, %d, 0]}", FF_EULER_LIMIT,
+                      -FF_EULER_LIMIT);
+            char *edge = s_spoil (json, "\"rot\": [0, 0, 0]}", at_limit);
+            again = ff_walk_read_json (edge, strlen (edge), "edge.json", &err);
+            FF_CHECK_MSG (again, "%s", err.message);
+            char *edge_again = s_json (again);
+            FF_CHECK_STR (edge_again, edge);
+            free (edge);
+            free (edge_again);
+            ff_walk_destroy (&again);
+        }
+        free (json);
+        free (json_again);
+        ff_walk_destroy (&walk);
+    }
+    ff_grid_destroy (&plane);
+    ff_grid_destroy (&ball);
 }

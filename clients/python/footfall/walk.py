@@ -5,7 +5,8 @@
 ``ff_write_json``, every number the shortest text that reads back as the same
 float32 (``footfall.number``). Values are float32-rounded Python floats;
 positions are (x, y, z) tuples in the terrain's units, rotations Euler angles
-in degrees, rotate order xyz.
+in degrees, rotate order xyz, unwrapped from key to key and so within
+``EULER_LIMIT``.
 """
 
 import math
@@ -20,7 +21,14 @@ from .errors import FootfallError
 from .files import write_file
 from .number import f32, format_number
 
-__all__ = ["Walk", "Step", "Track", "Key"]
+__all__ = ["Walk", "Step", "Track", "Key", "EULER_LIMIT"]
+
+#: The largest angle (degrees) of a walk, as the engine's FF_EULER_LIMIT
+#: (engine/ff_rotation.h, where it is derived): 360 x (100,000 steps + 1),
+#: more than the longest walk unwraps. Readers of walks, the engine's and
+#: this one, accept every ``rot`` within it and refuse one past it, and
+#: ``to_json`` will not write one past it.
+EULER_LIMIT = 36_000_360
 
 
 class Key(NamedTuple):
@@ -100,6 +108,21 @@ class _Reader:
             self.fail(where, "expected an array of 3 numbers")
         return (f32(value[0]), f32(value[1]), f32(value[2]))
 
+    def rotation(self, value, where):
+        """A ``rot``: each angle, as written, within EULER_LIMIT (as the
+        engine checks it, before rounding to float32)."""
+        if isinstance(value, list) and len(value) == 3 \
+                and all(jsontext.is_number(v) for v in value):
+            for i, v in enumerate(value):
+                if not abs(v) <= EULER_LIMIT:
+                    try:
+                        said = format(float(v), ".9g")
+                    except OverflowError:  # an integer no double holds
+                        said = str(v)[:12] + "..."
+                    self.fail(f"{where}[{i}]",
+                              f"{said} is outside [-{EULER_LIMIT}, {EULER_LIMIT}]")
+        return self.vector(value, where)
+
     def array(self, value, where):
         if not isinstance(value, list):
             self.fail(where, "expected an array")
@@ -113,7 +136,7 @@ class _Reader:
             self.keys(key, ("frame", "pos", "rot"), at)
             keys.append(Key(self.number(key["frame"], f"{at}.frame"),
                             self.vector(key["pos"], f"{at}.pos"),
-                            self.vector(key["rot"], f"{at}.rot")))
+                            self.rotation(key["rot"], f"{at}.rot")))
         return Track(self.string(value["name"], f"{where}.name"), keys)
 
 
@@ -199,9 +222,10 @@ class Walk:
 
         A walk made or changed in code is checked as it is written: what a
         reader of walks would refuse (a number that is not one, or not
-        finite at float32, a vector not of 3 numbers, ``steps_done`` not a
-        whole number, a rotation order but ``xyz``, text that is not
-        Unicode, a track that is not a Track) raises
+        finite at float32, an angle past ``EULER_LIMIT`` at float32, a
+        vector not of 3 numbers, ``steps_done`` not a whole number, a
+        rotation order but ``xyz``, text that is not Unicode, a track that
+        is not a Track) raises
         ``FootfallError("bad_input", "walk: FIELD: what")``. A key may be a
         ``Key`` or any (frame, pos, rot) triple.
         """
@@ -224,11 +248,18 @@ class Walk:
             x, y, z = v
             return f"[{n(x)}, {n(y)}, {n(z)}]"
 
+        def rotation(v):
+            x, y, z = v
+            if not (abs(x) <= EULER_LIMIT and abs(y) <= EULER_LIMIT and abs(z) <= EULER_LIMIT) \
+                    and not all(abs(f32(c)) <= EULER_LIMIT for c in v):
+                raise ValueError("an angle past EULER_LIMIT")  # _Writing names it
+            return vector(v)
+
         def track(t):
             if not t.keys:
                 return '"keys": []'
             keys = ",\n".join(f'      {{"frame": {n(k[0])}, "pos": {vector(k[1])}, '
-                              f'"rot": {vector(k[2])}}}' for k in t.keys)
+                              f'"rot": {rotation(k[2])}}}' for k in t.keys)
             return f'"keys": [\n{keys}\n    ]'
 
         out = ['{\n  "format": "footfall.walk",\n  "version": 1,\n  "terrain": ', s(self.terrain),
@@ -330,6 +361,15 @@ class _Writing:
         for i, item in enumerate(value):
             self.number(item, f"{where}[{i}]")
 
+    def rotation(self, value, where):
+        self.vector(value, where)
+        for i, item in enumerate(value):
+            if hasattr(item, "item") and getattr(item, "ndim", 1) == 0:
+                item = item.item()
+            if abs(f32(item)) > EULER_LIMIT:
+                self.fail(f"{where}[{i}]", f"{item!r} is past ±{EULER_LIMIT} degrees "
+                          "(EULER_LIMIT), which readers of walks refuse")
+
     def track(self, track, where):
         if not isinstance(track, Track):
             self.fail(where, "expected a Track")
@@ -340,4 +380,4 @@ class _Writing:
                 self.fail(f"{where}.keys[{k}]", "expected a Key(frame, pos, rot)")
             self.number(key[0], f"{where}.keys[{k}].frame")
             self.vector(key[1], f"{where}.keys[{k}].pos")
-            self.vector(key[2], f"{where}.keys[{k}].rot")
+            self.rotation(key[2], f"{where}.keys[{k}].rot")
