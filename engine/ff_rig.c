@@ -176,13 +176,70 @@ s_parse_gait (ff_rig_t *rig, json_t *gait, char (*foot_groups)[FF_RIG_NAME_MAX],
     return 0;
 }
 
+const char *
+ff_style_name (ff_style_t style)
+{
+    return style == FF_STYLE_THESIS ? "thesis" : "natural";
+}
+
+int
+ff_style_from_name (const char *name, ff_style_t *style)
+{
+    if (strcmp (name, "natural") == 0)
+        *style = FF_STYLE_NATURAL;
+    else if (strcmp (name, "thesis") == 0)
+        *style = FF_STYLE_THESIS;
+    else
+        return -1;
+    return 0;
+}
+
+//  The natural style's fields: style, sole, min_step_width. Absent ones are
+//  left NAN (the style: natural) for ff_rig_validate to default.
+static int
+s_parse_style (ff_rig_t *rig, json_t *root, ff_err_t *err)
+{
+    rig->style = FF_STYLE_NATURAL;
+    json_t *value = json_object_get (root, "style");
+    if (value && !(json_is_string (value)
+                   && ff_style_from_name (json_string_value (value), &rig->style) == 0))
+        return ff_err_set (err, FF_EINVAL, "style: expected \"natural\" or \"thesis\"");
+    rig->sole = (ff_sole_t){NAN, NAN, NAN, NAN};
+    rig->min_step_width = NAN;
+    json_t *sole = json_object_get (root, "sole");
+    if (sole) {
+        static const char *const keys[] = {"length", "width", "heel", "ball", NULL};
+        if (!json_is_object (sole))
+            return ff_err_set (err, FF_EINVAL,
+                               "sole: expected an object with length, width, heel and ball");
+        if (s_known_keys (sole, keys, "sole", err))
+            return -1;
+        double *fields[4] = {&rig->sole.length, &rig->sole.width, &rig->sole.heel,
+                             &rig->sole.ball};
+        for (int k = 0; k < 4; k++) {
+            char field[32];
+            snprintf (field, sizeof field, "sole.%s", keys[k]);
+            if (!json_object_get (sole, keys[k]))
+                return ff_err_set (err, FF_EINVAL, "%s: missing (a sole gives all four of "
+                                   "length, width, heel and ball)", field);
+            if (s_number (json_object_get (sole, keys[k]), field, 0, 1000, fields[k], err))
+                return -1;
+        }
+    }
+    if ((value = json_object_get (root, "min_step_width"))
+        && s_number (value, "min_step_width", 0, 1, &rig->min_step_width, err))
+        return -1;
+    return 0;
+}
+
 int
 ff_rig_parse (ff_rig_t *rig, const char *text, size_t length, const char *name, ff_err_t *err)
 {
     static const char *const known[] = {"format",      "version",     "name",        "body",
                                         "forward",     "up",          "feet",        "gait",
                                         "step_length", "step_height", "foot_radius", "clearance",
-                                        "max_angle",   "body_mode",   NULL};
+                                        "max_angle",   "body_mode",   "style",
+                                        "sole",        "min_step_width", NULL};
     memset (rig, 0, sizeof *rig);
     json_error_t parse_error;
     json_t *root = json_loadb (text, length, JSON_REJECT_DUPLICATES, &parse_error);
@@ -269,6 +326,8 @@ ff_rig_parse (ff_rig_t *rig, const char *text, size_t length, const char *name, 
     if ((value = json_object_get (root, "max_angle"))
         && s_number (value, "max_angle", 0, 180, &rig->max_angle, err))
         goto done;
+    if (s_parse_style (rig, root, err))
+        goto done;
     rc = ff_rig_validate (rig, "", err);
 done:
     if (rc)
@@ -306,6 +365,11 @@ s_canonicalise (ff_rig_t *rig)
     rig->foot_radius = s_f32 (rig->foot_radius);
     rig->clearance = s_f32 (rig->clearance);
     rig->max_angle = s_f32 (rig->max_angle);
+    rig->sole.length = s_f32 (rig->sole.length);
+    rig->sole.width = s_f32 (rig->sole.width);
+    rig->sole.heel = s_f32 (rig->sole.heel);
+    rig->sole.ball = s_f32 (rig->sole.ball);
+    rig->min_step_width = s_f32 (rig->min_step_width);
 }
 
 //  How far from unit length, or from perpendicular, a vector rounded to
@@ -324,6 +388,42 @@ s_unit (ff_vec3 v)
     if (fabs (ff_v3_len (v) - 1.0) < S_F32_SLACK)
         return v;
     return ff_v3_normalize (v);
+}
+
+//  A rig without a sole gets one the size its foot_radius suggests (the
+//  biped template's proportions: a width of 5/3 foot_radius, 2.6 widths
+//  long, the key point 0.6 widths in front of the heel, the ball 1.4 in
+//  front of the key point); so does one built in code with it all zero. A
+//  sole given is checked: the key point on it,
+//  the ball in front of it and no further than the toe.
+static int
+s_validate_sole (ff_rig_t *rig, const char *name, const char *colon, ff_err_t *err)
+{
+    ff_sole_t *sole = &rig->sole;
+    bool unset = isnan (sole->length) && isnan (sole->width) && isnan (sole->heel)
+                 && isnan (sole->ball);
+    bool zero = sole->length == 0 && sole->width == 0 && sole->heel == 0 && sole->ball == 0;
+    if (unset || zero) { //  (zero: a rig built in code that left it out)
+        double width = rig->foot_radius * 5.0 / 3.0;
+        *sole = (ff_sole_t){2.6 * width, width, 0.6 * width, 1.4 * width};
+    }
+    if (!(sole->length > 0 && sole->length <= 1000))
+        return ff_err_set (err, FF_EINVAL, "%s%ssole.length: %g must be in (0, 1000]", name,
+                           colon, sole->length);
+    if (!(sole->width > 0 && sole->width <= 1000))
+        return ff_err_set (err, FF_EINVAL, "%s%ssole.width: %g must be in (0, 1000]", name, colon,
+                           sole->width);
+    if (!(sole->heel >= 0 && sole->heel < sole->length))
+        return ff_err_set (err, FF_EINVAL,
+                           "%s%ssole.heel: %g must be in [0, sole.length %g): the key point "
+                           "lies on the sole",
+                           name, colon, sole->heel, sole->length);
+    if (!(sole->ball > 0 && sole->heel + sole->ball <= sole->length))
+        return ff_err_set (err, FF_EINVAL,
+                           "%s%ssole.ball: %g must be in (0, sole.length - sole.heel = %g]: the "
+                           "ball lies in front of the key point, not past the toe",
+                           name, colon, sole->ball, sole->length - sole->heel);
+    return 0;
 }
 
 int
@@ -374,6 +474,15 @@ ff_rig_validate (ff_rig_t *rig, const char *name, ff_err_t *err)
         rig->clearance = rig->step_height / 4;
     if (isnan (rig->max_angle))
         rig->max_angle = rig->body_mode == FF_BODY_UPRIGHT ? 60 : 120;
+    if (s_validate_sole (rig, name, colon, err))
+        return -1;
+    if (isnan (rig->min_step_width))
+        rig->min_step_width = 0.5;
+    if (!(rig->min_step_width >= 0 && rig->min_step_width <= 1))
+        return ff_err_set (err, FF_EINVAL, "%s%smin_step_width: %g is outside [0, 1]", name, colon,
+                           rig->min_step_width);
+    if (rig->style != FF_STYLE_NATURAL && rig->style != FF_STYLE_THESIS)
+        return ff_err_set (err, FF_EINVAL, "%s%sstyle: not a style", name, colon);
     s_canonicalise (rig);
     return 0;
 }
@@ -446,6 +555,7 @@ ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *
     rig->forward = ff_v3 (0, 0, 1);
     rig->up = ff_v3 (0, 1, 0);
     rig->step_height = rig->clearance = rig->foot_radius = rig->max_angle = NAN;
+    rig->min_step_width = NAN;
     snprintf (rig->name, sizeof rig->name, "%s", s_template_names[kind]);
     snprintf (rig->body_name, sizeof rig->body_name, "%s_body", s_template_names[kind]);
     switch (kind) {
@@ -457,6 +567,7 @@ ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *
             rig->step_length = 1.2;
             rig->step_height = 0.15;
             rig->foot_radius = 0.06; //  half a shoe's width
+            rig->sole = (ff_sole_t){0.26, 0.10, 0.06, 0.14};
             rig->body_mode = FF_BODY_UPRIGHT;
             break;
         case FF_RIG_QUADRUPED:
@@ -468,6 +579,7 @@ ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *
             s_add_foot (rig, "RF_foot", ff_v3 (-0.15, 0, 0.4), "RF");
             rig->step_length = 0.6;
             rig->step_height = 0.1;
+            rig->sole = (ff_sole_t){0.09, 0.07, 0.03, 0.04}; //  a paw
             rig->body_mode = FF_BODY_ALIGNED;
             break;
         case FF_RIG_HEXAPOD:
@@ -481,6 +593,7 @@ ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *
             s_add_foot (rig, "R3_foot", ff_v3 (-0.15, 0, -0.1), "B");
             rig->step_length = 0.1;
             rig->step_height = 0.03;
+            rig->sole = (ff_sole_t){0.02, 0.012, 0.005, 0.01}; //  the tarsus' tip
             rig->body_mode = FF_BODY_ALIGNED;
             break;
         case FF_RIG_SPIDER:
@@ -500,10 +613,15 @@ ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *
             }
             rig->step_length = 0.08;
             rig->step_height = 0.03;
+            rig->sole = (ff_sole_t){0.016, 0.01, 0.004, 0.008};
             rig->body_mode = FF_BODY_ALIGNED;
             break;
         }
     }
+    rig->sole.length *= scale;
+    rig->sole.width *= scale;
+    rig->sole.heel *= scale;
+    rig->sole.ball *= scale;
     if (!isnan (rig->foot_radius))
         rig->foot_radius *= scale;
     rig->pivot = ff_v3_scale (rig->pivot, scale);
@@ -568,7 +686,18 @@ ff_rig_write_json (const ff_rig_t *rig, ff_buf_t *out)
     ff_buf_number (out, rig->clearance);
     ff_buf_puts (out, ",\n  \"max_angle\": ");
     ff_buf_number (out, rig->max_angle);
-    ff_buf_printf (out, ",\n  \"body_mode\": \"%s\"\n}\n",
-                   rig->body_mode == FF_BODY_UPRIGHT ? "upright" : "aligned");
+    ff_buf_printf (out, ",\n  \"body_mode\": \"%s\",\n  \"style\": \"%s\",\n  \"sole\": {\"length\": ",
+                   rig->body_mode == FF_BODY_UPRIGHT ? "upright" : "aligned",
+                   ff_style_name (rig->style));
+    ff_buf_number (out, rig->sole.length);
+    ff_buf_puts (out, ", \"width\": ");
+    ff_buf_number (out, rig->sole.width);
+    ff_buf_puts (out, ", \"heel\": ");
+    ff_buf_number (out, rig->sole.heel);
+    ff_buf_puts (out, ", \"ball\": ");
+    ff_buf_number (out, rig->sole.ball);
+    ff_buf_puts (out, "},\n  \"min_step_width\": ");
+    ff_buf_number (out, rig->min_step_width);
+    ff_buf_puts (out, "\n}\n");
     return out->failed ? -1 : 0;
 }

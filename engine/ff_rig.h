@@ -6,6 +6,12 @@
     a gait group, the order the groups step in, step length and height, and
     the body mode: `upright` (bipeds stay upright) or `aligned` to the
     average foot normal (insects and spiders, on walls and ceilings too).
+    The style says how a walk is made of it: `natural` (the default: soles
+    fitted to the ground, designed swings, rolling stance, turns that never
+    cross the feet) or `thesis` (the 2005 tool's walk: a foot is a point,
+    three keys a swing). The sole is the foot's footprint about its key
+    point (the IK handle's ground point): `heel` back to the heel, `ball`
+    forward to the ball, `length` heel to toe, `width` across.
 
     Names become Maya node names in MEL output, so they follow Maya's rule:
     letters, digits and '_', not starting with a digit, in parts joined by
@@ -27,6 +33,20 @@ typedef enum
     FF_BODY_UPRIGHT,
     FF_BODY_ALIGNED
 } ff_body_mode_t;
+
+typedef enum
+{
+    FF_STYLE_NATURAL,
+    FF_STYLE_THESIS
+} ff_style_t;
+
+//  The foot's footprint, from its key point along the foot's forward: the
+//  heel lies `heel` behind it, the ball `ball` in front, the toe `length -
+//  heel` in front; `width` across.
+typedef struct
+{
+    double length, width, heel, ball;
+} ff_sole_t;
 
 typedef struct
 {
@@ -52,6 +72,10 @@ typedef struct
                         //  middle 80% of the swing (the ends are lift-off and landing)
     double max_angle;   //  the most a landing's normal may turn from the lift's (degrees)
     ff_body_mode_t body_mode;
+    ff_style_t style;
+    ff_sole_t sole;        //  (natural style) the footprint each landing is fitted by
+    double min_step_width; //  (natural) the least a landing lies beside the feet of the other
+                           //  side, as a fraction of their rest spacing
 } ff_rig_t;
 
 typedef enum
@@ -73,8 +97,14 @@ int ff_rig_load (ff_rig_t *rig, const char *path, ff_err_t *err);
 
 //  One of the templates, sized in metres and multiplied by scale: a biped with
 //  hips about 1 m up, a quadruped about 1 m long, a hexapod and a spider about
-//  0.3 m across. -1 when scale is not positive and finite.
+//  0.3 m across, each with a sole of its feet' size (the biped's 0.26 x 0.10 m,
+//  heel 0.06, ball 0.14). -1 when scale is not positive and finite.
 int ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *err);
+
+//  "natural" or "thesis" (the style's name in rig and walk files), and back:
+//  -1 for any other name.
+const char *ff_style_name (ff_style_t style);
+int ff_style_from_name (const char *name, ff_style_t *style);
 
 //  The template for a name ("biped", ...); -1 when there is none.
 int ff_rig_template_from_name (const char *name, ff_rig_template_t *kind);

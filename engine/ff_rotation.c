@@ -163,8 +163,8 @@ ff_quat_to_euler_xyz (ff_quat_t q, const ff_vec3 *previous)
     return ff_v3 (s_within_limit (r.x), s_within_limit (r.y), s_within_limit (r.z));
 }
 
-static ff_quat_t
-s_quat_multiply (ff_quat_t a, ff_quat_t b)
+ff_quat_t
+ff_quat_multiply (ff_quat_t a, ff_quat_t b)
 {
     ff_quat_t q = {a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z,
                    a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
@@ -180,5 +180,20 @@ ff_euler_xyz_to_quat (ff_vec3 degrees)
     ff_quat_t qx = {cos (a), sin (a), 0, 0};
     ff_quat_t qy = {cos (b), 0, sin (b), 0};
     ff_quat_t qz = {cos (c), 0, 0, sin (c)};
-    return s_quat_multiply (qz, s_quat_multiply (qy, qx));
+    return ff_quat_multiply (qz, ff_quat_multiply (qy, qx));
+}
+
+ff_quat_t
+ff_quat_axis_angle (ff_vec3 axis, double radians)
+{
+    double s = sin (radians / 2);
+    ff_quat_t q = {cos (radians / 2), axis.x * s, axis.y * s, axis.z * s};
+    return q;
+}
+
+double
+ff_quat_angle (ff_quat_t a, ff_quat_t b)
+{
+    double dot = fabs (a.w * b.w + a.x * b.x + a.y * b.y + a.z * b.z);
+    return dot >= 1 ? 0 : 2 * acos (dot);
 }

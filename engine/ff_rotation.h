@@ -57,6 +57,15 @@ ff_vec3 ff_quat_apply (ff_quat_t q, ff_vec3 v);
 //  past it, after a previous key past it, is given as its principal value).
 ff_vec3 ff_quat_to_euler_xyz (ff_quat_t q, const ff_vec3 *previous);
 
+//  The rotation b followed by a (a * b, as for matrices acting on columns).
+ff_quat_t ff_quat_multiply (ff_quat_t a, ff_quat_t b);
+
+//  The rotation by `radians` about the unit `axis` (right-handed).
+ff_quat_t ff_quat_axis_angle (ff_vec3 axis, double radians);
+
+//  The angle, in radians, of the rotation taking a to b (0 to pi).
+double ff_quat_angle (ff_quat_t a, ff_quat_t b);
+
 //  The quaternion for Euler XYZ angles in degrees.
 ff_quat_t ff_euler_xyz_to_quat (ff_vec3 degrees);
 

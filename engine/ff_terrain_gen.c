@@ -6,13 +6,14 @@
 static const char *s_names[FF_GEN_KIND_COUNT] = {"plane",  "hills",  "stairs", "wall",
                                                  "sphere", "tilted", "bridge"};
 
-//  The stair tread depth: a real staircase's, whatever the terrain's size.
+//  The stair tread depth by default: a real staircase's, whatever the
+//  terrain's size.
 #define S_TREAD 0.3
 
 ff_gen_options_t
 ff_gen_options_default (void)
 {
-    ff_gen_options_t options = {.size = 10, .separation = 0.05, .height = NAN};
+    ff_gen_options_t options = {.size = 10, .separation = 0.05, .height = NAN, .tread = S_TREAD};
     return options;
 }
 
@@ -193,13 +194,14 @@ s_generate (ff_terrain_t *t, ff_gen_kind_t kind, const ff_gen_options_t *o, doub
             //  floor for z < 0, then treads of S_TREAD rising `height` each
             if (s_floor (t, -half, half, -half, 0, 0, s, err))
                 return -1;
-            long treads = (long) floor (half / S_TREAD);
+            double depth = o->tread;
+            long treads = (long) floor (half / depth);
             for (long k = 0; k < treads; k++) {
-                double z0 = k * S_TREAD, y0 = k * height, y1 = (k + 1) * height;
+                double z0 = k * depth, y0 = k * height, y1 = (k + 1) * height;
                 if (s_rectangle (t, ff_v3 (-half, y0, z0), s_x, o->size, s_y, y1 - y0, s,
                                  ff_v3 (0, 0, -1), err))
                     return -1;
-                double z1 = k == treads - 1 ? half : z0 + S_TREAD;
+                double z1 = k == treads - 1 ? half : z0 + depth;
                 if (s_floor (t, -half, half, z0, z1, y1, s, err))
                     return -1;
             }
@@ -281,6 +283,12 @@ ff_terrain_generate (ff_gen_kind_t kind, const ff_gen_options_t *options, ff_err
     if (!(isfinite (o.separation) && o.separation > 0 && o.separation <= o.size)) {
         ff_err_set (err, FF_EINVAL, "--separation must be positive and at most the size (got %g)",
                     o.separation);
+        return NULL;
+    }
+    if (!(isfinite (o.tread) && o.tread >= o.separation && o.tread <= o.size)) {
+        ff_err_set (err, FF_EINVAL,
+                    "--tread must be at least the separation and at most the size (got %g)",
+                    o.tread);
         return NULL;
     }
     double height = s_height (&o, kind);

@@ -4,7 +4,8 @@
     in X and Z, and sampled on a lattice at the asked separation:
       plane    a level floor, size x size
       hills    a rolling heightfield; height = the amplitude
-      stairs   a floor, then a flight climbing along +Z; height = the rise
+      stairs   a floor, then a flight climbing along +Z; height = the rise,
+               tread the depth of a step
       wall     a floor, and a wall slab across it at z = 0 (front, top, back
                faces); height = the wall's height
       sphere   a ball of diameter size, outward normals (area-uniform samples)
@@ -34,6 +35,7 @@ typedef struct
     double size;       //  extent in metres (default 10)
     double separation; //  distance between samples (default 0.05)
     double height;     //  the kind's height (see above); NAN for its default
+    double tread;      //  stairs: a tread's depth (default 0.3)
     ff_vec3 normal;    //  tilted: the plane's normal; zero for the default
     uint64_t seed;     //  hills: chooses the phases
     size_t max_points; //  refuse to generate more (0: FF_DEFAULT_MAX_POINTS)

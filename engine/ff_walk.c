@@ -2,6 +2,9 @@
     ff_walk.h; the reasons for its details are given where they are made.
 */
 #include "ff_walk.h"
+#include "ff_walk_foot.h"
+#include "ff_walk_keys.h"
+#include "ff_walk_sole.h"
 
 #include <stdarg.h>
 #include <stdio.h>
@@ -20,6 +23,11 @@ typedef struct
     ff_hit_t hit;     //  the sample the foot stands on
     ff_quat_t orient; //  its orientation relative to the rig's rest frame
     ff_vec3 rest;     //  rest offset from the feet's rest centroid (side, up, forward)
+    //  the natural style: the sole's pose, since when it stands there, and
+    //  whether it got there by a swing (then its stance opens with a heel strike)
+    ff__plant_t plant;
+    double landed;
+    bool struck;
 } s_foot_t;
 
 typedef struct
@@ -40,6 +48,12 @@ typedef struct
     double drift;          //  where the planned track lies across the ground, from the centroid
     int waypoint;          //  the next waypoint of a path
     bool stop;             //  the walk ends after the current step
+    bool natural;          //  the natural style (else the thesis')
+    int capped, capped_first, capped_last; //  steps whose turn was held back
+    double capped_most;                    //  ...by this much at most (degrees)
+    ff__sole_work_t *sole_work;
+    ff__foot_work_t *foot_work;
+    ff__foot_context_t foot;
 } s_walker_t;
 
 ff_walk_params_t
@@ -51,7 +65,9 @@ ff_walk_params_default (void)
                                .frames_per_step = 12,
                                .start_frame = 1,
                                .fps = 24,
-                               .max_turn = 30};
+                               .max_turn = 30,
+                               .style = -1,
+                               .key_tolerance = NAN};
     return params;
 }
 
@@ -399,7 +415,8 @@ typedef struct
 {
     int foot;
     ff_hit_t landing;
-    double shortened; //  what slope adaptation left of the stride (1: all of it)
+    double shortened;   //  what slope adaptation left of the stride (1: all of it)
+    ff__sole_fit_t fit; //  (natural) the sole laid there
 } s_move_t;
 
 //  The heading change for this step, in degrees: the constant turn, or the
@@ -607,6 +624,235 @@ s_key_swing (s_walker_t *self, int step, const s_move_t *move, ff_vec3 heading, 
     return 0;
 }
 
+//  -------------------------------------------------------------------------
+//  The natural style's feet
+
+//  A landing keeps the least step width from the planted feet of the other
+//  side (s_width_shortfall's measure), to rounding.
+typedef struct
+{
+    const s_walker_t *self;
+    int foot;
+    ff_vec3 side; //  the body's side axis as the foot lands
+} s_width_check_t;
+
+static bool
+s_wide_enough (void *arg, ff_vec3 point)
+{
+    const s_width_check_t *check = arg;
+    const s_walker_t *self = check->self;
+    const ff_rig_t *rig = self->rig;
+    int i = check->foot;
+    for (int j = 0; j < rig->foot_count; j++) {
+        double spacing = self->feet[i].rest.x - self->feet[j].rest.x;
+        if (rig->feet[j].group == rig->feet[i].group || fabs (spacing) < 1e-9
+            || self->feet[i].rest.x * self->feet[j].rest.x > 0)
+            continue;
+        double width = (spacing > 0 ? 1 : -1)
+                       * ff_v3_dot (ff_v3_sub (point, self->feet[j].hit.point), check->side);
+        if (width < rig->min_step_width * fabs (spacing) - 1e-9)
+            return false;
+    }
+    return true;
+}
+
+//  Lay the moving foot's sole near its landing (the supported footprint
+//  nearest it that keeps the step width), facing the heading it lands
+//  with. A landing with no supported footprint near takes the least bad
+//  one, with a warning.
+static void
+s_fit_landing (s_walker_t *self, int step, s_move_t *move, ff_vec3 heading)
+{
+    const ff_rig_t *rig = self->rig;
+    const s_foot_t *f = &self->feet[move->foot];
+    double separation = ff_grid_separation (self->grid);
+    double radius = rig->sole.length + 2 * separation;
+    double reach = FF_NEXT_DEFAULT_REACH_FACTOR * self->length + radius;
+    s_width_check_t check = {self, move->foot, ff_frame_make (self->up, heading, heading).side};
+    if (ff__sole_land (self->sole_work, self->grid, &rig->sole, &f->hit, &move->landing,
+                       move->landing.point, heading, radius, reach, rig->max_angle,
+                       s_wide_enough, &check, &move->fit))
+        s_warn (self,
+                "step %d: foot %s: no footprint near (%.4g %.4g %.4g) carries the whole sole; "
+                "it lands with %.0f%% of it over nothing%s",
+                step + 1, rig->feet[move->foot].name, move->landing.point.x,
+                move->landing.point.y, move->landing.point.z, 100 * move->fit.overhang,
+                move->fit.supported ? "" : " or ground inside it");
+}
+
+//  Key one foot's natural step: the stance it leaves (to its heel-off), the
+//  swing to its new plant, and the step's record.
+static int
+s_natural_swing (s_walker_t *self, int step, const s_move_t *move)
+{
+    s_foot_t *f = &self->feet[move->foot];
+    ff_walk_t *walk = self->walk;
+    ff_track_t *track = &walk->feet[move->foot];
+    double f0 = self->params.start_frame + (double) step * self->params.frames_per_step;
+    double f1 = f0 + self->params.frames_per_step;
+    double lift_deg;
+    if (ff__foot_stance (self->foot_work, &self->foot, &f->plant, f->landed, f0, f->struck, true,
+                         &lift_deg, track))
+        return -1;
+    ff__plant_t to =
+        ff__plant_make (&self->rest_frame, move->fit.point, move->fit.normal, move->fit.forward);
+    ff__swing_t swing;
+    if (ff__foot_swing (self->foot_work, &self->foot, &f->plant, lift_deg, &to, f0, f1, track,
+                        &swing))
+        return -1;
+    if (swing.shortfall > 0)
+        s_warn (self,
+                "step %d: foot %s: the swing comes %.3g inside its clearance of the ground "
+                "(it was held to a height of %.3g)",
+                step + 1, self->rig->feet[move->foot].name, swing.shortfall, swing.height);
+    ff_step_t record = {move->foot,       self->rig->feet[move->foot].group,
+                        f->plant.point,   swing.apex,
+                        to.point,         f->plant.normal,
+                        to.normal,        f0,
+                        f1};
+    if (s_push_step (walk, &record))
+        return -1;
+    f->plant = to;
+    f->landed = f1;
+    f->struck = true;
+    f->hit = move->fit.hit;
+    f->orient = to.q;
+    return 0;
+}
+
+//  -------------------------------------------------------------------------
+//  Turns that never cross the feet (natural style)
+
+//  Where the moving group's feet are aimed for a turn of `turn` degrees:
+//  their rest places about the track's centre, advanced by the stride, in
+//  the ground's frame turned half way.
+typedef struct
+{
+    int group;
+    double body_advance, lead;
+    ff_vec3 centre, ground_up;
+} s_aim_t;
+
+//  In the natural style the track's centre is set across by the planted
+//  feet, not by their centroid: on a turn the centroid lags the heading
+//  (the foot ahead lies to the inside of a heading turned since it landed),
+//  and aiming from it puts the outside foot onto the inside foot's line.
+//  Each planted foot says where the centre lies across the heading (its
+//  place less its rest offset); their mean is it.
+static void
+s_targets (const s_walker_t *self, const s_aim_t *aim, double turn, ff_vec3 targets[])
+{
+    ff_vec3 heading_mid = ff_v3_rotate (self->heading, self->up, turn * FF_DEG / 2);
+    ff_frame_t ground = ff_frame_make (aim->ground_up, heading_mid, self->up);
+    ff_vec3 centre = aim->centre;
+    if (self->natural) {
+        ff_vec3 side = ff_frame_make (self->up, heading_mid, heading_mid).side;
+        double across = 0;
+        int planted = 0;
+        for (int j = 0; j < self->rig->foot_count; j++) {
+            if (self->rig->feet[j].group == aim->group)
+                continue;
+            across += ff_v3_dot (ff_v3_sub (self->feet[j].hit.point, centre), side)
+                      - self->feet[j].rest.x;
+            planted++;
+        }
+        if (planted)
+            centre = ff_v3_madd (centre, side, across / planted);
+    }
+    for (int i = 0; i < self->rig->foot_count; i++) {
+        if (self->rig->feet[i].group != aim->group)
+            continue;
+        ff_vec3 rest = self->feet[i].rest;
+        ff_vec3 offset = ff_v3 (rest.x, rest.y, rest.z + aim->body_advance / 2 + aim->lead);
+        targets[i] = ff_v3_add (centre, s_from_frame (&ground, offset));
+    }
+}
+
+//  How far the targets come inside the least step width: the most, over
+//  each moving foot and each planted foot of the other side, of the width
+//  wanted (min_step_width of their rest spacing) less the width they would
+//  have: the step width, square to the heading the body has when the foot
+//  lands (the body's side axis then), from the planted foot. 0 or less:
+//  none does.
+static double
+s_width_shortfall (const s_walker_t *self, int group, double turn, const ff_vec3 targets[],
+                   int *foot, ff_vec3 *push)
+{
+    const ff_rig_t *rig = self->rig;
+    ff_vec3 heading = ff_v3_rotate (self->heading, self->up, turn * FF_DEG);
+    ff_vec3 side = ff_frame_make (self->up, heading, heading).side;
+    double worst = -INFINITY;
+    for (int i = 0; i < rig->foot_count; i++) {
+        if (rig->feet[i].group != group)
+            continue;
+        for (int j = 0; j < rig->foot_count; j++) {
+            double spacing = self->feet[i].rest.x - self->feet[j].rest.x;
+            if (rig->feet[j].group == group || fabs (spacing) < 1e-9
+                || self->feet[i].rest.x * self->feet[j].rest.x > 0)
+                continue; //  moving with it, or on the same side
+            double sign = spacing > 0 ? 1 : -1;
+            double width = sign * ff_v3_dot (ff_v3_sub (targets[i], self->feet[j].hit.point), side);
+            double short_by = rig->min_step_width * fabs (spacing) - width;
+            if (short_by > worst) {
+                worst = short_by;
+                *foot = i;
+                *push = ff_v3_scale (side, sign);
+            }
+        }
+    }
+    return worst;
+}
+
+//  The turn this step may make and its targets: the turn asked, or the
+//  largest part of it that keeps the step width, with every target pushed
+//  out to it when even no turn would not. Returns the turn taken.
+static double
+s_turn_within_width (s_walker_t *self, const s_aim_t *aim, double turn, ff_vec3 targets[])
+{
+    s_targets (self, aim, turn, targets);
+    int foot = 0;
+    ff_vec3 push;
+    if (!self->natural || turn == 0
+        || s_width_shortfall (self, aim->group, turn, targets, &foot, &push) <= 0)
+        goto push_out;
+    double lo = 0, hi = turn;
+    for (int round = 0; round < 20; round++) {
+        double mid = (lo + hi) / 2;
+        s_targets (self, aim, mid, targets);
+        if (s_width_shortfall (self, aim->group, mid, targets, &foot, &push) <= 0)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    turn = lo;
+    s_targets (self, aim, turn, targets);
+push_out:
+    if (self->natural) {
+        //  even straight on, a foot may be aimed too near (a landing rounded
+        //  inwards last step): aim it out to the width
+        for (int round = 0; round < self->rig->foot_count; round++) {
+            double short_by = s_width_shortfall (self, aim->group, turn, targets, &foot, &push);
+            if (short_by <= 1e-9)
+                break;
+            targets[foot] = ff_v3_madd (targets[foot], push, short_by);
+        }
+    }
+    return turn;
+}
+
+//  The capped turns, said once at the end: which steps, by how much at most.
+static void
+s_note_capped (s_walker_t *self, int step, double asked, double taken)
+{
+    if (fabs (asked - taken) < 1e-6)
+        return;
+    if (self->capped == 0)
+        self->capped_first = step;
+    self->capped++;
+    self->capped_last = step;
+    self->capped_most = fmax (self->capped_most, fabs (asked - taken));
+}
+
 //  Step `step`: move one gait group. Returns 0, 1 when the walk ends here
 //  (no foothold: nothing of this step is kept), -1 when out of memory.
 static int
@@ -624,36 +870,42 @@ s_take_step (s_walker_t *self, int step)
     double lead = stride * (1 - j / (2.0 * groups));
     double body_advance = stride * self->group_size[group] / rig->foot_count;
 
-    ff_vec3 heading_mid = ff_v3_rotate (self->heading, self->up, turn * FF_DEG / 2);
-    ff_vec3 heading_end = ff_v3_rotate (self->heading, self->up, turn * FF_DEG);
     ff_vec3 ground_up = s_mean_normal (self, self->up);
-    ff_frame_t ground = ff_frame_make (ground_up, heading_mid, self->up);
     //  Steer across the ground by the planned track, not by where the feet
     //  happen to be: each landing is rounded to a sample and pulled by the
     //  slope, and without this the walk would wander (uphill, mostly).
     //  Across is measured square to the body's up and heading: on a slope
     //  the ground's own side axis tilts, and climbing would pass for drift.
     ff_vec3 across = s_body_frame (self).side;
-    ff_vec3 centre = ff_v3_madd (s_centroid (self), across, self->drift);
+    ff_vec3 centre = ff_v3_madd (s_centroid (self), across, self->natural ? 0 : self->drift);
+    s_aim_t aim = {group, body_advance, lead, centre, ground_up};
+    ff_vec3 targets[FF_RIG_MAX_FEET];
+    double asked = turn;
+    turn = s_turn_within_width (self, &aim, turn, targets);
+    s_note_capped (self, step, asked, turn);
+    ff_vec3 heading_end = ff_v3_rotate (self->heading, self->up, turn * FF_DEG);
 
     s_move_t moves[FF_RIG_MAX_FEET];
     int count = 0;
     for (int i = 0; i < rig->foot_count; i++) {
         if (rig->feet[i].group != group)
             continue;
-        ff_vec3 rest = self->feet[i].rest;
-        ff_vec3 offset = ff_v3 (rest.x, rest.y, rest.z + body_advance / 2 + lead);
-        ff_vec3 target = ff_v3_add (centre, s_from_frame (&ground, offset));
         moves[count].foot = i;
-        if (s_place_foot (self, step, i, target, &moves[count].landing, &moves[count].shortened))
+        if (s_place_foot (self, step, i, targets[i], &moves[count].landing,
+                          &moves[count].shortened))
             return 1;
         count++;
     }
     s_report_odd_strides (self, step, moves, count, stride, turn);
     ff_vec3 before = s_centroid (self);
-    for (int m = 0; m < count; m++)
-        if (s_key_swing (self, step, &moves[m], heading_end, ground_up))
+    for (int m = 0; m < count; m++) {
+        if (self->natural) {
+            s_fit_landing (self, step, &moves[m], heading_end);
+            if (s_natural_swing (self, step, &moves[m]))
+                return -1;
+        } else if (s_key_swing (self, step, &moves[m], heading_end, ground_up))
             return -1;
+    }
     //  The planned track runs straight along the heading: whatever the
     //  centroid moved across it is the next step's correction, held within
     //  half a step so that an obstacle cannot wind it up.
@@ -717,6 +969,11 @@ s_check_params (const ff_walk_params_t *p, ff_err_t *err)
         return ff_err_set (err, FF_EINVAL, "facing: must be a finite, non-zero vector");
     if (p->has_up && !(ff_v3_is_finite (p->up) && ff_v3_len (p->up) > 1e-9))
         return ff_err_set (err, FF_EINVAL, "up: must be a finite, non-zero vector");
+    if (p->style != -1 && p->style != FF_STYLE_NATURAL && p->style != FF_STYLE_THESIS)
+        return ff_err_set (err, FF_EINVAL, "style: %d is not a style", p->style);
+    if (!isnan (p->key_tolerance) && !(p->key_tolerance >= 0 && p->key_tolerance <= 1000))
+        return ff_err_set (err, FF_EINVAL, "key_tolerance: %g is outside [0, 1000]",
+                           p->key_tolerance);
     return 0;
 }
 
@@ -819,8 +1076,22 @@ s_set_out (s_walker_t *self, ff_err_t *err)
     self->heading = ff_frame_make (self->up, placed.forward, placed.forward).forward;
     for (int i = 0; i < rig->foot_count; i++) {
         s_foot_t *f = &self->feet[i];
-        f->orient = s_foot_orientation (self, f->hit.normal, self->heading);
         ff_track_t *track = &self->walk->feet[i];
+        if (self->natural) {
+            //  the sole laid on the sample the foot was snapped to
+            ff__sole_fit_t fit;
+            ff__sole_fit_at (self->sole_work, self->grid, &rig->sole, &f->hit, self->heading,
+                             &fit);
+            f->plant = ff__plant_make (&self->rest_frame, fit.point, fit.normal, fit.forward);
+            f->hit = fit.hit;
+            f->orient = f->plant.q;
+            f->landed = p->start_frame;
+            f->struck = false;
+            if (s_push_key (track, p->start_frame, f->plant.point, s_next_euler (f->orient, track)))
+                return ff_err_set (err, FF_ENOMEM, "out of memory");
+            continue;
+        }
+        f->orient = s_foot_orientation (self, f->hit.normal, self->heading);
         if (s_push_key (track, p->start_frame, f->hit.point, s_next_euler (f->orient, track)))
             return ff_err_set (err, FF_ENOMEM, "out of memory");
     }
@@ -829,13 +1100,24 @@ s_set_out (s_walker_t *self, ff_err_t *err)
     return 0;
 }
 
-//  Every foot ends with a key on the last frame: a planted foot holds.
+//  Every foot ends with a key on the last frame: a planted foot holds (in
+//  the natural style after its heel strike, which the last frames leave
+//  room for).
 static int
 s_hold_to_end (s_walker_t *self)
 {
     ff_walk_t *walk = self->walk;
     for (int i = 0; i < self->rig->foot_count; i++) {
         ff_track_t *track = &walk->feet[i];
+        if (self->natural) {
+            s_foot_t *f = &self->feet[i];
+            double unused;
+            if (ff__foot_stance (self->foot_work, &self->foot, &f->plant, f->landed,
+                                 fmax (f->landed, walk->end_frame), f->struck, false, &unused,
+                                 track))
+                return -1;
+            continue;
+        }
         const ff_key_t *last = &track->keys[track->count - 1];
         if (last->frame < walk->end_frame
             && s_push_key (track, walk->end_frame, last->pos, last->rot))
@@ -876,6 +1158,36 @@ ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_para
     self->walk = walk;
     self->length = isnan (p.step_length) ? checked.step_length : p.step_length;
     self->height = isnan (p.step_height) ? checked.step_height : p.step_height;
+    walk->style = p.style < 0 ? checked.style : (ff_style_t) p.style;
+    walk->key_tolerance = isnan (p.key_tolerance) ? FF_WALK_KEY_TOLERANCE : p.key_tolerance;
+    self->natural = walk->style == FF_STYLE_NATURAL;
+    double last = p.start_frame + (double) p.steps * p.frames_per_step
+                  + ceil (FF__STRIKE_SLOTS * p.frames_per_step);
+    if (self->natural && p.steps > 0 && last > FF_WALK_LAST_FRAME) {
+        ff_err_set (err, FF_ELIMIT,
+                    "the walk would end at frame %.0f (its last feet flat), past the last "
+                    "frame a walk may reach (%d): fewer steps or frames per step",
+                    last, FF_WALK_LAST_FRAME);
+        free (self->swing);
+        free (self);
+        ff_walk_destroy (&walk);
+        return NULL;
+    }
+    if (self->natural) {
+        self->sole_work = ff__sole_work_new ();
+        self->foot_work = ff__foot_work_new ();
+        self->foot = (ff__foot_context_t){grid, self->rig, self->height, p.frames_per_step,
+                                          {walk->key_tolerance, FF_WALK_KEY_DEGREES}};
+        if (!self->sole_work || !self->foot_work) {
+            ff__sole_work_destroy (&self->sole_work);
+            ff__foot_work_destroy (&self->foot_work);
+            free (self->swing);
+            free (self);
+            ff_walk_destroy (&walk);
+            ff_err_set (err, FF_ENOMEM, "out of memory");
+            return NULL;
+        }
+    }
 
     int rc = s_set_out (self, err);
     double separation = ff_grid_separation (grid);
@@ -891,14 +1203,26 @@ ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_para
         if (taken != 0)
             break;
     }
+    if (rc == 0 && self->capped)
+        s_warn (self,
+                "%d step%s between step %d and step %d turned less than asked (by up to "
+                "%.3g degrees): the feet would have crossed or come nearer than min_step_width "
+                "(%g of their spacing)",
+                self->capped, self->capped == 1 ? "" : "s", self->capped_first + 1,
+                self->capped_last + 1, self->capped_most, self->rig->min_step_width);
     if (rc == 0 && p.path && !self->stop && self->waypoint < p.path_count)
         s_warn (self,
                 "the path's last waypoint was not reached in %d steps (next: waypoint %d of "
                 "%d)",
                 walk->steps_done, self->waypoint + 1, p.path_count);
     walk->end_frame = p.start_frame + (double) walk->steps_done * p.frames_per_step;
+    //  natural: the last feet to land roll flat before the walk ends
+    if (self->natural && walk->steps_done > 0)
+        walk->end_frame += ceil (FF__STRIKE_SLOTS * p.frames_per_step);
     if (rc == 0 && s_hold_to_end (self))
         rc = ff_err_set (err, FF_ENOMEM, "out of memory");
+    ff__sole_work_destroy (&self->sole_work);
+    ff__foot_work_destroy (&self->foot_work);
     free (self->swing);
     free (self);
     if (rc) {

@@ -1,7 +1,9 @@
-/*  ff_walk.h - walk generation: the thesis' MEL loop, in the engine.
+/*  ff_walk.h - walk generation: the thesis' MEL loop, in the engine, and the
+    natural style past it.
 
     Given a grid, a rig and parameters, ff_walk_generate puts every foot on
-    the terrain step after step and keys it, and carries the body along:
+    the terrain step after step and keys it, and carries the body along. In
+    the thesis style (`--style thesis`, the 2005 tool's walk):
     - the starting feet are snapped to the terrain (the thesis' "Snap
       Character To Terrain");
     - a step moves one gait group. A foot's target is its rest position
@@ -24,6 +26,20 @@
       or aligned to the feet's mean normal;
     - turns per step, or a polyline path to follow; optional slope
       adaptation shortens steps by the gradient.
+    The natural style (the default) plans the footholds the same way and
+    then makes a foot of them (docs/how-walks-are-made.md):
+    - the landing is the supported sole nearest the ideal point
+      (ff_walk_sole.h): heel, ball and toe carried, nothing inside the sole,
+      the foot on the plane fitted to the ground under it;
+    - the stance rolls (heel strike, foot flat, heel-off about the ball) and
+      the swing is a designed curve, checked clear of the ground as it plays
+      back (ff_walk_foot.h);
+    - both are sampled every frame and reduced to the keys linear playback
+      needs (ff_walk_keys.h, key_tolerance), which every writer plays
+      linearly; planted feet hold with identical keys;
+    - a turn never crosses the feet: no landing comes nearer the feet of the
+      other side than the rig's min_step_width, and a step whose turn would
+      is turned less, with a warning.
     A walk is a pure function of (terrain, rig, parameters): the same inputs
     give the same keys, in-process or on the farm.
 */
@@ -38,6 +54,10 @@
 #define FF_WALK_MAX_WAYPOINTS 10000
 #define FF_WALK_MAX_WARNINGS 100
 #define FF_WALK_LAST_FRAME 4000000
+//  The natural style's key tolerance by default (the walk's units: metres
+//  for the templates), and its rotation tolerance (degrees).
+#define FF_WALK_KEY_TOLERANCE 0.001
+#define FF_WALK_KEY_DEGREES 0.25
 
 typedef struct
 {
@@ -56,6 +76,8 @@ typedef struct
     ff_vec3 at;     //  put the rig's body pivot here
     ff_vec3 facing; //  turn the rig to face this way
     ff_vec3 up;     //  ... with this up
+    int style;           //  -1: the rig's; else an ff_style_t
+    double key_tolerance; //  NAN: FF_WALK_KEY_TOLERANCE (natural style)
 } ff_walk_params_t;
 
 //  One key: a frame, a position, and Euler XYZ rotation in degrees.
@@ -86,6 +108,8 @@ typedef struct
 {
     char terrain[FF_TERRAIN_ID_HEX];
     ff_rig_t rig; //  a copy: the walk's names come from it
+    ff_style_t style;     //  how it was made (natural keys play back linearly)
+    double key_tolerance; //  (natural) the most linear playback strays from the path
     double fps, start_frame, end_frame;
     int frames_per_step;
     int steps_done; //  group moves made (fewer than asked when it ended early)

@@ -365,13 +365,38 @@ s_read_warnings (s_reader_t *self, json_t *warnings)
     return 0;
 }
 
+//  A natural walk says so, and that it is played linearly within its key
+//  tolerance; a walk without them is a thesis walk (the DCC interpolates).
+static int
+s_read_style (s_reader_t *self, json_t *root)
+{
+    ff_walk_t *walk = self->walk;
+    json_t *style = json_object_get (root, "style");
+    walk->style = FF_STYLE_THESIS;
+    walk->key_tolerance = FF_WALK_KEY_TOLERANCE;
+    if (!style) {
+        if (json_object_get (root, "interpolation") || json_object_get (root, "key_tolerance"))
+            return s_fail (self, FF_EINVAL,
+                           "interpolation, key_tolerance: only in a walk with a style");
+        return 0;
+    }
+    if (s_string_is (self, style, "style", "natural")
+        || s_string_is (self, json_object_get (root, "interpolation"), "interpolation", "linear")
+        || s_number (self, json_object_get (root, "key_tolerance"), "key_tolerance", 0, 1000,
+                     &walk->key_tolerance))
+        return -1;
+    walk->style = FF_STYLE_NATURAL;
+    return 0;
+}
+
 static int
 s_read_walk (s_reader_t *self, json_t *root)
 {
     ff_walk_t *walk = self->walk;
     static const char *const known[] = {
         "format",     "version",        "terrain", "rig",  "fps",  "start_frame", "end_frame",
-        "steps_done", "rotation_order", "steps",   "feet", "body", "warnings",    NULL};
+        "steps_done", "rotation_order", "steps",   "feet", "body", "warnings",    "style",
+        "interpolation", "key_tolerance", NULL};
     if (!json_is_object (root))
         return s_fail (self, FF_EINVAL, "expected a JSON object (a walk)");
     if (s_string_is (self, json_object_get (root, "format"), "format", S_FORMAT))
@@ -399,6 +424,8 @@ s_read_walk (s_reader_t *self, json_t *root)
     if (walk->end_frame < walk->start_frame)
         return s_fail (self, FF_EINVAL, "end_frame: %.9g is before start_frame %.9g",
                        walk->end_frame, walk->start_frame);
+    if (s_read_style (self, root))
+        return -1;
     //  The feet first: the steps refer to them by name.
     if (s_read_feet (self, json_object_get (root, "feet"))
         || s_read_steps (self, json_object_get (root, "steps")))

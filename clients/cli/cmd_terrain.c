@@ -13,8 +13,8 @@ typedef struct
     const char *output;
     const char *format;
     long max_points;
-    double size, separation, height;
-    bool has_size, has_separation, has_height, has_normal, has_up;
+    double size, separation, height, tread;
+    bool has_size, has_separation, has_height, has_normal, has_up, has_tread;
     ff_vec3 normal, up;
     long seed;
 } s_options_t;
@@ -29,6 +29,7 @@ enum
     O_NORMAL,
     O_UP,
     O_SEED,
+    O_TREAD,
     O_HELP
 };
 
@@ -41,6 +42,7 @@ static const struct option s_long_options[] = {{"output", required_argument, 0, 
                                                {"normal", required_argument, 0, O_NORMAL},
                                                {"up", required_argument, 0, O_UP},
                                                {"seed", required_argument, 0, O_SEED},
+                                               {"tread", required_argument, 0, O_TREAD},
                                                {"help", no_argument, 0, O_HELP},
                                                {0, 0, 0, 0}};
 
@@ -122,6 +124,11 @@ s_parse (const char *command, int argc, char **argv, const int *allowed, s_optio
             case O_SEED:
                 if (cli_parse_int (command, "--seed", optarg, 0, 2147483647L, &o->seed))
                     return CLI_USAGE;
+                break;
+            case O_TREAD:
+                if (s_positive (command, "--tread", optarg, 1e6, &o->tread))
+                    return CLI_USAGE;
+                o->has_tread = true;
                 break;
             default:
                 break;
@@ -212,7 +219,7 @@ static int
 s_gen (int argc, char **argv)
 {
     static const int allowed[] = {O_FORMAT, O_MAX_POINTS, O_SIZE, O_SEPARATION,
-                                  O_HEIGHT, O_NORMAL,     O_SEED, 0};
+                                  O_HEIGHT, O_NORMAL,     O_SEED,       O_TREAD, 0};
     s_options_t o = {0};
     int rc = s_parse ("terrain gen", argc, argv, allowed, &o);
     if (rc)
@@ -235,6 +242,11 @@ s_gen (int argc, char **argv)
         options.separation = o.separation;
     if (o.has_height)
         options.height = o.height;
+    if (o.has_tread) {
+        if (kind != FF_GEN_STAIRS)
+            return cli_usage ("terrain gen", "--tread: only for stairs");
+        options.tread = o.tread;
+    }
     if (o.has_normal) {
         if (ff_v3_len (o.normal) < 1e-12)
             return cli_usage ("terrain gen", "--normal: the zero vector has no direction");

@@ -155,6 +155,8 @@ s_parse (int argc, char **argv, s_options_t *o)
         O_AT,
         O_FACING,
         O_UP,
+        O_STYLE,
+        O_KEY_TOLERANCE,
         O_FORMAT,
         O_MAX_POINTS,
         O_STRICT,
@@ -179,6 +181,9 @@ s_parse (int argc, char **argv, s_options_t *o)
                                             {"at", required_argument, 0, O_AT},
                                             {"facing", required_argument, 0, O_FACING},
                                             {"up", required_argument, 0, O_UP},
+                                            {"style", required_argument, 0, O_STYLE},
+                                            {"key-tolerance", required_argument, 0,
+                                             O_KEY_TOLERANCE},
                                             {"format", required_argument, 0, O_FORMAT},
                                             {"output", required_argument, 0, 'o'},
                                             {"max-points", required_argument, 0, O_MAX_POINTS},
@@ -288,6 +293,18 @@ s_parse (int argc, char **argv, s_options_t *o)
                 if (cli_parse_vector (S_COMMAND, "--up", optarg, &p->up))
                     return CLI_USAGE;
                 p->has_up = true;
+                break;
+            case O_STYLE: {
+                ff_style_t style;
+                if (ff_style_from_name (optarg, &style))
+                    return cli_usage (S_COMMAND, "--style: '%s' is not a style (natural or thesis)",
+                                      optarg);
+                p->style = (int) style;
+                break;
+            }
+            case O_KEY_TOLERANCE:
+                if (s_number_in ("--key-tolerance", optarg, 0, 1000, false, &p->key_tolerance))
+                    return CLI_USAGE;
                 break;
             case 'h':
             case O_HELP:

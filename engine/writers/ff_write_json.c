@@ -43,8 +43,17 @@ ff_write_json (const ff_walk_t *walk, ff_buf_t *out)
     ff_buf_number (out, walk->start_frame);
     ff_buf_puts (out, ",\n  \"end_frame\": ");
     ff_buf_number (out, walk->end_frame);
-    ff_buf_printf (out, ",\n  \"steps_done\": %d,\n  \"rotation_order\": \"xyz\",\n  \"steps\": [",
-                   walk->steps_done);
+    ff_buf_printf (out, ",\n  \"steps_done\": %d,\n  \"rotation_order\": \"xyz\",", walk->steps_done);
+    //  A natural walk says how it means to be played: linearly, within its
+    //  key tolerance of the path the engine made. A thesis walk's lines are
+    //  as they always were (the DCC's default interpolation).
+    if (walk->style == FF_STYLE_NATURAL) {
+        ff_buf_puts (out, "\n  \"style\": \"natural\",\n  \"interpolation\": \"linear\",\n  "
+                          "\"key_tolerance\": ");
+        ff_buf_number (out, walk->key_tolerance);
+        ff_buf_puts (out, ",");
+    }
+    ff_buf_puts (out, "\n  \"steps\": [");
     for (int s = 0; s < walk->step_count; s++) {
         const ff_step_t *step = &walk->steps[s];
         ff_buf_puts (out, s ? ",\n    {\"foot\": " : "\n    {\"foot\": ");

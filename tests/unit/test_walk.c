@@ -35,6 +35,9 @@ s_rig (ff_rig_template_t kind, double scale)
     ff_rig_t rig;
     ff_err_t err;
     FF_CHECK_MSG (ff_rig_template (&rig, kind, scale, &err) == 0, "%s", err.message);
+    //  these tests hold the thesis style to its behaviour (the natural style's
+    //  are in test_walk_natural.c)
+    rig.style = FF_STYLE_THESIS;
     return rig;
 }
 

@@ -62,6 +62,7 @@ test_walk_read_gives_back_the_walk_written (void)
         ff_err_t err;
         FF_CHECK (ff_rig_template (&rig, cases[c].rig, 1, &err) == 0);
         ff_walk_params_t params = ff_walk_params_default ();
+        params.style = FF_STYLE_THESIS; //  the thesis walk these cases were written from
         params.steps = cases[c].steps;
         params.turn = cases[c].turn;
         params.frames_per_step = 11; //  half frames at mid-swing
@@ -122,6 +123,7 @@ test_walk_read_names_what_is_wrong (void)
     ff_err_t err;
     FF_CHECK (ff_rig_template (&rig, FF_RIG_BIPED, 1, &err) == 0);
     ff_walk_params_t params = ff_walk_params_default ();
+    params.style = FF_STYLE_THESIS; //  the thesis walk these cases were written from
     params.steps = 3;
     ff_walk_t *walk = ff_walk_generate (plane, &rig, &params, &err);
     FF_CHECK (walk);
@@ -260,6 +262,7 @@ test_walk_read_takes_angles_unwrapped_past_a_turn (void)
         ff_err_t err;
         FF_CHECK (ff_rig_template (&rig, cases[c].rig, 1, &err) == 0);
         ff_walk_params_t params = ff_walk_params_default ();
+        params.style = FF_STYLE_THESIS; //  the thesis walk these cases were written from
         params.steps = cases[c].steps;
         params.turn = cases[c].turn;
         params.has_at = cases[c].has_at;

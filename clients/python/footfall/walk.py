@@ -68,6 +68,8 @@ class Step:
 
 _TOP = ("format", "version", "terrain", "rig", "fps", "start_frame", "end_frame", "steps_done",
         "rotation_order", "steps", "feet", "body", "warnings")
+#: A natural walk's own fields (docs/walk-format.md): absent, a thesis walk.
+_STYLE = ("style", "interpolation", "key_tolerance")
 _STEP = ("foot", "group", "start", "mid", "end", "normal_start", "normal_end", "start_frame",
          "end_frame")
 _VECTORS = ("start", "mid", "end", "normal_start", "normal_end")
@@ -82,11 +84,11 @@ class _Reader:
     def fail(self, where, what):
         raise FootfallError("bad_input", f"{self.name}: {where}: {what}")
 
-    def keys(self, obj, known, where):
+    def keys(self, obj, known, where, optional=()):
         if not isinstance(obj, dict):
             self.fail(where or "walk", "expected an object")
         for key in obj:
-            if key not in known:
+            if key not in known and key not in optional:
                 self.fail(where or "walk", f"'{key[:60]}' is not a walk field")
         for key in known:
             if key not in obj:
@@ -160,6 +162,10 @@ class Walk:
     body: Track
     warnings: list = field(default_factory=list)
     rotation_order: str = "xyz"
+    #: "natural" (played back linearly, within key_tolerance of the engine's
+    #: path) or "thesis" (the DCC interpolates)
+    style: str = "thesis"
+    key_tolerance: float = None
 
     @classmethod
     def from_json(cls, text, name="walk"):
@@ -167,7 +173,19 @@ class Walk:
         errors name ``name`` and the field."""
         root = jsontext.load(text, name)
         r = _Reader(name)
-        r.keys(root, _TOP, "")
+        r.keys(root, _TOP, "", optional=_STYLE)
+        style, key_tolerance = "thesis", None
+        if "style" in root:
+            if root["style"] != "natural":
+                r.fail("style", 'expected "natural"')
+            if root.get("interpolation") != "linear":
+                r.fail("interpolation", 'expected "linear"')
+            key_tolerance = r.number(root.get("key_tolerance"), "key_tolerance")
+            if not 0 <= key_tolerance <= 1000:
+                r.fail("key_tolerance", f"{key_tolerance:.9g} is outside [0, 1000]")
+            style = "natural"
+        elif "interpolation" in root or "key_tolerance" in root:
+            r.fail("interpolation, key_tolerance", "only in a walk with a style")
         if root["format"] != "footfall.walk":
             r.fail("format", 'expected "footfall.walk"')
         if not (jsontext.is_number(root["version"]) and root["version"] == 1):
@@ -195,7 +213,8 @@ class Walk:
                    start_frame=r.number(root["start_frame"], "start_frame"),
                    end_frame=r.number(root["end_frame"], "end_frame"),
                    steps_done=steps_done, steps=steps, feet=feet,
-                   body=r.track(root["body"], "body"), warnings=warnings)
+                   body=r.track(root["body"], "body"), warnings=warnings, style=style,
+                   key_tolerance=key_tolerance)
 
     @classmethod
     def load(cls, path):
@@ -265,8 +284,11 @@ class Walk:
         out = ['{\n  "format": "footfall.walk",\n  "version": 1,\n  "terrain": ', s(self.terrain),
                ',\n  "rig": ', s(self.rig), ',\n  "fps": ', n(self.fps),
                ',\n  "start_frame": ', n(self.start_frame), ',\n  "end_frame": ', n(self.end_frame),
-               ',\n  "steps_done": %d,\n  "rotation_order": "xyz",\n  "steps": ['
-               % operator.index(self.steps_done)]
+               ',\n  "steps_done": %d,\n  "rotation_order": "xyz",' % operator.index(self.steps_done)]
+        if self.style == "natural":
+            out += ['\n  "style": "natural",\n  "interpolation": "linear",\n  "key_tolerance": ',
+                    n(self.key_tolerance), ","]
+        out.append('\n  "steps": [')
         out.append(",".join(
             f'\n    {{"foot": {s(p.foot)}, "group": {s(p.group)}, "start": {vector(p.start)}, '
             f'"mid": {vector(p.mid)}, "end": {vector(p.end)}, '

@@ -1,0 +1,245 @@
+"""The natural style's walks, measured as a character TD measures them
+(tests/lib/walkfigures.py, from the walk JSON and the terrain alone): soles
+on the ground and never inside it, swings that clear it as every format
+plays them back, eased swings with one speed peak, a heel that rolls off
+the ball, turns that never cross the feet. On stairs of several rises and
+treads, up, down and at an angle to the flight; hills, a 30 degree ramp up,
+down and across; a wall and a sphere for the spider; an imported mesh; a
+level floor.
+
+The figures' bounds (docs/how-walks-are-made.md says each):
+- no landing with ground inside its sole (more than the contact tolerance,
+  1 cm at a 0.26 m sole): no toe in a riser;
+- the sole's plane within 5 mm (RMS) of the ground carrying it;
+- at most 30% of a sole over nothing;
+- no swing's sole inside the ground at any frame, under Euler or spherical
+  interpolation;
+- forward speed at lift and landing at most 0.1 of the swing's mean, one peak.
+"""
+
+import json
+import math
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cli_helpers import REPO, run, run_ok
+
+sys.path.insert(0, str(REPO / "tests" / "lib"))
+sys.path.insert(0, str(REPO / "clients" / "python"))
+import walkfigures as wf  # noqa: E402
+from footfall import Walk  # noqa: E402
+
+RIGS = {}
+
+
+def rig(kind):
+    if kind not in RIGS:
+        RIGS[kind] = json.loads(run_ok(["rig", "template", kind]))
+    return RIGS[kind]
+
+
+def contact(kind):
+    return 0.01 * rig(kind)["sole"]["length"] / 0.26
+
+
+def walk(terrain, kind, *args, name="walk"):
+    """The natural walk's JSON as a Walk (and its warnings)."""
+    code, out, err = run(["walk", "--terrain", terrain, "--rig", kind, *args])
+    assert code == 0, err
+    return Walk.from_json(out, name)
+
+
+def check_feet(w, kind, terrain_path, cell):
+    """Every figure of the feet; returns them for the test to say more."""
+    ground = wf.Ground.load(terrain_path, cell=cell)
+    r = rig(kind)
+    landings = wf.landing_figures(w, r, ground, contact=contact(kind))
+    assert landings, "no foot-flat hold to measure"
+    inside = [x for x in landings if x["inside"] > contact(kind)]
+    assert not inside, f"{len(inside)} landings with ground inside the sole: {inside[:3]}"
+    worst = max(x["plane_error"] for x in landings)
+    assert worst <= 0.005 * r["sole"]["length"] / 0.26, f"sole plane error {worst:.4f}"
+    over = max(x["overhang"] for x in landings)
+    assert over <= 0.3 + 1e-9, f"{over:.0%} of a sole over nothing"
+    for slerped in (False, True):
+        gaps = wf.swing_clearance(w, r, ground, slerped=slerped)
+        bad = [g for g in gaps if g[3] < -1e-4]
+        assert not bad, f"swings inside the ground ({'slerp' if slerped else 'euler'}): {bad[:3]}"
+    for foot, speeds in wf.swing_speeds(w):
+        if len(speeds) < 4 or sum(speeds) < 1e-6:
+            continue
+        mean = sum(speeds) / len(speeds)
+        assert speeds[0] <= 0.1 * mean and speeds[-1] <= 0.1 * mean, (foot, speeds)
+        assert peaks(speeds) == 1, (foot, speeds)
+    return landings
+
+
+def peaks(speeds):
+    """The local maxima of a speed profile, a run of (nearly) equal speeds
+    counting once: linear playback moves at a constant speed between keys."""
+    top = max(speeds)
+    runs = []
+    for v in speeds:
+        if runs and abs(v - runs[-1]) <= 0.02 * top:
+            continue
+        runs.append(v)
+    return sum(1 for i in range(len(runs))
+               if (i == 0 or runs[i] > runs[i - 1]) and (i == len(runs) - 1 or runs[i] > runs[i + 1])
+               and runs[i] > 0.1 * top)
+
+
+@pytest.fixture(scope="module")
+def pool():
+    with ThreadPoolExecutor(max_workers=4) as p:
+        yield p
+
+
+# ---------------------------------------------------------------------------
+# Stairs
+
+FLIGHTS = [(0.15, 0.30), (0.18, 0.25), (0.12, 0.36)]
+
+
+@pytest.mark.parametrize("rise, tread", FLIGHTS)
+def test_stairs_up_down_and_at_an_angle(terrain, rise, tread, pool):
+    stairs = terrain("stairs", 6, 0.02, "ffb", "--height", rise, "--tread", tread)
+    top = math.floor(3 / tread) * rise
+    cases = {
+        "up": ["--steps", 8, "--at", "0,1,-1.2"],
+        "down": ["--steps", 8, "--at", f"0,{top + 1},2.6", "--facing", "0,0,-1"],
+        "angled": ["--steps", 8, "--at", "-0.4,1,-1.2", "--facing", "0.34,0,0.94"],
+    }
+    walks = dict(zip(cases, pool.map(lambda a: walk(stairs, "biped", *a), cases.values())))
+    for name, w in walks.items():
+        assert w.steps_done >= 6, (name, w.warnings)
+        check_feet(w, "biped", stairs, 0.04)
+    # the flight was climbed (and come down): the feet end a rise apart or more
+    assert walks["up"].steps[-1].end[1] >= 4 * rise
+    assert walks["down"].steps[-1].end[1] <= top - 4 * rise
+
+
+# ---------------------------------------------------------------------------
+# Other ground
+
+@pytest.mark.parametrize("kind", ["biped", "quadruped", "hexapod", "spider"])
+def test_hills(terrain, kind):
+    hills = terrain("hills", 20, 0.05)
+    w = walk(hills, kind, "--steps", 24, "--turn", 3)
+    check_feet(w, kind, hills, 0.1)
+
+
+@pytest.mark.parametrize("facing", ["0,0,1", "0,0,-1", "1,0,0"], ids=["up", "down", "across"])
+def test_a_thirty_degree_ramp(terrain, facing):
+    ramp = terrain("tilted", 10, 0.03, "ffb", "--normal", "0,0.866,-0.5")
+    w = walk(ramp, "biped", "--steps", 8, "--facing", facing)
+    check_feet(w, "biped", ramp, 0.06)
+
+
+def test_the_spider_on_a_wall_and_round_a_sphere(terrain, pool):
+    wall = terrain("wall", 6, 0.02)
+    ball = terrain("sphere", 2, 0.02)
+    walls, balls = pool.map(lambda a: walk(*a), [
+        (wall, "spider", "--steps", 60, "--at", "0,0.06,-1"),
+        (ball, "spider", "--steps", 60, "--at", "0,1.06,0")])
+    check_feet(walls, "spider", wall, 0.04)
+    check_feet(balls, "spider", ball, 0.04)
+    # up the wall: the feet end well above the floor
+    assert max(s.end[1] for s in walls.steps) > 0.3
+
+
+def test_an_imported_mesh(tmp_path):
+    mesh = REPO / "tests" / "data" / "meshes" / "hill_down.ply"
+    terrain = tmp_path / "mesh.ffb"
+    run_ok(["terrain", "import", mesh, "--separation", 0.02, "-o", terrain])
+    info = json.loads(run_ok(["terrain", "info", terrain]))
+    lo, hi = info["bounds"]["min"], info["bounds"]["max"]
+    at = f"{(lo[0] + hi[0]) / 2},{hi[1] + 1},{lo[2] + 0.3}"
+    w = walk(terrain, "biped", "--steps", 4, "--at", at, "--step-length", 0.5)
+    check_feet(w, "biped", terrain, 0.04)
+
+
+# ---------------------------------------------------------------------------
+# The stance
+
+def test_the_heel_rolls_off_the_ball_and_strikes_first(terrain):
+    plane = terrain("plane", 8, 0.05)
+    w = walk(plane, "biped", "--steps", 6)
+    r = rig("biped")
+    rf = wf.RigFrame(r)
+    track = w.foot("L_foot")
+    keys = wf.keys_of(track)
+    for s in w.steps[1:]:
+        if s.foot != "L_foot":
+            continue
+        # heel-off: from the last foot-flat key to the lift, the ball stays put
+        holds = [h for h in wf.plants(w) if h[0] == "L_foot" and h[2] <= s.start_frame]
+        hold = holds[-1]
+        p0, m0 = wf.play(keys, hold[2])
+        ball0 = p0 + (m0 @ rf.forward) * rf.ball
+        p1, m1 = wf.play(keys, s.start_frame)
+        ball1 = p1 + (m1 @ rf.forward) * rf.ball
+        assert np.linalg.norm(ball1 - ball0) <= 0.001, (ball0, ball1)
+        assert p1[1] - p0[1] >= 0.03, "the ankle key rose less than 3 cm before lift"
+        # heel strike: the toe up at landing, the heel lowest
+        p, m = wf.play(keys, s.end_frame)
+        toe = p + (m @ rf.forward) * (rf.length - rf.heel)
+        heel = p - (m @ rf.forward) * rf.heel
+        assert toe[1] > heel[1] + 0.02
+
+
+# ---------------------------------------------------------------------------
+# Turns
+
+@pytest.mark.parametrize("turn", [30, 60])
+def test_turns_never_cross_the_feet(terrain, turn):
+    plane = terrain("plane", 30, 0.05)
+    w = walk(plane, "biped", "--steps", 24, "--turn", turn)
+    widths = wf.step_widths(w, rig("biped"))
+    assert min(width for _, _, width in widths) >= 0.5 * 0.2 - 1e-6, widths
+    if turn == 60:
+        assert any("turned less than asked" in x for x in w.warnings), w.warnings
+
+
+def test_a_square_path_never_crosses_the_feet(terrain, tmp_path):
+    plane = terrain("plane", 30, 0.05)
+    path = tmp_path / "square.json"
+    path.write_text(json.dumps({"waypoints": [[0, 0, 6], [6, 0, 6], [6, 0, 0], [0, 0, 0]]}))
+    w = walk(plane, "biped", "--steps", 60, "--path", path)
+    widths = wf.step_widths(w, rig("biped"))
+    assert widths and min(width for _, _, width in widths) >= 0.5 * 0.2 - 1e-6
+
+
+# ---------------------------------------------------------------------------
+# Keys
+
+def test_the_keys_play_the_engines_path_within_the_tolerance(terrain):
+    hills = terrain("hills", 20, 0.05)
+    args = ["--steps", 10, "--turn", 5, "--frames-per-step", 36]
+    keyed = walk(hills, "biped", *args)
+    path = walk(hills, "biped", *args, "--key-tolerance", 0)   # every frame a key
+    assert sum(len(t.keys) for t in keyed.feet) < 0.9 * sum(len(t.keys) for t in path.feet)
+    for a, b in zip(keyed.feet, path.feet):
+        ka, kb = wf.keys_of(a), wf.keys_of(b)
+        for f in np.arange(keyed.start_frame, keyed.end_frame + 1):
+            for slerped in (False, True):
+                pa, ma = wf.play(ka, f, slerped)
+                pb, mb = wf.play(kb, f, slerped)
+                assert np.linalg.norm(pa - pb) <= 0.002, (a.name, f)
+                assert wf.angle_between(ma, mb) <= 0.5, (a.name, f)
+    # a planted foot holds with identical keys
+    assert wf.plants(keyed)
+
+
+def test_the_walk_says_how_it_plays_back(terrain):
+    plane = terrain("plane", 8, 0.05)
+    text = run_ok(["walk", "--terrain", plane, "--rig", "biped", "--steps", 2])
+    head = json.loads(text)
+    assert head["style"] == "natural" and head["interpolation"] == "linear"
+    assert head["key_tolerance"] == pytest.approx(0.001)
+    thesis = json.loads(run_ok(["walk", "--terrain", plane, "--rig", "biped", "--steps", 2,
+                                "--style", "thesis"]))
+    assert "style" not in thesis and "interpolation" not in thesis
