@@ -22,8 +22,8 @@ struct ff__foot_work
     ff__sample_t *samples;
     double *toe_up; //  each sample's pitch, toe up, in degrees (the toes flex at the ball)
     int sample_count, sample_capacity;
-    s_ground_t *ground;
-    int ground_count, ground_capacity, ground_stride, ground_seen;
+    s_ground_t *ground, *scratch; //  (scratch: the sort's other half)
+    int ground_count, ground_capacity, ground_stride, ground_seen, scratch_capacity;
 };
 
 ff__foot_work_t *
@@ -39,6 +39,7 @@ ff__foot_work_destroy (ff__foot_work_t **self_p)
         free ((*self_p)->samples);
         free ((*self_p)->toe_up);
         free ((*self_p)->ground);
+        free ((*self_p)->scratch);
         free (*self_p);
         *self_p = NULL;
     }
@@ -309,6 +310,9 @@ static bool
 s_under_plant (const s_gather_t *g, const ff__plant_t *plant, ff_vec3 p)
 {
     ff_vec3 r = ff_v3_sub (p, plant->point);
+    double reach = g->sole->length + g->margin;
+    if (ff_v3_len2 (r) > reach * reach)
+        return false;
     ff_vec3 side = ff_v3_cross (plant->normal, plant->forward);
     double a = ff_v3_dot (r, plant->forward), c = ff_v3_dot (r, side);
     double d = ff_v3_dot (r, plant->normal);
@@ -382,6 +386,59 @@ s_by_u (const void *x, const void *y)
     return a < b ? -1 : a > b;
 }
 
+//  The ground in order along the chord: bucketed by u over [lo, hi] (the
+//  slab's length), then each bucket put in order where it lies. Linear for
+//  the even spread a surface gives; qsort's worst case otherwise.
+#define S_BUCKETS 64
+static void
+s_sort_by_u (ff__foot_work_t *work, double lo, double hi)
+{
+    int n = work->ground_count;
+    if (n < 2)
+        return;
+    if (work->scratch_capacity < n) {
+        s_ground_t *scratch = realloc (work->scratch, (size_t) n * sizeof *scratch);
+        if (!scratch) {
+            qsort (work->ground, (size_t) n, sizeof *work->ground, s_by_u);
+            return;
+        }
+        work->scratch = scratch;
+        work->scratch_capacity = n;
+    }
+    int start[S_BUCKETS + 1] = {0};
+    double scale = hi > lo ? S_BUCKETS / (hi - lo) : 0;
+    for (int k = 0; k < n; k++) {
+        int b = (int) ((work->ground[k].u - lo) * scale);
+        start[(b < 0 ? 0 : b >= S_BUCKETS ? S_BUCKETS - 1 : b) + 1]++;
+    }
+    for (int b = 0; b < S_BUCKETS; b++)
+        start[b + 1] += start[b];
+    int fill[S_BUCKETS];
+    memcpy (fill, start, sizeof fill);
+    for (int k = 0; k < n; k++) {
+        int b = (int) ((work->ground[k].u - lo) * scale);
+        b = b < 0 ? 0 : b >= S_BUCKETS ? S_BUCKETS - 1 : b;
+        work->scratch[fill[b]++] = work->ground[k];
+    }
+    //  each bucket in order: insertion sort, buckets being small
+    for (int b = 0; b < S_BUCKETS; b++)
+        for (int i = start[b] + 1; i < start[b + 1]; i++) {
+            s_ground_t g = work->scratch[i];
+            int j = i;
+            while (j > start[b] && work->scratch[j - 1].u > g.u) {
+                work->scratch[j] = work->scratch[j - 1];
+                j--;
+            }
+            work->scratch[j] = g;
+        }
+    s_ground_t *swap = work->ground;
+    int capacity = work->ground_capacity;
+    work->ground = work->scratch;
+    work->ground_capacity = work->scratch_capacity;
+    work->scratch = swap;
+    work->scratch_capacity = capacity;
+}
+
 //  The sole's reach about its key point, whatever its turn.
 static double
 s_sole_radius (const ff_sole_t *sole)
@@ -448,7 +505,7 @@ s_gather (ff__foot_work_t *work, const s_swing_t *self, double top)
     work->ground_stride = 1;
     work->ground_seen = 0;
     ff_grid_visit_cells (self->ctx->grid, lo, hi, s_gather_cells, &g);
-    qsort (work->ground, (size_t) work->ground_count, sizeof *work->ground, s_by_u);
+    s_sort_by_u (work, g.u_lo, g.u_hi);
 }
 
 //  How a path fails its clearance: the worst shortfall (how far inside its
@@ -706,7 +763,13 @@ ff__foot_swing (ff__foot_work_t *work, const ff__foot_context_t *ctx, const ff__
     for (int round = 0;; round++) {
         if (ff__keys_reduce (work->samples, work->sample_count, ctx->tolerance, track))
             return -1;
-        verdict = s_judge_played (&self, work, &rest, track, first);
+        //  Every sample a key (a swing of few frames): the keys play the
+        //  samples themselves at every frame, so judging them exactly is
+        //  judging the playback, under either interpolation.
+        if (track->count - first == work->sample_count)
+            verdict = s_judge_samples (&self, work, &rest, 0);
+        else
+            verdict = s_judge_played (&self, work, &rest, track, first);
         if (verdict.deficit <= 0 || round == 3 || !(verdict.more > 0) || self.height >= cap)
             break;
         self.height = fmin (cap, self.height + verdict.more * 1.02 + 1e-6);

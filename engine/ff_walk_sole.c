@@ -20,7 +20,7 @@ typedef struct
 {
     ff_vec3 origin, forward, side, up;
     double a_lo, a_hi, c_half; //  the footprint, with its margin
-    double d_reach;            //  how far off the plane a sample may be and still count
+    double d_lo, d_hi;         //  how far below and above the plane a sample may be and count
     int count;
     s_local_t under[S_UNDER_MAX];
     int stride, seen; //  thinning when there are too many
@@ -66,7 +66,7 @@ s_under_visit (void *arg, const ff_hit_t *sample)
     if (a < self->a_lo || a > self->a_hi || fabs (c) > self->c_half)
         return 0;
     double d = ff_v3_dot (r, self->up);
-    if (fabs (d) > self->d_reach)
+    if (d < self->d_lo || d > self->d_hi)
         return 0;
     if (self->seen++ % self->stride)
         return 0;
@@ -151,7 +151,10 @@ ff__sole_fit_at (ff__sole_work_t *work, const ff_grid_t *grid, const ff_sole_t *
     fp->a_lo = -sole->heel - fmax (margin, contact);
     fp->a_hi = toe + fmax (margin, contact);
     fp->c_half = sole->width / 2 + margin;
-    fp->d_reach = fmax (sole->length, 4 * contact);
+    //  below: as far as a tilted fit may reach (the sole's slope over its
+    //  length, a quarter); above: as high as the foot (higher is the leg's)
+    fp->d_lo = -fmax (0.25 * sole->length, 4 * contact);
+    fp->d_hi = fmax (FF__FOOT_HEIGHT * sole->length, 4 * contact);
     fp->count = 0;
     fp->stride = 1;
     fp->seen = 0;
@@ -159,7 +162,7 @@ ff__sole_fit_at (ff__sole_work_t *work, const ff_grid_t *grid, const ff_sole_t *
     for (int corner = 0; corner < 8; corner++) {
         ff_vec3 c = ff_v3_madd (at->point, fp->forward, corner & 1 ? fp->a_hi : fp->a_lo);
         c = ff_v3_madd (c, fp->side, corner & 2 ? fp->c_half : -fp->c_half);
-        c = ff_v3_madd (c, fp->up, corner & 4 ? fp->d_reach : -fp->d_reach);
+        c = ff_v3_madd (c, fp->up, corner & 4 ? fp->d_hi : fp->d_lo);
         lo = ff_v3 (fmin (lo.x, c.x), fmin (lo.y, c.y), fmin (lo.z, c.z));
         hi = ff_v3 (fmax (hi.x, c.x), fmax (hi.y, c.y), fmax (hi.z, c.z));
     }
