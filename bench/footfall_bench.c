@@ -28,6 +28,7 @@
 #include "ff_grid.h"
 #include "ff_terrain_gen.h"
 #include "ff_walk.h"
+#include "ff_writers.h"
 
 #include <errno.h>
 #include <malloc.h>
@@ -798,11 +799,12 @@ typedef struct
 
 //  The rows, in the order they run. Each adds its values to the report.
 //  A walk of 100 steps on the main terrain, engine time only (no output
-//  written): the best of the passes. Steps turn gently so the walk stays on
-//  the terrain whatever its size. Returns the best seconds, or NAN.
+//  written), in the style asked: the best of the passes. Steps turn gently
+//  so the walk stays on the terrain whatever its size. Returns the best
+//  seconds, or NAN; *json_bytes the size of its walk JSON.
 static double
 s_time_walk (s_report_t *report, s_fixture_t *fixture, ff_rig_template_t kind, double scale,
-             const char *name)
+             ff_style_t style, const char *name, double *json_bytes)
 {
     ff_rig_t rig;
     ff_err_t err;
@@ -815,6 +817,7 @@ s_time_walk (s_report_t *report, s_fixture_t *fixture, ff_rig_template_t kind, d
     params.turn = 3.6;
     params.has_at = true;
     params.at = ff_v3 (0, rig.pivot.y, 0);
+    params.style = (int) style;
     double best = INFINITY;
     int done = 0, warnings = 0;
     for (int rep = 0; rep < 5 * report->plan.reps; rep++) {
@@ -827,11 +830,17 @@ s_time_walk (s_report_t *report, s_fixture_t *fixture, ff_rig_template_t kind, d
         }
         done = walk->steps_done;
         warnings = walk->warning_count;
+        if (json_bytes && rep == 0) {
+            ff_buf_t out;
+            ff_buf_init (&out, 1 << 30);
+            *json_bytes = ff_write_json (walk, &out) == 0 ? (double) out.length : NAN;
+            ff_buf_free (&out);
+        }
         ff_walk_destroy (&walk);
         best = fmin (best, took);
     }
-    s_progress (report, "walk: %s (scale %g), %d of 100 steps, %d warnings: %.1f us", name, scale,
-                done, warnings, best * 1e6);
+    s_progress (report, "walk: %s (scale %g, %s), %d of 100 steps, %d warnings: %.1f us", name,
+                scale, ff_style_name (style), done, warnings, best * 1e6);
     return best;
 }
 
@@ -844,12 +853,27 @@ s_bench_walk (s_report_t *report)
         return;
     //  The hexapod at 1.2 m across (scale 4), so that its 0.4 m steps span
     //  several of the terrain's 5 cm samples, as they would on a real scan.
-    double biped = s_time_walk (report, fixture, FF_RIG_BIPED, 1, "biped");
-    double hexapod = s_time_walk (report, fixture, FF_RIG_HEXAPOD, 4, "hexapod");
-    if (isnan (biped) || isnan (hexapod))
+    //  The natural style (the default) and the thesis' beside it, on the
+    //  same terrain in the same run: what the soles, the designed swings
+    //  and their every-frame checks cost.
+    double natural_bytes = NAN, thesis_bytes = NAN;
+    double biped = s_time_walk (report, fixture, FF_RIG_BIPED, 1, FF_STYLE_NATURAL, "biped",
+                                &natural_bytes);
+    double biped_thesis = s_time_walk (report, fixture, FF_RIG_BIPED, 1, FF_STYLE_THESIS, "biped",
+                                       &thesis_bytes);
+    double hexapod = s_time_walk (report, fixture, FF_RIG_HEXAPOD, 4, FF_STYLE_NATURAL, "hexapod",
+                                  NULL);
+    double hexapod_thesis =
+        s_time_walk (report, fixture, FF_RIG_HEXAPOD, 4, FF_STYLE_THESIS, "hexapod", NULL);
+    if (isnan (biped) || isnan (hexapod) || isnan (biped_thesis) || isnan (hexapod_thesis))
         return;
     bench_report_number (report->values, "walk_biped_100_us", biped * 1e6, "us");
+    bench_report_number (report->values, "walk_biped_100_us_thesis", biped_thesis * 1e6, "us");
+    bench_report_number (report->values, "natural_vs_thesis", biped / biped_thesis, "x");
     bench_report_number (report->values, "walk_hexapod_100_us", hexapod * 1e6, "us");
+    bench_report_number (report->values, "walk_hexapod_100_us_thesis", hexapod_thesis * 1e6, "us");
+    bench_report_number (report->values, "walk_json_bytes", natural_bytes, "B");
+    bench_report_number (report->values, "walk_json_bytes_thesis", thesis_bytes, "B");
     //  100 steps of 12 frames at 24 fps: 50 s of animation
     bench_report_number (report->values, "realtime_factor", 50.0 / biped, "x");
 }
@@ -867,6 +891,8 @@ static const bench_target_t s_targets[] = {
     {"bytes_per_point", "bytes_per_point", NULL, 32.0, true},
     {"walk_biped_100_us", "walk_biped_100_us", NULL, 100.0, true},
     {"walk_hexapod_100_us", "walk_hexapod_100_us", NULL, 100.0, true},
+    //  the natural style at most twice the thesis' (issue 13)
+    {"natural_vs_thesis", "natural_vs_thesis", NULL, 2.0, true},
 };
 
 //  -------------------------------------------------------------------------
