@@ -49,7 +49,8 @@ typedef struct
     int waypoint;          //  the next waypoint of a path
     bool stop;             //  the walk ends after the current step
     bool natural;          //  the natural style (else the thesis')
-    int capped, capped_first, capped_last; //  steps whose turn was held back
+    int capped;                            //  steps whose turn was held back
+    int capped_steps[8];                   //  ...the first of them
     double capped_most;                    //  ...by this much at most (degrees)
     ff__sole_work_t *sole_work;
     ff__foot_work_t *foot_work;
@@ -846,10 +847,9 @@ s_note_capped (s_walker_t *self, int step, double asked, double taken)
 {
     if (fabs (asked - taken) < 1e-6)
         return;
-    if (self->capped == 0)
-        self->capped_first = step;
+    if (self->capped < 8)
+        self->capped_steps[self->capped] = step + 1;
     self->capped++;
-    self->capped_last = step;
     self->capped_most = fmax (self->capped_most, fabs (asked - taken));
 }
 
@@ -1203,13 +1203,24 @@ ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_para
         if (taken != 0)
             break;
     }
-    if (rc == 0 && self->capped)
+    if (rc == 0 && self->capped) {
+        char list[96] = "";
+        size_t used = 0;
+        for (int k = 0; k < self->capped && k < 8; k++) {
+            int n = snprintf (list + used, sizeof list - used, "%s%d", k ? ", " : "",
+                              self->capped_steps[k]);
+            if (n > 0 && (size_t) n < sizeof list - used)
+                used += (size_t) n;
+        }
+        char more[48] = "";
+        if (self->capped > 8)
+            snprintf (more, sizeof more, " and %d more", self->capped - 8);
         s_warn (self,
-                "%d step%s between step %d and step %d turned less than asked (by up to "
-                "%.3g degrees): the feet would have crossed or come nearer than min_step_width "
-                "(%g of their spacing)",
-                self->capped, self->capped == 1 ? "" : "s", self->capped_first + 1,
-                self->capped_last + 1, self->capped_most, self->rig->min_step_width);
+                "step%s %s%s turned less than asked (by up to %.3g degrees): the feet would "
+                "have crossed or come nearer than min_step_width (%g of their spacing)",
+                self->capped == 1 ? "" : "s", list, more, self->capped_most,
+                self->rig->min_step_width);
+    }
     if (rc == 0 && p.path && !self->stop && self->waypoint < p.path_count)
         s_warn (self,
                 "the path's last waypoint was not reached in %d steps (next: waypoint %d of "
