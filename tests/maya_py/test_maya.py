@@ -1,17 +1,24 @@
 """footfall.maya against a recording stand-in for maya.cmds: the keys and
-tangents it sets are the walk's, and the same as the MEL output's; a
-problem with the scene keys nothing and names it; the units are restored
-whatever happens."""
+tangents it sets are the walk's, and the same as the MEL output's (a
+natural walk's linear, playing the engine's path; a thesis walk's spline
+with flat holds); a problem with the scene keys nothing and names it; the
+units are restored whatever happens."""
 
 import math
 import re
+import sys
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from fake_cmds import CHANNELS, FakeCmds
 from footfall import FootfallError, Walk
 from footfall import maya
 from footfall.number import f32
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "lib"))
+from walkfigures import euler_matrix, angle_between, play  # noqa: E402
 
 SET_KEY = re.compile(r'^\s*setKeyframe -time (\S+) -attribute "(\w+)" -value (\S+) '
                      r'-inTangentType (\w+) -outTangentType (\w+) "([^"]+)";$')
@@ -27,14 +34,15 @@ def mel_keys(mel, namespace=""):
         m = SET_KEY.match(line)
         if m:
             time, attribute, value, tin, tout, node = m.groups()
-            keys.setdefault((prefix + node, attribute), {})[float(time)] = \
+            # times at float32, the walk's: a natural walk keys 23.2 (0.2 of a slot)
+            keys.setdefault((prefix + node, attribute), {})[f32(float(time))] = \
                 [f32(float(value)), tin, tout]
             continue
         m = TANGENT.match(line)
         if m:
             time, attributes, side, node = m.groups()
             for attribute in re.findall(r'"(\w+)"', attributes):
-                key = keys[(prefix + node, attribute)][float(time)]
+                key = keys[(prefix + node, attribute)][f32(float(time))]
                 key[1 if side == "in" else 2] = "linear"
     assert keys, "no setKeyframe line in the MEL"
     return {plug: {t: tuple(v) for t, v in times.items()} for plug, times in keys.items()}
@@ -55,16 +63,55 @@ def scene_for(walk, namespace="", linear="cm", angle="deg", time="film"):
     return cmds
 
 
+BIPED = ("biped", "--steps", 7, "--frames-per-step", 11, "--turn", 6, "--start-frame", 10)
+
+
 @pytest.fixture
 def biped(walk_pair):
-    """A biped walk with a turn, 11 frames a step (half frames at mid-swing)."""
-    text, mel = walk_pair("biped", "--steps", 7, "--frames-per-step", 11, "--turn", 6,
-                          "--start-frame", 10)
+    """A biped walk (natural, the default) with a turn, 11 frames a step."""
+    text, mel = walk_pair(*BIPED)
     return Walk.from_json(text), mel
 
 
-def test_keys_and_tangents_are_the_walks_and_the_mels(biped):
-    walk, mel = biped
+@pytest.fixture
+def thesis_biped(walk_pair):
+    """The same walk in the thesis style (lift, mid and land keys a swing,
+    the mid keys on half frames): the spline keys with flat holds."""
+    text, mel = walk_pair(*BIPED, "--style", "thesis")
+    return Walk.from_json(text), mel
+
+
+def curve_at(cmds, node, attribute, frames):
+    """The stand-in's curve of one channel at `frames`, as Maya plays keys
+    whose tangents are all linear: straight between keys, held past the
+    ends. Asserts the tangents are linear (no other curve is played here)."""
+    keys = cmds.keys[(node, attribute)]
+    times = sorted(keys)
+    for t in times:
+        assert (keys[t]["in"], keys[t]["out"]) == ("linear", "linear"), (node, attribute, t)
+        assert keys[t]["units"]["linear"] == "m" and keys[t]["units"]["angle"] == "deg"
+    return np.interp(frames, times, [keys[t]["value"] for t in times])
+
+
+def assert_plays_the_path(cmds, walk, path, frames):
+    """Every node's recorded curves, at every frame, within 2 mm and 0.5
+    degrees of `path` (a footfall.Walk with the same tracks) played
+    linearly: the position, the rotation between, and each Euler angle."""
+    for track, reference in zip(walk.tracks(), path.tracks()):
+        played = np.stack([curve_at(cmds, track.name, a, frames) for a in CHANNELS], axis=1)
+        for frame, got in zip(frames, played):
+            pos, rot = play(reference, frame)
+            moved = float(np.linalg.norm(got[:3] - pos))
+            turned = angle_between(euler_matrix(got[3:]), rot)
+            assert moved <= 0.002 and turned <= 0.5, (track.name, frame, moved, turned)
+        keys = reference.keys
+        for c in range(3):
+            want = np.interp(frames, [k.frame for k in keys], [k.rot[c] for k in keys])
+            assert np.max(np.abs(played[:, 3 + c] - want)) <= 0.5, (track.name, CHANNELS[3 + c])
+
+
+def test_keys_and_tangents_are_the_walks_and_the_mels(thesis_biped):
+    walk, mel = thesis_biped
     cmds = scene_for(walk)
     result = maya.apply_walk(walk, cmds)
     got = recorded_keys(cmds)
@@ -80,6 +127,55 @@ def test_keys_and_tangents_are_the_walks_and_the_mels(biped):
     assert any(t % 1 == 0.5 for t in got[("L_foot", "translateX")])  # mid keys on half frames
     holds = sum(1 for v in got[("L_foot", "translateX")].values() if v[2] == "linear")
     assert holds >= 3  # the planted holds' out sides are linear
+    # every other side is spline, as before natural walks
+    for track in walk.tracks():
+        keys = track.keys
+        for k, key in enumerate(keys):
+            tangents = got[(track.name, "translateY")][key.frame][1:]
+            held_in = k > 0 and keys[k - 1].pos == key.pos and keys[k - 1].rot == key.rot
+            held_out = k + 1 < len(keys) and keys[k + 1].pos == key.pos \
+                and keys[k + 1].rot == key.rot
+            assert tangents == ("linear" if held_in else "spline",
+                                "linear" if held_out else "spline"), (track.name, key.frame)
+
+
+def test_a_natural_walk_is_keyed_linear_as_its_mel_keys_it(biped):
+    """Every key of a natural walk linear in and out, set by setKeyframe
+    itself (no keyTangent: its holds are linear with the rest), in one undo
+    chunk; the keys are the walk's and the MEL's."""
+    walk, mel = biped
+    assert walk.style == "natural"
+    cmds = scene_for(walk)
+    result = maya.apply_walk(walk, cmds)
+    got = recorded_keys(cmds)
+    for track in walk.tracks():
+        for c, attribute in enumerate(CHANNELS):
+            want = {k.frame: ((tuple(k.pos) + tuple(k.rot))[c], "linear", "linear")
+                    for k in track.keys}
+            assert {t: (k["value"], k["in"], k["out"])
+                    for t, k in cmds.keys[(track.name, attribute)].items()} == want
+    assert all(c[2]["inTangentType"] == c[2]["outTangentType"] == "linear"
+               for c in cmds.commands("setKeyframe"))
+    assert cmds.commands("keyTangent") == []
+    assert cmds.chunk_log == [("open", "Footfall walk"), ("close",)]
+    assert result.keys == sum(len(t.keys) for t in walk.tracks())
+    assert len(walk.foot("L_foot").keys) > 3 * 7  # many keys: the swings sampled
+    assert got == mel_keys(mel)
+
+
+def test_a_natural_walk_plays_the_engines_path_at_every_frame(biped, walk_pair):
+    """The recorded keys played as Maya plays linear tangents, at every
+    frame of the walk, against the walk JSON played linearly and against the
+    engine's own path (the same walk keyed every frame, --key-tolerance 0):
+    within 2 mm and 0.5 degrees."""
+    walk, _mel = biped
+    path = Walk.from_json(walk_pair(*BIPED, "--key-tolerance", 0)[0])
+    assert path.key_tolerance == 0 and path.end_frame == walk.end_frame
+    cmds = scene_for(walk, linear="ft", angle="rad")   # any units: keyed in m and deg
+    maya.apply_walk(walk, cmds)
+    frames = np.arange(walk.start_frame, walk.end_frame + 1)
+    assert_plays_the_path(cmds, walk, walk, frames)
+    assert_plays_the_path(cmds, walk, path, frames)
 
 
 def test_quadruped_in_a_namespace_keys_what_the_mel_keys(walk_pair):
@@ -90,8 +186,9 @@ def test_quadruped_in_a_namespace_keys_what_the_mel_keys(walk_pair):
     assert recorded_keys(cmds) == mel_keys(mel, namespace="dog01")
 
 
-def test_keys_go_in_metres_and_degrees_in_one_chunk_and_units_come_back(biped):
-    walk, _mel = biped
+@pytest.mark.parametrize("style", ["biped", "thesis_biped"])
+def test_keys_go_in_metres_and_degrees_in_one_chunk_and_units_come_back(style, request):
+    walk, _mel = request.getfixturevalue(style)
     cmds = scene_for(walk, linear="in", angle="rad")
     maya.apply_walk(walk, cmds)
     keyed = cmds.commands("setKeyframe") + cmds.commands("keyTangent")
@@ -105,7 +202,7 @@ def test_keys_go_in_metres_and_degrees_in_one_chunk_and_units_come_back(biped):
     closed = max(i for i, c in enumerate(cmds.calls)
                  if c[0] == "undoInfo" and c[2]["closeChunk"])
     first_key = names.index("setKeyframe")
-    last_key = len(names) - 1 - names[::-1].index("keyTangent")
+    last_key = max(i for i, n in enumerate(names) if n in ("setKeyframe", "keyTangent"))
     assert opened < first_key and last_key < closed
     # every check (objExists, getAttr -lock) comes before the chunk
     assert max(i for i, n in enumerate(names) if n in ("objExists", "attributeQuery")) < opened

@@ -13,8 +13,16 @@ terrains taken from a Maya scene.
 3. one undo chunk ("Footfall walk"), inside which the current units are set
    to metres and degrees (Maya reads every numeric argument in the current
    units), the keys are set, and the units restored, whatever happens;
-4. spline keys, with linear tangents on the facing sides of every planted
-   hold (two identical keys), set after all the keys exist;
+4. the keys' tangents, as the MEL sets them for the walk's style:
+   - a natural walk (``walk.style == "natural"``): every key linear in and
+     out. Its keys are what linear playback needs to stay within the walk's
+     key_tolerance of the engine's path (each swing sampled every frame and
+     reduced), so Maya plays that path; a spline through them would bend
+     the designed swing into another curve, dipping and bulging between
+     keys the engine never checked against the ground;
+   - a thesis walk: spline keys (Maya's curve through its lift, mid and
+     land keys, as before), with linear tangents on the facing sides of
+     every planted hold (two identical keys), set after all the keys exist;
 5. the walk's own warnings, through ``cmds.warning``.
 
 Should Maya fail part-way through the keys (a command raising), the units
@@ -157,11 +165,17 @@ def _same_pose(a, b):
     return all(f32(x) == f32(y) for x, y in zip(_values(a), _values(b)))
 
 
-def _key_node(cmds, node, track):
+def _key_node(cmds, node, track, linear):
+    """Key one node's track: every key linear in and out when `linear` (a
+    natural walk: its holds are flat with it), else spline keys with the
+    planted holds' facing sides made linear."""
+    tangent = "linear" if linear else "spline"
     for key in track.keys:
         for attribute, value in zip(CHANNELS, _values(key)):
             cmds.setKeyframe(node, time=key.frame, attribute=attribute, value=value,
-                             inTangentType="spline", outTangentType="spline")
+                             inTangentType=tangent, outTangentType=tangent)
+    if linear:
+        return
     # Tangents after every key exists, so Maya computes them from their final
     # neighbours; unlocked so that editing the spline side later does not
     # tilt the flat one.
@@ -210,7 +224,9 @@ def _checked_scene(walk, cmds, namespace, nodes):
 def apply_walk(walk, cmds=None, namespace="", nodes=None):
     """Key `walk` (a footfall.Walk) on the scene's nodes, as the MEL output
     would. Node names are the walk's, in `namespace` when given ("dog01" or
-    "dog01:"), or as `nodes` maps them ({rig name: scene node}).
+    "dog01:"), or as `nodes` maps them ({rig name: scene node}). A natural
+    walk's keys are linear, a thesis walk's spline with flat holds (step 4
+    above), all in one undo chunk.
 
     Returns an ApplyResult. Raises FootfallError: ``bad_input`` naming every
     missing node, ambiguous name, missing or locked channel (nothing keyed);
@@ -222,11 +238,12 @@ def apply_walk(walk, cmds=None, namespace="", nodes=None):
     for text in warnings:
         cmds.warning(text)
     keys = 0
+    linear = walk.style == "natural"
     with _all_or_nothing(cmds, "Footfall walk") as where:
         for node, track in scene:
             if track.keys:
                 where["at"] = node
-                _key_node(cmds, node, track)
+                _key_node(cmds, node, track, linear)
                 keys += len(track.keys)
     for text in walk.warnings:
         cmds.warning(text)
