@@ -26,7 +26,10 @@
     without keys is still listed (`anim NODE 0 0 0;`) so the order holds.
 
     Key lines are "time value inTangent outTangent tanLocked weightLocked
-    breakdown". Tangents are spline, except linear on both facing sides of a
+    breakdown". A natural walk's tangents are linear on every key, both
+    sides (its keys were chosen for linear playback, ff_walk_keys.h, so the
+    imported curves play the engine's path within its key_tolerance). A
+    thesis walk's are spline, except linear on both facing sides of a
     planted hold (two identical keys), which keeps the hold flat; a key
     whose two sides differ is written unlocked. Values are metres and
     degrees (linearUnit m, angularUnit deg), numbers as ff_format_number
@@ -123,11 +126,14 @@ s_header (const ff_walk_t *walk, ff_buf_t *out)
     ff_buf_puts (out, "// rotations are Euler XYZ angles in degrees (rotate order xyz)\n");
 }
 
-//  The tangent type of one side of key k: linear when the neighbour on that
-//  side is the same pose (a planted hold), spline otherwise.
+//  The tangent type of one side of key k: linear for a natural walk; for a
+//  thesis walk linear when the neighbour on that side is the same pose (a
+//  planted hold), spline otherwise.
 static const char *
-s_tangent (const ff_track_t *track, int k, int side)
+s_tangent (const ff_walk_t *walk, const ff_track_t *track, int k, int side)
 {
+    if (walk->style == FF_STYLE_NATURAL)
+        return "linear";
     int other = k + side;
     if (other < 0 || other >= track->count)
         return "spline";
@@ -136,7 +142,8 @@ s_tangent (const ff_track_t *track, int k, int side)
 
 //  One curve: the anim line, then its animData block with every key.
 static void
-s_curve (ff_buf_t *out, const char *node, const ff_track_t *track, int channel)
+s_curve (ff_buf_t *out, const ff_walk_t *walk, const char *node, const ff_track_t *track,
+         int channel)
 {
     const s_channel_t *ch = &s_channels[channel];
     ff_buf_printf (out,
@@ -145,7 +152,8 @@ s_curve (ff_buf_t *out, const char *node, const ff_track_t *track, int channel)
                    "  keys {\n",
                    ch->full, ch->leaf, node, channel, ch->output);
     for (int k = 0; k < track->count && !out->failed; k++) {
-        const char *in = s_tangent (track, k, -1), *outside = s_tangent (track, k, +1);
+        const char *in = s_tangent (walk, track, k, -1);
+        const char *outside = s_tangent (walk, track, k, +1);
         ff_buf_puts (out, "    ");
         ff_buf_number (out, track->keys[k].frame);
         ff_buf_puts (out, " ");
@@ -171,7 +179,7 @@ ff_write_anim (const ff_walk_t *walk, ff_buf_t *out)
         if (track->count == 0)
             ff_buf_printf (out, "anim %s 0 0 0;\n", node);
         for (int c = 0; c < 6 && track->count > 0; c++)
-            s_curve (out, node, track, c);
+            s_curve (out, walk, node, track, c);
     }
     return out->failed ? -1 : 0;
 }

@@ -11,10 +11,14 @@
     sets Maya's current linear and angular units, keys, and restores them
     (Maya reads every numeric command argument in the current units). Frames
     stay frames; the script warns when the scene's time unit is not the
-    walk's. Keys get spline tangents, except around planted holds: between
-    two identical keys the facing tangents are made linear (and unlocked from
-    their other side), which keeps the hold exactly flat in Maya's
-    interpolation. The walk's own warnings come last, as `warning` lines.
+    walk's. A natural walk's keys all get linear tangents, in and out
+    (setKeyframe's -inTangentType/-outTangentType): its keys were chosen
+    for linear playback (ff_walk_keys.h), so Maya then plays the engine's
+    path within the walk's key_tolerance. A thesis walk's keys get spline
+    tangents, except around planted holds: between two identical keys the
+    facing tangents are made linear (and unlocked from their other side),
+    which keeps the hold exactly flat in Maya's interpolation. The walk's
+    own warnings come last, as `warning` lines.
 
     Numbers are ff_format_number's digits spelled without an exponent
     (1.5e-07 is written 0.00000015, 1e+01 is written 10), so that no MEL
@@ -263,9 +267,18 @@ s_checks (const ff_walk_t *walk, ff_buf_t *out)
                  "                 + `currentUnit -query -time` + \"; key times are frames\");\n");
 }
 
-//  One setKeyframe per channel of a key.
+//  The tangent type every key of a walk is set with: linear for a natural
+//  walk (it plays linearly), spline for a thesis walk (Maya's curve through
+//  its three keys a swing).
+static const char *
+s_key_tangent (const ff_walk_t *walk)
+{
+    return walk->style == FF_STYLE_NATURAL ? "linear" : "spline";
+}
+
+//  One setKeyframe per channel of a key, with `tangent` in and out.
 static void
-s_key (ff_buf_t *out, const char *node, const ff_key_t *key)
+s_key (ff_buf_t *out, const char *node, const ff_key_t *key, const char *tangent)
 {
     for (int c = 0; c < 6; c++) {
         ff_buf_puts (out, "    setKeyframe -time ");
@@ -274,7 +287,7 @@ s_key (ff_buf_t *out, const char *node, const ff_key_t *key)
         ff_buf_puts (out, s_channels[c]);
         ff_buf_puts (out, "\" -value ");
         s_number (out, s_channel (key, c));
-        ff_buf_puts (out, " -inTangentType spline -outTangentType spline ");
+        ff_buf_printf (out, " -inTangentType %s -outTangentType %s ", tangent, tangent);
         s_string (out, node);
         ff_buf_puts (out, ";\n");
     }
@@ -298,10 +311,11 @@ s_linear_side (ff_buf_t *out, const char *node, double frame, const char *side)
     ff_buf_puts (out, ";\n");
 }
 
-//  All of one node's keys, then the linear tangents of its planted holds:
-//  the out side of a key followed by an identical key, and the in side of
-//  that next key. Tangents are set after every key exists, so Maya computes
-//  them from the final neighbours.
+//  All of one node's keys, then (thesis) the linear tangents of its planted
+//  holds: the out side of a key followed by an identical key, and the in
+//  side of that next key. Tangents are set after every key exists, so Maya
+//  computes them from the final neighbours. A natural walk's keys are
+//  linear already, holds included.
 static void
 s_node (const ff_walk_t *walk, int node, ff_buf_t *out)
 {
@@ -311,8 +325,8 @@ s_node (const ff_walk_t *walk, int node, ff_buf_t *out)
     s_comment_text (out, name);
     ff_buf_printf (out, ": %d keys\n", track->count);
     for (int k = 0; k < track->count && !out->failed; k++)
-        s_key (out, name, &track->keys[k]);
-    for (int k = 0; k + 1 < track->count && !out->failed; k++)
+        s_key (out, name, &track->keys[k], s_key_tangent (walk));
+    for (int k = 0; k + 1 < track->count && walk->style != FF_STYLE_NATURAL && !out->failed; k++)
         if (s_same_pose (&track->keys[k], &track->keys[k + 1])) {
             s_linear_side (out, name, track->keys[k].frame, "out");
             s_linear_side (out, name, track->keys[k + 1].frame, "in");

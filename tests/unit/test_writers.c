@@ -99,6 +99,9 @@ s_walk_small (void)
 {
     ff_walk_t *walk = (ff_walk_t *) calloc (1, sizeof (ff_walk_t));
     FF_CHECK (walk);
+    //  the thesis' key pattern (lift, mid, land; spline tangents in MEL and
+    //  .anim): the natural style's keys are tested on generated walks
+    walk->style = FF_STYLE_THESIS;
     snprintf (walk->terrain, sizeof walk->terrain, "%s",
               "9c1f0e2b7d4a6358e1b0c9d8f7a6e5d4c3b2a1908f7e6d5c4b3a291807f6e5d4");
     ff_rig_t *rig = &walk->rig;
@@ -171,6 +174,7 @@ s_walk_synth (const s_synth_t *synth)
     ff_rng_t rng = {synth->seed};
     ff_walk_t *walk = (ff_walk_t *) calloc (1, sizeof (ff_walk_t));
     FF_CHECK (walk);
+    walk->style = FF_STYLE_THESIS; //  three keys a swing, as the thesis keys them
     snprintf (walk->terrain, sizeof walk->terrain, "%064x", 0xabc);
     ff_rig_t *rig = &walk->rig;
     snprintf (rig->name, sizeof rig->name, "synth_%d", synth->feet);
@@ -620,7 +624,8 @@ test_writers_mel_numbers_and_hostile_text (void)
 
 //  Check every anim curve against the walk: the line's fields, an animData
 //  block, one key line per key in ascending time with the key's value, and
-//  tangents linear exactly on the facing sides of planted holds.
+//  tangents linear exactly on the facing sides of planted holds (thesis) or
+//  everywhere (natural).
 static void
 s_check_anim (const ff_walk_t *walk, const char *anim)
 {
@@ -671,8 +676,11 @@ s_check_anim (const ff_walk_t *walk, const char *anim)
             const double v[6] = {key->pos.x, key->pos.y, key->pos.z,
                                  key->rot.x, key->rot.y, key->rot.z};
             FF_CHECK ((float) time == (float) key->frame && (float) value == (float) v[index]);
-            bool hold_before = k > 0 && s_same_key (&track->keys[k - 1], key);
-            bool hold_after = k + 1 < track->count && s_same_key (key, &track->keys[k + 1]);
+            //  a natural walk is linear everywhere, as if held on both sides
+            bool natural = walk->style == FF_STYLE_NATURAL;
+            bool hold_before = natural || (k > 0 && s_same_key (&track->keys[k - 1], key));
+            bool hold_after =
+                natural || (k + 1 < track->count && s_same_key (key, &track->keys[k + 1]));
             FF_CHECK_STR (in, hold_before ? "linear" : "spline");
             FF_CHECK_STR (out, hold_after ? "linear" : "spline");
             FF_CHECK_INT (locked, hold_before == hold_after);
@@ -1040,6 +1048,49 @@ s_hills_grid (ff_gen_options_t *options, double size, double separation)
     ff_grid_t *grid = ff_grid_new (&terrain, NULL, &err);
     FF_CHECK_MSG (grid, "%s", err.message);
     return grid;
+}
+
+//  A natural walk as the engine makes one: a biped over small hills.
+static ff_walk_t *
+s_walk_natural (ff_grid_t **grid)
+{
+    ff_gen_options_t hills;
+    *grid = s_hills_grid (&hills, 12, 0.05);
+    ff_rig_t rig;
+    ff_err_t err;
+    FF_CHECK_MSG (ff_rig_template (&rig, FF_RIG_BIPED, 1.0, &err) == 0, "%s", err.message);
+    ff_walk_params_t params = ff_walk_params_default ();
+    params.steps = 4;
+    params.has_at = true;
+    params.at = ff_v3 (0, 2, -3);
+    ff_walk_t *walk = ff_walk_generate (*grid, &rig, &params, &err);
+    FF_CHECK_MSG (walk, "%s", err.message);
+    FF_CHECK (walk->style == FF_STYLE_NATURAL && walk->steps_done == 4);
+    return walk;
+}
+
+//  A natural walk plays linearly in Maya: every key of every channel has
+//  linear tangents on both sides, from setKeyframe itself (no keyTangent
+//  edits after), and in .anim; nothing is spline.
+void
+test_writers_natural_keys_linear_in_maya (void)
+{
+    ff_grid_t *grid;
+    ff_walk_t *walk = s_walk_natural (&grid);
+    int keys = s_total_keys (walk);
+    char *mel = s_write (S_MEL, walk, NULL);
+    s_check_mel_shape (walk, mel);
+    FF_CHECK_INT (s_count (mel, "setKeyframe "), 6 * keys);
+    FF_CHECK_INT (s_count (mel, " -inTangentType linear -outTangentType linear \""), 6 * keys);
+    FF_CHECK (!strstr (mel, "spline") && !strstr (mel, "keyTangent"));
+    free (mel);
+    char *anim = s_write (S_ANIM, walk, NULL);
+    s_check_anim (walk, anim);
+    FF_CHECK_INT (s_count (anim, " linear linear 1 1 0;\n"), 6 * keys);
+    FF_CHECK (!strstr (anim, "spline"));
+    free (anim);
+    ff_walk_destroy (&walk);
+    ff_grid_destroy (&grid);
 }
 
 void
