@@ -3,12 +3,20 @@
     Two panels side by side: from above (looking down the rig's up) and from
     the side (the horizontal is the body's overall travel, projected off the
     up, falling back to the rig's forward; the vertical is up). Each shows
-    the terrain's samples as dots coloured by height along up, every landing
-    as a filled circle in its foot's colour, every swing as the quadratic
-    curve through its start, mid and end (control point 2 mid - (start +
-    end) / 2), each foot's starting stance as a hollow square, and the
-    body's path as a dashed polyline. Below: a legend naming every foot, the
-    height ramp, and the walk's warnings.
+    the terrain's samples as dots coloured by height along up, each foot's
+    starting stance as a hollow square, and the body's path as a dashed
+    polyline. The steps are drawn as each style makes them:
+    - thesis: every landing a filled circle in its foot's colour, every
+      swing the quadratic curve through its start, mid and end (control
+      point 2 mid - (start + end) / 2);
+    - natural: every swing the polyline of its foot's linear playback from
+      its lift to its landing (the keys between, which every format plays
+      linearly), and every landing its sole's outline, filled in its foot's
+      colour: the rectangle heel to toe by the sole's width about the key
+      point, posed as the foot stands flat after that landing (the rig's
+      rest frame, up and forward, turned by the key's Euler XYZ rotation).
+    Below: a legend naming every foot, the height ramp, and the walk's
+    warnings.
 
     The drawing is fitted to the walk, not to the terrain: the bounds of
     every key and step, padded, then widened to the panel's shape, so a
@@ -110,8 +118,12 @@ s_foot_colour (int foot)
 
 typedef void (s_point_fn) (void *arg, ff_vec3 p);
 
+static bool s_draws_soles (const ff_walk_t *walk);
+static const ff_key_t *s_flat_after (const ff_track_t *track, double frame);
+static void s_sole_corners (const ff_walk_t *walk, const ff_key_t *key, ff_vec3 corners[4]);
+
 //  Visit every point the drawing must contain: every key and every step's
-//  start, mid and end.
+//  start, mid and end, and the corners of the soles drawn at landings.
 static void
 s_walk_points (const ff_walk_t *walk, s_point_fn *fn, void *arg)
 {
@@ -124,6 +136,16 @@ s_walk_points (const ff_walk_t *walk, s_point_fn *fn, void *arg)
         fn (arg, walk->steps[s].start);
         fn (arg, walk->steps[s].mid);
         fn (arg, walk->steps[s].end);
+    }
+    for (int s = 0; s < walk->step_count && s_draws_soles (walk); s++) {
+        const ff_step_t *step = &walk->steps[s];
+        const ff_key_t *flat = s_flat_after (&walk->feet[step->foot], step->end_frame);
+        ff_vec3 corners[4];
+        if (!flat)
+            continue;
+        s_sole_corners (walk, flat, corners);
+        for (int c = 0; c < 4; c++)
+            fn (arg, corners[c]);
     }
 }
 
@@ -440,6 +462,136 @@ s_body_path (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, const s
     ff_buf_puts (out, "\"/>\n");
 }
 
+//  -------------------------------------------------------------------------
+//  The natural style's feet: played swings and soles
+
+//  Whether the walk's steps are drawn as the natural style makes them
+//  (played swings, soles at landings): a natural walk with a sole to draw.
+static bool
+s_draws_soles (const ff_walk_t *walk)
+{
+    const ff_sole_t *sole = &walk->rig.sole;
+    return walk->style == FF_STYLE_NATURAL && isfinite (sole->length) && sole->length > 0
+           && isfinite (sole->width) && sole->width > 0 && isfinite (sole->heel);
+}
+
+//  The position linear playback gives a track at `frame`: the first key's
+//  before it, the last key's after, the line between two keys in between.
+//  The track has keys.
+static ff_vec3
+s_played (const ff_track_t *track, double frame)
+{
+    int lo = 0, hi = track->count - 1;
+    if (frame <= track->keys[0].frame)
+        return track->keys[0].pos;
+    if (frame >= track->keys[hi].frame)
+        return track->keys[hi].pos;
+    while (hi - lo > 1) { //  keys[lo].frame <= frame < keys[hi].frame
+        int m = (lo + hi) / 2;
+        if (track->keys[m].frame <= frame)
+            lo = m;
+        else
+            hi = m;
+    }
+    const ff_key_t *a = &track->keys[lo], *b = &track->keys[hi];
+    double t = (frame - a->frame) / (b->frame - a->frame);
+    return ff_v3_madd (a->pos, ff_v3_sub (b->pos, a->pos), t);
+}
+
+//  True when two vectors are the same as written (float32 precision).
+static bool
+s_same_f32 (ff_vec3 a, ff_vec3 b)
+{
+    return (float) a.x == (float) b.x && (float) a.y == (float) b.y && (float) a.z == (float) b.z;
+}
+
+//  True when two keys are the same pose as written: a planted hold.
+static bool
+s_same_pose (const ff_key_t *a, const ff_key_t *b)
+{
+    return s_same_f32 (a->pos, b->pos) && s_same_f32 (a->rot, b->rot);
+}
+
+//  The foot's pose standing flat after a landing at `frame`: the first of
+//  two identical keys (a planted hold) at or after it; NULL when the track
+//  holds no more (a walk cut short).
+static const ff_key_t *
+s_flat_after (const ff_track_t *track, double frame)
+{
+    for (int k = 0; k + 1 < track->count; k++)
+        if (track->keys[k].frame >= frame && s_same_pose (&track->keys[k], &track->keys[k + 1]))
+            return &track->keys[k];
+    return NULL;
+}
+
+//  The sole's four corners at a key: heel left, heel right, toe right, toe
+//  left. The foot's forward and side are the rig's rest frame's, turned by
+//  the key's rotation.
+static void
+s_sole_corners (const ff_walk_t *walk, const ff_key_t *key, ff_vec3 corners[4])
+{
+    const ff_sole_t *sole = &walk->rig.sole;
+    ff_frame_t rest = ff_frame_make (walk->rig.up, walk->rig.forward, walk->rig.forward);
+    ff_quat_t q = ff_euler_xyz_to_quat (key->rot);
+    ff_vec3 forward = ff_quat_apply (q, rest.forward), side = ff_quat_apply (q, rest.side);
+    ff_vec3 heel = ff_v3_madd (key->pos, forward, -sole->heel);
+    ff_vec3 toe = ff_v3_madd (key->pos, forward, sole->length - sole->heel);
+    corners[0] = ff_v3_madd (heel, side, sole->width / 2);
+    corners[1] = ff_v3_madd (heel, side, -sole->width / 2);
+    corners[2] = ff_v3_madd (toe, side, -sole->width / 2);
+    corners[3] = ff_v3_madd (toe, side, sole->width / 2);
+}
+
+//  Each step's swing as its foot plays it: the played position at the
+//  lift, every key strictly between, the played position at the landing.
+static void
+s_played_swings (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, const s_panel_t *panel)
+{
+    for (int s = 0; s < walk->step_count && !out->failed; s++) {
+        const ff_step_t *step = &walk->steps[s];
+        const ff_track_t *track = &walk->feet[step->foot];
+        if (track->count == 0)
+            continue;
+        ff_buf_printf (out, "<polyline class=\"s\" stroke=\"%s\" points=\"",
+                       s_foot_colour (step->foot));
+        s_point (out, view, panel, s_played (track, step->start_frame));
+        for (int k = 0; k < track->count; k++) {
+            double frame = track->keys[k].frame;
+            if (frame > step->start_frame && frame < step->end_frame) {
+                ff_buf_puts (out, " ");
+                s_point (out, view, panel, track->keys[k].pos);
+            }
+        }
+        ff_buf_puts (out, " ");
+        s_point (out, view, panel, s_played (track, step->end_frame));
+        ff_buf_puts (out, "\"/>\n");
+    }
+}
+
+//  Each step's landing as its sole's outline, filled in its foot's colour,
+//  where the foot stands flat after it.
+static void
+s_sole_landings (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, const s_panel_t *panel)
+{
+    for (int s = 0; s < walk->step_count && !out->failed; s++) {
+        const ff_step_t *step = &walk->steps[s];
+        const ff_key_t *flat = s_flat_after (&walk->feet[step->foot], step->end_frame);
+        if (!flat)
+            continue;
+        ff_vec3 corners[4];
+        s_sole_corners (walk, flat, corners);
+        ff_buf_puts (out, "<polygon class=\"l\" points=\"");
+        for (int c = 0; c < 4; c++) {
+            ff_buf_puts (out, c ? " " : "");
+            s_point (out, view, panel, corners[c]);
+        }
+        ff_buf_printf (out, "\" fill=\"%s\" fill-opacity=\".8\"/>\n", s_foot_colour (step->foot));
+    }
+}
+
+//  -------------------------------------------------------------------------
+//  The thesis' steps
+
 //  Each step's swing: the quadratic Bezier from start to end whose control
 //  point is 2 mid - (start + end) / 2, so that at t = 1/2 it passes through
 //  mid (B(1/2) = start / 4 + control / 2 + end / 4).
@@ -537,9 +689,15 @@ s_panel (ff_buf_t *out, const ff_walk_t *walk, const s_view_t *view, const s_ter
     ff_buf_printf (out, "\" width=\"%d\" height=\"%d\"/>\n", S_PANEL_W, S_PANEL_H);
     s_terrain_paths (out, terrain, index);
     s_body_path (out, walk, view, panel);
-    s_swings (out, walk, view, panel);
-    s_stances (out, walk, view, panel);
-    s_landings (out, walk, view, panel);
+    if (s_draws_soles (walk)) {
+        s_played_swings (out, walk, view, panel);
+        s_stances (out, walk, view, panel);
+        s_sole_landings (out, walk, view, panel);
+    } else {
+        s_swings (out, walk, view, panel);
+        s_stances (out, walk, view, panel);
+        s_landings (out, walk, view, panel);
+    }
     ff_buf_puts (out, "</g>\n<text x=\"");
     s_px (out, panel->x);
     ff_buf_puts (out, "\" y=\"");
@@ -628,8 +786,11 @@ s_titles (ff_buf_t *out, const ff_walk_t *walk)
     ff_buf_printf (out, "%g", walk->start_frame);
     ff_buf_puts (out, " to ");
     ff_buf_printf (out, "%g", walk->end_frame);
-    ff_buf_puts (out, "; circles are landings, squares starting stances, the dashed line "
-                      "the body</text>\n");
+    ff_buf_puts (out, s_draws_soles (walk)
+                          ? "; outlines are the soles at landings, lines the swings as played, "
+                            "squares starting stances, the dashed line the body</text>\n"
+                          : "; circles are landings, squares starting stances, the dashed line "
+                            "the body</text>\n");
 }
 
 //  Every foot's colour and name, and the terrain height ramp with its

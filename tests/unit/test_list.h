@@ -63,6 +63,7 @@ FF_TEST (writers_svg_is_well_formed)
 FF_TEST (writers_svg_caps_terrain_dots)
 FF_TEST (writers_svg_fills_the_panel_at_any_scale)
 FF_TEST (writers_natural_keys_linear_in_maya)
+FF_TEST (writers_svg_draws_natural_soles)
 FF_TEST (writers_fail_cleanly_when_the_limit_is_small)
 /* mesh import */
 FF_TEST (mesh_plane_is_covered_and_spaced)

@@ -1093,6 +1093,31 @@ test_writers_natural_keys_linear_in_maya (void)
     ff_grid_destroy (&grid);
 }
 
+//  A natural walk's SVG: in each panel a polyline per swing (its played
+//  path) and a sole's outline per landing, no thesis curves or circles.
+void
+test_writers_svg_draws_natural_soles (void)
+{
+    ff_grid_t *grid;
+    ff_walk_t *walk = s_walk_natural (&grid);
+    char *svg = s_write (S_SVG, walk, grid);
+    const char *problem = s_xml_malformed (svg);
+    FF_CHECK_MSG (!problem, "SVG is not well-formed: %s", problem);
+    static const char *panels[2] = {"<g id=\"top\"", "<g id=\"side\""};
+    for (int i = 0; i < 2; i++) {
+        char *group = s_group (svg, panels[i]);
+        FF_CHECK_INT (s_count (group, "<polygon class=\"l\""), walk->step_count);
+        FF_CHECK_INT (s_count (group, "<polyline class=\"s\""), walk->step_count);
+        FF_CHECK_INT (s_count (group, "<circle"), 0);
+        FF_CHECK_INT (s_count (group, "<path class=\"s\""), 0);
+        free (group);
+    }
+    FF_CHECK_CONTAINS (svg, "outlines are the soles at landings");
+    free (svg);
+    ff_walk_destroy (&walk);
+    ff_grid_destroy (&grid);
+}
+
 void
 test_writers_svg_caps_terrain_dots (void)
 {
