@@ -6,11 +6,16 @@ import json
 import math
 import os
 import subprocess
+import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from blender_harness import BLENDER, REPO, footfall, free_port, imported_terrain, run_blender
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "lib"))
+from walkfigures import angle_between, euler_matrix, play  # noqa: E402
 
 SEPARATION = 0.1
 
@@ -61,14 +66,15 @@ def tilted():
     }
 
 
-def expected_walk(out, settings, start_frame=1, fps=24):
+def expected_walk(out, settings, *options, start_frame=1, fps=24):
     """The same walk made by the C command from the rig and the terrain mesh
-    the add-on exported (footfall terrain import of its PLY)."""
+    the add-on exported (footfall terrain import of its PLY); options: more
+    of footfall walk's (--style thesis, --key-tolerance 0)."""
     terrain, _id = imported_terrain(out["mesh"], out["separation"], Path(out["mesh"]).parent)
     return footfall("walk", "--terrain", terrain, "--rig", out["rig"],
                     "--steps", settings["steps"], "--frames-per-step",
                     settings["frames_per_step"], "--start-frame", start_frame, "--fps", fps,
-                    "--turn", settings.get("turn", 0)).decode()
+                    "--turn", settings.get("turn", 0), *options).decode()
 
 
 def walk_of(text):
@@ -83,34 +89,54 @@ def nothing_keyed(out):
     assert out["walk"] is None
 
 
+def interpolations(walk, track):
+    """What each key's segment must be: a natural walk's all LINEAR (its keys
+    are for linear playback); a thesis walk's LINEAR exactly over the planted
+    holds (two identical keys), BEZIER elsewhere."""
+    keys = track.keys
+    if walk.style == "natural":
+        return ["LINEAR"] * len(keys)
+    return ["LINEAR" if i + 1 < len(keys) and keys[i].pos == keys[i + 1].pos
+            and keys[i].rot == keys[i + 1].rot else "BEZIER" for i in range(len(keys))]
+
+
 def check_keys(out, walk):
     """Every node's six F-curves hold the walk's keys: frames, values, and
-    linear segments exactly over the planted holds."""
+    each segment's interpolation (interpolations)."""
     tracks = list(walk.feet) + [walk.body]
     assert list(out["objects"]) and len(out["objects"]) == len(tracks)
     for (name, obj), track in zip(out["objects"].items(), tracks):
         frames = [k.frame for k in track.keys]
-        holds = [i + 1 < len(track.keys) and track.keys[i].pos == track.keys[i + 1].pos
-                 and track.keys[i].rot == track.keys[i + 1].rot for i in range(len(frames))]
         assert obj["rotation_mode"] == "XYZ"
         assert obj["rest"] is not None and len(obj["rest"]) == 16
         for path in ("location", "rotation_euler"):
             for axis in range(3):
                 curve = obj["fcurves"][f"{path}[{axis}]"]
                 assert [p[0] for p in curve] == pytest.approx(frames, abs=1e-4), (name, path)
-                assert [p[2] for p in curve] == ["LINEAR" if h else "BEZIER" for h in holds], \
-                    (name, path, axis)
+                assert [p[2] for p in curve] == interpolations(walk, track), (name, path, axis)
                 yield name, path, axis, curve, track
 
 
-def check_on_surface(out, separation):
-    """At planted frames every foot is on the mesh and does not move."""
+#: How far from the mesh a foot may stand while it holds still. A thesis
+#: foot stands on a terrain sample, which lies on the mesh. A natural foot
+#: stands on the plane fitted to the samples under its sole, raised onto the
+#: highest of them, so its key point may be above the mesh between samples:
+#: within the issue's 1 cm of support.
+ON_SURFACE = {"thesis": lambda separation: 1e-3 * separation,
+              "natural": lambda separation: 0.01}
+
+
+def check_on_surface(out, separation, walk):
+    """While a foot's keys hold still (a planted foot) it stands where its
+    key says, on the mesh, and does not move."""
     planted = 0
+    reach = ON_SURFACE[walk.style](separation)
     for name, rows in out["planted"].items():
         for row in rows:
             first = row["samples"][0]["position"]
+            assert first == pytest.approx(row["key"], abs=1e-5), (name, row)
             for sample in row["samples"]:
-                assert sample["distance"] < 1e-3 * separation, (name, sample)
+                assert sample["distance"] < reach, (name, sample)
                 assert sample["position"] == pytest.approx(first, abs=1e-6), (name, row)
                 planted += 1
     assert planted > 0
@@ -121,6 +147,7 @@ def biped_local(tmp_path_factory):
     directory = tmp_path_factory.mktemp("biped_local")
     config = biped()
     config["export_dir"] = str(directory)
+    config["play"] = True
     return config, run_blender(directory, "walk_scene", config)
 
 
@@ -137,8 +164,81 @@ def test_biped_generate_keys_the_walk_on_the_surface(biped_local):
         for point, key in zip(curve, track.keys):
             want = key.pos[axis] if path == "location" else math.radians(key.rot[axis])
             assert point[1] == pytest.approx(want, abs=1e-5)
-    check_on_surface(out, SEPARATION)
+    check_on_surface(out, SEPARATION, walk)
     assert "6 of 6 steps" in out["last_result"]
+
+
+def played_poses(out, name):
+    """An object's location (metres) and rotation_euler (degrees) as Blender
+    played its F-curves at every frame (walk_scene.py's "play")."""
+    curves = out["played"]["curves"][name]
+    location = np.array([curves[f"location[{i}]"] for i in range(3)]).T
+    euler = np.degrees(np.array([curves[f"rotation_euler[{i}]"] for i in range(3)]).T)
+    return location, euler
+
+
+def assert_plays(out, walk, path):
+    """Blender's F-curves of every node, at every frame of the walk, within
+    2 mm and 0.5 degrees of `path` (a footfall.Walk with the walk's tracks)
+    played linearly: the position, the rotation between, and each Euler
+    angle. The biped's nodes are unrotated and unparented at rest, so their
+    channels are the walk's own values."""
+    frames = out["played"]["frames"]
+    assert frames == [float(f) for f in range(int(walk.start_frame), int(walk.end_frame) + 1)]
+    for name, track, reference in zip(out["objects"], walk.tracks(), path.tracks()):
+        rest = np.array(out["objects"][name]["rest"]).reshape(4, 4)
+        assert np.allclose(rest[:3, :3], np.eye(3)), name
+        location, euler = played_poses(out, name)
+        keys = reference.keys
+        for i, frame in enumerate(frames):
+            pos, rot = play(reference, frame)
+            moved = float(np.linalg.norm(location[i] - pos))
+            turned = angle_between(euler_matrix(euler[i]), rot)
+            assert moved <= 0.002 and turned <= 0.5, (name, frame, moved, turned)
+        for c in range(3):
+            want = np.interp(frames, [k.frame for k in keys], [k.rot[c] for k in keys])
+            assert np.max(np.abs(euler[:, c] - want)) <= 0.5, (name, c)
+
+
+def test_a_natural_walk_is_keyed_linear_and_plays_the_engines_path(biped_local):
+    """Generate's natural walk: every keyframe LINEAR, so Blender plays, at
+    every frame, the walk JSON played linearly and the engine's own path
+    (the same walk keyed every frame, --key-tolerance 0), within 2 mm and
+    0.5 degrees. Bezier handles through the same keys would not."""
+    config, out = biped_local
+    walk = walk_of(out["walk"])
+    assert walk.style == "natural"
+    for obj in out["objects"].values():
+        assert {p[2] for curve in obj["fcurves"].values() for p in curve} == {"LINEAR"}
+    path = walk_of(expected_walk(out, config["settings"], "--key-tolerance", 0))
+    assert path.key_tolerance == 0 and path.end_frame == walk.end_frame
+    assert_plays(out, walk, walk)
+    assert_plays(out, walk, path)
+
+
+def test_a_thesis_walk_is_keyed_bezier_with_linear_holds(biped_local, tmp_path):
+    """The same biped's walk made in the thesis style (footfall walk --style
+    thesis) and keyed as Generate keys its walk: as before natural walks,
+    Bezier between the lift, mid and land keys, linear over the planted
+    holds, the feet on the surface while they hold."""
+    config, local = biped_local
+    thesis = tmp_path / "thesis.json"
+    thesis.write_text(expected_walk(local, config["settings"], "--style", "thesis"))
+    config = biped()
+    config.update(operations=[], apply_walk=str(thesis), play=True)
+    out = run_blender(tmp_path, "walk_scene", config)
+    walk = walk_of(out["walk"])
+    assert walk.style == "thesis" and walk.steps_done == 6
+    for _name, path, axis, curve, track in check_keys(out, walk):
+        for point, key in zip(curve, track.keys):
+            want = key.pos[axis] if path == "location" else math.radians(key.rot[axis])
+            assert point[1] == pytest.approx(want, abs=1e-5)
+    check_on_surface(out, SEPARATION, walk)
+    # Blender's Bezier is not the keys played linearly: that is the thesis walk's
+    location, _euler = played_poses(out, "Foot.L")
+    frames = out["played"]["frames"]
+    linear = np.array([play(walk.feet[0], f)[0] for f in frames])
+    assert np.max(np.linalg.norm(location - linear, axis=1)) > 0.005
 
 
 def test_quadruped_generate(tmp_path):
@@ -155,7 +255,7 @@ def test_quadruped_generate(tmp_path):
         if path == "location":
             assert [p[1] for p in curve] == pytest.approx([k.pos[axis] for k in track.keys],
                                                           abs=1e-5)
-    check_on_surface(out, 0.05)
+    check_on_surface(out, 0.05, walk)
 
 
 def test_tilted_plane_orients_feet_along_the_normal(tmp_path):
@@ -191,7 +291,7 @@ def test_tilted_plane_orients_feet_along_the_normal(tmp_path):
     assert all(abs(p[1] - math.pi / 2) < 1e-4 for p in body["rotation_euler[2]"])
     xs = [p[1] for p in body["location[0]"]]
     assert xs[-1] - xs[0] > 1.0
-    check_on_surface(out, SEPARATION)
+    check_on_surface(out, SEPARATION, walk)
 
 
 def test_farm_gives_the_same_keys(tmp_path, farm, biped_local):
@@ -333,7 +433,7 @@ def test_farm_without_the_command_samples_in_numpy(tmp_path, farm):
     assert "footfall.sampling" in out["last_result"]
     walk = walk_of(out["walk"])
     assert walk.terrain == out["sampled"]["id"] and walk.steps_done == 3
-    check_on_surface(out, SEPARATION)
+    check_on_surface(out, SEPARATION, walk)
 
 
 def test_an_import_error_is_reported_and_keys_nothing(tmp_path):
@@ -381,7 +481,7 @@ def test_parented_nodes_with_delta_transforms_land_on_the_surface(tmp_path):
         world = obj["matrix_world"]  # at frame 1, the walk's first key
         assert [world[0][3], world[1][3], world[2][3]] == pytest.approx(track.keys[0].pos,
                                                                         abs=1e-5), name
-    check_on_surface(out, SEPARATION)
+    check_on_surface(out, SEPARATION, walk)
 
 
 def test_a_foot_parented_to_the_body_is_refused(tmp_path):
@@ -477,9 +577,11 @@ def test_the_scenes_rate_and_first_frame_are_the_walks(tmp_path):
     assert out["operations"][0]["result"] == ["FINISHED"], out["operations"]
     walk = walk_of(out["walk"])
     assert walk.fps == pytest.approx(30 / 1.001, abs=1e-5)
-    assert walk.start_frame == 101 and walk.end_frame == 101 + 2 * 12
+    # two steps of 12 frames from 101 (a natural walk ends once the last
+    # foot is flat, a fraction of a step later)
+    assert walk.start_frame == 101 and 101 + 2 * 12 <= walk.end_frame < 101 + 3 * 12
     frames = [p[0] for p in out["objects"]["Foot.R"]["fcurves"]["location[0]"]]
-    assert frames[0] == 101 and frames[-1] == 125
+    assert frames[0] == 101 and frames[-1] == pytest.approx(walk.end_frame)
     curve = out["objects"]["Foot.L"]["fcurves"]["location[0]"]
     assert [p[0] for p in curve[:-1]] == pytest.approx([k.frame for k in walk.feet[0].keys])
     assert curve[-1][:2] == pytest.approx([200.0, 0.1])

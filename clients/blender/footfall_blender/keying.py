@@ -3,9 +3,19 @@
 Every node is checked before anything is keyed (the walk lands whole or not
 at all, as the MEL output does in Maya). Keys go on ``location`` and
 ``rotation_euler`` (rotation mode XYZ, the walk's convention) at the walk's
-frames. The segment between two identical keys (a planted foot) is linear,
-so the foot stays exactly still; every other segment is Bezier with
-auto-clamped handles, which neither overshoots the lift nor the landing.
+frames. How Blender plays between them is the walk's style's:
+
+- a natural walk (``walk.style == "natural"``): every segment is linear.
+  Its keys are what linear playback needs to stay within the walk's
+  key_tolerance of the engine's path (each swing sampled every frame and
+  reduced), so Blender plays the swing the engine designed and checked
+  against the ground; Bezier handles through the same keys would make
+  another curve of it, bulging and dipping between keys;
+- a thesis walk (three keys a swing): the segment between two identical
+  keys (a planted foot) is linear, so the foot stays exactly still; every
+  other segment is Bezier with auto-clamped handles, which neither
+  overshoots the lift nor the landing.
+
 Keys the walk's channels had inside the walk's frame range are replaced;
 keys outside it are kept.
 """
@@ -127,20 +137,24 @@ def local_values(track, rest):
     return values
 
 
-def key_track(action, rest, track, first, last):
-    """Key one node's track in `action`; returns its channel values."""
+def key_track(action, rest, track, first, last, linear=False):
+    """Key one node's track in `action`, every segment linear when `linear`
+    (a natural walk), else Bezier but for the planted holds; returns its
+    channel values."""
     values = local_values(track, rest)
     curves = _curves(action)
     for curve in curves:
         for point in reversed(list(curve.keyframe_points)):
             if first - 1e-6 <= point.co[0] <= last + 1e-6:
                 curve.keyframe_points.remove(point, fast=True)
-    holds = [k + 1 < len(track.keys) and _same_pose(track.keys[k], track.keys[k + 1])
-             for k in range(len(track.keys))]
+    keys = track.keys
+    # A key's interpolation is that of the segment after it.
+    straight = [linear or (k + 1 < len(keys) and _same_pose(keys[k], keys[k + 1]))
+                for k in range(len(keys))]
     for c, curve in enumerate(curves):
-        for k, key in enumerate(track.keys):
+        for k, key in enumerate(keys):
             point = curve.keyframe_points.insert(key.frame, values[k][c], options={'FAST'})
-            point.interpolation = 'LINEAR' if holds[k] else 'BEZIER'
+            point.interpolation = 'LINEAR' if straight[k] else 'BEZIER'
             point.handle_left_type = 'AUTO_CLAMPED'
             point.handle_right_type = 'AUTO_CLAMPED'
         curve.update()
@@ -156,12 +170,13 @@ def apply_walk(scene_rig, walk, bpy_data):
     part-way leaves the scene as it was (and is raised)."""
     warnings = scene_warnings(scene_rig.nodes())
     tracks = list(walk.feet) + [walk.body]
+    linear = walk.style == "natural"
     staged = []
     try:
         for (_name, obj, rest), track in zip(scene_rig.nodes(), tracks):
             action = _staged_action(obj, bpy_data)
             staged.append((obj, rest, action, None))
-            values = key_track(action, rest, track, walk.start_frame, walk.end_frame)
+            values = key_track(action, rest, track, walk.start_frame, walk.end_frame, linear)
             staged[-1] = (obj, rest, action, values)
     except Exception:
         for _obj, _rest, action, _values in staged:

@@ -2,11 +2,13 @@
 
 Builds the scene CONFIG describes (a grid mesh, the feet's and the body's
 empties), registers the add-on from clients/blender, sets the panel's
-properties, runs the operators it lists, and writes what it finds as JSON:
-each object's F-curves (frames, values, interpolation), the walk the
-operator kept, the terrain and rig it used (so the test can make the same
-walk with the C command), and where the feet stand at planted frames (their
-distance to the mesh, their up axis, their drift while planted)."""
+properties, runs the operators it lists (or keys a walk file as Generate
+keys its walk: "apply_walk"), and writes what it finds as JSON: each
+object's F-curves (frames, values, interpolation) and, with "play", their
+values at every frame of the walk; the walk the operator kept, the terrain
+and rig it used (so the test can make the same walk with the C command), and
+where the feet stand while they hold still (their distance to the mesh,
+their up axis, their drift)."""
 
 import json
 import math
@@ -166,28 +168,38 @@ def fcurves(obj):
     return out
 
 
-def planted(walk, foot_name):
-    """(from, to, step index or -1) intervals where the foot stands still."""
+def holds(walk, track):
+    """(from, to, step index or -1, key) where the foot's keys hold still:
+    each run of identical keys (the planted foot, in either style; a natural
+    walk rolls the foot over the heel and the ball around them), and the
+    foot's last step that landed by then."""
     intervals = []
-    previous_end = walk.start_frame
-    last_step = -1
-    for i, step in enumerate(walk.steps):
-        if step.foot != foot_name:
-            continue
-        intervals.append((previous_end, step.start_frame, last_step))
-        previous_end, last_step = step.end_frame, i
-    intervals.append((previous_end, walk.end_frame, last_step))
+    keys = track.keys
+    k = 0
+    while k + 1 < len(keys):
+        m = k
+        while m + 1 < len(keys) and keys[m + 1].pos == keys[k].pos \
+                and keys[m + 1].rot == keys[k].rot:
+            m += 1
+        if m > k:
+            landed = [i for i, s in enumerate(walk.steps)
+                      if s.foot == track.name and s.end_frame <= keys[k].frame + 1e-6]
+            intervals.append((keys[k].frame, keys[m].frame, landed[-1] if landed else -1,
+                              keys[k]))
+        k = m + 1
     return intervals
 
 
 def measure(walk, ground, nodes):
+    """Where each foot stands at frames inside its holds: its position, its
+    distance to the mesh, its up axis, and the key's position it holds."""
     depsgraph = bpy.context.evaluated_depsgraph_get()
     tree = BVHTree.FromObject(ground, depsgraph)
     scene = bpy.context.scene
     result = {}
-    for rig_name, obj, _rest in nodes[:-1]:
+    for (_rig_name, obj, _rest), track in zip(nodes[:-1], walk.feet):
         rows = []
-        for begin, end, step in planted(walk, rig_name):
+        for begin, end, step, key in holds(walk, track):
             samples = []
             frames = sorted(set([begin, end] + [begin + (end - begin) * t / 6 for t in range(7)]))
             for frame in frames:
@@ -198,9 +210,36 @@ def measure(walk, ground, nodes):
                 samples.append({"frame": frame, "position": list(position),
                                 "distance": nearest[3],
                                 "up": [world[0][2], world[1][2], world[2][2]]})
-            rows.append({"from": begin, "to": end, "step": step, "samples": samples})
+            rows.append({"from": begin, "to": end, "step": step, "key": list(key.pos),
+                         "samples": samples})
         result[obj.name] = rows
     return result
+
+
+def played(objects, first, last):
+    """Each object's F-curves evaluated at every frame from first to last:
+    {object: {"location[0]": [value at each frame], ...}}, and the frames."""
+    frames = [float(f) for f in range(int(math.ceil(first)), int(math.floor(last)) + 1)]
+    out = {}
+    for obj in objects:
+        curves = obj.animation_data.action.fcurves
+        out[obj.name] = {f"{c.data_path}[{c.array_index}]": [c.evaluate(f) for f in frames]
+                         for c in curves}
+    return {"frames": frames, "curves": out}
+
+
+def apply_walk_file(path, settings):
+    """Key a walk file on the scene's rig as Generate keys the walk it makes
+    (keying.apply_walk, on the rig Generate would build): a walk made by the
+    footfall command, in a style Generate does not ask for."""
+    from footfall_blender import keying
+    walk = Walk.load(path)
+    rig = scene_rig.build_rig(settings)
+    problems = keying.check_tracks(rig, walk)
+    if problems:
+        raise RuntimeError("; ".join(problems))
+    keying.apply_walk(rig, walk, bpy.data)
+    return walk
 
 
 def export(directory, settings, ground, out):
@@ -244,6 +283,8 @@ def main():
     if config.get("undo_after"):
         bpy.ops.ed.undo()
     settings = bpy.context.scene.footfall
+    applied = apply_walk_file(config["apply_walk"], settings) if config.get("apply_walk") \
+        else None
     objects = [item.target for item in settings.feet] + [settings.body]
     for obj in objects:
         out["objects"][obj.name] = {"fcurves": fcurves(obj),
@@ -252,12 +293,16 @@ def main():
                                     "matrix_world": [list(r) for r in obj.matrix_world]}
     text = bpy.data.texts.get("Footfall walk.json")
     out["walk"] = text.as_string() if text else None
+    if applied is not None:
+        out["walk"] = applied.to_json()
     out["last_result"] = settings.last_result
     out["actions"] = sorted(action.name for action in bpy.data.actions)
     last = scene_terrain.last_terrain()
     out["sampled"] = last and {"sampler": last[1], "samples": len(last[0]), "id": last[0].id}
-    if text and config.get("measure", True):
-        walk = Walk.from_json(text.as_string())
+    walk = Walk.from_json(out["walk"]) if out["walk"] else None
+    if walk and config.get("play"):
+        out["played"] = played(objects, walk.start_frame, walk.end_frame)
+    if walk and config.get("measure", True):
         nodes = scene_rig.build_rig(settings).nodes()
         out["planted"] = measure(walk, bpy.data.objects["Ground"], nodes)
     json.dump(out, open(OUT_PATH, "w"), indent=1)
