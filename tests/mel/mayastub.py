@@ -6,13 +6,17 @@ units, an undo queue with chunks, and the interface controls as a table of
 their values (so a test can fill in a panel and press its buttons).
 
 What it records is what the tests look at: keys, tangents, dialogs shown,
-nodes made and moved, undo items. It is not Maya: it models only what the
-scripts ask of Maya, as Maya's command reference documents it.
+nodes made and moved, undo items. Flags are taken by their long or short
+names (maya_commands.txt pairs them), as Maya takes them. Curves are played
+back (Maya.played) only where their tangents are linear. It is not Maya: it
+models only what the scripts ask of Maya, as Maya's command reference
+documents it.
 """
 
 import math
+import os
 
-from melrun import MelArray, MelError, convert, mel_str
+from melrun import Flag, MelArray, MelError, convert, mel_str
 
 METRES = {"mm": 0.001, "cm": 0.01, "m": 1.0, "km": 1000.0, "in": 0.0254, "ft": 0.3048,
           "yd": 0.9144, "mi": 1609.344}
@@ -44,6 +48,34 @@ QUERY_TYPES = {
     ("textFieldGrp", "text"): "string", ("textFieldButtonGrp", "text"): "string",
     ("optionMenuGrp", "value"): "string", ("text", "label"): "string",
 }
+
+
+def _long_names(path=os.path.join(os.path.dirname(os.path.abspath(__file__)),
+                                  "maya_commands.txt")):
+    """{command: {short flag: long flag}} from the commands list melcheck
+    checks the scripts against, whose flags come in (long, short) pairs: the
+    stand-in takes either name, as Maya does (`-itt linear` is
+    `-inTangentType linear`)."""
+    names = {}
+    with open(path) as f:
+        for raw in f:
+            words = raw.split("#", 1)[0].split()
+            if not words:
+                continue
+            if len(words) % 2 == 0:
+                raise ValueError(f"{path}: {raw.strip()!r}: flags must come in (long, short) "
+                                 f"pairs")
+            names[words[0]] = {short: long for long, short in zip(words[1::2], words[2::2])}
+    return names
+
+
+LONG_NAMES = _long_names()
+
+
+def long_flags(command, args):
+    """The arguments with every short flag name of `command` made long."""
+    names = LONG_NAMES.get(command, {})
+    return [Flag(names.get(a.name, a.name)) if isinstance(a, Flag) else a for a in args]
 
 
 def _arity(command):
@@ -189,8 +221,10 @@ class Maya:
 
     def _guarded(self, name, command):
         """A command that counts its calls, and fails when a test said so
-        (fail_after[name] calls succeed first), as Maya refusing it would."""
+        (fail_after[name] calls succeed first), as Maya refusing it would.
+        Its flags reach it by their long names, whichever name was used."""
         def run(args):
+            args = long_flags(name, args)
             self.calls[name] = self.calls.get(name, 0) + 1
             left = self.fail_after.get(name)
             if left is not None:
@@ -477,6 +511,11 @@ class Maya:
         elif self.units["angle"] != "deg":
             value = math.degrees(value)
         time = convert(flags["time"][0], "float")
+        if "inTangentType" not in flags or "outTangentType" not in flags:
+            # Maya would use the scene's default tangents (a preference):
+            # the scripts always say which they mean.
+            raise MelError(f"setKeyframe {name}.{attr}: give -inTangentType and "
+                           f"-outTangentType (the stand-in has no default tangents)")
         curve = self.keys.setdefault((name, attr), {})
         had = time in curve
         before = curve.get(time)
@@ -517,6 +556,31 @@ class Maya:
 
     def key_count(self):
         return sum(len(curve) for curve in self.keys.values())
+
+    def played(self, node, channel, frames):
+        """One channel's curve at `frames`, as Maya plays keys whose facing
+        tangents are linear: straight from key to key, held before the first
+        and after the last (Maya's constant infinity). A segment with any
+        other tangent on either side is not modelled here: asking for it
+        raises, so a test cannot mistake a spline for the line it assumed."""
+        curve = self.keys[(node, channel)]
+        times = sorted(curve)
+        for a, b in zip(times, times[1:]):
+            out_side = self.tangents[(node, channel, a)]["out"]
+            in_side = self.tangents[(node, channel, b)]["in"]
+            if (out_side, in_side) != ("linear", "linear"):
+                raise ValueError(f"{node}.{channel} from {a} to {b}: tangents {out_side} "
+                                 f"and {in_side}, not linear: the stand-in plays only lines")
+        values = []
+        for frame in frames:
+            if frame <= times[0] or frame >= times[-1]:
+                values.append(curve[times[0] if frame <= times[0] else times[-1]])
+                continue
+            i = max(k for k, t in enumerate(times) if t <= frame)
+            a, b = times[i], times[i + 1]
+            t = (frame - a) / (b - a)
+            values.append(curve[a] * (1 - t) + curve[b] * t)
+        return values
 
     # -- making nodes
 
