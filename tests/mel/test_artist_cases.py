@@ -57,8 +57,11 @@ def test_a_body_on_a_wall_walks_up_it(tool, footfall, tmp_path):
     assert tool.dialogs() == []
     for name in feet:
         curve = maya.keys[(name, "translateX")]
-        # metres: planted on the wall, lifted off it by the step height
-        assert all(-1e-6 < x < 0.03 + 1e-6 for x in curve.values())
+        # metres: planted on the wall, never into it, lifted off it about as
+        # high as the step (a natural swing rises as high as its sole needs
+        # to clear the wall, heel and toe rolling, so it may pass 3 cm)
+        assert all(-1e-6 < x < 2 * 0.03 for x in curve.values())
+        assert max(curve.values()) > 0.03 / 2
         assert abs(curve[min(curve)]) < 1e-6 and abs(curve[max(curve)]) < 1e-6
     body_y = maya.keys[("gecko", "translateY")]
     assert body_y[max(body_y)] - body_y[min(body_y)] > 0.2

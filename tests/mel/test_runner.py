@@ -9,6 +9,7 @@ no broker listens.
 """
 
 import json
+import re
 import sys
 import time
 
@@ -190,8 +191,11 @@ def test_a_walk_is_one_undo_step(tool, terrains, tmp_path):
     assert maya.units["linear"] == "cm"
     tool.call("undo")
     assert maya.key_count() == 0 and maya.units["linear"] == "cm"
-    assert "Keyed hips L R: 24 fps, frames 1 to 49, 4 steps" in \
-        tool.value("footfallWalkStatus", "label")
+    # the script's summary: 4 steps of 12 frames, and a natural walk's end
+    # once the last foot is flat, a fraction of a step later
+    label = tool.value("footfallWalkStatus", "label")
+    summary = re.search(r"Keyed hips L R: 24 fps, frames 1 to (\d+), 4 steps\. Script: ", label)
+    assert summary and 1 + 4 * 12 <= int(summary.group(1)) < 1 + 5 * 12, label
 
 
 def test_warnings_of_the_walk_are_shown_after_keying(tool, terrains, tmp_path):
@@ -201,7 +205,10 @@ def test_warnings_of_the_walk_are_shown_after_keying(tool, terrains, tmp_path):
     assert message.startswith("The walk was keyed, with warnings:")
     assert "footfall: warning: step" in message
     assert maya.key_count() > 0
-    assert any("found no foothold" in w for w in tool.it.warnings)   # the MEL's own warnings
+    # the MEL's own warnings are the walk's, each of them shown in the dialog
+    said = [line[len("footfall: warning: "):] for line in message.splitlines()
+            if line.startswith("footfall: warning: ")]
+    assert tool.it.warnings == said
 
 
 def test_a_parented_node_asks_before_walking(tool, terrains, tmp_path):
