@@ -281,3 +281,13 @@ cli_progress_done (cli_progress_t *self)
         fprintf (stderr, "\n");
     self->drawn = -1;
 }
+
+int
+cli_load_rig (const char *spec, ff_rig_t *rig, ff_err_t *err)
+{
+    struct stat info;
+    ff_rig_template_t kind;
+    if (stat (spec, &info) != 0 && ff_rig_template_from_name (spec, &kind) == 0)
+        return ff_rig_template (rig, kind, 1.0, err);
+    return ff_rig_load (rig, spec, err);
+}

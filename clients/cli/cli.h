@@ -80,6 +80,11 @@ int cli_format_of_output (const char *output, ff_walk_format_t *format);
     "Footfall writes USD as text, in a .usda or .usd file (usdcat converts it to .usdc; "          \
     "usdzip packs a .usdz)"
 
+//  A rig from --rig: the file at spec, or the template spec names when no
+//  such file exists (at scale 1). 0, or -1 with err filled (the engine's
+//  rig errors: cli_fail_err gives 65 or 66).
+int cli_load_rig (const char *spec, ff_rig_t *rig, ff_err_t *err);
+
 //  Write the buffer to path ("-" or NULL: stdout), atomically for files
 //  (beside it, then renamed). Returns 0, or CLI_CANTCREAT after printing why.
 int cli_write_output (const char *path, const ff_buf_t *buf);

@@ -3,8 +3,12 @@
     The walk is read back from its JSON (ff_walk_read.h: a bad file is named
     with its field), the terrain from its file; the terrain must be the one
     the walk was made on (the same content id), since a walk drawn over
-    another terrain would show feet in the air or underground. The page
-    itself is assembled by preview_page.c.
+    another terrain would show feet in the air or underground. The walk JSON
+    does not carry its rig, so the sole the page draws each foot as comes
+    from --rig (the walk's rig file, or a template's name), or for a natural
+    walk from the template its "rig" names; without one the feet are boxes,
+    as a thesis walk's always were. The rig must have the walk's feet. The
+    page itself is assembled by preview_page.c.
 */
 #include "cli.h"
 #include "ff_terrain_io.h"
@@ -21,6 +25,7 @@ typedef struct
 {
     const char *walk;
     const char *terrain;
+    const char *rig;
     const char *output;
     long max_samples;
     long max_points;
@@ -35,6 +40,7 @@ s_parse (int argc, char **argv, s_options_t *o)
     enum
     {
         O_TERRAIN = 1000,
+        O_RIG,
         O_MAX_SAMPLES,
         O_MAX_POINTS,
         O_COLOUR,
@@ -42,6 +48,7 @@ s_parse (int argc, char **argv, s_options_t *o)
         O_HELP
     };
     static const struct option options[] = {{"terrain", required_argument, 0, O_TERRAIN},
+                                            {"rig", required_argument, 0, O_RIG},
                                             {"output", required_argument, 0, 'o'},
                                             {"max-samples", required_argument, 0, O_MAX_SAMPLES},
                                             {"max-points", required_argument, 0, O_MAX_POINTS},
@@ -58,6 +65,9 @@ s_parse (int argc, char **argv, s_options_t *o)
         switch (c) {
             case O_TERRAIN:
                 o->terrain = optarg;
+                break;
+            case O_RIG:
+                o->rig = optarg;
                 break;
             case 'o':
                 o->output = optarg;
@@ -104,6 +114,75 @@ s_parse (int argc, char **argv, s_options_t *o)
     return 0;
 }
 
+//  Whether the rig's feet are the walk's: the same names in the same order.
+static bool
+s_feet_match (const ff_rig_t *rig, const ff_walk_t *walk)
+{
+    if (rig->foot_count != walk->rig.foot_count)
+        return false;
+    for (int f = 0; f < rig->foot_count; f++)
+        if (strcmp (rig->feet[f].name, walk->rig.feet[f].name) != 0)
+            return false;
+    return true;
+}
+
+//  The feet's names, for a message: "L_foot, R_foot".
+static void
+s_feet_names (const ff_rig_t *rig, char *text, size_t size)
+{
+    size_t used = 0;
+    text[0] = '\0';
+    for (int f = 0; f < rig->foot_count && used < size; f++)
+        used +=
+            (size_t) snprintf (text + used, size - used, "%s%s", f ? ", " : "", rig->feet[f].name);
+}
+
+//  The rig whose sole the page draws: --rig, else for a natural walk the
+//  template its "rig" names (a rig of the walk's feet: a rig file of a
+//  template's name with other feet is not taken; a natural walk without a
+//  rig to draw is warned about). 0
+//  with *rig_p set (NULL: none, the feet drawn as boxes), or an exit code
+//  after saying why (--rig unreadable, or not the walk's feet).
+static int
+s_page_rig (const s_options_t *o, const ff_walk_t *walk, ff_rig_t *rig, const ff_rig_t **rig_p)
+{
+    *rig_p = NULL;
+    ff_err_t err;
+    ff_rig_template_t kind;
+    char have[512], want[512];
+    if (o->rig) {
+        if (cli_load_rig (o->rig, rig, &err))
+            return cli_fail_err (&err);
+        if (!s_feet_match (rig, walk)) {
+            s_feet_names (rig, have, sizeof have);
+            s_feet_names (&walk->rig, want, sizeof want);
+            return cli_fail (CLI_DATA,
+                             "--rig %s: its feet (%s) are not the walk's (%s): give the rig the "
+                             "walk was made with",
+                             o->rig, have, want);
+        }
+        *rig_p = rig;
+        return 0;
+    }
+    if (walk->style != FF_STYLE_NATURAL)
+        return 0;
+    if (ff_rig_template_from_name (walk->rig.name, &kind)
+        || ff_rig_template (rig, kind, 1.0, &err)) {
+        cli_warn ("%s: the walk's rig \"%s\" is not a template: its feet are drawn as boxes "
+                  "(--rig RIG draws them as its soles)",
+                  o->walk, walk->rig.name);
+        return 0;
+    }
+    if (!s_feet_match (rig, walk)) {
+        cli_warn ("%s: the walk's rig \"%s\" has other feet than the %s template: its feet are "
+                  "drawn as boxes (--rig RIG draws them as its soles)",
+                  o->walk, walk->rig.name, walk->rig.name);
+        return 0;
+    }
+    *rig_p = rig;
+    return 0;
+}
+
 int
 cli_cmd_preview (int argc, char **argv)
 {
@@ -118,11 +197,16 @@ cli_cmd_preview (int argc, char **argv)
     ff_terrain_t *terrain = NULL;
     ff_buf_t page;
     ff_buf_init (&page, 0);
+    ff_rig_t *rig = calloc (1, sizeof *rig);
+    const ff_rig_t *page_rig = NULL;
     ff_walk_t *walk = ff_walk_load_json (o.walk, &err);
-    if (!walk) {
-        rc = cli_fail_err (&err);
+    if (!walk || !rig) {
+        rc = walk ? cli_fail (CLI_INTERNAL, "out of memory") : cli_fail_err (&err);
         goto done;
     }
+    rc = s_page_rig (&o, walk, rig, &page_rig);
+    if (rc)
+        goto done;
     terrain = ff_terrain_read (o.terrain, (size_t) o.max_points, &err);
     if (!terrain) {
         rc = cli_fail_err (&err);
@@ -141,12 +225,13 @@ cli_cmd_preview (int argc, char **argv)
         cli_warn ("%s was made on terrain %s, not %s's %s: drawn anyway (--force)", o.walk,
                   walk->terrain, o.terrain, id);
     }
-    if (cli_preview_page (walk, terrain, (size_t) o.max_samples, o.colour, &page, &err)) {
+    if (cli_preview_page (walk, terrain, page_rig, (size_t) o.max_samples, o.colour, &page, &err)) {
         rc = cli_fail_err (&err);
         goto done;
     }
     rc = cli_write_output (o.output, &page);
 done:
+    free (rig);
     ff_buf_free (&page);
     ff_terrain_destroy (&terrain);
     ff_walk_destroy (&walk);

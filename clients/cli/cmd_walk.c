@@ -46,17 +46,6 @@ s_number_in (const char *option, const char *text, double lo, double hi, bool op
     return 0;
 }
 
-//  A rig file, or a template's name when no such file exists.
-static int
-s_load_rig (const char *spec, ff_rig_t *rig, ff_err_t *err)
-{
-    struct stat info;
-    ff_rig_template_t kind;
-    if (stat (spec, &info) != 0 && ff_rig_template_from_name (spec, &kind) == 0)
-        return ff_rig_template (rig, kind, 1.0, err);
-    return ff_rig_load (rig, spec, err);
-}
-
 //  Waypoints: a JSON array of [x, y, z], or an object {"waypoints": [...]}.
 static int
 s_load_path (const char *file, ff_vec3 **points, int *count, ff_err_t *err)
@@ -406,7 +395,7 @@ cli_cmd_walk (int argc, char **argv)
         rc = cli_fail (CLI_INTERNAL, "out of memory");
         goto done;
     }
-    if (s_load_rig (o.rig, rig, &err)) {
+    if (cli_load_rig (o.rig, rig, &err)) {
         rc = cli_fail_err (&err);
         goto done;
     }

@@ -152,11 +152,46 @@ s_data_module (ff_buf_t *out, const char *name, const unsigned char *source, siz
     return out->failed ? -1 : 0;
 }
 
+//  The rig's facts the page draws the feet by, as a member of the page's
+//  facts: its name, rest axes and sole.
+static void
+s_rig_facts (ff_buf_t *out, const ff_rig_t *rig)
+{
+    ff_buf_puts (out, ", \"rig\": {\"name\": ");
+    ff_buf_json_string (out, rig->name);
+    ff_buf_puts (out, ", \"forward\": ");
+    ff__write_vec3 (out, rig->forward, "[", "]");
+    ff_buf_puts (out, ", \"up\": ");
+    ff__write_vec3 (out, rig->up, "[", "]");
+    ff_buf_puts (out, ", \"sole\": {\"length\": ");
+    ff_buf_number (out, rig->sole.length);
+    ff_buf_puts (out, ", \"width\": ");
+    ff_buf_number (out, rig->sole.width);
+    ff_buf_puts (out, ", \"heel\": ");
+    ff_buf_number (out, rig->sole.heel);
+    ff_buf_puts (out, ", \"ball\": ");
+    ff_buf_number (out, rig->sole.ball);
+    ff_buf_puts (out, "}}");
+}
+
+//  What fills the template's fields.
+typedef struct
+{
+    const ff_walk_t *walk;
+    const ff_terrain_t *terrain;
+    const ff_rig_t *rig; //  or NULL
+    size_t max_samples;
+    cli_colour_t colour;
+} s_page_t;
+
 //  Fill one @@NAME@@ of the template.
 static int
-s_fill (ff_buf_t *out, const char *name, size_t length, const ff_walk_t *walk,
-        const ff_terrain_t *terrain, size_t max_samples, cli_colour_t colour, ff_err_t *err)
+s_fill (ff_buf_t *out, const char *name, size_t length, const s_page_t *page, ff_err_t *err)
 {
+    const ff_walk_t *walk = page->walk;
+    const ff_terrain_t *terrain = page->terrain;
+    size_t max_samples = page->max_samples;
+    cli_colour_t colour = page->colour;
     size_t shown = terrain->count < max_samples ? terrain->count : max_samples;
 #define S_IS(token) (length == strlen (token) && strncmp (name, token, length) == 0)
     if (S_IS ("TITLE")) {
@@ -181,7 +216,10 @@ s_fill (ff_buf_t *out, const char *name, size_t length, const ff_walk_t *walk,
         ff_buf_number (out, min.y);
         ff_buf_puts (out, ", ");
         ff_buf_number (out, max.y);
-        ff_buf_puts (out, "]}");
+        ff_buf_puts (out, "]");
+        if (page->rig)
+            s_rig_facts (out, page->rig);
+        ff_buf_puts (out, "}");
     } else if (S_IS ("NOTE")) {
         if (shown < terrain->count)
             ff_buf_printf (out, "showing %zu of %zu samples (decimated for display)", shown,
@@ -209,9 +247,10 @@ s_fill (ff_buf_t *out, const char *name, size_t length, const ff_walk_t *walk,
 }
 
 int
-cli_preview_page (const ff_walk_t *walk, const ff_terrain_t *terrain, size_t max_samples,
-                  cli_colour_t colour, ff_buf_t *out, ff_err_t *err)
+cli_preview_page (const ff_walk_t *walk, const ff_terrain_t *terrain, const ff_rig_t *rig,
+                  size_t max_samples, cli_colour_t colour, ff_buf_t *out, ff_err_t *err)
 {
+    s_page_t page = {walk, terrain, rig, max_samples, colour};
     const char *from = (const char *) ff_asset_page_html;
     const char *end = from + ff_asset_page_html_size;
     while (from < end) {
@@ -223,7 +262,7 @@ cli_preview_page (const ff_walk_t *walk, const ff_terrain_t *terrain, size_t max
             break;
         }
         ff_buf_append (out, from, (size_t) (open - from));
-        if (s_fill (out, name, (size_t) (close - name), walk, terrain, max_samples, colour, err)) {
+        if (s_fill (out, name, (size_t) (close - name), &page, err)) {
             if (out->failed)
                 ff_err_set (err, FF_ELIMIT, "preview: the page is larger than %zu bytes",
                             out->limit);

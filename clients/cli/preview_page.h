@@ -5,8 +5,11 @@
     tools/embed-files.sh) as data: modules in an import map, the viewer
     (clients/preview/viewer.js), the walk as its JSON (docs/walk-format.md,
     written again from the walk read), and the terrain samples shown as
-    base64 float32 positions and RGB colours. Nothing is fetched when the
-    page is viewed. docs/preview.md describes the page.
+    base64 float32 positions and RGB colours, and in the page's facts the
+    rig's rest axes and sole when they are known (the walk JSON does not
+    carry them: `footfall preview --rig`, or the template a natural walk's
+    "rig" names), so the page draws each foot as its sole. Nothing is
+    fetched when the page is viewed. docs/preview.md describes the page.
 */
 #ifndef FF_PREVIEW_PAGE_H_INCLUDED
 #define FF_PREVIEW_PAGE_H_INCLUDED
@@ -33,10 +36,12 @@ int cli_colour_from_name (const char *name, cli_colour_t *colour);
 size_t cli_preview_pick (size_t count, size_t max_samples, size_t i);
 
 //  Append the page for walk over terrain to out. The terrain must be the
-//  walk's (the caller checks the id). Returns 0, or -1 with err filled: the
-//  buffer's limit reached, or an embedded asset that could not be inlined
-//  safely (a build error, named).
-int cli_preview_page (const ff_walk_t *walk, const ff_terrain_t *terrain, size_t max_samples,
-                      cli_colour_t colour, ff_buf_t *out, ff_err_t *err);
+//  walk's (the caller checks the id); rig, when not NULL, is the rig the
+//  walk was made with (its feet the walk's: the caller checks), whose
+//  forward, up and sole the page draws the feet by. Returns 0, or -1 with
+//  err filled: the buffer's limit reached, or an embedded asset that could
+//  not be inlined safely (a build error, named).
+int cli_preview_page (const ff_walk_t *walk, const ff_terrain_t *terrain, const ff_rig_t *rig,
+                      size_t max_samples, cli_colour_t colour, ff_buf_t *out, ff_err_t *err);
 
 #endif

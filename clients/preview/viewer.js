@@ -7,8 +7,18 @@
 // page's import map. Nothing is fetched.
 //
 // The feet and the body move linearly between their keys (positions and Euler
-// angles alike): at a key's frame a node is exactly at that key. That is a
-// preview's choice, not the walk's: animation packages interpolate as they like.
+// angles alike): at a key's frame a node is exactly at that key. A natural walk
+// ("style": "natural") is made to be played so, in every format; a thesis walk
+// leaves interpolation to the animation package.
+//
+// The feet are drawn as their soles when the page's facts carry the rig
+// (#ff-meta's "rig": its forward, up and sole, from `footfall preview --rig` or
+// the template a natural walk's "rig" names): a box heel to toe, the sole's
+// width, posed by the foot's key as it plays; the landings as the soles where
+// each foot stands flat after landing. A natural walk's swing arcs are its
+// feet's played paths (the keys between lift and landing), a thesis walk's the
+// parabola through each step's start, mid and end. Without the rig the feet are
+// boxes and the landings discs.
 //
 // For tests and scripts, window.footfall is a small read-only hook:
 //   frameRange          [start_frame, end_frame]
@@ -17,6 +27,14 @@
 //   playing()           whether it plays
 //   footPositions()     {foot name: [x, y, z]} as drawn
 //   bodyPosition()      [x, y, z] as drawn
+//   footSoles()         {foot name: {heel, toe, width, up}} of the drawn soles
+//                       (null without the rig): the drawn box's heel and toe
+//                       ends on its bottom's middle line, its width, the foot's up
+//   swingArcs()         [{foot, points: [[x, y, z], ...]}] per step, as drawn
+//   landingSoles()      [{foot, corners: [4 x [x, y, z]]}] per step, as drawn
+//                       (null without the rig), raised landingLift along the
+//                       foot's up off its key
+//   landingLift         how far the landing soles are raised
 //   samples             {shown, total}: terrain samples drawn, and in the file
 //   framesRendered()    frames drawn so far (the page draws only when something
 //                       changed: playing, the scrubber, the camera, the size)
@@ -25,6 +43,8 @@ import { OrbitControls } from "three/addons/controls/OrbitControls.js";
 
 const walk = JSON.parse(document.getElementById("ff-walk").textContent);
 const meta = JSON.parse(document.getElementById("ff-meta").textContent);
+const rigFacts = meta.rig ?? null; // forward, up and sole; null: not known
+const natural = walk.style === "natural";
 
 function decodeBase64(id) {
     const text = document.getElementById(id).textContent.trim();
@@ -65,6 +85,48 @@ function setPose(object, key) {
     object.position.set(key.pos[0], key.pos[1], key.pos[2]);
     const r = THREE.MathUtils.degToRad;
     object.rotation.set(r(key.rot[0]), r(key.rot[1]), r(key.rot[2]), "ZYX");
+}
+
+// The rig's rest frame as the engine makes it (ff_frame_make): up, forward made
+// square to it, side = up x forward; `matrix` takes the rest axes (side, up,
+// forward as x, y, z) to the rig's.
+function restBasis(rig) {
+    const up = new THREE.Vector3(...rig.up).normalize();
+    const forward = new THREE.Vector3(...rig.forward);
+    forward.addScaledVector(up, -forward.dot(up)).normalize();
+    const side = new THREE.Vector3().crossVectors(up, forward);
+    return { side, up, forward, matrix: new THREE.Matrix4().makeBasis(side, up, forward) };
+}
+
+// Two keys that are the same pose: a planted hold.
+function samePose(a, b) {
+    return a.pos.every((v, i) => v === b.pos[i]) && a.rot.every((v, i) => v === b.rot[i]);
+}
+
+// The foot's pose standing flat after it lands at `frame`: the first planted
+// hold at or after it, else the pose played at the frame.
+function flatAfter(keys, frame) {
+    for (let k = 0; k + 1 < keys.length; k++)
+        if (keys[k].frame >= frame && samePose(keys[k], keys[k + 1]))
+            return keys[k];
+    return sampleTrack(keys, frame);
+}
+
+// A key's rotation as a three.js quaternion.
+function keyQuaternion(key) {
+    const r = THREE.MathUtils.degToRad;
+    return new THREE.Quaternion().setFromEuler(new THREE.Euler(r(key.rot[0]), r(key.rot[1]), r(key.rot[2]), "ZYX"));
+}
+
+// A natural swing as it plays: the position at the lift, every key between,
+// the position at the landing.
+function playedSwing(keys, step) {
+    const points = [sampleTrack(keys, step.start_frame).pos];
+    for (const key of keys)
+        if (key.frame > step.start_frame && key.frame < step.end_frame)
+            points.push(key.pos);
+    points.push(sampleTrack(keys, step.end_frame).pos);
+    return points.map(p => new THREE.Vector3(...p));
 }
 
 // The swing's curve: the parabola through lift (t = 0), mid (1/2), land (1).
@@ -129,40 +191,97 @@ function buildTerrain(scene) {
     return spacing;
 }
 
+// A step's arc: the played path (natural) or the parabola (thesis), as points.
+function swingArc(keys, step) {
+    if (natural)
+        return playedSwing(keys, step);
+    const segments = 16;
+    return Array.from({ length: segments + 1 }, (_, k) => swingPoint(step, k / segments));
+}
+
+// The four corners of a sole at a key, raised `lift` along the foot's up:
+// heel left, heel right, toe right, toe left.
+function soleCorners(key, basis, sole, lift) {
+    const q = keyQuaternion(key);
+    const at = (along, across) => new THREE.Vector3()
+        .addScaledVector(basis.forward, along).addScaledVector(basis.side, across)
+        .addScaledVector(basis.up, lift).applyQuaternion(q).add(new THREE.Vector3(...key.pos));
+    const toe = sole.length - sole.heel, half = sole.width / 2;
+    return [at(-sole.heel, half), at(-sole.heel, -half), at(toe, -half), at(toe, half)];
+}
+
+// The landings (discs facing normal_end, or the soles standing flat) and the
+// swing arcs, one geometry of each per foot. Returns what the hook reads back:
+// for each step (in walk.steps' order) its foot, its arc's range in its foot's
+// arc geometry and its outline's first vertex in its foot's outline geometry.
 function buildSteps(scene, colours, scale, spacing) {
     const radius = scale.step * 0.1;
     const disc = new THREE.CircleGeometry(radius, 20);
     const up = new THREE.Vector3(0, 0, 1); // the disc's own normal
+    const basis = rigFacts && restBasis(rigFacts);
+    const lift = rigFacts ? Math.min(spacing * 0.7, rigFacts.sole.length * 0.1) : 0;
+    const records = new Array(walk.steps.length);
     walk.feet.forEach((foot, f) => {
-        const steps = walk.steps.filter(s => s.foot === foot.name);
-        if (!steps.length)
+        const count = walk.steps.filter(s => s.foot === foot.name).length;
+        if (!count)
             return;
-        const markers = new THREE.InstancedMesh(disc,
+        const arc = [], plates = [], outline = [];
+        const markers = rigFacts ? null : new THREE.InstancedMesh(disc,
             new THREE.MeshBasicMaterial({ color: colours[f], side: THREE.DoubleSide, transparent: true, opacity: 0.8 }),
-            steps.length);
+            count);
+        const arcs = new THREE.BufferGeometry(), outlines = rigFacts ? new THREE.BufferGeometry() : null;
         const matrix = new THREE.Matrix4();
-        const arc = [];
-        steps.forEach((step, i) => {
-            const normal = new THREE.Vector3(...step.normal_end).normalize();
-            const turn = new THREE.Quaternion().setFromUnitVectors(up, normal);
-            // lifted off the surface by about a sample's spacing: the points
-            // are squares facing the camera, and would hide it
-            const at = new THREE.Vector3(...step.end).addScaledVector(normal, Math.min(spacing * 0.7, radius));
-            markers.setMatrixAt(i, matrix.compose(at, turn, new THREE.Vector3(1, 1, 1)));
-            const segments = 16;
-            for (let k = 0; k < segments; k++)
-                arc.push(swingPoint(step, k / segments), swingPoint(step, (k + 1) / segments));
+        let i = 0;
+        walk.steps.forEach((step, index) => {
+            if (step.foot !== foot.name)
+                return;
+            const record = { foot: foot.name, arcs, outlines, arc: [arc.length, 0], outline: outline.length };
+            if (rigFacts) {
+                const c = soleCorners(flatAfter(foot.keys, step.end_frame), basis, rigFacts.sole, lift);
+                plates.push(c[0], c[1], c[2], c[0], c[2], c[3]);
+                outline.push(c[0], c[1], c[1], c[2], c[2], c[3], c[3], c[0]);
+            } else {
+                const normal = new THREE.Vector3(...step.normal_end).normalize();
+                const turn = new THREE.Quaternion().setFromUnitVectors(up, normal);
+                // lifted off the surface by about a sample's spacing: the points
+                // are squares facing the camera, and would hide it
+                const at = new THREE.Vector3(...step.end).addScaledVector(normal, Math.min(spacing * 0.7, radius));
+                markers.setMatrixAt(i++, matrix.compose(at, turn, new THREE.Vector3(1, 1, 1)));
+            }
+            const points = swingArc(foot.keys, step);
+            for (let k = 0; k + 1 < points.length; k++)
+                arc.push(points[k], points[k + 1]);
+            record.arc[1] = arc.length;
+            records[index] = record;
         });
-        scene.add(markers);
-        const lines = new THREE.BufferGeometry().setFromPoints(arc);
-        scene.add(new THREE.LineSegments(lines, new THREE.LineBasicMaterial({ color: colours[f] })));
+        if (markers)
+            scene.add(markers);
+        scene.add(new THREE.LineSegments(arcs.setFromPoints(arc), new THREE.LineBasicMaterial({ color: colours[f] })));
+        if (rigFacts) {
+            const material = new THREE.MeshBasicMaterial({ color: colours[f], side: THREE.DoubleSide, transparent: true, opacity: 0.55 });
+            scene.add(new THREE.Mesh(new THREE.BufferGeometry().setFromPoints(plates), material));
+            scene.add(new THREE.LineSegments(outlines.setFromPoints(outline), new THREE.LineBasicMaterial({ color: colours[f] })));
+        }
     });
+    return { records, lift };
+}
+
+// A foot: its sole as a box heel to toe, the sole's width, on the sole's plane
+// (in the rig's rest frame, posed by the key), or without the rig a box about
+// the key point, Y up and Z forward.
+function footGeometry(s) {
+    if (!rigFacts)
+        return new THREE.BoxGeometry(s * 0.12, s * 0.05, s * 0.22);
+    const sole = rigFacts.sole, thickness = sole.length * 0.08;
+    const box = new THREE.BoxGeometry(sole.width, thickness, sole.length);
+    box.translate(0, thickness / 2, sole.length / 2 - sole.heel);
+    return box.applyMatrix4(restBasis(rigFacts).matrix);
 }
 
 function buildRig(scene, colours, scale) {
     const s = scale.step;
     const feet = walk.feet.map((foot, f) => {
-        const mesh = new THREE.Mesh(new THREE.BoxGeometry(s * 0.12, s * 0.05, s * 0.22),
+        const mesh = new THREE.Mesh(footGeometry(s),
             new THREE.MeshStandardMaterial({ color: colours[f], roughness: 0.6 }));
         mesh.name = foot.name;
         scene.add(mesh);
@@ -190,6 +309,20 @@ function fillLegend(colours) {
     });
 }
 
+// The page's note on what it draws, for this walk.
+function describe() {
+    const feet = rigFacts
+        ? `Each foot is its sole (rig ${rigFacts.name}: heel to toe, its width), posed by its keys`
+        : "Feet are boxes at their keys" + (natural ? " (give footfall preview --rig RIG for their soles)" : "");
+    const arcs = natural ? "lines are the swings as played, through their keys"
+        : "arcs are the parabola through each swing's lift, mid and landing";
+    const landings = rigFacts ? "plates are the soles where each landing stands flat" : "discs mark the landings";
+    const how = natural ? "moving linearly between keys, as every format plays a natural walk"
+        : "moving linearly between keys";
+    document.getElementById("how").textContent =
+        `${feet}; feet and body ${how}; ${arcs}; ${landings}. Drag to orbit, scroll to zoom.`;
+}
+
 function formatFrame(frame) {
     return Number.isInteger(frame) ? String(frame) : frame.toFixed(2);
 }
@@ -208,9 +341,10 @@ function start() {
     const scale = walkScale();
     const spacing = buildTerrain(scene);
     const colours = walk.feet.map((_, f) => footColour(f, walk.feet.length));
-    buildSteps(scene, colours, scale, spacing);
+    const steps = buildSteps(scene, colours, scale, spacing);
     const rig = buildRig(scene, colours, scale);
     fillLegend(colours);
+    describe();
 
     // frame the walk: from behind its start, above, looking at its middle
     const camera = new THREE.PerspectiveCamera(FOV, 1, scale.diagonal / 1000, scale.diagonal * 100);
@@ -303,6 +437,49 @@ function start() {
         playing: () => state.playing,
         footPositions: () => Object.fromEntries(walk.feet.map((foot, f) => [foot.name, rig.feet[f].position.toArray()])),
         bodyPosition: () => rig.body.position.toArray(),
+        footSoles() {
+            if (!rigFacts)
+                return null;
+            const basis = restBasis(rigFacts);
+            return Object.fromEntries(walk.feet.map((foot, f) => {
+                // the drawn box's extent along the rest axes: its bottom face's
+                // heel and toe ends, on its middle line, and its width
+                const mesh = rig.feet[f], at = mesh.geometry.attributes.position;
+                const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+                const v = new THREE.Vector3();
+                for (let i = 0; i < at.count; i++) {
+                    v.fromBufferAttribute(at, i);
+                    [basis.forward, basis.side, basis.up].forEach((axis, a) => {
+                        lo[a] = Math.min(lo[a], v.dot(axis));
+                        hi[a] = Math.max(hi[a], v.dot(axis));
+                    });
+                }
+                mesh.updateMatrixWorld(true);
+                const point = along => mesh.localToWorld(new THREE.Vector3()
+                    .addScaledVector(basis.forward, along).addScaledVector(basis.side, (lo[1] + hi[1]) / 2)
+                    .addScaledVector(basis.up, lo[2])).toArray();
+                const up = basis.up.clone().applyQuaternion(mesh.quaternion).toArray();
+                return [foot.name, { heel: point(lo[0]), toe: point(hi[0]), width: hi[1] - lo[1], up }];
+            }));
+        },
+        swingArcs: () => steps.records.map(r => {
+            const at = r.arcs.attributes.position, points = [];
+            for (let i = r.arc[0]; i < r.arc[1]; i += 2)
+                points.push([at.getX(i), at.getY(i), at.getZ(i)]);
+            if (r.arc[1] > r.arc[0])
+                points.push([at.getX(r.arc[1] - 1), at.getY(r.arc[1] - 1), at.getZ(r.arc[1] - 1)]);
+            return { foot: r.foot, points };
+        }),
+        landingSoles() {
+            if (!rigFacts)
+                return null;
+            return steps.records.map(r => {
+                const at = r.outlines.attributes.position;
+                const corners = [0, 2, 4, 6].map(i => [at.getX(r.outline + i), at.getY(r.outline + i), at.getZ(r.outline + i)]);
+                return { foot: r.foot, corners };
+            });
+        },
+        landingLift: steps.lift,
         framesRendered: () => state.rendered,
     });
     requestAnimationFrame(tick);

@@ -10,7 +10,9 @@
 // request the page makes is refused and listed in the result, so a page that
 // needs anything beyond itself fails the test instead of fetching it. For every
 // frame the scrubber is set as a user would (fill on the <input type=range>, which
-// sends its input event), and the feet are read back through window.footfall.
+// sends its input event), and the feet (their positions and their soles' heel and
+// toe) are read back through window.footfall; the swing arcs and the landing soles
+// as drawn once.
 //
 // screenshot: the image in the README (docs/preview.md says how it is made).
 import { readFileSync } from "node:fs";
@@ -94,6 +96,7 @@ async function setScrubber(page, frame) {
         playing: window.footfall.playing(),
         feet: window.footfall.footPositions(),
         body: window.footfall.bodyPosition(),
+        soles: window.footfall.footSoles(),
     }));
 }
 
@@ -129,6 +132,10 @@ async function checkPage(context, spec) {
         playDisabled: document.getElementById("play").disabled,
         frozen: Object.isFrozen(window.footfall),
         injected: window.injected ?? null,
+        how: document.getElementById("how").textContent,
+        arcs: window.footfall.swingArcs(),
+        landings: window.footfall.landingSoles(),
+        landingLift: window.footfall.landingLift,
     }));
     const frames = [];
     const t0 = Date.now();

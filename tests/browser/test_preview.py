@@ -12,12 +12,18 @@ each page showed:
   frame puts each foot exactly where the JSON's key says at a key's frame,
   and on the straight line between two keys in between (the page's own
   interpolation, docs/preview.md);
+- with the rig known (a natural template walk's, or --rig), each foot is
+  drawn as its sole, heel to toe where the key's pose puts them; the
+  landings are the soles standing flat after each landing; a natural walk's
+  swing arcs are its feet's played paths (through every key between lift and
+  landing), a thesis walk's the parabola through start, mid and end;
 - a terrain above the sample bound is decimated and the page says so;
 - text from the walk cannot end the page's <script> elements;
 - a screenshot is kept in build/test-artifacts/preview.png.
 """
 
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -76,6 +82,52 @@ def key_at(keys, frame):
     raise AssertionError(f"frame {frame} not in the track")
 
 
+def euler_at(keys, frame):
+    """A track's Euler angles at frame as the page plays them (linear)."""
+    if frame <= keys[0]["frame"]:
+        return keys[0]["rot"]
+    if frame >= keys[-1]["frame"]:
+        return keys[-1]["rot"]
+    for a, b in zip(keys, keys[1:]):
+        if a["frame"] <= frame < b["frame"]:
+            t = (frame - a["frame"]) / (b["frame"] - a["frame"])
+            return [x + (y - x) * t for x, y in zip(a["rot"], b["rot"])]
+    raise AssertionError(f"frame {frame} not in the track")
+
+
+def rotate(rot, v):
+    """v turned by Euler XYZ degrees, R = Rz Ry Rx (the walk's convention)."""
+    x, y, z = (math.radians(a) for a in rot)
+    v = [v[0], math.cos(x) * v[1] - math.sin(x) * v[2], math.sin(x) * v[1] + math.cos(x) * v[2]]
+    v = [math.cos(y) * v[0] + math.sin(y) * v[2], v[1], -math.sin(y) * v[0] + math.cos(y) * v[2]]
+    return [math.cos(z) * v[0] - math.sin(z) * v[1], math.sin(z) * v[0] + math.cos(z) * v[1], v[2]]
+
+
+def along(point, *terms):
+    """point + sum of scale * vector."""
+    out = list(point)
+    for scale, vector in terms:
+        out = [p + scale * v for p, v in zip(out, vector)]
+    return out
+
+
+def rest_axes(rig):
+    """The rig's rest forward, up and side (up x forward), as the engine
+    makes them (the templates' forward is square to their up already)."""
+    fwd, up = rig["forward"], rig["up"]
+    side = [up[1] * fwd[2] - up[2] * fwd[1], up[2] * fwd[0] - up[0] * fwd[2],
+            up[0] * fwd[1] - up[1] * fwd[0]]
+    return fwd, up, side
+
+
+def flat_after(keys, frame):
+    """The foot-flat key after a landing: the first planted hold at or after it."""
+    for a, b in zip(keys, keys[1:]):
+        if a["frame"] >= frame and a["pos"] == b["pos"] and a["rot"] == b["rot"]:
+            return a
+    return {"frame": frame, "pos": key_at(keys, frame), "rot": euler_at(keys, frame)}
+
+
 def frames_to_check(walk, most):
     """Every key frame of the walk (at most `most`, spread over the walk),
     each with the frame halfway to the next (quarter frames at most: the
@@ -99,10 +151,14 @@ def pages(tmp_path_factory):
     big = directory / "big.ffb"
     ff("terrain", "gen", "plane", "--size", 22.45, "--separation", 0.05, "-o", big)
 
+    stairs = directory / "stairs.ffb"
+    ff("terrain", "gen", "stairs", "--size", 6, "--separation", 0.02, "-o", stairs)
+
     made = {}
+    rigs = {}
 
     def page(name, terrain, walk_args, preview_args=(), edit=None, frames=12, play=True,
-             from_file=False):
+             from_file=False, rig=None):
         walk = directory / f"{name}.json"
         ff("walk", "--terrain", terrain, *walk_args, "-o", walk)
         if edit:
@@ -113,22 +169,30 @@ def pages(tmp_path_factory):
         ff("preview", walk, "--terrain", terrain, *preview_args, "-o", html)
         info = json.loads(ff("terrain", "info", terrain).stdout)
         made[name] = (json.loads(walk.read_text()), info, html, frames, play, from_file)
+        rigs[name] = json.loads(ff("rig", "template", rig).stdout) if rig else None
 
-    # a biped at 11 frames a step: its mid keys fall on half frames
-    page("biped", hills, ["--rig", "biped", "--steps", 5, "--frames-per-step", 11])
+    # a thesis biped at 11 frames a step: its mid keys fall on half frames;
+    # drawn as before (no rig: boxes, discs, parabolas)
+    page("biped", hills, ["--rig", "biped", "--steps", 5, "--frames-per-step", 11,
+                          "--style", "thesis"])
+    # a natural biped climbing stairs: the template's soles, its swings as played
+    page("stairs", stairs, ["--rig", "biped", "--steps", 6, "--at", "0,1,-1.2"], frames=16,
+         rig="biped")
     def spoil(data):
         data["warnings"] = ["</script><script>window.injected = 1</script><!-- a"]
 
     # six feet, three a step, coloured by normal, drawn from 5000 of the samples,
     # with markup in its warnings
     page("hexapod", hills, ["--rig", "hexapod", "--steps", 3], ["--colour", "normal",
-                                                               "--max-samples", 5000],
-         edit=spoil, frames=8)
-    page("big", big, ["--rig", "quadruped", "--steps", 2], frames=3)
+                                                               "--max-samples", 5000,
+                                                               "--rig", "hexapod"],
+         edit=spoil, frames=8, rig="hexapod")
+    page("big", big, ["--rig", "quadruped", "--steps", 2], frames=3, rig="quadruped")
     # no steps: one pose, nothing to play; opened from its file, as a double-click would
     plane = directory / "plane.ffb"
     ff("terrain", "gen", "plane", "--size", 2, "--separation", 0.05, "-o", plane)
-    page("still", plane, ["--rig", "spider", "--steps", 0], frames=1, play=False, from_file=True)
+    page("still", plane, ["--rig", "spider", "--steps", 0], frames=1, play=False, from_file=True,
+         rig="spider")
 
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     spec = {"pages": [{"html": str(html), "frames": frames_to_check(walk, frames),
@@ -141,17 +205,18 @@ def pages(tmp_path_factory):
                             text=True, timeout=BROWSER_TIMEOUT, cwd=REPO)
     assert result.returncode == 0, f"preview.mjs failed:\n{result.stderr}"
     shown = json.loads(result.stdout)["pages"]
-    return {name: (walk, info, one)
+    return {name: (walk, info, one, rigs[name])
             for (name, (walk, info, *_)), one in zip(made.items(), shown)}
 
 
-NAMES = ["biped", "hexapod", "big", "still"]
-PLAYING = ["biped", "hexapod", "big"]
+NAMES = ["biped", "stairs", "hexapod", "big", "still"]
+PLAYING = ["biped", "stairs", "hexapod", "big"]
+SOLES = ["stairs", "hexapod", "big", "still"]   # natural walks of a template: their soles
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_page_loads_clean_and_asks_for_nothing(pages, name):
-    _, _, page = pages[name]
+    _, _, page, _ = pages[name]
     assert page["errors"] == []
     assert page["console"] == []
     assert page["refused"] == []
@@ -164,7 +229,7 @@ def test_page_loads_clean_and_asks_for_nothing(pages, name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_the_page_describes_the_walk(pages, name):
-    walk, _, page = pages[name]
+    walk, _, page, _ = pages[name]
     assert page["title"] == f"footfall preview: {walk['rig']}, {walk['steps_done']} steps"
     assert page["legend"] == [foot["name"] for foot in walk["feet"]]
     assert page["frameRange"] == [walk["start_frame"], walk["end_frame"]]
@@ -178,7 +243,7 @@ def test_the_page_describes_the_walk(pages, name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_the_scrubber_puts_each_foot_where_the_json_says(pages, name):
-    walk, _, page = pages[name]
+    walk, _, page, _ = pages[name]
     assert len(page["frames"]) >= min(3, walk["steps_done"] + 1)
     exact = 0
     for shown in page["frames"]:
@@ -200,7 +265,7 @@ def test_the_scrubber_puts_each_foot_where_the_json_says(pages, name):
 
 
 def test_half_frame_keys_are_reached(pages):
-    walk, _, page = pages["biped"]
+    walk, _, page, _ = pages["biped"]
     halves = [k["frame"] for k in walk["feet"][0]["keys"] if k["frame"] != int(k["frame"])]
     assert halves, "11 frames a step put the mid keys on half frames"
     asked = {shown["asked"] for shown in page["frames"]}
@@ -213,26 +278,26 @@ def test_play_moves_the_frame_and_pause_stops_it(pages, name):
 
 
 def test_all_samples_shown_below_the_bound(pages):
-    _, info, page = pages["biped"]
+    _, info, page, _ = pages["biped"]
     assert page["samples"] == {"shown": info["points"], "total": info["points"]}
     assert page["note"] == f"showing all {info['points']} samples"
 
 
 def test_samples_decimated_above_the_default_bound(pages):
-    _, info, page = pages["big"]
+    _, info, page, _ = pages["big"]
     assert info["points"] > 200000
     assert page["samples"] == {"shown": 200000, "total": info["points"]}
     assert page["note"] == f"showing 200000 of {info['points']} samples (decimated for display)"
 
 
 def test_samples_decimated_to_max_samples(pages):
-    _, info, page = pages["hexapod"]
+    _, info, page, _ = pages["hexapod"]
     assert page["samples"] == {"shown": 5000, "total": info["points"]}
     assert "showing 5000 of" in page["note"]
 
 
 def test_walk_text_cannot_end_the_script(pages):
-    walk, _, page = pages["hexapod"]
+    walk, _, page, _ = pages["hexapod"]
     assert "</script>" in walk["warnings"][0]
     assert page["injected"] is None
     assert page["errors"] == []
@@ -240,9 +305,83 @@ def test_walk_text_cannot_end_the_script(pages):
 
 
 def test_screenshot_kept_as_an_artifact(pages):
-    _, _, page = pages["biped"]
+    _, _, page, _ = pages["biped"]
     shot = ARTIFACTS / "preview.png"
     assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert shot.stat().st_size > 20000
     # the terrain and the walk cover a good part of the canvas
     assert page["drawn"] > 0.1
+
+
+@pytest.mark.parametrize("name", SOLES)
+def test_each_foot_is_drawn_as_its_sole_where_its_key_puts_it(pages, name):
+    walk, _, page, rig = pages[name]
+    assert walk["style"] == "natural"
+    fwd, up, _ = rest_axes(rig)
+    sole = rig["sole"]
+    for shown in page["frames"]:
+        frame = shown["asked"]
+        for foot in walk["feet"]:
+            got = shown["soles"][foot["name"]]
+            pos, rot = key_at(foot["keys"], frame), euler_at(foot["keys"], frame)
+            forward = rotate(rot, fwd)
+            heel = along(pos, (-sole["heel"], forward))
+            toe = along(pos, (sole["length"] - sole["heel"], forward))
+            assert got["heel"] == pytest.approx(heel, abs=1e-6), (foot["name"], frame)
+            assert got["toe"] == pytest.approx(toe, abs=1e-6), (foot["name"], frame)
+            assert got["up"] == pytest.approx(rotate(rot, up), abs=1e-6)
+            assert got["width"] == pytest.approx(sole["width"], abs=1e-6)
+    assert "Each foot is its sole" in page["how"] and "as played" in page["how"]
+
+
+@pytest.mark.parametrize("name", ["stairs", "hexapod", "big"])
+def test_natural_swing_arcs_follow_the_keys(pages, name):
+    walk, _, page, _ = pages[name]
+    assert len(page["arcs"]) == len(walk["steps"])
+    for step, arc in zip(walk["steps"], page["arcs"]):
+        assert arc["foot"] == step["foot"]
+        keys = next(f["keys"] for f in walk["feet"] if f["name"] == step["foot"])
+        want = [key_at(keys, step["start_frame"])]
+        want += [k["pos"] for k in keys if step["start_frame"] < k["frame"] < step["end_frame"]]
+        want.append(key_at(keys, step["end_frame"]))
+        assert len(arc["points"]) == len(want) > 3
+        for got, point in zip(arc["points"], want):   # float32 vertices
+            assert got == pytest.approx(point, abs=1e-5), step
+        # through the apex, the step's mid
+        assert any(max(abs(a - b) for a, b in zip(p, step["mid"])) < 1e-5 for p in arc["points"])
+
+
+@pytest.mark.parametrize("name", ["stairs", "hexapod", "big"])
+def test_landings_are_soles_standing_flat(pages, name):
+    walk, _, page, rig = pages[name]
+    fwd, up, side = rest_axes(rig)
+    sole, lift = rig["sole"], page["landingLift"]
+    assert 0 < lift <= 0.1 * sole["length"] + 1e-12
+    assert len(page["landings"]) == len(walk["steps"])
+    for step, landing in zip(walk["steps"], page["landings"]):
+        keys = next(f["keys"] for f in walk["feet"] if f["name"] == step["foot"])
+        flat = flat_after(keys, step["end_frame"])
+        assert flat["pos"] == step["end"], "the foot stands flat on its landing"
+        axes = [rotate(flat["rot"], v) for v in (fwd, up, side)]
+        toe, half = sole["length"] - sole["heel"], sole["width"] / 2
+        want = [along(flat["pos"], (a, axes[0]), (c, axes[2]), (lift, axes[1]))
+                for a, c in ((-sole["heel"], half), (-sole["heel"], -half), (toe, -half),
+                             (toe, half))]
+        for got, corner in zip(landing["corners"], want):
+            assert got == pytest.approx(corner, abs=1e-5), step
+
+
+def test_a_thesis_walk_is_drawn_as_before(pages):
+    """No rig for a thesis walk: boxes, discs, and each arc the parabola
+    through the step's start, mid and end (17 points, t = k / 16)."""
+    walk, _, page, _ = pages["biped"]
+    assert page["landings"] is None and page["landingLift"] == 0
+    assert all(shown["soles"] is None for shown in page["frames"])
+    assert "parabola" in page["how"] and "discs" in page["how"]
+    for step, arc in zip(walk["steps"], page["arcs"]):
+        assert len(arc["points"]) == 17
+        for k, got in enumerate(arc["points"]):
+            t = k / 16
+            a, b, c = 2 * t * t - 3 * t + 1, -4 * t * t + 4 * t, 2 * t * t - t
+            want = [a * s + b * m + c * e for s, m, e in zip(step["start"], step["mid"], step["end"])]
+            assert got == pytest.approx(want, abs=1e-5)

@@ -29,9 +29,23 @@ def hills(terrain):
 
 @pytest.fixture(scope="module")
 def walk(hills, tmp_path_factory):
+    """A natural biped walk (the default style), made with the template."""
     path = tmp_path_factory.mktemp("preview") / "walk.json"
     run_ok(["walk", "--terrain", hills, "--rig", "biped", "--steps", 3, "-o", path])
     return path
+
+
+@pytest.fixture(scope="module")
+def thesis_walk(hills, tmp_path_factory):
+    path = tmp_path_factory.mktemp("preview") / "thesis.json"
+    run_ok(["walk", "--terrain", hills, "--rig", "biped", "--steps", 3, "--style", "thesis",
+            "-o", path])
+    return path
+
+
+def rig_facts(rig):
+    """What the page carries of a rig (its JSON as a dict)."""
+    return {"name": rig["name"], "forward": rig["forward"], "up": rig["up"], "sole": rig["sole"]}
 
 
 def script(page, element_id):
@@ -165,6 +179,7 @@ def test_an_unwritable_output(hills, walk, tmp_path):
     (["WALK", "--terrain", "T", "--bogus"], "--bogus"),
     (["WALK", "EXTRA", "--terrain", "T"], "unexpected argument 'EXTRA'"),
     (["WALK", "--terrain"], "--terrain needs a value"),
+    (["WALK", "--terrain", "T", "--rig"], "--rig needs a value"),
     # both from standard input: the second read would find it empty
     (["-", "--terrain", "-"], "the walk and --terrain cannot both be standard input (-)"),
 ])
@@ -173,6 +188,63 @@ def test_usage_errors(args, words):
     assert code == EXIT_USAGE and words in err and out == ""
 
 
+def test_a_natural_template_walk_draws_the_templates_soles(hills, walk):
+    # the walk JSON names its rig; for a template, the page takes its sole
+    code, page, err = run(["preview", walk, "--terrain", hills])
+    assert code == EXIT_OK and err == "", err
+    meta = json.loads(script(page, "ff-meta"))
+    assert meta["rig"] == rig_facts(json.loads(run_ok(["rig", "template", "biped"])))
+    # and the walk's JSON is carried as it is: the rig is the page's, not the walk's
+    assert json.loads(script(page, "ff-walk")) == json.loads(walk.read_text())
+
+
+def test_a_thesis_walk_is_drawn_as_before_unless_a_rig_is_given(hills, thesis_walk):
+    page = run_ok(["preview", thesis_walk, "--terrain", hills])
+    meta = json.loads(script(page, "ff-meta"))
+    assert list(meta) == ["samples_total", "samples_shown", "colour", "height_range"]
+    page = run_ok(["preview", thesis_walk, "--terrain", hills, "--rig", "biped"])
+    assert json.loads(script(page, "ff-meta"))["rig"]["sole"]["length"] == 0.26
+
+
+def test_rig_gives_the_walks_own_rig_file(hills, tmp_path):
+    # a scaled template keeps the template's name: --rig gives its own sole
+    rig = tmp_path / "big.json"
+    run_ok(["rig", "template", "biped", "--scale", 1.5, "-o", rig])
+    walk = tmp_path / "big_walk.json"
+    run_ok(["walk", "--terrain", hills, "--rig", rig, "--steps", 2, "-o", walk])
+    page = run_ok(["preview", walk, "--terrain", hills, "--rig", rig])
+    assert json.loads(script(page, "ff-meta"))["rig"] == rig_facts(json.loads(rig.read_text()))
+    assert json.loads(script(page, "ff-meta"))["rig"]["sole"]["length"] == pytest.approx(0.39)
+
+
+def test_a_rig_that_is_not_a_template_needs_rig(hills, tmp_path):
+    spec = json.loads(run_ok(["rig", "template", "biped"]))
+    spec["name"] = "hero"
+    rig = tmp_path / "hero.json"
+    rig.write_text(json.dumps(spec))
+    walk = tmp_path / "hero_walk.json"
+    run_ok(["walk", "--terrain", hills, "--rig", rig, "--steps", 2, "-o", walk])
+    code, page, err = run(["preview", walk, "--terrain", hills])
+    assert code == EXIT_OK and "not a template" in err and "--rig" in err
+    assert "rig" not in json.loads(script(page, "ff-meta"))
+    page = run_ok(["preview", walk, "--terrain", hills, "--rig", rig])
+    assert json.loads(script(page, "ff-meta"))["rig"]["name"] == "hero"
+
+
+def test_a_rig_of_other_feet_is_refused(hills, walk, tmp_path):
+    code, out, err = run(["preview", walk, "--terrain", hills, "--rig", "quadruped",
+                          "-o", tmp_path / "x.html"])
+    assert code == EXIT_DATA and out == ""
+    assert "LH_foot, LF_foot, RH_foot, RF_foot" in err and "L_foot, R_foot" in err
+    assert not (tmp_path / "x.html").exists()
+    code, _, err = run(["preview", walk, "--terrain", hills, "--rig", tmp_path / "none.json"])
+    assert code == EXIT_NOINPUT and "none.json" in err
+    bad = tmp_path / "bad_rig.json"
+    bad.write_text('{"format": "footfall.rig"}')
+    code, _, err = run(["preview", walk, "--terrain", hills, "--rig", bad])
+    assert code == EXIT_DATA and "bad_rig.json" in err
+
+
 def test_help():
     out = run_ok(["preview", "--help"])
-    assert out.startswith("footfall preview - ") and "--max-samples" in out
+    assert out.startswith("footfall preview - ") and "--max-samples" in out and "--rig RIG" in out
