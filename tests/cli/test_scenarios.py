@@ -2,9 +2,14 @@
 and up stairs, a biped crossing a bridge over a floor, a spider up a wall and
 round a sphere.
 
-For each walk, read from the command's JSON and checked against the terrain
-file the command was given:
-- every landing is a sample of the terrain (so it lies on the surface);
+Each walk is made in both styles, natural (the default) and thesis. For each,
+read from the command's JSON and checked against the terrain file the command
+was given:
+- every landing lies on the surface: a thesis landing is a sample of the
+  terrain; a natural one stands on the plane fitted to the ground under its
+  sole, raised onto the highest sample there, so its key point lies within
+  the contact tolerance (1 cm at a 0.26 m sole, scaled with the sole) of the
+  nearest sample, along that sample's normal;
 - every swing's mid point lies outside the surface under it (on the side the
   nearest sample's normal faces) and more than half the rig's clearance from
   every sample;
@@ -55,8 +60,11 @@ class SampleIndex:
         return best
 
 
-def walk(terrain_path, rig, *options):
-    out = run_ok(["walk", "--terrain", terrain_path, "--rig", rig, *options])
+STYLES = ["natural", "thesis"]
+
+
+def walk(terrain_path, rig, style, *options):
+    out = run_ok(["walk", "--terrain", terrain_path, "--rig", rig, "--style", style, *options])
     return json.loads(out)
 
 
@@ -70,8 +78,9 @@ def f32(v):
     return struct.unpack("<f", struct.pack("<f", v))[0]
 
 
-def check_walk(w, terrain_path, rig):
+def check_walk(w, terrain_path, rig, style):
     _, _, samples, _ = read_binary_terrain(terrain_path)
+    contact = 0.01 * rig["sole"]["length"] / 0.26
     points = {tuple(s[:3]) for s in samples}
     index = SampleIndex(samples, 0.2)
     clearance = rig["clearance"]
@@ -84,9 +93,16 @@ def check_walk(w, terrain_path, rig):
     for s in w["steps"]:
         move = frames.index(s["start_frame"])
         assert s["group"] == groups[move % len(groups)]
-        # the landing is a terrain sample
-        assert tuple(f32(v) for v in s["end"]) in points, (
-            f"landing {s['end']} is not a sample of the terrain")
+        # the landing is a terrain sample (thesis), on the ground under it
+        # within the contact tolerance (natural)
+        if style == "thesis":
+            assert tuple(f32(v) for v in s["end"]) in points, (
+                f"landing {s['end']} is not a sample of the terrain")
+        else:
+            near = samples[index.nearest(s["end"])]
+            height = sum((s["end"][a] - near[a]) * near[3 + a] for a in range(3))
+            assert abs(height) <= contact, (
+                f"landing {s['end']} is {height:.4f} off the ground under it")
         # the mid point is outside the surface under it (on the side its
         # normal faces) and at least half the clearance from every sample
         # (over a convex edge "above" is along neither face's normal)
@@ -110,51 +126,59 @@ def hills(terrain):
     return terrain("hills", 16, 0.05)
 
 
-def test_biped_on_hills(hills):
-    w = walk(hills, "biped", "--steps", 12, "--at", "0,1,-6")
-    check_walk(w, hills, rig_values("biped"))
+@pytest.mark.parametrize("style", STYLES)
+def test_biped_on_hills(hills, style):
+    w = walk(hills, "biped", style, "--steps", 12, "--at", "0,1,-6")
+    check_walk(w, hills, rig_values("biped"), style)
     assert w["steps_done"] == 12
     assert w["steps"][-1]["end"][2] > 0  # it went forward, along +Z
 
 
-def test_biped_up_stairs(terrain):
+@pytest.mark.parametrize("style", STYLES)
+def test_biped_up_stairs(terrain, style):
     stairs = terrain("stairs", 8, 0.05)
-    w = walk(stairs, "biped", "--steps", 10, "--at", "0,1,-2")
-    check_walk(w, stairs, rig_values("biped"))
+    w = walk(stairs, "biped", style, "--steps", 10, "--at", "0,1,-2")
+    check_walk(w, stairs, rig_values("biped"), style)
     heights = [s["end"][1] for s in w["steps"]]
     assert max(heights) >= 0.9  # it climbed
     for s in w["steps"]:
         assert s["normal_end"][1] > 0.99, "a foot stood on a riser"
 
 
-def test_biped_crosses_the_bridge_and_stays_on_it(terrain):
+@pytest.mark.parametrize("style", STYLES)
+def test_biped_crosses_the_bridge_and_stays_on_it(terrain, style):
     bridge = terrain("bridge", 16, 0.05)
-    w = walk(bridge, "biped", "--steps", 20, "--at", "0,1.4,-6")
-    check_walk(w, bridge, rig_values("biped"))
+    w = walk(bridge, "biped", style, "--steps", 20, "--at", "0,1.4,-6")
+    check_walk(w, bridge, rig_values("biped"), style)
     assert w["steps_done"] == 20
     assert all(abs(s["end"][1] - 0.4) < 1e-6 for s in w["steps"]), "a foot left the deck"
     assert w["steps"][-1]["end"][2] > 4  # across, not round
 
 
-def test_spider_climbs_the_wall(terrain, tmp_path):
+@pytest.mark.parametrize("style", STYLES)
+def test_spider_climbs_the_wall(terrain, tmp_path, style):
     wall = terrain("wall", 8, 0.02)
     rig_path = tmp_path / "spider.json"
     run_ok(["rig", "template", "spider", "--scale", 3, "-o", rig_path])
-    w = walk(wall, rig_path, "--steps", 40, "--at", "0,0.18,-1.5")
-    check_walk(w, wall, rig_values("spider", 3))
+    w = walk(wall, rig_path, style, "--steps", 40, "--at", "0,0.18,-1.5")
+    check_walk(w, wall, rig_values("spider", 3), style)
     assert w["steps_done"] == 40
     assert max(s["end"][1] for s in w["steps"]) > 0.5  # up the wall's face
     on_face = [s for s in w["steps"] if abs(s["end"][2]) < 1e-6 and s["end"][1] > 0.05]
     assert on_face, "no foot landed on the wall"
 
 
-def test_spider_goes_round_the_sphere(terrain, tmp_path):
+@pytest.mark.parametrize("style", STYLES)
+def test_spider_goes_round_the_sphere(terrain, tmp_path, style):
     sphere = terrain("sphere", 4, 0.02)
     rig_path = tmp_path / "spider.json"
     run_ok(["rig", "template", "spider", "--scale", 2, "-o", rig_path])
-    w = walk(sphere, rig_path, "--steps", 60, "--at", "0,2.12,0")
-    check_walk(w, sphere, rig_values("spider", 2))
+    rig = rig_values("spider", 2)
+    w = walk(sphere, rig_path, style, "--steps", 60, "--at", "0,2.12,0")
+    check_walk(w, sphere, rig, style)
     assert w["steps_done"] == 60
+    # on a sample (thesis), on a sole's plane touching the sphere (natural)
+    within = 1e-5 if style == "thesis" else 0.01 * rig["sole"]["length"] / 0.26
     for s in w["steps"]:
-        assert abs(math.dist(s["end"], (0, 0, 0)) - 2) < 1e-5
+        assert abs(math.dist(s["end"], (0, 0, 0)) - 2) < within
     assert min(s["end"][1] for s in w["steps"]) < 1.0  # well past the top

@@ -26,6 +26,8 @@ FEET_PER_GROUP = {"biped": 1, "quadruped": 1, "hexapod": 3, "spider": 4}
 GROUPS = {"biped": 2, "quadruped": 4, "hexapod": 2, "spider": 2}
 TOP_KEYS = ["format", "version", "terrain", "rig", "fps", "start_frame", "end_frame",
             "steps_done", "rotation_order", "steps", "feet", "body", "warnings"]
+# a natural walk (the default) also says how it plays back
+NATURAL_KEYS = TOP_KEYS[:9] + ["style", "interpolation", "key_tolerance"] + TOP_KEYS[9:]
 STEP_KEYS = ["foot", "group", "start", "mid", "end", "normal_start", "normal_end",
              "start_frame", "end_frame"]
 
@@ -36,8 +38,23 @@ def walk_json(terrain_path, rig="biped", *options):
 
 @pytest.fixture(scope="module")
 def biped_walk(biped_plane):
-    """An 8-step biped walk over a large plane, parsed."""
+    """An 8-step biped walk over a large plane, parsed (natural, the default)."""
     return walk_json(biped_plane, "biped", "--steps", 8)
+
+
+@pytest.fixture(scope="module")
+def thesis_walk(biped_plane):
+    """The same walk in the thesis style: three keys a swing."""
+    return walk_json(biped_plane, "biped", "--steps", 8, "--style", "thesis")
+
+
+def same_pose(a, b):
+    return a["pos"] == b["pos"] and a["rot"] == b["rot"]
+
+
+def flat_after(keys, frame):
+    """The first planted hold (two identical keys) at or after frame."""
+    return next(a for a, b in zip(keys, keys[1:]) if a["frame"] >= frame and same_pose(a, b))
 
 
 def plane_for(rig, biped_plane, fine_plane):
@@ -48,16 +65,22 @@ def plane_for(rig, biped_plane, fine_plane):
 # The walk JSON
 
 
-def test_default_output_is_the_walk_json_with_every_field_in_order(biped_plane):
-    code, out, err = run(["walk", "--terrain", biped_plane, "--rig", "biped"])
+@pytest.mark.parametrize("style", ["natural", "thesis"])
+def test_default_output_is_the_walk_json_with_every_field_in_order(biped_plane, style):
+    # a thesis walk's JSON is the format's first form; a natural walk's adds
+    # style, interpolation and key_tolerance (docs/walk-format.md)
+    options = [] if style == "natural" else ["--style", "thesis"]
+    code, out, err = run(["walk", "--terrain", biped_plane, "--rig", "biped", *options])
     assert code == EXIT_OK, err
     walk = json.loads(out)
-    assert list(walk) == TOP_KEYS
+    assert list(walk) == (NATURAL_KEYS if style == "natural" else TOP_KEYS)
     assert walk["format"] == "footfall.walk" and walk["version"] == 1
     assert walk["rig"] == "biped" and walk["rotation_order"] == "xyz"
     assert walk["steps_done"] == 8  # the default
     assert walk["warnings"] == [] and err == ""
     assert all(list(step) == STEP_KEYS for step in walk["steps"])
+    if style == "natural":
+        assert walk["style"] == "natural" and walk["interpolation"] == "linear"
 
 
 def test_walk_names_the_terrain_by_its_content_id(biped_plane, biped_walk):
@@ -91,18 +114,44 @@ def test_groups_step_in_gait_order_each_moving_all_its_feet(biped_plane, fine_pl
         assert sorted(r["foot"] for r in records) == members[group]
 
 
+FRAMES = ["--steps", 5, "--start-frame", 10, "--frames-per-step", 6, "--fps", 30]
+
+
 def test_frames_follow_start_frame_and_frames_per_step(biped_plane):
-    walk = walk_json(biped_plane, "biped", "--steps", 5, "--start-frame", 10,
-                     "--frames-per-step", 6, "--fps", 30)
+    # the thesis' frames exactly: each step a slot, the walk ends with the last
+    walk = walk_json(biped_plane, "biped", *FRAMES, "--style", "thesis")
     assert walk["fps"] == 30
     assert walk["start_frame"] == 10 and walk["end_frame"] == 10 + 5 * 6
     for k, step in enumerate(walk["steps"]):
         assert (step["start_frame"], step["end_frame"]) == (10 + 6 * k, 10 + 6 * (k + 1))
 
 
-def test_each_foot_is_keyed_at_lift_mid_swing_and_landing(biped_walk):
-    keys = {f["name"]: {k["frame"]: k["pos"] for k in f["keys"]} for f in biped_walk["feet"]}
-    for step in biped_walk["steps"]:
+def test_natural_frames_follow_start_frame_and_frames_per_step(biped_plane):
+    # each step is still a slot; the feet are keyed on the slots' frames and
+    # densely within (every frame a swing moves, a roll's ends between
+    # frames), and the walk ends once the last feet are flat: ceil (0.2
+    # slot) after the last landing
+    walk = walk_json(biped_plane, "biped", *FRAMES)
+    assert walk["fps"] == 30 and walk["start_frame"] == 10
+    for k, step in enumerate(walk["steps"]):
+        assert (step["start_frame"], step["end_frame"]) == (10 + 6 * k, 10 + 6 * (k + 1))
+    assert walk["end_frame"] == 10 + 5 * 6 + math.ceil(0.2 * 6)
+    feet = {f["name"]: [k["frame"] for k in f["keys"]] for f in walk["feet"]}
+    for step in walk["steps"]:
+        frames = feet[step["foot"]]
+        assert step["start_frame"] in frames and step["end_frame"] in frames
+        inside = [f for f in frames if step["start_frame"] < f < step["end_frame"]]
+        assert inside == list(range(step["start_frame"] + 1, step["end_frame"])), \
+            "a swing is keyed every frame at 6 frames a step"
+    for frames in feet.values():
+        assert all(10 <= f <= walk["end_frame"] for f in frames)
+    assert [k["frame"] for k in walk["body"]["keys"]] == [10 + 6 * k for k in range(6)]
+
+
+def test_each_foot_is_keyed_at_lift_mid_swing_and_landing(thesis_walk):
+    # the thesis' three keys a swing: lift, mid (half way), land
+    keys = {f["name"]: {k["frame"]: k["pos"] for k in f["keys"]} for f in thesis_walk["feet"]}
+    for step in thesis_walk["steps"]:
         mid_frame = (step["start_frame"] + step["end_frame"]) / 2
         foot = keys[step["foot"]]
         assert foot[step["start_frame"]] == step["start"]
@@ -110,21 +159,54 @@ def test_each_foot_is_keyed_at_lift_mid_swing_and_landing(biped_walk):
         assert foot[step["end_frame"]] == step["end"]
 
 
-def test_keys_are_in_frame_order_within_the_walk(biped_walk):
-    for track in biped_walk["feet"] + [biped_walk["body"]]:
+def test_natural_feet_are_keyed_at_lift_apex_and_landing(biped_walk):
+    # a natural swing: keyed at its lift and its landing (the heel-off and
+    # heel-strike poses, off the plant's key point), through its apex (the
+    # step's mid, a key between), and the foot then stands flat on its end
+    for step in biped_walk["steps"]:
+        keys = next(f["keys"] for f in biped_walk["feet"] if f["name"] == step["foot"])
+        frames = [k["frame"] for k in keys]
+        assert step["start_frame"] in frames and step["end_frame"] in frames
+        swing = [k for k in keys if step["start_frame"] < k["frame"] < step["end_frame"]]
+        assert step["mid"] in [k["pos"] for k in swing]
+        assert flat_after(keys, step["end_frame"])["pos"] == step["end"]
+
+
+@pytest.mark.parametrize("style", ["natural", "thesis"])
+def test_keys_are_in_frame_order_within_the_walk(biped_walk, thesis_walk, style):
+    walk = biped_walk if style == "natural" else thesis_walk
+    for track in walk["feet"] + [walk["body"]]:
         frames = [k["frame"] for k in track["keys"]]
         assert frames == sorted(frames) and len(set(frames)) == len(frames)
-        assert frames[0] == biped_walk["start_frame"]
-        assert frames[-1] == biped_walk["end_frame"]
+        assert frames[0] == walk["start_frame"]
+        if track in walk["feet"] or style == "thesis":
+            assert frames[-1] == walk["end_frame"]
+        else:
+            # a natural walk's body ends with the last step; its feet, flat
+            # after the last landing's heel strike, a little later
+            assert frames[-1] == walk["steps"][-1]["end_frame"] < walk["end_frame"]
 
 
-def test_on_a_plane_feet_land_on_it_and_swing_above_it(biped_walk):
-    for step in biped_walk["steps"]:
+def test_on_a_plane_feet_land_on_it_and_swing_above_it(thesis_walk):
+    # the thesis' arc: its mid exactly the step height above the plane
+    for step in thesis_walk["steps"]:
         assert step["start"][1] == 0 and step["end"][1] == 0
         assert step["normal_start"] == [0, 1, 0] and step["normal_end"] == [0, 1, 0]
         assert step["mid"][1] == pytest.approx(0.15)  # the biped's step height
+    for foot in thesis_walk["feet"]:
+        assert all(k["pos"][1] >= 0 for k in foot["keys"])
+
+
+def test_natural_feet_land_on_a_plane_and_swing_above_it(biped_walk):
+    # a natural swing's apex is at least the step height (more where the
+    # ground between asks for it); the foot stands flat on the plane
+    for step in biped_walk["steps"]:
+        assert step["start"][1] == 0 and step["end"][1] == 0
+        assert step["normal_start"] == [0, 1, 0] and step["normal_end"] == [0, 1, 0]
+        assert step["mid"][1] >= 0.15 - 1e-6
     for foot in biped_walk["feet"]:
         assert all(k["pos"][1] >= 0 for k in foot["keys"])
+        assert flat_after(foot["keys"], biped_walk["start_frame"])["rot"] == [0, 0, 0]
 
 
 def test_biped_strides_forward_its_step_length(biped_walk):
@@ -135,12 +217,16 @@ def test_biped_strides_forward_its_step_length(biped_walk):
         assert step["end"][2] > step["start"][2]
 
 
-def test_step_length_and_height_options_override_the_rig(biped_plane):
+@pytest.mark.parametrize("style", ["natural", "thesis"])
+def test_step_length_and_height_options_override_the_rig(biped_plane, style):
     walk = walk_json(biped_plane, "biped", "--steps", 4, "--step-length", 0.5,
-                     "--step-height", 0.3)
+                     "--step-height", 0.3, "--style", style)
     for step in walk["steps"][2:]:
         assert math.dist(step["start"], step["end"]) == pytest.approx(0.5, abs=0.05)
-        assert step["mid"][1] == pytest.approx(0.3)
+        if style == "thesis":
+            assert step["mid"][1] == pytest.approx(0.3)
+        else:  # the apex: the step height at least
+            assert 0.3 - 1e-6 <= step["mid"][1] < 0.4
 
 
 def test_steps_zero_only_snaps_the_feet(biped_plane):
@@ -269,7 +355,10 @@ WARNING = re.compile(r"footfall: warning: step (\d+): .*\b(L_foot|R_foot)\b")
 
 
 def test_walking_off_a_small_plane_warns_naming_step_and_foot(small_plane):
-    code, out, err = run(["walk", "--terrain", small_plane, "--rig", "biped", "--steps", 8])
+    # the thesis' walk ends where the plane does (a natural walk stays at
+    # its edge: the test below)
+    code, out, err = run(["walk", "--terrain", small_plane, "--rig", "biped", "--steps", 8,
+                          "--style", "thesis"])
     assert code == EXIT_OK
     walk = json.loads(out)
     assert walk["steps_done"] < 8
@@ -280,6 +369,25 @@ def test_walking_off_a_small_plane_warns_naming_step_and_foot(small_plane):
     last = WARNING.match(lines[-1])
     assert int(last.group(1)) == walk["steps_done"] + 1
     assert "no foothold" in lines[-1]
+
+
+def test_a_natural_walk_at_a_planes_edge_warns_naming_step_and_foot(small_plane):
+    # the natural style lands each sole where the plane still carries it (at
+    # most 30% over its edge) and says, step by step, that the strides fell
+    # short; no foot lands off the plane
+    code, out, err = run(["walk", "--terrain", small_plane, "--rig", "biped", "--steps", 8])
+    assert code == EXIT_OK
+    walk = json.loads(out)
+    assert walk["warnings"]
+    lines = [line for line in err.splitlines() if "warning" in line]
+    assert lines == ["footfall: warning: " + w for w in walk["warnings"]]
+    assert all(WARNING.match(line) for line in lines)
+    assert any("was asked but" in line for line in lines)
+    # walking along +Z on a 2 m plane (its samples' cells end at z = 1)
+    sole = json.loads(run_ok_cached(["rig", "template", "biped"]))["sole"]
+    for step in walk["steps"]:
+        toe = step["end"][2] + sole["length"] - sole["heel"]
+        assert toe - 1 <= 0.3 * sole["length"] + 1e-6, step
 
 
 def test_strict_exits_65_when_the_walk_has_warnings(tmp_path, small_plane):
@@ -345,13 +453,19 @@ def test_spider_placed_on_a_wall_climbs_it(terrain):
     assert walk["body"]["keys"][-1]["pos"][1] > walk["body"]["keys"][0]["pos"][1] + 0.1
 
 
+@pytest.mark.parametrize("style", ["natural", "thesis"])
 @pytest.mark.parametrize("form", ["array", "object"])
-def test_path_file_leads_the_walk_to_its_last_waypoint(tmp_path, biped_plane, form):
+def test_path_file_leads_the_walk_to_its_last_waypoint(tmp_path, biped_plane, form, style):
     points = [[0, 0, 0], [0, 0, 3], [3, 0, 3]]
     path = tmp_path / "path.json"
     path.write_text(json.dumps(points if form == "array" else {"waypoints": points}))
-    walk = walk_json(biped_plane, "biped", "--path", path)
-    assert walk["warnings"] == []
+    walk = walk_json(biped_plane, "biped", "--path", path, "--style", style)
+    if style == "thesis":
+        assert walk["warnings"] == []
+    else:
+        # the corner's turn would bring the feet nearer than min_step_width:
+        # a natural walk turns less there, and says so
+        assert walk["warnings"] and all("turned less than asked" in w for w in walk["warnings"])
     assert 5 < walk["steps_done"] < 40
     end = walk["body"]["keys"][-1]["pos"]
     assert math.hypot(end[0] - 3, end[2] - 3) < 0.5
