@@ -383,5 +383,6 @@ def test_a_thesis_walk_is_drawn_as_before(pages):
         for k, got in enumerate(arc["points"]):
             t = k / 16
             a, b, c = 2 * t * t - 3 * t + 1, -4 * t * t + 4 * t, 2 * t * t - t
-            want = [a * s + b * m + c * e for s, m, e in zip(step["start"], step["mid"], step["end"])]
+            want = [a * s + b * m + c * e
+                    for s, m, e in zip(step["start"], step["mid"], step["end"])]
             assert got == pytest.approx(want, abs=1e-5)

@@ -33,10 +33,17 @@ NODE = shutil.which("node") or "/usr/bin/node"
 VALIDATOR = REPO / "tests" / "browser" / "node_modules" / "gltf-validator"
 BLENDER_SECONDS = 120
 
-# The walks: a biped over hills at 24 fps, and a spider turning at 30 fps
-# with odd frames per step (its mid keys fall on half frames).
+# The walks, natural (the default style): a biped over hills at 24 fps, and
+# a spider turning at 30 fps with odd frames per step (keys between frames).
+# The hills are sampled at 0.05 m, finer than the biped's sole is wide (at
+# 0.1 m no landing near its first step carries the whole sole: the natural
+# walk ended after 0 steps), and the biped starts where its 8 steps stay
+# on them, at 24 frames a step (so that its keys are fewer than its frames:
+# what readers play between keys is checked against the engine's path).
+TERRAIN_SAMPLES = 14400  # hills, 6 m at 0.05 m
 WALKS = {
-    "biped": ["--rig", "biped", "--steps", 8, "--turn", 5],
+    "biped": ["--rig", "biped", "--steps", 8, "--turn", 5, "--at", "0,1,-2.5",
+              "--frames-per-step", 24],
     "spider": ["--rig", "spider", "--steps", 6, "--turn", -6, "--fps", 30,
                "--frames-per-step", 9],
 }
@@ -75,7 +82,7 @@ class Exports:
     def __init__(self, directory):
         self.directory = directory
         self.terrain = directory / "hills.ffb"
-        footfall("terrain", "gen", "hills", "--size", 6, "--separation", 0.1, "-o", self.terrain)
+        footfall("terrain", "gen", "hills", "--size", 6, "--separation", 0.05, "-o", self.terrain)
         self.walks, self.files = {}, {}
         for name, options in WALKS.items():
             path = directory / f"{name}.json"
@@ -101,10 +108,19 @@ def node_names(walk):
     return [foot["name"] for foot in walk["feet"]] + [walk["body"]["name"]]
 
 
+def whole_frames(walk):
+    """Every whole frame from the walk's start frame to its end, and the end."""
+    first, last = walk["start_frame"], walk["end_frame"]
+    frames = [first + i for i in range(int(last - first) + 1)]
+    return frames + ([last] if frames[-1] != last else [])
+
+
 def frames_to_check(walk):
-    """Every key frame of every track, and a point inside each interval
-    between two keys (where the importer's interpolation is checked)."""
-    frames = set()
+    """Every key frame of every track, a point inside each interval between
+    two keys (where the importer's interpolation is checked), and every
+    frame of the walk (where its playback is compared with the engine's
+    path: test_natural_playback.py)."""
+    frames = set(whole_frames(walk))
     for track in [foot["keys"] for foot in walk["feet"]] + [walk["body"]["keys"]]:
         times = [key["frame"] for key in track]
         frames.update(times)
@@ -115,6 +131,16 @@ def frames_to_check(walk):
 @pytest.fixture(scope="session")
 def exports(tmp_path_factory):
     return Exports(tmp_path_factory.mktemp("exports"))
+
+
+@pytest.fixture(scope="session")
+def engine_paths(exports):
+    """Each walk made again with --key-tolerance 0: every frame a key, the
+    engine's own path (its clearance search does not depend on the
+    tolerance, so this is the path the default keys approximate)."""
+    return {name: json.loads(footfall("walk", "--terrain", exports.terrain, *options,
+                                      "--key-tolerance", 0))
+            for name, options in WALKS.items()}
 
 
 @pytest.fixture(scope="session")

@@ -7,7 +7,7 @@ import subprocess
 
 import pytest
 
-from conftest import BIN, footfall
+from conftest import BIN, TERRAIN_SAMPLES, footfall
 
 OPTIONS = ["--rig", "hexapod", "--steps", 5, "--turn", 7]
 
@@ -23,4 +23,4 @@ def test_farm_writes_the_in_process_bytes(exports, farm, with_terrain):
                                 capture_output=True, timeout=90)
         assert result.returncode == 0, result.stderr.decode()
         assert result.stdout == local, fmt
-        assert len(local) > (3600 * 24 if with_terrain else 1000)
+        assert len(local) > (TERRAIN_SAMPLES * 24 if with_terrain else 1000)

@@ -9,7 +9,7 @@ import struct
 
 import pytest
 
-from conftest import WALKS
+from conftest import TERRAIN_SAMPLES, WALKS
 from walk_math import (Y_UP_TO_Z_UP, euler_xyz_matrix, from_blender, key_at, max_difference,
                        mul, position_at, transpose)
 
@@ -83,5 +83,5 @@ def test_the_terrain_mesh_is_the_samples(exports, blender_poses, case):
     vertices = sorted(tuple(round(v, 5) for v in from_blender(p))
                       for p in record["meshes"]["terrain"])
     samples = sorted(tuple(round(v, 5) for v in s[:3]) for s in terrain_samples(exports.terrain))
-    assert len(vertices) == len(samples) == 3600
+    assert len(vertices) == len(samples) == TERRAIN_SAMPLES
     assert max_difference([list(v) for v in vertices], [list(s) for s in samples]) <= 1e-5

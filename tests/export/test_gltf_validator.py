@@ -7,7 +7,7 @@ import itertools
 
 import pytest
 
-from conftest import WALKS
+from conftest import TERRAIN_SAMPLES, WALKS
 
 CASES = list(itertools.product(WALKS, ["gltf", "glb"], [False, True], ["walk", "export"]))
 IDS = [f"{w}-{f}-{'terrain' if t else 'plain'}-{h}" for w, f, t, h in CASES]
@@ -24,6 +24,6 @@ def test_valid_gltf(exports, validation, case):
     assert all(" NODE_EMPTY " in m for m in report["messages"]), report["messages"]
     info = report["info"]
     assert info["animationCount"] == 1
-    assert info["totalVertexCount"] == (3600 if case[2] else 0)
+    assert info["totalVertexCount"] == (TERRAIN_SAMPLES if case[2] else 0)
     storage = info["resources"][0]["storage"]
     assert storage == ("glb" if case[1] == "glb" else "data-uri")

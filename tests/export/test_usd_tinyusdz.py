@@ -8,16 +8,27 @@ which is still a valid layer): the node's matrix must then be its first key
 at or after t, as the walk JSON has it. That checks, for every key of every
 foot and the body, that TinyUSDZ parses our syntax, finds the prims under the
 defaultPrim, and composes xformOp:translate and xformOp:rotateXYZ into the
-transform the walk means (R = Rz Ry Rx, degrees)."""
+transform the walk means (R = Rz Ry Rx, degrees).
+
+And a natural walk's keys as TinyUSDZ read them, played back as USD plays
+time samples (linear between samples, each rotateXYZ angle on its own), are
+the engine's path (the walk made with --key-tolerance 0) within 2 mm and
+0.5 degrees at every frame: the translations are TinyUSDZ's, the angles the
+Euler XYZ of TinyUSDZ's matrices (on the branch of the layer's own). Its
+WebAssembly API evaluates a stage at the default time only, so the frames
+between keys are USD's rule applied to what it read; usda_reader.py
+evaluates them itself (test_natural_playback.py)."""
 
 import json
+import math
 import re
 import subprocess
 
 import pytest
 
-from conftest import HERE, NODE, REPO, node_names
-from walk_math import euler_xyz_matrix, max_difference, transpose
+from conftest import HERE, NODE, REPO, node_names, whole_frames
+from walk_math import (angle_between, euler_at, euler_xyz_matrix, max_difference, position_at,
+                       transpose)
 
 TINYUSDZ = REPO / "tests" / "browser" / "node_modules" / "tinyusdz" / "tinyusdz.wasm"
 SAMPLE = re.compile(r"^(\s*)(-?[0-9.e+-]+): \(")
@@ -72,7 +83,10 @@ def report(cases):
 
 
 def first_key_from(keys, frame):
-    return next(key for key in keys if key["frame"] >= frame)
+    """The track's first key at or after frame, or None: a track may end
+    before another's last key (a natural walk's body before its feet), and
+    then the cut leaves it no sample."""
+    return next((key for key in keys if key["frame"] >= frame), None)
 
 
 def expected_matrix(key):
@@ -105,6 +119,8 @@ def test_every_key_is_the_transform_tinyusdz_composes(exports, cases, report):
         assert len(children) >= len(tracks)
         for track, child in zip(tracks, children):
             key = first_key_from(track, walk["start_frame"] if frame is None else frame)
+            if key is None:
+                continue
             flat = child["localMatrix"]
             got = [flat[row * 4:row * 4 + 4] for row in range(4)]
             difference = max_difference(got, expected_matrix(key))
@@ -129,3 +145,48 @@ def test_a_cut_the_reader_would_see_wrongly_is_caught(exports, report, tmp_path)
     child = json.loads(result.stdout)[str(spoilt)]["root"]["children"][0]
     key = exports.walks["spider"]["feet"][0]["keys"][0]
     assert abs(child["localMatrix"][12] - (key["pos"][0] + 0.5)) < 1e-5
+
+
+def euler_of(rotation, near):
+    """Euler XYZ degrees of R = Rz Ry Rx, on the branch nearest `near` (the
+    layer's own angles, unwrapped past 180 as a walk's are)."""
+    if math.hypot(rotation[0][0], rotation[1][0]) < 1e-6:
+        return list(near)   # gimbal lock: any split is the same rotation
+    y = math.degrees(math.asin(max(-1.0, min(1.0, -rotation[2][0]))))
+    x = math.degrees(math.atan2(rotation[2][1], rotation[2][2]))
+    z = math.degrees(math.atan2(rotation[1][0], rotation[0][0]))
+    best = None
+    for candidate in ([x, y, z], [x + 180, 180 - y, z + 180]):
+        wrapped = [c + 360 * round((n - c) / 360) for c, n in zip(candidate, near)]
+        distance = sum(abs(w - n) for w, n in zip(wrapped, near))
+        if best is None or distance < best[0]:
+            best = (distance, wrapped)
+    return best[1]
+
+
+def test_the_keys_tinyusdz_reads_play_the_engines_path(exports, cases, report, engine_paths):
+    compared = 0
+    for name in engine_paths:
+        walk, engine = exports.walks[name], engine_paths[name]
+        cuts = {frame: report[str(path)]["root"]["children"]
+                for walk_name, path, frame in cases if walk_name == name and frame is not None}
+        tracks = [foot["keys"] for foot in walk["feet"]] + [walk["body"]["keys"]]
+        paths = [foot["keys"] for foot in engine["feet"]] + [engine["body"]["keys"]]
+        for index, (keys, path) in enumerate(zip(tracks, paths)):
+            # each key as TinyUSDZ composed it: the cut at its frame
+            read = []
+            for key in keys:
+                flat = cuts[key["frame"]][index]["localMatrix"]
+                rotation = transpose([flat[row * 4:row * 4 + 3] for row in range(3)])
+                read.append({"frame": key["frame"], "pos": flat[12:15],
+                             "rot": euler_of(rotation, key["rot"])})
+            for frame in whole_frames(engine):
+                got = position_at(read, frame)
+                want = position_at(path, frame)
+                distance = math.dist(got, want)
+                assert distance <= 0.002, (name, index, frame, distance)
+                turn = angle_between(euler_xyz_matrix(euler_at(read, frame)),
+                                     euler_xyz_matrix(euler_at(path, frame)))
+                assert turn <= 0.5, (name, index, frame, turn)
+                compared += 1
+    assert compared > 500

@@ -11,7 +11,7 @@ import math
 
 import pytest
 
-from conftest import WALKS, frames_to_check, node_names
+from conftest import TERRAIN_SAMPLES, WALKS, frames_to_check, node_names
 from test_gltf_blender import terrain_samples
 from usda_reader import Layer, UsdaError, local_transform, value_at
 from walk_math import euler_xyz_matrix, key_at, max_difference, position_at
@@ -80,7 +80,7 @@ def test_terrain_points_are_the_samples(exports, case):
     normals = points.attributes["normals"]
     assert points.attributes["points"].type_name == "point3f[]"
     assert normals.type_name == "normal3f[]" and normals.metadata == {"interpolation": "vertex"}
-    assert len(xyz) == len(normals.default) == len(samples) == 3600
+    assert len(xyz) == len(normals.default) == len(samples) == TERRAIN_SAMPLES
     # float32 values written as their shortest decimals read back exactly
     import struct
     f32 = lambda v: struct.unpack("<f", struct.pack("<f", v))[0]  # noqa: E731

@@ -17,6 +17,26 @@ def position_at(keys, frame):
     return keys[-1]["pos"]
 
 
+def euler_at(keys, frame):
+    """The Euler angles linear playback gives at frame: each angle lerped
+    between the keys, as positions are (a natural walk plays so)."""
+    if frame <= keys[0]["frame"]:
+        return keys[0]["rot"]
+    for a, b in zip(keys, keys[1:]):
+        if a["frame"] <= frame <= b["frame"]:
+            if b["frame"] == a["frame"]:
+                return b["rot"]
+            u = (frame - a["frame"]) / (b["frame"] - a["frame"])
+            return [p + (q - p) * u for p, q in zip(a["rot"], b["rot"])]
+    return keys[-1]["rot"]
+
+
+def angle_between(a, b):
+    """The angle in degrees of the rotation taking matrix a to matrix b."""
+    trace = sum(a[k][i] * b[k][i] for i in range(3) for k in range(3))
+    return math.degrees(math.acos(max(-1.0, min(1.0, (trace - 1) / 2))))
+
+
 def key_at(keys, frame):
     """The key at exactly this frame (the last one there), or None."""
     found = [key for key in keys if key["frame"] == frame]
