@@ -701,12 +701,19 @@ enum
     P_FACING,
     P_UP,
     P_PATH,
+    P_STYLE,
+    P_KEY_TOLERANCE,
     P_COUNT
 };
 
 static const char *const s_param_keys[] = {
-    "steps",    "step_length", "step_height", "frames_per_step", "start_frame", "fps",  "turn",
-    "max_turn", "slope_adapt", "at",          "facing",          "up",          "path", NULL};
+    "steps",       "step_length", "step_height",   "frames_per_step",
+    "start_frame", "fps",         "turn",          "max_turn",
+    "slope_adapt", "at",          "facing",        "up",
+    "path",        "style",       "key_tolerance", NULL};
+
+//  The styles by their wire names, in ff_style_t's order.
+static const char *const s_style_names[] = {"natural", "thesis", NULL};
 
 //  Which parameters differ from their defaults (those are the ones sent).
 static int
@@ -726,6 +733,8 @@ s_params_present (const ff_walk_params_t *p, bool present[P_COUNT])
     present[P_FACING] = p->has_facing;
     present[P_UP] = p->has_up;
     present[P_PATH] = p->path_count > 0;
+    present[P_STYLE] = p->style != d.style;
+    present[P_KEY_TOLERANCE] = !isnan (p->key_tolerance);
     int count = 0;
     for (int i = 0; i < P_COUNT; i++)
         count += present[i];
@@ -784,6 +793,14 @@ s_write_params (ff_buf_t *out, const ff_walk_params_t *p, const ff_vec3 *path)
                 ff_mp_write_array (out, (size_t) p->path_count);
                 for (int w = 0; w < p->path_count; w++)
                     s_write_vec3 (out, path[w]);
+                break;
+            case P_STYLE:
+                if (p->style != FF_STYLE_NATURAL && p->style != FF_STYLE_THESIS)
+                    return -1; //  no name to send it by
+                ff_mp_write_str (out, s_style_names[p->style]);
+                break;
+            case P_KEY_TOLERANCE:
+                s_write_number (out, p->key_tolerance);
                 break;
             default:
                 break;
@@ -889,6 +906,15 @@ s_read_param (ff_mp_reader_t *r, int key, ff_proto_walk_request_t *self,
             return s_vec3 (r, what, &p->up, err);
         case P_PATH:
             return s_read_path (r, self, limits, err);
+        case P_STYLE: {
+            int style = s_choice (r, what, s_style_names, limits, err);
+            if (style < 0)
+                return -1;
+            p->style = style;
+            return 0;
+        }
+        case P_KEY_TOLERANCE:
+            return ff_mp_read_double (r, &p->key_tolerance, what, err);
         default:
             return ff_err_set (err, FF_EINTERNAL, "params: key %d", key);
     }

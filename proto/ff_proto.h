@@ -214,7 +214,10 @@ typedef struct
 //  The request's params are written from params (params.path and
 //  params.path_count, or `path` when params.path is NULL); a parameter
 //  equal to its ff_walk_params_default () value is left out, and the
-//  decoder puts the default back. `client` is left out when "". The decoder
+//  decoder puts the default back (params.style -1, the rig's own, and
+//  key_tolerance NAN are left out; a style goes by its name, "natural" or
+//  "thesis", and encoding any other style than those and -1 returns -1).
+//  `client` is left out when "". The decoder
 //  copies the rig into a NUL-terminated buffer it owns (at most max_rig
 //  bytes: too_large), points params.path at `path`, and checks steps
 //  against max_steps and the path against max_waypoints.

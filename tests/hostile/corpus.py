@@ -249,7 +249,18 @@ def build(tid, rig, terrain_bytes):
             ("invalid_utf8_format", pack(walk(job="m10", format=Raw(b"\xa3\xff\xfe\xfd"))),
              "bad_request", ["format"], "m10"),
             ("invalid_utf8_terrain", pack(walk(job="m11", terrain=Raw(b"\xd9\x40" + b"\xff" * 64))),
-             "bad_request", ["terrain"], "m11")]:
+             "bad_request", ["terrain"], "m11"),
+            # the walk's style goes by name, its key tolerance as a finite number
+            ("str32_claim_style", pack(walk(job="m12", params={"style": str32_claim()})),
+             "too_large", ["params.style"], "m12"),
+            ("bin_style", pack(walk(job="m13", params={"style": b"natural"})), "bad_request",
+             ["params.style", "expected str"], "m13"),
+            ("unknown_style", pack(walk(job="m14", params={"style": "\u00e9l\u00e9gant"})),
+             "bad_request", ["params.style", "is not one of natural, thesis"], "m14"),
+            ("nan_key_tolerance", pack(walk(job="m15", params={"key_tolerance": float("nan")})),
+             "bad_request", ["params.key_tolerance", "finite"], "m15"),
+            ("nil_key_tolerance", pack(walk(job="m16", params={"key_tolerance": None})),
+             "bad_request", ["params.key_tolerance"], "m16")]:
         add(f"msgpack/{variant}", "client", client_req(WALK, body), ("error", code, words, job))
     for variant, body, code, words in [
             ("status_empty", b"", "bad_request", []),

@@ -268,6 +268,8 @@ s_walk_request_full (void)
     m.params.up = ff_v3 (0, 1, 0);
     m.params.path = s_path;
     m.params.path_count = 3;
+    m.params.style = FF_STYLE_NATURAL; //  not the default -1 (the rig's): sent by name
+    m.params.key_tolerance = 0.005;
     return m;
 }
 
@@ -319,6 +321,8 @@ s_check_walk_request (const ff_proto_walk_request_t *a, const ff_proto_walk_requ
     FF_CHECK_INT (p->path_count, q->path_count);
     for (int w = 0; w < p->path_count; w++)
         FF_CHECK (s_same_vec (p->path[w], q->path[w]));
+    FF_CHECK_INT (p->style, q->style);
+    FF_CHECK (s_same_double (p->key_tolerance, q->key_tolerance));
 }
 
 //  Encode, decode, compare, and encode again to the same bytes.
@@ -357,7 +361,7 @@ test_proto_walk_round_trips (void)
     FF_CHECK (minimal < 140);
     FF_CHECK (full > minimal + 200);
     //  each parameter on its own, the others at their defaults
-    for (int k = 0; k < 13; k++) {
+    for (int k = 0; k < 16; k++) {
         ff_proto_walk_request_t one = s_walk_request_minimal ();
         ff_walk_params_t *p = &one.params;
         switch (k) {
@@ -400,6 +404,15 @@ test_proto_walk_round_trips (void)
             case 12:
                 p->path = s_path, p->path_count = 1;
                 break;
+            case 13:
+                p->style = FF_STYLE_THESIS;
+                break;
+            case 14:
+                p->style = FF_STYLE_NATURAL;
+                break;
+            case 15:
+                p->key_tolerance = 0;
+                break;
         }
         size_t size;
         s_round_trip_walk_request (&one, &size);
@@ -412,6 +425,13 @@ test_proto_walk_round_trips (void)
         size_t size;
         s_round_trip_walk_request (&one, &size);
     }
+    //  a style the wire has no name for is not sent as another
+    ff_proto_walk_request_t odd = s_walk_request_minimal ();
+    odd.params.style = 2;
+    ff_buf_t refused;
+    ff_buf_init (&refused, 0);
+    FF_CHECK (ff_proto_walk_request_encode (&odd, &refused) == -1);
+    ff_buf_free (&refused);
     //  a path given only in `path` is sent too
     ff_proto_walk_request_t owned = s_walk_request_minimal ();
     owned.path = s_path;
@@ -1023,6 +1043,14 @@ static const s_refusal_t s_refusals[] = {
      "params.path: 4294967295 elements, more than the limit (10000)"},
     {S_WALK_REQUEST, WALK ("\"path\":\"@raw:dc 27 10 93 00 00\""), BAD,
      "params.path: declares 10000 elements but only"},
+    {S_WALK_REQUEST, WALK ("\"style\":\"brisk\""), BAD,
+     "params.style: \"brisk\" is not one of natural, thesis"},
+    {S_WALK_REQUEST, WALK ("\"style\":\"Natural\""), BAD, "params.style: \"Natural\" is not one"},
+    {S_WALK_REQUEST, WALK ("\"style\":1"), BAD, "params.style: expected str, found int"},
+    {S_WALK_REQUEST, WALK ("\"key_tolerance\":\"0.001\""), BAD,
+     "params.key_tolerance: expected a number, found str"},
+    {S_WALK_REQUEST, WALK ("\"key_tolerance\":\"" F64_NAN "\""), BAD,
+     "params.key_tolerance: not a finite number"},
     {S_WALK_REQUEST, WALK ("\"steps\":1,\"@raw:a5 73 74 65 70 73\":2"), BAD,
      "params: the key \"steps\" appears twice"},
 
