@@ -7,7 +7,7 @@
     job (an id; default: one derived from the line), and the walk's
     parameters as in the protocol (steps, step_length, step_height,
     frames_per_step, start_frame, fps, turn, max_turn, slope_adapt, at,
-    facing, up, path).
+    facing, up, path, style, key_tolerance).
 
     Many jobs are in flight at once; replies are matched by job id; a job
     that gets no reply in time is sent again with the same id; `busy` puts
@@ -201,7 +201,17 @@ s_params (json_t *line, ff_proto_walk_request_t *request, ff_vec3 **path, char *
             p->max_turn = v;
         else if (number && !strcmp (key, "slope_adapt"))
             p->slope_adapt = v;
-        else if (!strcmp (key, "at")) {
+        else if (number && !strcmp (key, "key_tolerance"))
+            p->key_tolerance = v;
+        else if (!strcmp (key, "style") && json_is_string (value)) {
+            ff_style_t style;
+            if (ff_style_from_name (json_string_value (value), &style)) {
+                snprintf (error, FF_ERR_MESSAGE_MAX, "\"style\": '%.20s' is not natural or thesis",
+                          json_string_value (value));
+                return -1;
+            }
+            p->style = (int) style;
+        } else if (!strcmp (key, "at")) {
             if (s_vector (value, key, &p->at, error))
                 return -1;
             p->has_at = true;

@@ -60,6 +60,62 @@ def test_remote_walk_with_a_path_and_placement_matches(running, terrains, tmp_pa
     assert remote(running, args) == local(args)
 
 
+@pytest.mark.parametrize("options", [
+    ["--style", "thesis"],
+    ["--style", "natural"],
+    ["--key-tolerance", "0"],
+    ["--style", "natural", "--key-tolerance", "0.02", "--turn", "-9"],
+    ["--style", "thesis", "--key-tolerance", "0.5"],  # (a thesis walk has no tolerance)
+])
+def test_the_style_and_key_tolerance_make_the_same_walk_on_the_farm(running, terrains, options):
+    for fmt in ("json", "mel", "gltf"):
+        args = walk_args(terrains["hills"], "quadruped", 6, "--format", fmt, *options)
+        assert remote(running, args) == local(args), (fmt, options)
+
+
+def test_a_rigs_style_is_the_farms_too_and_a_walks_style_overrides_it(running, terrains,
+                                                                      tmp_path):
+    rig = json.loads(run(["rig", "template", "biped"]).stdout)
+    rig["style"] = "thesis"
+    rig["sole"] = {"length": 0.3, "width": 0.12, "heel": 0.08, "ball": 0.16}
+    rig["min_step_width"] = 0.25
+    path = tmp_path / "thesis-biped.json"
+    path.write_text(json.dumps(rig))
+    walks = {}
+    for options in ([], ["--style", "natural"]):
+        args = walk_args(terrains["hills"], path, 6, *options)
+        walks[len(options)] = remote(running, args)
+        assert walks[len(options)] == local(args), options
+    assert b'"style"' not in walks[0] and b'"style": "natural"' in walks[2]
+
+
+def test_a_bad_style_or_key_tolerance_is_named(running, terrains):
+    """On the command line before anything is sent; a tolerance out of
+    range sent by hand, by the walk on the farm; a style the wire has no
+    name for, by the codec."""
+    for option, message in ((["--style", "brisk"], "--style: 'brisk' is not a style (natural "
+                                                   "or thesis)"),
+                            (["--key-tolerance", "2000"], "--key-tolerance: 2000 is outside "
+                                                          "[0, 1000]"),
+                            (["--key-tolerance", "-1e-3"], "--key-tolerance: -0.001 is outside "
+                                                           "[0, 1000]")):
+        result = run(walk_args(terrains["small"], "biped", 2, *option,
+                               "--server", running.endpoint), check=False)
+        assert result.returncode == 64 and message in result.stderr.decode(), option
+    tid = run(["upload", terrains["small"], "--server", running.endpoint]).stdout.split()[0]
+    rig = run(["rig", "template", "biped"]).stdout.decode()
+    for key, value, message in (("key_tolerance", 2000, "params: key_tolerance: 2000 is outside "
+                                                        "[0, 1000]"),
+                                ("style", "brisk", 'params.style: "brisk" is not one of '
+                                                   "natural, thesis"),
+                                ("style", 1, "params.style: expected str, found int")):
+        body = msgpack.packb({"v": 1, "job": f"bad-{key}-{value}", "terrain": tid.decode(),
+                              "rig": rig, "format": "json", "params": {key: value}})
+        reply = msgpack.unpackb(walk_request(running, body))
+        assert reply["ok"] is False and reply["error"] == {"code": "bad_request",
+                                                           "message": message}, reply
+
+
 def test_remote_query_answers_are_the_in_process_answers(running, terrains):
     lines = ['{"op":"snap","p":[0.3,2,0.1]}',
              '{"op":"next","from":[0,0.5,0],"dir":[0,0,1],"length":0.6}',
@@ -139,7 +195,9 @@ def test_a_batch_queued_longer_than_its_timeouts_completes_on_a_live_farm(farm, 
     # One worker thread, 24 long walks, and attempts of 0.3 s: the last jobs
     # wait in the broker's queue far longer than all their attempts put
     # together. The farm answers other jobs all the while, so their resends
-    # use up no attempt, and every job completes, once.
+    # use up no attempt, and every job completes, once. The thesis style:
+    # the first walk must come back within its attempts (0.9 s), and a
+    # natural walk of 6000 steps takes the sanitizer build longer than that.
     farm.start_broker()
     farm.start_worker(threads=1)
     farm.wait_for_workers(1)
@@ -147,7 +205,8 @@ def test_a_batch_queued_longer_than_its_timeouts_completes_on_a_live_farm(farm, 
     out = tmp_path / "out"
     count = 24
     jobs.write_text("".join(json.dumps({"terrain": str(terrains["hills"]), "rig": "biped",
-                                        "out": f"w{i}.csv", "steps": 6000, "turn": 15 + i})
+                                        "out": f"w{i}.csv", "steps": 6000, "turn": 15 + i,
+                                        "style": "thesis"})
                             + "\n" for i in range(count)))
     result = run(["batch", jobs, "--server", farm.endpoint, "-o", out, "--in-flight", count,
                   "--timeout", 0.3, "--retries", 2], check=False)
@@ -155,7 +214,7 @@ def test_a_batch_queued_longer_than_its_timeouts_completes_on_a_live_farm(farm, 
     assert f"{count} written, 0 skipped".encode() in result.stderr
     for i in (0, count - 1):
         expected = local(walk_args(terrains["hills"], "biped", 6000, "--turn", 15 + i,
-                                   "--format", "csv"))
+                                   "--format", "csv", "--style", "thesis"))
         assert (out / f"w{i}.csv").read_bytes() == expected
     assert farm.status()["jobs"]["done"] == count  # each ran once
 
@@ -193,6 +252,34 @@ def test_batch_reports_bad_lines_and_goes_on(running, terrains, tmp_path):
     assert "1 written" in err and "3 failed" in err
     assert "line 2" in err and "line 3" in err and "line 4" in err and "colour" in err
     assert (tmp_path / "out" / "good.json").is_file()
+
+
+def test_batch_lines_take_the_style_and_key_tolerance(running, terrains, tmp_path):
+    hills = str(terrains["hills"])
+    good = [({"style": "thesis", "out": "t.json"}, ["--style", "thesis"]),
+            ({"style": "natural", "key_tolerance": 0, "out": "n.mel"},
+             ["--style", "natural", "--key-tolerance", "0", "--format", "mel"]),
+            ({"key_tolerance": 0.01, "turn": 5, "out": "k.json"},
+             ["--key-tolerance", "0.01", "--turn", "5"])]
+    bad = [({"style": "brisk"}, "\"style\": 'brisk' is not natural or thesis"),
+           ({"style": 1}, "\"style\" is not a job key, or not of its type"),
+           ({"key_tolerance": "1mm"}, "\"key_tolerance\" is not a job key, or not of its type"),
+           ({"key_tolerance": 2000}, "bad_request: params: key_tolerance: 2000 is outside "
+                                     "[0, 1000]")]
+    jobs = tmp_path / "jobs.jsonl"
+    jobs.write_text("".join(json.dumps(dict(line, terrain=hills, rig="biped", steps=5)) + "\n"
+                            for line, _ in good + bad))
+    result = run(["batch", jobs, "--server", running.endpoint, "-o", tmp_path / "out"],
+                 check=False)
+    assert result.returncode == 65
+    err = result.stderr.decode()
+    assert "3 written, 0 skipped (already there), 4 failed" in err, err
+    for line, options in good:
+        expected = local(walk_args(hills, "biped", 5, *options))
+        assert (tmp_path / "out" / line["out"]).read_bytes() == expected, line
+    for number, (_, message) in enumerate(bad, len(good) + 1):
+        assert any(row.startswith(f"  line {number}") and row.endswith(message)
+                   for row in err.splitlines()), (number, message, err)
 
 
 # ---------------------------------------------------------------------------
@@ -307,6 +394,20 @@ def mdp_final(socket, timeout_ms=5000):
     if not socket.poll(timeout_ms):
         return None
     return socket.recv_multipart()
+
+
+def walk_request(farm, body):
+    """A footfall.walk body sent as it is; the reply's body."""
+    s = zmq.Context.instance().socket(zmq.DEALER)
+    s.linger = 0
+    s.connect(farm.endpoint)
+    try:
+        mdp_request(s, "footfall.walk", body)
+        reply = mdp_final(s, 30000)
+        assert reply is not None, "no reply"
+        return reply[3]
+    finally:
+        s.close()
 
 
 def test_a_corrupt_upload_is_refused_and_not_stored(running, terrains):
