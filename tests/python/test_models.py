@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from conftest import footfall, parallel
-from footfall import FootfallError, Key, Rig, RigBody, RigFoot, Step, Terrain, Track, Walk
+from footfall import (FootfallError, Key, Rig, RigBody, RigFoot, RigSole, Step, Terrain, Track,
+                      Walk)
 from footfall.jsontext import json_string
 from footfall.number import f32
 
@@ -56,7 +57,10 @@ def test_walks_read_and_write_back_byte_for_byte(terrains, tmp_path):
 
 
 def test_walk_fields(terrains):
-    text = footfall(["walk", "--terrain", terrains["hills"], "--rig", "biped", "--steps", 4])
+    # the thesis style: whole-frame keys and end_frame = start + steps x
+    # frames_per_step are its shape (a natural walk's follow)
+    text = footfall(["walk", "--terrain", terrains["hills"], "--rig", "biped", "--steps", 4,
+                     "--style", "thesis"])
     walk = Walk.from_json(text.stdout)
     raw = json.loads(text.stdout)
     assert walk.steps_done == 4 and walk.rig == "biped" and len(walk.terrain) == 64
@@ -66,8 +70,24 @@ def test_walk_fields(terrains):
     assert left.frames() == [k["frame"] for k in raw["feet"][0]["keys"]]
     assert walk.steps[0].foot == "L_foot" and walk.steps[0].group == "L"
     assert walk.end_frame == walk.start_frame + 4 * 12
+    assert walk.style == "thesis" and walk.key_tolerance is None
     with pytest.raises(KeyError):
         walk.foot("nobody")
+
+
+def test_a_natural_walks_fields(terrains):
+    text = footfall(["walk", "--terrain", terrains["hills"], "--rig", "biped", "--steps", 4,
+                     "--key-tolerance", "0.004"])
+    walk = Walk.from_json(text.stdout)
+    raw = json.loads(text.stdout)
+    assert (raw["style"], raw["interpolation"], raw["key_tolerance"]) == ("natural", "linear",
+                                                                          0.004)
+    assert walk.style == "natural" and walk.key_tolerance == f32(0.004)
+    left = walk.foot("L_foot")
+    assert left.frames() == [f32(k["frame"]) for k in raw["feet"][0]["keys"]]
+    assert left.frames() != [round(f) for f in left.frames()]  # keys between frames too
+    # it ends once the last feet are flat: ceil(0.2 x frames_per_step) after the last landing
+    assert walk.end_frame == walk.start_frame + 4 * 12 + 3 == walk.steps[-1].end_frame + 3
 
 
 def test_a_walk_written_by_hand_gets_the_engines_escapes():
@@ -201,6 +221,8 @@ def test_templates_equal_the_commands_at_every_scale(kind):
 
 
 def test_a_rig_built_in_code_gets_the_engines_defaults(tmp_path):
+    """... the natural style's too: a sole the size the foot_radius
+    suggests, min_step_width 0.5."""
     rig = Rig(name="dog", body=RigBody("dog01:hips_ctrl", (0, 0.55, 0)),
               feet=[RigFoot("dog01:LH_ik", (0.12, 0, -0.35), "LH"),
                     RigFoot("dog01:LF_ik", (0.12, 0, 0.35), "LF"),
@@ -209,6 +231,9 @@ def test_a_rig_built_in_code_gets_the_engines_defaults(tmp_path):
               forward=(0, 0.3, 2), step_length=0.5, body_mode="aligned")
     assert rig.gait == ["LH", "LF", "RH", "RF"]
     assert rig.max_angle == 120 and rig.foot_radius == np.float32(0.5 / 8)
+    width = 0.5 / 8 * 5 / 3
+    assert rig.style == "natural" and rig.min_step_width == 0.5
+    assert rig.sole == RigSole(f32(2.6 * width), f32(width), f32(0.6 * width), f32(1.4 * width))
     # the engine reads the same fields to the same rig: feed it through a walk's rig
     source = tmp_path / "dog.json"
     source.write_text(json.dumps({"name": "dog", "body": {"name": "dog01:hips_ctrl",
@@ -261,6 +286,20 @@ BAD_RIGS = [
     minimal(step_height=None, clearance="x"),
     minimal(body=None),
     ["not", "an", "object"],
+    minimal(style="brisk"),
+    minimal(style=1),
+    minimal(sole=[0.2, 0.1, 0.05, 0.1]),
+    minimal(sole={"length": 0.2, "width": 0.1, "heel": 0.05}),
+    minimal(sole={"length": 0.2, "width": 0.1, "heel": 0.05, "ball": 0.1, "toe": 0.05}),
+    minimal(sole={"length": -0.2, "width": 0.1, "heel": 0.05, "ball": 0.1}),
+    minimal(sole={"length": 0.2, "width": "0.1", "heel": 0.05, "ball": 0.1}),
+    minimal(sole={"length": 0, "width": 0.1, "heel": 0, "ball": 0.1}),
+    minimal(sole={"length": 0.2, "width": 0, "heel": 0.05, "ball": 0.1}),
+    minimal(sole={"length": 0.2, "width": 0.1, "heel": 0.2, "ball": 0.1}),
+    minimal(sole={"length": 0.2, "width": 0.1, "heel": 0.05, "ball": 0}),
+    minimal(sole={"length": 0.2, "width": 0.1, "heel": 0.05, "ball": 0.16}),
+    minimal(min_step_width=1.5),
+    minimal(min_step_width="half"),
 ]
 
 
@@ -277,6 +316,69 @@ def test_bad_rigs_are_refused_in_the_engines_words(tmp_path, terrains):
             Rig.load(path)
         assert e.value.code == "bad_input"
         assert result.stderr.decode() == f"footfall: {e.value.message}\n", rig
+
+
+def test_the_natural_styles_rig_fields_round_trip(tmp_path, terrains):
+    """style, sole and min_step_width: written as the engine writes them,
+    read back to the same rig by the engine and by Rig; a rig from before
+    them gets the engine's defaults; a sole all zero is a sole left out."""
+    feet = [RigFoot("L_ik", (0.12, 0, 0), "L"), RigFoot("R_ik", (-0.12, 0, 0), "R")]
+    rig = Rig(name="hero", body=RigBody("hips", (0, 0.9, 0)), feet=feet, step_length=0.9,
+              style="thesis", sole=RigSole(0.27, 0.095, 0.07, 0.15), min_step_width=0.3)
+    text = rig.to_json()
+    assert '"body_mode": "upright",\n  "style": "thesis",\n  "sole": {"length": 0.27, ' \
+           '"width": 0.095, "heel": 0.07, "ball": 0.15},\n  "min_step_width": 0.3\n}\n' in text
+    assert Rig.from_json(text).to_json() == text
+    assert Rig(name="hero", body=RigBody("hips", (0, 0.9, 0)), feet=feet, step_length=0.9,
+               style="thesis", sole={"length": 0.27, "width": 0.095, "heel": 0.07,
+                                     "ball": 0.15}, min_step_width=0.3) == rig
+    path = tmp_path / "hero.json"
+    rig.save(path)
+    # the engine reads it to the same rig: a walk in it names the same
+    # style (a thesis walk has no "style" field) and the command writes it back
+    walk = footfall(["walk", "--terrain", terrains["hills"], "--rig", path, "--steps", 2]).stdout
+    assert b'"style"' not in walk
+    old = json.loads(text)
+    for key in ("style", "sole", "min_step_width"):
+        del old[key]
+    (tmp_path / "old.json").write_text(json.dumps(old))
+    before = Rig.load(tmp_path / "old.json")
+    width = old["foot_radius"] * 5 / 3  # the number in the file, before float32
+    assert before.style == "natural" and before.min_step_width == 0.5
+    assert before.sole == RigSole(f32(2.6 * width), f32(width), f32(0.6 * width),
+                                  f32(1.4 * width))
+    zero = dict(old, sole={"length": 0, "width": 0, "heel": 0, "ball": 0})
+    assert Rig.from_json(json.dumps(zero)) == before
+
+
+@pytest.mark.parametrize("sole,message", [
+    (RigSole(0.2, 0.1, 0.2, 0.1), "rig: sole.heel: 0.2 must be in [0, sole.length 0.2): the key "
+                                  "point lies on the sole"),
+    (RigSole(0.2, 0.1, 0.05, 0.2), "rig: sole.ball: 0.2 must be in (0, sole.length - sole.heel "
+                                   "= 0.15]: the ball lies in front of the key point, not past "
+                                   "the toe"),
+    (RigSole(0, 0.1, 0, 0.1), "rig: sole.length: 0 must be in (0, 1000]"),
+    (RigSole(0.2, -1, 0, 0.1), "rig: sole.width: -1 is outside [0, 1000]"),
+    (RigSole(0.2, 0.1, None, 0.1), "rig: sole.heel: missing (a sole gives all four of length, "
+                                   "width, heel and ball)"),
+    ({"length": 0.2, "width": 0.1, "heel": 0, "ball": 0.1, "arch": 1},
+     "rig: sole: 'arch' is not a rig field"),
+    ((0.2, 0.1, 0, 0.1), "rig: sole: expected an object with length, width, heel and ball"),
+])
+def test_a_bad_sole_in_code_is_refused_in_the_engines_words(sole, message):
+    with pytest.raises(FootfallError) as e:
+        Rig(body=RigBody("b", (0, 1, 0)), feet=[RigFoot("f", (0, 0, 0), "g")], step_length=0.5,
+            sole=sole)
+    assert e.value.code == "bad_input" and e.value.message == message
+
+
+def test_a_bad_style_or_step_width_in_code_is_refused():
+    base = dict(body=RigBody("b", (0, 1, 0)), feet=[RigFoot("f", (0, 0, 0), "g")],
+                step_length=0.5)
+    with pytest.raises(FootfallError, match='rig: style: expected "natural" or "thesis"$'):
+        Rig(style="Natural", **base)
+    with pytest.raises(FootfallError, match=r"rig: min_step_width: -0.1 is outside \[0, 1\]$"):
+        Rig(min_step_width=-0.1, **base)
 
 
 def test_rig_files_that_do_not_read(tmp_path):

@@ -1,6 +1,7 @@
 """footfall.Rig validates as the engine's ff_rig_validate does, bit for bit,
 on rigs no template covers: tilted ups and forwards of any length, some
-already perpendicular. The witness is the engine itself: a small program
+already perpendicular; soles of any size, given or left to the foot_radius,
+and the ones it refuses, in its words. The witness is the engine itself: a small program
 linked with libfootfall that loads each rig file and writes it back
 (ff_rig_load, ff_rig_write_json), compiled when a C compiler and the
 built library are here.
@@ -16,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from conftest import REPO, footfall
-from footfall import Rig
+from footfall import FootfallError, Rig
 
 DUMPER = r"""
 #include "ff_buf.h"
@@ -34,7 +35,7 @@ int main (int argc, char **argv)
         if (ff_rig_load (&rig, argv[i], &err) == 0 && ff_rig_write_json (&rig, &out) == 0)
             fwrite (out.data, 1, out.length, stdout);
         else
-            fputs ("refused", stdout);
+            printf ("refused: %s", err.message);
         fputs ("\n=====\n", stdout);
         ff_buf_free (&out);
     }
@@ -85,8 +86,52 @@ def test_rigs_with_any_frame_validate_to_the_engines_bits(engine_rig, tmp_path):
         paths[-1].write_text(json.dumps(rig))
     expected = engine_rig(paths)
     for rig, engine_text in zip(rigs, expected):
-        assert engine_text != "refused", rig
+        assert not engine_text.startswith("refused"), (rig, engine_text)
         ours = Rig.from_json(json.dumps(rig)).to_json()
         assert ours.rstrip("\n") == engine_text.rstrip("\n"), rig
         # and a canonical rig read again is itself (what ff_rig_validate now keeps)
         assert Rig.from_json(ours).to_json() == ours
+
+
+def test_soles_validate_to_the_engines_bits_and_words(engine_rig, tmp_path):
+    """The natural style's fields: a sole given (some the engine refuses:
+    the key point off it, the ball past the toe), one left to the
+    foot_radius (given or not), min_step_width and style given or not."""
+    base = json.loads(footfall(["rig", "template", "biped"]).stdout)
+    generator = random.Random(13)
+    rigs = []
+    for i in range(300):
+        rig = dict(base)
+        for key in ("sole", "style", "min_step_width", "foot_radius"):
+            if generator.random() < 0.4:
+                del rig[key]
+        if "sole" in rig:
+            length = generator.uniform(0.01, 0.5)
+            heel = generator.uniform(-0.1, 1.1) * length
+            rig["sole"] = {"length": length, "width": generator.uniform(0.005, 0.2),
+                           "heel": max(heel, 0.0) if i % 7 else heel,
+                           "ball": generator.uniform(0.0, 1.1) * (length - heel)}
+        else:
+            rig["step_length"] = generator.uniform(0.05, 2)
+        if "min_step_width" in rig:
+            rig["min_step_width"] = generator.choice([0, 1, generator.uniform(0, 1),
+                                                      generator.uniform(1, 1.5)])
+        if "style" in rig:
+            rig["style"] = generator.choice(["natural", "thesis"])
+        rigs.append(rig)
+    paths = []
+    for i, rig in enumerate(rigs):
+        paths.append(tmp_path / f"rig{i}.json")
+        paths[-1].write_text(json.dumps(rig))
+    refused = 0
+    for rig, path, engine_text in zip(rigs, paths, engine_rig(paths)):
+        if engine_text.startswith("refused: "):
+            refused += 1
+            with pytest.raises(FootfallError) as e:
+                Rig.load(path)
+            assert e.value.message == engine_text[len("refused: "):], rig
+            continue
+        ours = Rig.load(path).to_json()
+        assert ours.rstrip("\n") == engine_text.rstrip("\n"), rig
+        assert Rig.from_json(ours).to_json() == ours
+    assert 30 < refused < 270  # both kinds, plenty of each

@@ -2,7 +2,9 @@
 
 A ``Rig`` names the body and its pivot, the way the rig faces and its up,
 every foot with its rest position and gait group, the order the groups step
-in, the step's length and height, and the body mode. It is checked, filled
+in, the step's length and height, the body mode, and how its walks are made:
+the style (``natural`` or ``thesis``), the sole each landing is fitted by and
+the least step width. It is checked, filled
 with the engine's defaults and rounded to float32 when it is made (whether
 in code, from JSON or from a template), exactly as ``ff_rig_parse`` and
 ``ff_rig_validate`` do, with the same messages; ``to_json`` then writes what
@@ -18,15 +20,19 @@ from .errors import FootfallError
 from .files import write_file
 from .number import f32, format_number
 
-__all__ = ["Rig", "RigBody", "RigFoot", "TEMPLATES", "is_valid_name"]
+__all__ = ["Rig", "RigBody", "RigFoot", "RigSole", "TEMPLATES", "STYLES", "is_valid_name"]
 
 TEMPLATES = ("biped", "quadruped", "hexapod", "spider")
+#: The walk styles, by their names in rig and walk files (ff_style_name).
+STYLES = ("natural", "thesis")
 MAX_FEET = 64
 MAX_FILE = 1 << 20
 _NAME_MAX = 63
 _COORD_LIMIT = 1e9
 _FIELDS = ("format", "version", "name", "body", "forward", "up", "feet", "gait", "step_length",
-           "step_height", "foot_radius", "clearance", "max_angle", "body_mode")
+           "step_height", "foot_radius", "clearance", "max_angle", "body_mode", "style", "sole",
+           "min_step_width")
+_SOLE_FIELDS = ("length", "width", "heel", "ball")
 
 
 def is_valid_name(text):
@@ -162,6 +168,18 @@ class RigFoot:
 
 
 @dataclass
+class RigSole:
+    """The foot's footprint about its key point (the IK handle's ground
+    point), along the foot's forward: the heel lies ``heel`` behind it, the
+    ball ``ball`` in front, the toe ``length - heel`` in front; ``width``
+    across. The natural style fits each landing by it."""
+    length: float
+    width: float
+    heel: float
+    ball: float
+
+
+@dataclass
 class Rig:
     """A character rig (docs/rig-format.md), checked and canonical.
 
@@ -176,7 +194,10 @@ class Rig:
     Omitted fields take the engine's defaults (``step_height`` 0.2 x the step
     length, ``foot_radius`` 1/8 of it, ``clearance`` a quarter of the step
     height, ``max_angle`` 60 upright or 120 aligned, ``gait`` the groups in
-    the order the feet name them); ``forward`` and ``up`` are normalised and
+    the order the feet name them, ``style`` natural, ``sole`` the size the
+    foot_radius suggests: a width of 5/3 foot_radius, 2.6 widths long, heel
+    0.6 and ball 1.4 widths, ``min_step_width`` 0.5; a ``RigSole`` or a dict
+    gives all four of its fields); ``forward`` and ``up`` are normalised and
     every number rounded to float32. A bad field raises
     ``FootfallError("bad_input", "NAME: field: what")`` in the engine's words.
     Change a rig by making a new one (``dataclasses.replace``): the defaults
@@ -194,6 +215,9 @@ class Rig:
     clearance: float = None
     max_angle: float = None
     body_mode: str = "upright"
+    style: str = "natural"
+    sole: RigSole = None
+    min_step_width: float = None
 
     def __post_init__(self):
         self._check("rig")
@@ -244,6 +268,30 @@ class Rig:
             value = getattr(self, key)
             if value is not None:
                 setattr(self, key, _number(value, key, 0, hi))
+        self._parse_style()
+
+    def _parse_style(self):
+        """ff_rig.c's s_parse_style: the style, the sole (all four fields or
+        none), min_step_width."""
+        if not (isinstance(self.style, str) and self.style in STYLES):
+            raise _bad('style: expected "natural" or "thesis"')
+        sole = self.sole
+        if sole is not None:
+            if isinstance(sole, RigSole):
+                sole = {k: getattr(sole, k) for k in _SOLE_FIELDS if getattr(sole, k) is not None}
+            if not isinstance(sole, dict):
+                raise _bad("sole: expected an object with length, width, heel and ball")
+            _unknown_keys(sole, _SOLE_FIELDS, "sole")
+            values = []
+            for key in _SOLE_FIELDS:
+                if key not in sole:
+                    raise _bad(f"sole.{key}: missing (a sole gives all four of length, width, "
+                               "heel and ball)")
+                values.append(_number(sole[key], f"sole.{key}", 0, 1000))
+            sole = RigSole(*values)
+        self.sole = sole
+        if self.min_step_width is not None:
+            self.min_step_width = _number(self.min_step_width, "min_step_width", 0, 1)
 
     def _parse_gait(self):
         groups = []
@@ -299,12 +347,39 @@ class Rig:
             self.clearance = self.step_height / 4
         if self.max_angle is None:
             self.max_angle = 60.0 if self.body_mode == "upright" else 120.0
+        self._validate_sole()
+        if self.min_step_width is None:
+            self.min_step_width = 0.5
+        if not 0 <= self.min_step_width <= 1:
+            raise _bad("min_step_width: %g is outside [0, 1]" % self.min_step_width)
         self.body = RigBody(self.body.name, _f32_vector(self.body.pivot))
         self.forward = _f32_vector(self.forward)
         self.up = _f32_vector(self.up)
         self.feet = [RigFoot(f.name, _f32_vector(f.rest), f.group) for f in self.feet]
-        for key in ("step_length", "step_height", "foot_radius", "clearance", "max_angle"):
+        for key in ("step_length", "step_height", "foot_radius", "clearance", "max_angle",
+                    "min_step_width"):
             setattr(self, key, f32(getattr(self, key)))
+        self.sole = RigSole(*(f32(getattr(self.sole, k)) for k in _SOLE_FIELDS))
+
+    def _validate_sole(self):
+        """ff_rig.c's s_validate_sole: a rig without a sole (or with one all
+        zero) gets the one its foot_radius suggests; a sole given must hold
+        the key point, and the ball in front of it, no further than the toe."""
+        sole = self.sole
+        if sole is None or all(getattr(sole, k) == 0 for k in _SOLE_FIELDS):
+            width = self.foot_radius * 5.0 / 3.0
+            sole = self.sole = RigSole(2.6 * width, width, 0.6 * width, 1.4 * width)
+        if not 0 < sole.length <= 1000:
+            raise _bad("sole.length: %g must be in (0, 1000]" % sole.length)
+        if not 0 < sole.width <= 1000:
+            raise _bad("sole.width: %g must be in (0, 1000]" % sole.width)
+        if not 0 <= sole.heel < sole.length:
+            raise _bad("sole.heel: %g must be in [0, sole.length %g): the key point lies on "
+                       "the sole" % (sole.heel, sole.length))
+        if not (sole.ball > 0 and sole.heel + sole.ball <= sole.length):
+            raise _bad("sole.ball: %g must be in (0, sole.length - sole.heel = %g]: the ball "
+                       "lies in front of the key point, not past the toe"
+                       % (sole.ball, sole.length - sole.heel))
 
     # -- reading -----------------------------------------------------------
 
@@ -332,7 +407,8 @@ class Rig:
             rig.feet, rig.gait = values.get("feet"), None
             rig.step_length = rig.step_height = rig.foot_radius = None
             rig.clearance = rig.max_angle = None
-            rig.body_mode = "upright"
+            rig.body_mode, rig.style, rig.sole, rig.min_step_width = "upright", "natural", None, \
+                None
             for key, value in values.items():
                 setattr(rig, key, _Null if value is None else value)
             rig._parse_fields()
@@ -388,7 +464,10 @@ class Rig:
         out += ['  ],\n  "gait": [', ", ".join(s(g) for g in self.gait), "]"]
         for key in ("step_length", "step_height", "foot_radius", "clearance", "max_angle"):
             out += [',\n  "', key, '": ', format_number(getattr(self, key))]
-        out += [',\n  "body_mode": "', self.body_mode, '"\n}\n']
+        out += [',\n  "body_mode": "', self.body_mode, '",\n  "style": "', self.style,
+                '",\n  "sole": {']
+        out += [", ".join(f'"{k}": {format_number(getattr(self.sole, k))}' for k in _SOLE_FIELDS)]
+        out += ['},\n  "min_step_width": ', format_number(self.min_step_width), "\n}\n"]
         return "".join(out)
 
     def save(self, path):
@@ -421,17 +500,20 @@ def _template(cls, kind, scale):
         pivot = (0.0, 1.0, 0.0)
         feet = [("L_foot", (0.1, 0.0, 0.0), "L"), ("R_foot", (-0.1, 0.0, 0.0), "R")]
         step_length, step_height, foot_radius, mode = 1.2, 0.15, 0.06, "upright"
+        sole = (0.26, 0.10, 0.06, 0.14)
     elif kind == "quadruped":
         pivot = (0.0, 0.6, 0.0)
         feet = [("LH_foot", (0.15, 0.0, -0.4), "LH"), ("LF_foot", (0.15, 0.0, 0.4), "LF"),
                 ("RH_foot", (-0.15, 0.0, -0.4), "RH"), ("RF_foot", (-0.15, 0.0, 0.4), "RF")]
         step_length, step_height, foot_radius, mode = 0.6, 0.1, None, "aligned"
+        sole = (0.09, 0.07, 0.03, 0.04)  # a paw
     elif kind == "hexapod":
         pivot = (0.0, 0.08, 0.0)
         feet = [("L1_foot", (0.15, 0.0, 0.1), "A"), ("R1_foot", (-0.15, 0.0, 0.1), "B"),
                 ("L2_foot", (0.15, 0.0, 0.0), "B"), ("R2_foot", (-0.15, 0.0, 0.0), "A"),
                 ("L3_foot", (0.15, 0.0, -0.1), "A"), ("R3_foot", (-0.15, 0.0, -0.1), "B")]
         step_length, step_height, foot_radius, mode = 0.1, 0.03, None, "aligned"
+        sole = (0.02, 0.012, 0.005, 0.01)  # the tarsus' tip
     else:
         pivot = (0.0, 0.06, 0.0)
         for k, degrees in enumerate((40.0, 75.0, 105.0, 140.0)):
@@ -441,6 +523,7 @@ def _template(cls, kind, scale):
             feet.append((f"R{k + 1}_foot", (-0.15 * math.sin(a), 0.0, 0.15 * math.cos(a)),
                          "A" if k % 2 else "B"))
         step_length, step_height, foot_radius, mode = 0.08, 0.03, None, "aligned"
+        sole = (0.016, 0.01, 0.004, 0.008)
 
     def scaled(v):
         return (v[0] * scale, v[1] * scale, v[2] * scale)
@@ -456,5 +539,7 @@ def _template(cls, kind, scale):
     rig.foot_radius = foot_radius * scale if foot_radius is not None else None
     rig.clearance = rig.max_angle = None
     rig.body_mode = mode
+    rig.style, rig.min_step_width = "natural", None
+    rig.sole = RigSole(*(x * scale for x in sole))
     rig._check(kind)
     return rig
