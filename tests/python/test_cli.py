@@ -58,6 +58,16 @@ def test_numbers_read_as_the_c_command_reads_them(farm, terrains):
     assert code == 0 and b'"fps": 30' in out
 
 
+@pytest.mark.parametrize("options", [["--style", "thesis"],
+                                     ["--style=natural", "--key-tolerance", " 0x1p-6"],
+                                     ["--key-tolerance=0"]])
+def test_the_style_and_key_tolerance_options_are_the_c_commands(farm, terrains, options):
+    args = ["walk", "--terrain", terrains["hills"], "--rig", "quadruped", "--steps", 5,
+            *options, "--format", "anim"]
+    code, out, err = same(args + ["--server", farm.endpoint])
+    assert code == 0 and out == footfall(args).stdout
+
+
 def test_walk_without_a_server_runs_the_c_command(terrains):
     args = ["walk", "--terrain", terrains["hills"], "--rig", "biped", "--steps", 3]
     assert pyfootfall(args).stdout == footfall(args).stdout
@@ -153,6 +163,12 @@ def test_batch_writes_the_same_outputs_and_summary(farm, terrains, tmp_path):
         [1],
         {"terrain": str(terrains["hills"]), "rig": "biped", "format": "xml"},
         {"terrain": str(terrains["hills"]), "rig": "hexapod", "steps": 4, "at": [0, 0.1, 0]},
+        {"terrain": str(terrains["hills"]), "rig": "biped", "steps": 3, "style": "thesis"},
+        {"terrain": str(terrains["hills"]), "rig": "biped", "steps": 3, "style": "natural",
+         "key_tolerance": 0.004, "format": "mel"},
+        {"terrain": str(terrains["hills"]), "rig": "biped", "style": "brisk"},
+        {"terrain": str(terrains["hills"]), "rig": "biped", "style": ["thesis"]},
+        {"terrain": str(terrains["hills"]), "rig": "biped", "key_tolerance": -1, "out": "k.json"},
     ]
     jobs.write_text("\n".join(json.dumps(line) for line in lines) + "\n\n")
     # the C command first: a Python run after it with the same derived ids is
@@ -161,17 +177,24 @@ def test_batch_writes_the_same_outputs_and_summary(farm, terrains, tmp_path):
     py = pyfootfall(["batch", jobs, "--server", farm.endpoint, "-o", tmp_path / "py"])
     assert py.returncode == c.returncode == 65
     written = sorted(p.name for p in (tmp_path / "c").iterdir())
-    assert sorted(p.name for p in (tmp_path / "py").iterdir()) == written and len(written) == 4
+    assert sorted(p.name for p in (tmp_path / "py").iterdir()) == written and len(written) == 6
     for name in written:
         assert (tmp_path / "py" / name).read_bytes() == (tmp_path / "c" / name).read_bytes()
     summary = py.stderr.decode().splitlines()
-    assert summary[0] == "footfall batch: 10 jobs: 4 written, 0 skipped (already there), " \
-                         "6 failed"
+    assert summary[0] == "footfall batch: 15 jobs: 6 written, 0 skipped (already there), " \
+                         "9 failed"
     assert summary == c.stderr.decode().splitlines()[: len(summary)] or \
         [s.split(":")[0] for s in summary] == [s.split(":")[0] for s in
                                                c.stderr.decode().splitlines()]
+    # the new keys' refusals, word for word in both
+    for number, message in ((13, "\"style\": 'brisk' is not natural or thesis"),
+                            (14, '"style" is not a job key, or not of its type'),
+                            (15, "bad_request: params: key_tolerance: -1 is outside [0, 1000]")):
+        for run in (py, c):
+            rows = [r for r in run.stderr.decode().splitlines() if r.startswith(f"  line {number}")]
+            assert len(rows) == 1 and rows[0].endswith(": " + message), (number, rows)
     again = pyfootfall(["batch", jobs, "--server", farm.endpoint, "-o", tmp_path / "py"])
-    assert b"0 written, 4 skipped (already there), 6 failed" in again.stderr
+    assert b"0 written, 6 skipped (already there), 9 failed" in again.stderr
 
 
 def test_batch_reads_usd_names_as_the_walk_command_does(farm, terrains, tmp_path):
@@ -258,6 +281,13 @@ USAGE_ERRORS = [
     ["walk", "--terrain", "t", "--rig", "biped", "--steps"],
     ["walk", "--terrain", "t", "--rig", "biped", "extra"],
     ["walk", "--terrain", "t", "--rig", "biped", "--format", "xml"],
+    ["walk", "--terrain", "t", "--rig", "biped", "--style", "brisk"],
+    ["walk", "--terrain", "t", "--rig", "biped", "--style", "Thesis"],
+    ["walk", "--terrain", "t", "--rig", "biped", "--style"],
+    ["walk", "--terrain", "t", "--rig", "biped", "--key-tolerance", "2000"],
+    ["walk", "--terrain", "t", "--rig", "biped", "--key-tolerance", "-1e-9"],
+    ["walk", "--terrain", "t", "--rig", "biped", "--key-tolerance", "nan"],
+    ["walk", "--terrain", "t", "--rig", "biped", "--key-tolerance", "1mm"],
     ["walk", "--terrain", "t", "--rig", "biped", "--timeout", "0", "--server", "x"],
     ["walk", "--terrain", "t", "--rig", "biped", "--retries", "101", "--server", "x"],
     ["walk", "--terrain", "t", "--rig", "biped", "--server", "nonsense"],

@@ -2,6 +2,7 @@
 command in-process; uploads once; batches; errors with the farm's codes;
 timeouts that never hang, whether the broker is absent or stopped mid-job."""
 
+import dataclasses
 import json
 import secrets
 import signal
@@ -12,7 +13,8 @@ import numpy as np
 import pytest
 
 from conftest import footfall, parallel, until
-from footfall import BatchError, Client, FootfallError, FootfallTimeout, Rig, Terrain, Walk
+from footfall import (BatchError, Client, FootfallError, FootfallTimeout, Rig, RigSole, Terrain,
+                      Walk)
 
 FORMATS = ["json", "mel", "anim", "csv", "svg", "usda", "gltf", "glb"]
 WALK = "footfall.walk"
@@ -95,6 +97,34 @@ def test_a_path_and_placement(client, terrains, tmp_path):
                           "--at", "0,0.6,-2", "--max-turn", 20)
     walk = client.walk(terrains["hills"], "quadruped", path=route, at=(0, 0.6, -2), max_turn=20)
     assert walk.to_json().encode() == expected
+
+
+@pytest.mark.parametrize("params,options", [
+    (dict(style="thesis"), ["--style", "thesis"]),
+    (dict(style="natural", key_tolerance=0), ["--style", "natural", "--key-tolerance", 0]),
+    (dict(key_tolerance=0.02, turn=6), ["--key-tolerance", 0.02, "--turn", 6]),
+    (dict(key_tolerance=np.float64(0.0025)), ["--key-tolerance", 0.0025]),
+])
+def test_the_style_and_key_tolerance_cross_the_wire(client, terrains, params, options):
+    for fmt in ("json", "anim", "glb"):
+        expected = in_process(terrains["hills"], "biped", "--steps", 6, "--format", fmt,
+                              *options)
+        assert client.walk_output(terrains["hills"], "biped", fmt, steps=6,
+                                  **params)[0] == expected, (fmt, params)
+
+
+def test_a_rigs_own_style_and_sole_and_a_walks_style_over_it(client, terrains, tmp_path):
+    rig = dataclasses.replace(Rig.template("biped"), style="thesis",
+                              sole=RigSole(0.3, 0.12, 0.08, 0.16), min_step_width=0.25)
+    path = tmp_path / "thesis-biped.json"
+    rig.save(path)
+    thesis = client.walk(terrains["hills"], rig, steps=6)
+    assert thesis.style == "thesis"
+    assert thesis.to_json().encode() == in_process(terrains["hills"], path, "--steps", 6)
+    natural = client.walk(terrains["hills"], rig, steps=6, style="natural")
+    assert natural.style == "natural" and natural.key_tolerance == np.float32(0.001)
+    assert natural.to_json().encode() == in_process(terrains["hills"], path, "--steps", 6,
+                                                    "--style", "natural")
 
 
 def test_a_rig_object_a_file_and_its_json_text_make_the_same_walk(client, terrains, tmp_path):
@@ -336,6 +366,39 @@ def test_a_rig_the_farm_refuses_comes_back_as_its_error(client, terrains):
     client._transport.exchange([call])
     assert call.error.code == "bad_request" and call.error.remote
     assert "body" in call.error.message
+
+
+def test_a_bad_style_is_refused_here_in_the_farms_words(client, terrains):
+    """Client.walk refuses a style before sending it, in the words the
+    farm's codec uses for the same value (sent here by hand); a
+    key_tolerance out of range is the walk's to refuse, as fps is."""
+    from footfall import protocol
+    from footfall.transport import Call
+    tid = client.upload_terrain(terrains["small"])
+    rig = Rig.template("biped").to_json()
+    for style in ("brisk", "Natural", "caf\u00e9 " * 8):
+        with pytest.raises(FootfallError) as here:
+            client.walk(tid, "biped", style=style)
+        assert here.value.code == "bad_request" and not getattr(here.value, "remote", False)
+        job = client.new_job_id()
+        call = Call(protocol.WALK, protocol.walk_request(job, client.name, tid, rig, "json",
+                                                         {"style": style}), job)
+        client._transport.exchange([call])
+        assert call.error.remote and (call.error.code, call.error.message) == \
+            (here.value.code, here.value.message), style
+    assert here.value.message.startswith('params.style: "caf?? caf?? caf')
+    with pytest.raises(FootfallError, match="params.style: expected a string, natural or "
+                                            "thesis"):
+        client.walk(tid, "biped", style=1)
+    with pytest.raises(FootfallError) as e:
+        client.walk(tid, "biped", key_tolerance=2000)
+    assert (e.value.code, e.value.message) == ("bad_request",
+                                               "params: key_tolerance: 2000 is outside [0, 1000]")
+    assert e.value.remote
+    with pytest.raises(FootfallError, match="params.key_tolerance: nan is not finite"):
+        client.walk(tid, "biped", key_tolerance=float("nan"))
+    with pytest.raises(FootfallError, match="params.key_tolerance: expected a number"):
+        client.walk(tid, "biped", key_tolerance="1mm")
 
 
 def test_bad_arguments_are_refused_here_naming_them(client, terrains, tmp_path):

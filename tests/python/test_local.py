@@ -35,6 +35,33 @@ def test_walks_equal_the_farms(engine, farm, terrains):
                                                                         queries)
 
 
+def test_the_style_and_key_tolerance_are_the_farms(engine, farm, terrains):
+    with Client(farm.endpoint) as client:
+        for params in (dict(style="thesis"), dict(style="natural", key_tolerance=0),
+                       dict(key_tolerance=0.03, turn=8)):
+            for fmt in ("json", "mel"):
+                here = engine.walk(terrains["hills"], "hexapod", format=fmt, steps=6, **params)
+                there = client.walk(terrains["hills"], "hexapod", format=fmt, steps=6, **params)
+                assert (here.to_json() == there.to_json()) if fmt == "json" else \
+                    (here == there), (fmt, params)
+    args = engine.walk_args("t.ffb", "biped", "json", dict(style="thesis", key_tolerance=0.5),
+                            ".")
+    assert args[-2:] == ["--style=thesis", "--key-tolerance=0.5"]
+
+
+def test_a_bad_style_or_key_tolerance_is_named(engine, terrains):
+    """A style is checked before the command runs, in the Client's words; a
+    key_tolerance out of range is the command's to refuse, in its words."""
+    with pytest.raises(FootfallError) as e:
+        engine.walk(terrains["small"], "biped", style="brisk")
+    assert (e.value.code, e.value.message) == \
+        ("bad_request", 'params.style: "brisk" is not one of natural, thesis')
+    with pytest.raises(FootfallError) as e:
+        engine.walk(terrains["small"], "biped", key_tolerance=2000)
+    assert (e.value.code, e.value.message) == ("usage",
+                                               "--key-tolerance: 2000 is outside [0, 1000]")
+
+
 def test_the_commands_errors_keep_its_exit_code_and_message(engine, terrains, tmp_path):
     bad = tmp_path / "rig.json"
     bad.write_text(json.dumps({"body": {"pivot": [0, 1, 0]}, "step_length": 1,

@@ -37,6 +37,14 @@ TERRAIN = "ab" * 32
     ({"path": [(0, 0, 0)] * 10_001}, "params.path: 10001 waypoints, more than the limit"),
     ({"path": 5}, "params.path: expected a list of waypoints"),
     ({"colour": "red"}, "params: 'colour' is not a walk parameter"),
+    ({"style": "brisk"}, 'params.style: "brisk" is not one of natural, thesis'),
+    ({"style": "THESIS"}, 'params.style: "THESIS" is not one of natural, thesis'),
+    ({"style": 'a "b"\n'}, 'params.style: "a ?b??" is not one of natural, thesis'),
+    ({"style": "x" * 41}, 'params.style: "' + "x" * 40 + '..." is not one of natural, thesis'),
+    ({"style": 0}, "params.style: expected a string, natural or thesis"),
+    ({"style": ["natural"]}, "params.style: expected a string, natural or thesis"),
+    ({"key_tolerance": "0.001"}, "params.key_tolerance: expected a number"),
+    ({"key_tolerance": math.inf}, "params.key_tolerance: inf is not finite"),
 ])
 def test_bad_parameters_are_named(params, field):
     with pytest.raises(FootfallError) as e:

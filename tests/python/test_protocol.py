@@ -34,7 +34,8 @@ def test_a_walk_with_every_key(examples):
     params = walk_params(dict(steps=40, step_length=0.35, step_height=0.1, frames_per_step=10,
                               start_frame=101, fps=30.0, turn=5, max_turn=45, slope_adapt=0.5,
                               at=(1, 2, 3), facing=[0, 0, 1], up=(0.0, 1.0, 0.0),
-                              path=[(0, 0, 0), (1.5, 0.25, 2), (-3, 0.001, 4.125)]))
+                              path=[(0, 0, 0), (1.5, 0.25, 2), (-3, 0.001, 4.125)],
+                              style="natural", key_tolerance=0.005))
     body = protocol.walk_request("walk-0001", "artist.7", TERRAIN,
                                  '{"template":"spider","scale":0.5}', "mel", params)
     assert body == examples["Request, every key"]
@@ -86,6 +87,17 @@ def test_numbers_cross_as_the_codec_writes_them():
     assert protocol.packb(-33) == b"\xd0\xdf" and protocol.packb(-32) == b"\xe0"
     assert protocol.packb("x" * 31)[:1] == b"\xbf" and protocol.packb("x" * 32)[:2] == b"\xd9\x20"
     assert protocol.packb(b"ab") == b"\xc4\x02ab"
+
+
+def test_the_style_goes_by_name_and_the_key_tolerance_as_a_number():
+    """Both left out unless given (the rig's style; the engine's tolerance);
+    given, even as the engine's own defaults, they are sent."""
+    assert walk_params({"style": None, "key_tolerance": None}) == {}
+    assert walk_params({"key_tolerance": 0.001, "style": "natural"}) == \
+        {"style": "natural", "key_tolerance": 0.001}
+    body = protocol.walk_request("w", None, TERRAIN, "{}", "json",
+                                 walk_params({"style": "thesis", "key_tolerance": 0}))
+    assert body.endswith(b"\x82\xa5style\xa6thesis\xadkey_tolerance\x00")
 
 
 def test_a_default_is_left_out_only_when_it_is_the_same_bits():

@@ -46,9 +46,11 @@ def test_the_limit_is_the_engines(tmp_path):
 @pytest.fixture(scope="module")
 def walk_text(terrains):
     """A quadruped turning 30 degrees a step for 200 steps: its heading
-    unwinds to 6000 degrees."""
+    unwinds to 6000 degrees. The thesis style turns every step as asked;
+    the natural one turns less where its feet would cross (here to under
+    2000 degrees)."""
     return footfall(["walk", "--terrain", terrains["small"], "--rig", "quadruped",
-                     "--steps", 200, "--turn", 30]).stdout
+                     "--steps", 200, "--turn", 30, "--style", "thesis"]).stdout
 
 
 def largest_angle(walk):

@@ -17,6 +17,7 @@ from .errors import FootfallError, FootfallTimeout
 from .number import format_number
 from .params import rig_named, walk_params
 from .protocol import FORMATS, format_of_output, is_id
+from .rig import STYLES
 
 __all__ = ["cmd_upload", "cmd_status", "cmd_batch", "status_json", "status_table"]
 
@@ -158,7 +159,8 @@ def cmd_status(argv):
 # batch: one walk job a line
 
 _JOB_KEYS = ("terrain", "rig", "out", "format", "job")
-_FLOATS = ("step_length", "step_height", "start_frame", "fps", "turn", "max_turn", "slope_adapt")
+_FLOATS = ("step_length", "step_height", "start_frame", "fps", "turn", "max_turn", "slope_adapt",
+           "key_tolerance")
 
 
 class _Job:
@@ -191,6 +193,10 @@ def _job_params(line):
         if key in ("steps", "frames_per_step") and integer:
             params[key] = value
         elif key in _FLOATS and jsontext.is_number(value):
+            params[key] = value
+        elif key == "style" and isinstance(value, str):
+            if value not in STYLES:
+                raise ValueError(f"\"style\": '{value[:20]}' is not natural or thesis")
             params[key] = value
         elif key in ("at", "facing", "up"):
             params[key] = _vector(value, key)

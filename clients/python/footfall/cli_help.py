@@ -65,12 +65,15 @@ Usage: python3 -m footfall walk --terrain T --rig R --server ENDPOINT
                                 [OPTIONS] [-o OUT]
 
 Snaps the rig's feet to the terrain, then steps: each step moves one gait
-group (one foot of a biped, three legs of a tripod hexapod), each foot
-keyed at lift, mid-swing and landing, the body carried along. A step that
-finds no foothold ends the walk early with a warning naming the step and
-the foot. The walk is made on the farm: the terrain is read here, and
-uploaded only when the farm's store lacks it. Without --server, the C
-footfall command makes it in-process, when there is one.
+group (one foot of a biped, three legs of a tripod hexapod), the body
+carried along. In the natural style (the default) each foot lands as a
+sole fitted to the ground, rolls from heel to ball, and swings on a
+designed curve checked clear of the ground as it plays back; in the thesis
+style each foot is keyed at lift, mid-swing and landing. A step that finds
+no foothold ends the walk early with a warning naming the step and the
+foot. The walk is made on the farm: the terrain is read here, and uploaded
+only when the farm's store lacks it. Without --server, the C footfall
+command makes it in-process, when there is one.
 
 Inputs:
   --terrain T            a terrain file, ASCII or binary (footfall terrain)
@@ -91,6 +94,20 @@ Steps:
   --step-height H        how high a swing rises at mid-step (default: the rig's)
   --slope-adapt K        shorten a step by K times its gradient, at most by
                          half (default 0: off)
+
+Style (docs/how-walks-are-made.md):
+  --style S              natural or thesis (default: the rig's "style",
+                         natural unless the rig says thesis). natural:
+                         soles fitted to the ground, a rolling stance (heel
+                         strike, foot flat, heel-off), designed swings
+                         checked as played back, turns that never cross the
+                         feet; thesis: the 2005 tool's walk, a foot a point,
+                         three keys a swing
+  --key-tolerance M      (natural) the most the keys, played back linearly,
+                         may stray from the designed motion, in the walk's
+                         units (default 0.001: 1 mm for the templates; and
+                         0.25 degrees of rotation); 0 keys every frame the
+                         feet move; 0 to 1000
 
 Direction:
   --turn DEG             turn the heading by DEG degrees each step (positive:
@@ -212,7 +229,9 @@ One walk job a line, a JSON object:
              asks for the same job)
   and the walk's parameters: steps, step_length, step_height,
   frames_per_step, start_frame, fps, turn, max_turn, slope_adapt,
-  at, facing, up ([x, y, z]), path ([[x, y, z], ...])
+  at, facing, up ([x, y, z]), path ([[x, y, z], ...]), style
+  ("natural" or "thesis"; default: the rig's), key_tolerance (default
+  0.001), as footfall walk's options of those names
 
 Up to --in-flight jobs (default 16) are on the farm at once; a progress
 bar is drawn on stderr when it is a terminal. A job with no reply in
@@ -234,7 +253,8 @@ Usage: python3 -m footfall rig template KIND [--scale S] [-o OUT]
 
 A rig (docs/rig-format.md) names the body and its pivot, the rig's forward
 and up, every foot with its rest position and gait group, the order the
-groups step in, the step length and height, and the body mode.
+groups step in, the step length and height, the body mode, and how its
+walks are made: the style, the sole and the least step width.
 """
 
 PAGES["rig template"] = """\

@@ -19,6 +19,7 @@ from .errors import FootfallError
 from .number import format_number
 from .params import rig_named
 from .protocol import FORMATS, format_of_output
+from .rig import STYLES
 
 __all__ = ["cmd_walk", "cmd_query"]
 
@@ -28,14 +29,16 @@ _WALK_OPTIONS = {
     "terrain": True, "rig": True, "steps": True, "step-length": True, "step-height": True,
     "frames-per-step": True, "start-frame": True, "fps": True, "turn": True, "path": True,
     "max-turn": True, "slope-adapt": True, "at": True, "facing": True, "up": True,
-    "format": True, "output": True, "max-points": True, "strict": False}
+    "style": True, "key-tolerance": True, "format": True, "output": True, "max-points": True,
+    "strict": False}
 
 # option -> (parameter, lo, hi, lo excluded)
 _RANGES = {"step-length": ("step_length", 0, 1000, True),
            "step-height": ("step_height", 0, 1000, False),
            "start-frame": ("start_frame", -1e6, 1e6, False),
            "fps": ("fps", 1, 1000, False), "turn": ("turn", -180, 180, False),
-           "max-turn": ("max_turn", 0, 180, True), "slope-adapt": ("slope_adapt", 0, 10, False)}
+           "max-turn": ("max_turn", 0, 180, True), "slope-adapt": ("slope_adapt", 0, 10, False),
+           "key-tolerance": ("key_tolerance", 0, 1000, False)}
 
 _NO_ENGINE = ("no --server ENDPOINT given, and no C footfall command here to run it "
               "in-process (set $FOOTFALL_BIN or put footfall on PATH, or use --server)")
@@ -92,6 +95,10 @@ def cmd_walk(argv):
             params[key] = _in_range(name, value, lo, hi, open_lo)
         elif name in ("at", "facing", "up"):
             params[name] = parse_vector("walk", f"--{name}", value)
+        elif name == "style":
+            if value not in STYLES:
+                raise Usage("walk", f"--style: '{value}' is not a style (natural or thesis)")
+            params["style"] = value
         elif name == "strict":
             values["strict"] = True
         else:

@@ -286,10 +286,11 @@ class Client:
         optional): ``steps`` (8), ``frames_per_step`` (12), ``start_frame``
         (1), ``fps`` (24), ``step_length``, ``step_height`` (the rig's),
         ``turn`` (degrees a step), ``max_turn`` (30), ``slope_adapt`` (0),
-        ``at``, ``facing``, ``up`` ((x, y, z) placement) and ``path`` (a list
+        ``at``, ``facing``, ``up`` ((x, y, z) placement), ``path`` (a list
         of waypoints; without ``steps`` the walk then goes to its end, up to
-        10,000 steps). A walk that ends early is a success: read
-        ``walk.warnings``.
+        10,000 steps), ``style`` (``"natural"`` or ``"thesis"``; default the
+        rig's) and ``key_tolerance`` (the natural style's, 0.001). A walk
+        that ends early is a success: read ``walk.warnings``.
         """
         output, _ = self.walk_output(terrain, rig, format, **params)
         return _result(output, format)

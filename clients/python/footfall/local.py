@@ -26,7 +26,8 @@ EXIT_CODES = {64: "usage", 65: "exit_65", 66: "exit_66", 69: "exit_69", 70: "exi
 _OPTIONS = {"steps": "--steps", "frames_per_step": "--frames-per-step",
             "start_frame": "--start-frame", "fps": "--fps", "step_length": "--step-length",
             "step_height": "--step-height", "turn": "--turn", "max_turn": "--max-turn",
-            "slope_adapt": "--slope-adapt", "at": "--at", "facing": "--facing", "up": "--up"}
+            "slope_adapt": "--slope-adapt", "at": "--at", "facing": "--facing", "up": "--up",
+            "style": "--style", "key_tolerance": "--key-tolerance"}
 
 
 def _runnable(path):
@@ -171,6 +172,8 @@ class LocalEngine:
                 args.append(f"--path={path}")
             elif isinstance(value, tuple):
                 args.append(f"{_OPTIONS[key]}={','.join(_number(c) for c in value)}")
+            elif isinstance(value, str):
+                args.append(f"{_OPTIONS[key]}={value}")
             else:
                 args.append(f"{_OPTIONS[key]}={_number(value)}")
         return args

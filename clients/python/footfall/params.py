@@ -16,7 +16,7 @@ from pathlib import Path
 
 from .errors import FootfallError
 from .protocol import FORMATS, MAX_QUERIES, PARAMS
-from .rig import TEMPLATES, Rig
+from .rig import STYLES, TEMPLATES, Rig
 
 __all__ = ["walk_params", "check_format", "resolve_rig", "rig_named", "check_queries",
            "check_count", "MAX_STEPS", "MAX_WAYPOINTS", "PATH_STEPS"]
@@ -86,7 +86,8 @@ def walk_params(params):
     """The parameters to send, checked, in the codec's order (a dict).
 
     ``params``: steps, step_length, step_height, frames_per_step,
-    start_frame, fps, turn, max_turn, slope_adapt, at, facing, up, path (see
+    start_frame, fps, turn, max_turn, slope_adapt, at, facing, up, path,
+    style ("natural" or "thesis"; default: the rig's), key_tolerance (see
     PROTOCOL.md §4.1). With a ``path`` and no ``steps`` the walk may make up
     to 10,000 steps (it ends at the path's end), as ``footfall walk --path``.
     """
@@ -122,6 +123,8 @@ def walk_params(params):
                 raise FootfallError("too_large", f"{where}: {len(value)} waypoints, more than "
                                     f"the limit ({MAX_WAYPOINTS})")
             value = [_vector(p, f"{where}[{i}]") for i, p in enumerate(value)]
+        elif key == "style":
+            value = check_style(value, where)
         else:
             value = _real(value, where)
         checked[key] = value
@@ -136,6 +139,25 @@ def walk_params(params):
             continue
         out[key] = value
     return out
+
+
+def check_style(style, where="params.style"):
+    """A walk style's name, as the codec reads it: "natural" or "thesis"
+    (the codec's words for any other)."""
+    if not isinstance(style, str):
+        raise _fail(where, "expected a string, natural or thesis")
+    if style not in STYLES:
+        raise _fail(where, f'"{_shown(style)}" is not one of {", ".join(STYLES)}')
+    return style
+
+
+def _shown(text, most=40):
+    """Wire text in a message as the codec shows it (ff_proto.c's s_shown):
+    its first 40 bytes, each byte not printable ASCII (or a quote) as '?',
+    then "..." when there was more."""
+    data = text.encode("utf-8", "surrogatepass")
+    shown = "".join(chr(b) if 0x20 <= b < 0x7F and b != 0x22 else "?" for b in data[:most])
+    return shown + ("..." if len(data) > most else "")
 
 
 def check_format(format):

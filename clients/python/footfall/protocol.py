@@ -59,7 +59,8 @@ REPLY_KEYS = {WALK: ("output", "warnings"), QUERY: ("answers",), STATUS: ("broke
 #: defaults (None: sent only when given).
 PARAMS = {"steps": 8, "step_length": None, "step_height": None, "frames_per_step": 12,
           "start_frame": 1.0, "fps": 24.0, "turn": 0.0, "max_turn": 30.0, "slope_adapt": 0.0,
-          "at": None, "facing": None, "up": None, "path": None}
+          "at": None, "facing": None, "up": None, "path": None, "style": None,
+          "key_tolerance": None}
 
 
 _ID = re.compile(r"[A-Za-z0-9_.-]{1,64}\Z")
@@ -197,6 +198,8 @@ def walk_request(job, client, terrain, rig_json, format, params):
             sent[key] = [number(c) for c in value]
         elif key == "path":
             sent[key] = [[number(c) for c in point] for point in value]
+        elif key == "style":
+            sent[key] = value  # by name: "natural" or "thesis"
         else:
             sent[key] = number(value)
     body["params"] = sent
