@@ -417,8 +417,29 @@ typedef struct
     int foot;
     ff_hit_t landing;
     double shortened;   //  what slope adaptation left of the stride (1: all of it)
+    ff_vec3 ideal;      //  where the step would land on ground that went on (aim along it)
+    double aim;         //  the step length aimed for
+    bool has_ideal;
     ff__sole_fit_t fit; //  (natural) the sole laid there
 } s_move_t;
+
+//  Whether a landing at `point` (normal `normal`) is as far from the ideal
+//  point of a step aimed `aim` long as to say nothing lies ahead: not
+//  because the ideal lies behind the surface found (a wall met at its foot,
+//  a concave corner, where the foot goes to the wall) nor because the
+//  ground turns over an edge (over a convex edge the nearest foothold is on
+//  the other face, facing another way).
+static bool
+s_nothing_ahead (const s_walker_t *self, const ff_hit_t *from, ff_vec3 ideal, double aim,
+                 ff_vec3 point, ff_vec3 normal)
+{
+    ff_vec3 miss = ff_v3_sub (ideal, point);
+    double distance = ff_v3_len (miss);
+    //  (landings are samples: a sample or two from the ideal is not far)
+    double far = fmax (0.9 * aim, 2 * ff_grid_separation (self->grid));
+    bool turns = ff_v3_dot (normal, from->normal) < cos (30 * FF_DEG);
+    return distance > far && !turns && ff_v3_dot (miss, normal) > -0.25 * distance;
+}
 
 //  The heading change for this step, in degrees: the constant turn, or the
 //  turn towards the path's next waypoint (the path is finished when the
@@ -455,14 +476,16 @@ s_turn_for_step (s_walker_t *self, int step)
 //  reach, or only ones as far from where the step should land as the step
 //  is long (the terrain ends or drops away there).
 static int
-s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *landing,
-              double *shortened)
+s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, s_move_t *move)
 {
     const s_foot_t *f = &self->feet[foot];
     ff_vec3 dir = ff_v3_sub (target, f->hit.point);
     double length = ff_v3_len (dir);
+    ff_hit_t *landing = &move->landing;
+    double *shortened = &move->shortened;
     *landing = f->hit;
     *shortened = 1;
+    move->has_ideal = false;
     if (length < 1e-6 * self->length)
         return 0; //  already where it should be: it steps in place
     //  A target almost straight along the foot's normal (up a wall, from the
@@ -519,20 +542,13 @@ s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, ff_hit_t *la
         *landing = retry;
         aim = again;
     }
-    //  Far from the ideal point and not because it lies behind the surface
-    //  found (a wall met at its foot: a concave corner, where the foot goes
-    //  to the wall) nor because the ground turns over an edge: then nothing
-    //  lies ahead.
+    //  Far from the ideal point: nothing lies ahead.
     ff_vec3 ideal;
     if (rc == 0 && ff_grid_next_ideal (&f->hit, dir, aim, &ideal, NULL) == 0) {
-        ff_vec3 miss = ff_v3_sub (ideal, landing->point);
-        double distance = ff_v3_len (miss);
-        //  (landings are samples: a sample or two from the ideal is not far)
-        double far = fmax (0.9 * aim, 2 * ff_grid_separation (self->grid));
-        //  ...and not at an edge the foot turns: over a convex edge the
-        //  nearest foothold is on the other face, facing another way
-        bool turns = ff_v3_dot (landing->normal, f->hit.normal) < cos (30 * FF_DEG);
-        if (distance > far && !turns && ff_v3_dot (miss, landing->normal) > -0.25 * distance)
+        move->ideal = ideal;
+        move->aim = aim;
+        move->has_ideal = true;
+        if (s_nothing_ahead (self, &f->hit, ideal, aim, landing->point, landing->normal))
             rc = 1;
     }
     if (rc == 1) {
@@ -891,16 +907,35 @@ s_take_step (s_walker_t *self, int step)
         if (rig->feet[i].group != group)
             continue;
         moves[count].foot = i;
-        if (s_place_foot (self, step, i, targets[i], &moves[count].landing,
-                          &moves[count].shortened))
+        if (s_place_foot (self, step, i, targets[i], &moves[count]))
             return 1;
         count++;
     }
     s_report_odd_strides (self, step, moves, count, stride, turn);
+    //  A sole laid back from an edge it would hang over may land no nearer
+    //  the ideal than it stands: at the end of the ground a natural walk
+    //  ends where the thesis walk does, not stepping in place. Every
+    //  landing is fitted before any swing is keyed, so a walk that ends
+    //  here keeps nothing of the step.
+    if (self->natural)
+        for (int m = 0; m < count; m++) {
+            s_fit_landing (self, step, &moves[m], heading_end);
+            const s_foot_t *f = &self->feet[moves[m].foot];
+            if (moves[m].has_ideal
+                && s_nothing_ahead (self, &f->hit, moves[m].ideal, moves[m].aim,
+                                    moves[m].fit.point, moves[m].fit.normal)) {
+                s_warn (self,
+                        "step %d: foot %s found no foothold for its sole near where it should "
+                        "land (%.4g %.4g %.4g): the terrain ends or drops away; the walk ends "
+                        "after %d steps",
+                        step + 1, rig->feet[moves[m].foot].name, moves[m].ideal.x,
+                        moves[m].ideal.y, moves[m].ideal.z, step);
+                return 1;
+            }
+        }
     ff_vec3 before = s_centroid (self);
     for (int m = 0; m < count; m++) {
         if (self->natural) {
-            s_fit_landing (self, step, &moves[m], heading_end);
             if (s_natural_swing (self, step, &moves[m]))
                 return -1;
         } else if (s_key_swing (self, step, &moves[m], heading_end, ground_up))
@@ -1102,11 +1137,15 @@ s_set_out (s_walker_t *self, ff_err_t *err)
 
 //  Every foot ends with a key on the last frame: a planted foot holds (in
 //  the natural style after its heel strike, which the last frames leave
-//  room for).
+//  room for), and so does the body: every track spans the walk.
 static int
 s_hold_to_end (s_walker_t *self)
 {
     ff_walk_t *walk = self->walk;
+    const ff_key_t *body = &walk->body.keys[walk->body.count - 1];
+    if (body->frame < walk->end_frame
+        && s_push_key (&walk->body, walk->end_frame, body->pos, body->rot))
+        return -1;
     for (int i = 0; i < self->rig->foot_count; i++) {
         ff_track_t *track = &walk->feet[i];
         if (self->natural) {

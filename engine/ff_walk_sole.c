@@ -83,12 +83,19 @@ s_under_visit (void *arg, const ff_hit_t *sample)
 }
 
 //  Least squares d = p0 + p1 a + p2 c over the supports (|d - plane| within
-//  contact); false when they are too few or in a line.
+//  contact), fitting a tilt only in a direction the supports span (along,
+//  a quarter of the sole's length; across, a quarter of its width): on a
+//  terrain as coarse as the sole is wide one column of samples lies under
+//  it, and the tilt across fitted to that column is noise, not ground (a
+//  plane 77 degrees off the sample's normal was fitted so). A direction not
+//  spanned keeps the candidate's tangent plane's tilt (0). False when the
+//  supports are fewer than three.
 static bool
-s_fit_plane (const s_local_t *under, int count, double contact, const double plane[3],
-             double out[3])
+s_fit_plane (const s_local_t *under, int count, double contact, const ff_sole_t *sole,
+             const double plane[3], double out[3])
 {
     double s[3][3] = {{0}}, r[3] = {0};
+    double a_lo = INFINITY, a_hi = -INFINITY, c_lo = INFINITY, c_hi = -INFINITY;
     int n = 0;
     for (int k = 0; k < count; k++) {
         const s_local_t *u = &under[k];
@@ -101,28 +108,58 @@ s_fit_plane (const s_local_t *under, int count, double contact, const double pla
                 s[i][j] += x[i] * x[j];
             r[i] += x[i] * u->d;
         }
+        a_lo = fmin (a_lo, u->a);
+        a_hi = fmax (a_hi, u->a);
+        c_lo = fmin (c_lo, u->c);
+        c_hi = fmax (c_hi, u->c);
         n++;
     }
     if (n < 3)
         return false;
-    //  Cramer's rule on the 3 x 3 normal equations
-    double det = s[0][0] * (s[1][1] * s[2][2] - s[1][2] * s[2][1])
-                 - s[0][1] * (s[1][0] * s[2][2] - s[1][2] * s[2][0])
-                 + s[0][2] * (s[1][0] * s[2][1] - s[1][1] * s[2][0]);
-    double scale = s[0][0] * s[1][1] * s[2][2];
-    if (!(fabs (det) > 1e-9 * fabs (scale)) || !(scale > 0))
-        return false;
-    for (int col = 0; col < 3; col++) {
-        double m[3][3];
-        memcpy (m, s, sizeof m);
-        for (int i = 0; i < 3; i++)
-            m[i][col] = r[i];
-        out[col] = (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-                    - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-                    + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
-                   / det;
+    //  the unknowns fitted: the height always, each tilt the supports span
+    int var[3] = {0}, vars = 1;
+    if (a_hi - a_lo >= 0.25 * sole->length)
+        var[vars++] = 1;
+    if (c_hi - c_lo >= 0.25 * sole->width)
+        var[vars++] = 2;
+    //  Gaussian elimination with partial pivoting on the normal equations
+    double m[3][4];
+    for (int i = 0; i < vars; i++) {
+        for (int j = 0; j < vars; j++)
+            m[i][j] = s[var[i]][var[j]];
+        m[i][vars] = r[var[i]];
     }
-    return true;
+    for (int col = 0; col < vars; col++) {
+        int pivot = col;
+        for (int i = col + 1; i < vars; i++)
+            if (fabs (m[i][col]) > fabs (m[pivot][col]))
+                pivot = i;
+        if (!(fabs (m[pivot][col]) > 1e-12 * fabs (s[var[col]][var[col]]))
+            || !(fabs (m[pivot][col]) > 0))
+            return false;
+        if (pivot != col)
+            for (int j = 0; j <= vars; j++) {
+                double t = m[col][j];
+                m[col][j] = m[pivot][j];
+                m[pivot][j] = t;
+            }
+        for (int i = col + 1; i < vars; i++) {
+            double f = m[i][col] / m[col][col];
+            for (int j = col; j <= vars; j++)
+                m[i][j] -= f * m[col][j];
+        }
+    }
+    double x[3] = {0, 0, 0};
+    for (int i = vars - 1; i >= 0; i--) {
+        double v = m[i][vars];
+        for (int j = i + 1; j < vars; j++)
+            v -= m[i][j] * x[j];
+        x[i] = v / m[i][i];
+    }
+    out[0] = out[1] = out[2] = 0;
+    for (int i = 0; i < vars; i++)
+        out[var[i]] = x[i];
+    return isfinite (out[0]) && isfinite (out[1]) && isfinite (out[2]);
 }
 
 static int
@@ -170,9 +207,9 @@ ff__sole_fit_at (ff__sole_work_t *work, const ff_grid_t *grid, const ff_sole_t *
 
     //  The tangent plane first, then the plane of what it finds near it.
     double plane[3] = {0, 0, 0}, fitted[3];
-    if (s_fit_plane (fp->under, fp->count, contact, plane, fitted))
+    if (s_fit_plane (fp->under, fp->count, contact, sole, plane, fitted))
         memcpy (plane, fitted, sizeof plane);
-    if (s_fit_plane (fp->under, fp->count, contact, plane, fitted))
+    if (s_fit_plane (fp->under, fp->count, contact, sole, plane, fitted))
         memcpy (plane, fitted, sizeof plane);
 
     //  A rigid sole rests on the highest of what carries it, not through

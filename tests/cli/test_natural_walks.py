@@ -55,6 +55,9 @@ def walk(terrain, kind, *args, name="walk"):
 
 def check_feet(w, kind, terrain_path, cell):
     """Every figure of the feet; returns them for the test to say more."""
+    for track in w.tracks():  # every track spans the walk: none stops early
+        assert track.keys[0].frame == w.start_frame and track.keys[-1].frame == w.end_frame, (
+            track.name, track.keys[0].frame, track.keys[-1].frame, w.start_frame, w.end_frame)
     ground = wf.Ground.load(terrain_path, cell=cell)
     r = rig(kind)
     landings = wf.landing_figures(w, r, ground, contact=contact(kind))
@@ -130,6 +133,38 @@ def test_hills(terrain, kind):
     hills = terrain("hills", 20, 0.05)
     w = walk(hills, kind, "--steps", 24, "--turn", 3)
     check_feet(w, kind, hills, 0.1)
+
+
+def test_hills_sampled_as_coarsely_as_the_sole_is_wide(terrain):
+    """One column of samples under the sole: its tilt across cannot be
+    fitted, and must not be (a fit to that column once turned the sole 77
+    degrees and the walk ended before its first step)."""
+    hills = terrain("hills", 10, 0.1)
+    w = walk(hills, "biped", "--steps", 8)
+    assert w.steps_done == 8, w.warnings
+    ground = wf.Ground.load(hills, cell=0.2)
+    for s in w.steps:
+        for point, normal in ((s.start, s.normal_start), (s.end, s.normal_end)):
+            near = ground.near(np.asarray(point), 0.25)
+            assert len(near), point
+            mean = ground.normals[near].mean(axis=0)
+            mean /= np.linalg.norm(mean)
+            tilt = math.degrees(math.acos(min(1.0, float(np.dot(normal, mean)))))
+            assert tilt <= 10, (s.foot, point, normal, tilt)
+
+
+def test_the_walk_ends_at_the_edge_instead_of_stepping_in_place(terrain):
+    """A sole laid back from the edge lands no nearer the ideal point than
+    its foot stands: the walk ends there, as the thesis walk does."""
+    plane = terrain("plane", 4, 0.05)
+    code, out, err = run(["walk", "--terrain", plane, "--rig", "biped", "--steps", 10])
+    assert code == 0, err
+    w = Walk.from_json(out, "edge")
+    assert 3 <= w.steps_done < 10, w.warnings
+    assert "the terrain ends or drops away" in err, err
+    for s in w.steps:
+        travel = math.dist(s.start, s.end)
+        assert travel >= 0.1, (s.foot, s.start, s.end)
 
 
 @pytest.mark.parametrize("facing", ["0,0,1", "0,0,-1", "1,0,0"], ids=["up", "down", "across"])
