@@ -145,7 +145,9 @@ def test_natural_frames_follow_start_frame_and_frames_per_step(biped_plane):
             "a swing is keyed every frame at 6 frames a step"
     for frames in feet.values():
         assert all(10 <= f <= walk["end_frame"] for f in frames)
-    assert [k["frame"] for k in walk["body"]["keys"]] == [10 + 6 * k for k in range(6)]
+    # the body at the start and each step's end, then held to end_frame
+    assert [k["frame"] for k in walk["body"]["keys"]] == \
+        [10 + 6 * k for k in range(6)] + [walk["end_frame"]]
 
 
 def test_each_foot_is_keyed_at_lift_mid_swing_and_landing(thesis_walk):
@@ -179,12 +181,9 @@ def test_keys_are_in_frame_order_within_the_walk(biped_walk, thesis_walk, style)
         frames = [k["frame"] for k in track["keys"]]
         assert frames == sorted(frames) and len(set(frames)) == len(frames)
         assert frames[0] == walk["start_frame"]
-        if track in walk["feet"] or style == "thesis":
-            assert frames[-1] == walk["end_frame"]
-        else:
-            # a natural walk's body ends with the last step; its feet, flat
-            # after the last landing's heel strike, a little later
-            assert frames[-1] == walk["steps"][-1]["end_frame"] < walk["end_frame"]
+        # every track, the body's too, spans the walk (a natural walk's
+        # end_frame is after the last landing's heel strike)
+        assert frames[-1] == walk["end_frame"]
 
 
 def test_on_a_plane_feet_land_on_it_and_swing_above_it(thesis_walk):
