@@ -82,7 +82,7 @@ DASHBOARD_ASSETS := ff_asset_dashboard_html=broker/dashboard.html
 DASHBOARD_H    := $(BUILD)/gen/ff_dashboard_assets.h
 GEN_H   := $(HELP_H) $(PREVIEW_H) $(DASHBOARD_H)
 
-.PHONY: all deps demo test test-quick regen reliability-readme bench fuzz reliability install format format-check docs clean
+.PHONY: all deps demo test test-quick regen pictures reliability-readme bench fuzz reliability install format format-check docs clean
 .DEFAULT_GOAL := all
 
 all: $(LIB) $(CLI) $(if $(wildcard broker/main.c),$(BROKER)) $(if $(wildcard worker/main.c),$(WORKER))
@@ -186,6 +186,11 @@ test-quick: all $(UNIT) $(SAN_UNIT) $(SAN_PROGRAMS) $(FUZZ_REPLAY) $(CANARIES)
 # what it rewrote is for you to read (git diff) before committing.
 regen: all $(UNIT)
 	@tools/regen.sh $(BUILD)
+
+# The pictures of README.md and docs/how-walks-are-made.md, remade from what
+# the engine writes now and measured as they are drawn (tools/walk-pictures.py).
+pictures: all
+	@tools/readme-pictures.sh $(BUILD)
 
 # The tests' own canaries (tests/canary): a process that misbehaves on demand,
 # and the unit runner built with a list of tests that fail on purpose, both
