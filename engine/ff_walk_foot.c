@@ -303,18 +303,21 @@ typedef struct
     double contact, margin;
     ff_vec3 origin, e1, e2, e3; //  the slab's frame
     double u_lo, u_hi, v_lo, v_hi, w_half;
+    ff_vec3 side[2];            //  each plant's side axis
+    double u_plant[2], reach;   //  where the plants lie along the chord, the sole's reach
 } s_gather_t;
 
-//  True when p lies under the plant's sole, on its plane.
+//  True when p (u along the chord) lies under plant k's sole, on its plane.
 static bool
-s_under_plant (const s_gather_t *g, const ff__plant_t *plant, ff_vec3 p)
+s_under_plant (const s_gather_t *g, int k, ff_vec3 p, double u)
 {
+    if (fabs (u - g->u_plant[k]) > g->reach)
+        return false; //  (most samples: far along the chord from it)
+    const ff__plant_t *plant = k ? g->b : g->a;
     ff_vec3 r = ff_v3_sub (p, plant->point);
-    double reach = g->sole->length + g->margin;
-    if (ff_v3_len2 (r) > reach * reach)
+    if (ff_v3_len2 (r) > g->reach * g->reach)
         return false;
-    ff_vec3 side = ff_v3_cross (plant->normal, plant->forward);
-    double a = ff_v3_dot (r, plant->forward), c = ff_v3_dot (r, side);
+    double a = ff_v3_dot (r, plant->forward), c = ff_v3_dot (r, g->side[k]);
     double d = ff_v3_dot (r, plant->normal);
     return a >= -g->sole->heel - g->margin && a <= g->sole->length - g->sole->heel + g->margin
            && fabs (c) <= g->sole->width / 2 + g->margin && fabs (d) <= g->contact;
@@ -342,7 +345,7 @@ s_keep_ground (s_gather_t *g, ff_vec3 p, double u)
             work->ground_capacity = capacity;
         }
     }
-    bool rest = s_under_plant (g, g->a, p) || s_under_plant (g, g->b, p);
+    bool rest = s_under_plant (g, 0, p, u) || s_under_plant (g, 1, p, u);
     work->ground[work->ground_count++] = (s_ground_t){p, u, rest};
     return 0;
 }
@@ -466,6 +469,11 @@ s_gather (ff__foot_work_t *work, const s_swing_t *self, double top)
     if (ff_v3_len2 (g.e2) < 0.5)
         g.e2 = ff_frame_make (g.e1, self->e2, self->a->normal).forward;
     g.e3 = ff_v3_cross (g.e1, g.e2);
+    g.side[0] = ff_v3_cross (self->a->normal, self->a->forward);
+    g.side[1] = ff_v3_cross (self->b->normal, self->b->forward);
+    g.u_plant[0] = 0;
+    g.u_plant[1] = ff_v3_dot (chord, g.e1);
+    g.reach = sole->length + g.margin;
     //  the rise (along e2) carries the key point up to top, and e2 may lean
     //  along the chord: the slab holds both
     double lean = fabs (ff_v3_dot (self->e2, g.e1)) * top;
