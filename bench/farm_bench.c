@@ -6,7 +6,11 @@
     the end, and workers (worker.h), each a worker instance of one compute
     thread (and its socket thread); see farm_fixture.h. The terrain is hills
     of 1M points at 5 cm (100k with --quick), the walk the engine
-    benchmark's: a biped, 100 steps turning 3.6 degrees each, JSON output.
+    benchmark's: a biped, 100 steps turning 3.6 degrees each, JSON output,
+    in the thesis style (the walk the chatty row can repeat query by query,
+    and the one these rows measured before the natural style existed, so
+    the transport's figures compare across runs); walk_natural_* are the
+    same walk in the natural style, the default.
     Every call and every wait has a deadline; a row that gets no reply or an
     error reply fails on its own (a message on stderr, its values null) and
     the rows after it still run. Each row is bounded in count and in time.
@@ -33,7 +37,12 @@
                              walk_rtt_bound_us = 2 x echo p50 + walk_engine_us
                              (two hops each way, plus the work);
                              walk_overhead_us = walk_rtt p50 - walk_engine_us;
-                             walk_ms = walk_rtt_us_p50 / 1000.
+                             walk_ms = walk_rtt_us_p50 / 1000. Every
+                             remote answer is compared with the in-process
+                             bytes, after its clock stops.
+    walk_natural_*           the same pairs for the natural walk:
+                             _engine_us, _generate_us, _write_us,
+                             _output_bytes, _rtt_us_p50, _p99, _overhead_us.
     chatty_ms                the same walk the thesis' way: one synchronous
                              footfall.query round trip per question, point
                              and normal asked apart. For each foot placement
@@ -199,7 +208,7 @@ typedef struct
 //  the walk on the farm. 0, or -1 with err.
 static int
 s_walk_turn (const farm_fixture_t *farm, farm_echo_t *echo, ff_client_t *client,
-             s_walk_samples_t *samples, ff_err_t *err)
+             const ff_walk_params_t *params, s_walk_samples_t *samples, ff_err_t *err)
 {
     for (int k = 0; k < S_ECHO_PER_WALK; k++) {
         double start = farm_now ();
@@ -210,17 +219,31 @@ s_walk_turn (const farm_fixture_t *farm, farm_echo_t *echo, ff_client_t *client,
     ff_buf_t output;
     ff_buf_init (&output, 0);
     double total, generate;
-    ff_walk_t *walk = farm_engine_walk (farm, &output, &total, &generate, err);
+    ff_walk_t *walk = farm_engine_walk (farm, params, &output, &total, &generate, err);
     samples->output_bytes = (double) output.length;
-    ff_buf_free (&output);
-    if (!walk)
+    if (!walk) {
+        ff_buf_free (&output);
         return -1;
+    }
     ff_walk_destroy (&walk);
+    ff_buf_t remote;
+    ff_buf_init (&remote, 0);
     double start = farm_now ();
-    if (farm_walk_call (farm, client, farm->terrain_id, &farm->walk, NULL, err))
+    int rc = farm_walk_call (farm, client, farm->terrain_id, params, &remote, err);
+    double took = farm_now () - start;
+    //  (the reply is copied out, as the walk's other callers do; compared
+    //  after the clock stops: the farm answers the in-process bytes)
+    if (rc == 0 && (remote.length != output.length
+                    || memcmp (remote.data, output.data, output.length) != 0))
+        rc = ff_err_set (err, FF_EINTERNAL,
+                         "the farm's walk is not the in-process bytes (%zu bytes, expected %zu)",
+                         remote.length, output.length);
+    ff_buf_free (&remote);
+    ff_buf_free (&output);
+    if (rc)
         return -1;
     size_t at = samples->count++;
-    samples->remote[at] = (farm_now () - start) * 1e6;
+    samples->remote[at] = took * 1e6;
     samples->engine[at] = total * 1e6;
     samples->generate[at] = generate * 1e6;
     return 0;
@@ -228,27 +251,32 @@ s_walk_turn (const farm_fixture_t *farm, farm_echo_t *echo, ff_client_t *client,
 
 //  The turns, after a few untimed remote walks (this client's connection).
 static int
-s_walk_measure (s_bench_t *bench, ff_client_t *client, s_walk_samples_t *samples, ff_err_t *err)
+s_walk_measure (s_bench_t *bench, ff_client_t *client, const ff_walk_params_t *params,
+                s_walk_samples_t *samples, ff_err_t *err)
 {
     farm_echo_t echo;
     int rc = farm_echo_open (&echo, err);
     for (int k = 0; k < 5 && rc == 0; k++)
-        rc = farm_walk_call (&bench->farm, client, bench->farm.terrain_id, &bench->farm.walk, NULL,
-                             err);
+        rc = farm_walk_call (&bench->farm, client, bench->farm.terrain_id, params, NULL, err);
     double stop = farm_now () + bench->plan.walk_s;
     while (rc == 0 && samples->count < (size_t) bench->plan.walk_max && farm_now () < stop) {
         if (zsys_interrupted)
             rc = ff_err_set (err, FF_EUNAVAILABLE, "interrupted");
         else
-            rc = s_walk_turn (&bench->farm, &echo, client, samples, err);
+            rc = s_walk_turn (&bench->farm, &echo, client, params, samples, err);
     }
     farm_echo_close (&echo);
     return rc;
 }
 
+//  The walk row (the thesis walk: the transport's figures, compared across
+//  runs and with the chatty row) or the walk_natural row (the default
+//  style's walk, the same 100 steps: its figures prefixed walk_natural_).
 static void
-s_row_walk (s_bench_t *bench)
+s_row_walk (s_bench_t *bench, bool natural)
 {
+    const char *row = natural ? "walk_natural" : "walk";
+    const ff_walk_params_t *params = natural ? &bench->farm.natural : &bench->farm.walk;
     size_t max = (size_t) bench->plan.walk_max;
     s_walk_samples_t samples = {.echo = calloc (max * S_ECHO_PER_WALK, sizeof (double)),
                                 .engine = calloc (max, sizeof (double)),
@@ -259,12 +287,12 @@ s_row_walk (s_bench_t *bench)
     ff_err_t err;
     ff_client_t *client = NULL;
     if (!samples.echo || !samples.engine || !samples.generate || !samples.remote)
-        s_row_fail (bench, "walk", "out of memory");
-    else if (!s_row_may_run (bench, "walk"))
+        s_row_fail (bench, row, "out of memory");
+    else if (!s_row_may_run (bench, row))
         ;
     else if (!(client = farm_client (&bench->farm, "bench-walk", FARM_TIMEOUT_MS, &err))
-             || s_walk_measure (bench, client, &samples, &err))
-        s_row_fail (bench, "walk", err.message);
+             || s_walk_measure (bench, client, params, &samples, &err))
+        s_row_fail (bench, row, err.message);
     else {
         echo50 = s_percentile (samples.echo, samples.echo_count, 0.50);
         echo99 = s_percentile (samples.echo, samples.echo_count, 0.99);
@@ -273,25 +301,33 @@ s_row_walk (s_bench_t *bench)
         p50 = s_percentile (samples.remote, samples.count, 0.50);
         p99 = s_percentile (samples.remote, samples.count, 0.99);
         s_progress (bench,
-                    "walk: %zu pairs: echo p50 %.1f us; in-process %.1f us (generate %.1f); "
+                    "%s: %zu pairs: echo p50 %.1f us; in-process %.1f us (generate %.1f); "
                     "farm p50 %.1f us, p99 %.1f us",
-                    samples.count, echo50, engine, generate, p50, p99);
+                    row, samples.count, echo50, engine, generate, p50, p99);
     }
     ff_client_destroy (&client);
     bench_report_t *values = bench->values;
-    bench_report_number (values, "echo_round_trips", (double) samples.echo_count, "");
-    bench_report_number (values, "echo_rtt_us_p50", echo50, "us");
-    bench_report_number (values, "echo_rtt_us_p99", echo99, "us");
-    bench_report_number (values, "walk_engine_us", engine, "us");
-    bench_report_number (values, "walk_generate_us", generate, "us");
-    bench_report_number (values, "walk_write_us", engine - generate, "us");
-    bench_report_number (values, "walk_output_bytes", samples.output_bytes, "B");
-    bench_report_number (values, "walk_round_trips", (double) samples.count, "");
-    bench_report_number (values, "walk_rtt_us_p50", p50, "us");
-    bench_report_number (values, "walk_rtt_us_p99", p99, "us");
-    bench_report_number (values, "walk_rtt_bound_us", 2 * echo50 + engine, "us");
-    bench_report_number (values, "walk_overhead_us", p50 - engine, "us");
-    bench_report_number (values, "walk_ms", p50 / 1000, "ms");
+    char name[64];
+#define S_NAMED(suffix) (snprintf (name, sizeof name, "%s_%s", row, suffix), name)
+    if (!natural) {
+        bench_report_number (values, "echo_round_trips", (double) samples.echo_count, "");
+        bench_report_number (values, "echo_rtt_us_p50", echo50, "us");
+        bench_report_number (values, "echo_rtt_us_p99", echo99, "us");
+    }
+    bench_report_number (values, S_NAMED ("engine_us"), engine, "us");
+    bench_report_number (values, S_NAMED ("generate_us"), generate, "us");
+    bench_report_number (values, S_NAMED ("write_us"), engine - generate, "us");
+    bench_report_number (values, S_NAMED ("output_bytes"), samples.output_bytes, "B");
+    bench_report_number (values, S_NAMED ("round_trips"), (double) samples.count, "");
+    bench_report_number (values, S_NAMED ("rtt_us_p50"), p50, "us");
+    bench_report_number (values, S_NAMED ("rtt_us_p99"), p99, "us");
+    if (!natural) {
+        bench_report_number (values, "walk_rtt_bound_us", 2 * echo50 + engine, "us");
+        bench_report_number (values, "walk_overhead_us", p50 - engine, "us");
+        bench_report_number (values, "walk_ms", p50 / 1000, "ms");
+    } else
+        bench_report_number (values, S_NAMED ("overhead_us"), p50 - engine, "us");
+#undef S_NAMED
     free (samples.echo);
     free (samples.engine);
     free (samples.generate);
@@ -662,7 +698,8 @@ farm_bench_run (const char *json_path, bool quick)
     bench_report_number (values, "points", bench.ready ? (double) bench.farm.points : NAN, "pts");
     bench_report_number (values, "walk_steps_done",
                          bench.ready ? bench.farm.record->steps_done : NAN, "");
-    s_row_walk (&bench);
+    s_row_walk (&bench, false);
+    s_row_walk (&bench, true);
     s_row_chatty (&bench);
     s_row_cold (&bench);
     s_row_jobs (&bench);

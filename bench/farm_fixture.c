@@ -310,8 +310,8 @@ farm_wait_workers (const farm_fixture_t *self, ff_client_t *client, int connecti
 //  Start and stop
 
 ff_walk_t *
-farm_engine_walk (const farm_fixture_t *self, ff_buf_t *output, double *total, double *generate,
-                  ff_err_t *err)
+farm_engine_walk (const farm_fixture_t *self, const ff_walk_params_t *params, ff_buf_t *output,
+                  double *total, double *generate, ff_err_t *err)
 {
     ff_rig_t *rig = malloc (sizeof *rig);
     if (!rig) {
@@ -323,7 +323,7 @@ farm_engine_walk (const farm_fixture_t *self, ff_buf_t *output, double *total, d
     *generate = NAN;
     if (ff_rig_parse (rig, self->rig_json.data, self->rig_json.length, "rig", err) == 0) {
         double made = farm_now ();
-        walk = ff_walk_generate (self->grid, rig, &self->walk, err);
+        walk = ff_walk_generate (self->grid, rig, params, err);
         *generate = farm_now () - made;
         if (walk && ff_walk_write (walk, FF_FORMAT_JSON, self->grid, output, err))
             ff_walk_destroy (&walk);
@@ -347,6 +347,9 @@ s_start_engine (farm_fixture_t *self, size_t points, int small_steps, ff_terrain
     self->walk.turn = 3.6;
     self->walk.has_at = true;
     self->walk.at = ff_v3 (0, self->rig.pivot.y, 0);
+    self->natural = self->walk;
+    self->natural.style = FF_STYLE_NATURAL;
+    self->walk.style = FF_STYLE_THESIS;
     self->small = self->walk;
     self->small.steps = small_steps;
     *terrain_p = farm_hills (points, 1, err);
@@ -411,7 +414,7 @@ farm_fixture_start (farm_fixture_t *self, size_t points, int small_steps, ff_err
         goto done;
     if (!(self->grid = ff_grid_new (&terrain, self->terrain_id, err)))
         goto done;
-    self->record = farm_engine_walk (self, &self->expected, &total, &generate, err);
+    self->record = farm_engine_walk (self, &self->walk, &self->expected, &total, &generate, err);
     if (!self->record || farm_add_worker (self, err)
         || farm_wait_workers (self, client, 1, 1, S_WARM_UP_S, err)
         || farm_walk_call (self, client, self->terrain_id, &self->walk, &output, err))

@@ -39,8 +39,13 @@ typedef struct
     size_t points; //  its samples
     ff_rig_t rig;  //  the biped
     ff_buf_t rig_json;
-    ff_walk_params_t walk;  //  100 steps turning 3.6 degrees each
-    ff_walk_params_t small; //  the same, fewer steps: a throughput job
+    //  100 steps turning 3.6 degrees each, in the thesis style: the walk
+    //  the chatty row can repeat query by query (a natural walk's sole fits
+    //  ask hundreds), and the one every farm row measured before the
+    //  natural style, so the transport's figures compare across runs
+    ff_walk_params_t walk;
+    ff_walk_params_t natural; //  the same walk in the natural style (the default)
+    ff_walk_params_t small;   //  the thesis walk, fewer steps: a throughput job
     ff_walk_t *record;      //  the walk in-process: its placements drive the chatty row
     ff_buf_t expected;      //  its JSON: what the farm must answer, byte for byte
 } farm_fixture_t;
@@ -80,7 +85,8 @@ ff_client_t *farm_client (const farm_fixture_t *self, const char *name, int time
 //  The walk in-process, as the worker makes it: parse the rig JSON,
 //  generate, write the JSON into output. *total and *generate get the
 //  seconds (all of it; ff_walk_generate alone). NULL with err.
-ff_walk_t *farm_engine_walk (const farm_fixture_t *self, ff_buf_t *output, double *total,
+ff_walk_t *farm_engine_walk (const farm_fixture_t *self, const ff_walk_params_t *params,
+                             ff_buf_t *output, double *total,
                              double *generate, ff_err_t *err);
 
 //  One footfall.walk job on `terrain`, synchronously, the reply decoded: 0
