@@ -28,7 +28,19 @@ typedef struct
     ff__plant_t plant;
     double landed;
     bool struck;
+    //  (natural) where the walk's plan put it: the target it was aimed at,
+    //  held within S_PLAN_SLACK of where it landed. The track's centre is
+    //  set across by these, not by the landings, so a landing's error (a
+    //  sample's rounding, the ground's pull) is not handed on to the next
+    //  foot as its aim.
+    ff_vec3 planned;
 } s_foot_t;
+
+//  How far, across the track, a foot's planned place may lie from where it
+//  landed, in rest spacings of the feet (0.5: 10 cm for the biped): farther
+//  than that the ground moved the foot (an obstacle, a narrowing), and the
+//  plan follows it.
+#define S_PLAN_SLACK 0.5
 
 typedef struct
 {
@@ -675,10 +687,11 @@ s_wide_enough (void *arg, ff_vec3 point)
 
 //  Lay the moving foot's sole near its landing (the supported footprint
 //  nearest it that keeps the step width), facing the heading it lands
-//  with. A landing with no supported footprint near takes the least bad
-//  one, with a warning.
-static void
-s_fit_landing (s_walker_t *self, int step, s_move_t *move, ff_vec3 heading)
+//  with. True when no supported footprint is near: the fit is then the
+//  least bad one, which the caller takes with a warning (or ends the walk
+//  on, at the end of the ground).
+static bool
+s_fit_landing (s_walker_t *self, s_move_t *move, ff_vec3 heading)
 {
     const ff_rig_t *rig = self->rig;
     const s_foot_t *f = &self->feet[move->foot];
@@ -686,15 +699,32 @@ s_fit_landing (s_walker_t *self, int step, s_move_t *move, ff_vec3 heading)
     double radius = rig->sole.length + 2 * separation;
     double reach = FF_NEXT_DEFAULT_REACH_FACTOR * self->length + radius;
     s_width_check_t check = {self, move->foot, ff_frame_make (self->up, heading, heading).side};
-    if (ff__sole_land (self->sole_work, self->grid, &rig->sole, &f->hit, &move->landing,
-                       move->landing.point, heading, radius, reach, rig->max_angle,
-                       s_wide_enough, &check, &move->fit))
-        s_warn (self,
-                "step %d: foot %s: no footprint near (%.4g %.4g %.4g) carries the whole sole; "
-                "it lands with %.0f%% of it over nothing%s",
-                step + 1, rig->feet[move->foot].name, move->landing.point.x,
-                move->landing.point.y, move->landing.point.z, 100 * move->fit.overhang,
-                move->fit.supported ? "" : " or ground inside it");
+    return ff__sole_land (self->sole_work, self->grid, &rig->sole, &f->hit, &move->landing,
+                          move->landing.point, heading, radius, reach, rig->max_angle,
+                          s_wide_enough, &check, &move->fit)
+           != 0;
+}
+
+static int
+s_any_sample (void *arg, const ff_hit_t *sample)
+{
+    (void) sample;
+    *(bool *) arg = true;
+    return 1; //  one is enough
+}
+
+//  Whether any ground lies within a sole's length beyond the toe of a fit:
+//  a sole that overhangs with nothing beyond it is at the end of the ground.
+static bool
+s_ground_beyond (const s_walker_t *self, const ff__sole_fit_t *fit)
+{
+    const ff_sole_t *sole = &self->rig->sole;
+    double half = 0.5 * sole->length + ff_grid_separation (self->grid);
+    ff_vec3 at = ff_v3_madd (fit->point, fit->forward, sole->length - sole->heel + 0.5 * sole->length);
+    ff_vec3 r = ff_v3 (half, half, half);
+    bool found = false;
+    ff_grid_visit_box (self->grid, ff_v3_sub (at, r), ff_v3_add (at, r), s_any_sample, &found);
+    return found;
 }
 
 //  Key one foot's natural step: the stance it leaves (to its heel-off), the
@@ -755,7 +785,11 @@ typedef struct
 //  (the foot ahead lies to the inside of a heading turned since it landed),
 //  and aiming from it puts the outside foot onto the inside foot's line.
 //  Each planted foot says where the centre lies across the heading (its
-//  place less its rest offset); their mean is it.
+//  planned place less its rest offset); their mean is it. Planned, not
+//  landed: from the landings, each landing's error would become the next
+//  foot's aim, and on a side slope, where every landing is pulled
+//  downhill, the step width would swing wider and narrower a step at a
+//  time (0.10 to 0.35 m for the biped over hills).
 static void
 s_targets (const s_walker_t *self, const s_aim_t *aim, double turn, ff_vec3 targets[])
 {
@@ -764,12 +798,25 @@ s_targets (const s_walker_t *self, const s_aim_t *aim, double turn, ff_vec3 targ
     ff_vec3 centre = aim->centre;
     if (self->natural) {
         ff_vec3 side = ff_frame_make (self->up, heading_mid, heading_mid).side;
+        //  The ground's forward, climbing with the slope (so strides keep
+        //  their length), but square to the body's side: on ground that
+        //  slopes both along and across, the heading laid on the ground
+        //  leans downhill, and every foot aimed along it would land that
+        //  much aside (2.7 cm a step on the bench's hills), which the
+        //  planted feet then hand on as the track: the step width swung
+        //  from 0.09 to 0.35 m and gentle turns were capped.
+        ff_vec3 forward = ff_v3_normalize (ff_v3_reject (ground.forward, side));
+        if (ff_v3_len2 (forward) > 0.5) {
+            ground.forward = forward;
+            ground.side = side;
+            ground.up = ff_v3_cross (forward, side);
+        }
         double across = 0;
         int planted = 0;
         for (int j = 0; j < self->rig->foot_count; j++) {
             if (self->rig->feet[j].group == aim->group)
                 continue;
-            across += ff_v3_dot (ff_v3_sub (self->feet[j].hit.point, centre), side)
+            across += ff_v3_dot (ff_v3_sub (self->feet[j].planned, centre), side)
                       - self->feet[j].rest.x;
             planted++;
         }
@@ -917,27 +964,45 @@ s_take_step (s_walker_t *self, int step)
     //  ends where the thesis walk does, not stepping in place. Every
     //  landing is fitted before any swing is keyed, so a walk that ends
     //  here keeps nothing of the step.
+    //  So too when no footprint carries the sole and the least bad one
+    //  hangs over an edge with nothing beyond it (a tread at the end of the
+    //  ground), rather than stand 60% over the void.
     if (self->natural)
         for (int m = 0; m < count; m++) {
-            s_fit_landing (self, step, &moves[m], heading_end);
+            bool least_bad = s_fit_landing (self, &moves[m], heading_end);
             const s_foot_t *f = &self->feet[moves[m].foot];
-            if (moves[m].has_ideal
-                && s_nothing_ahead (self, &f->hit, moves[m].ideal, moves[m].aim,
-                                    moves[m].fit.point, moves[m].fit.normal)) {
+            const ff__sole_fit_t *fit = &moves[m].fit;
+            if ((moves[m].has_ideal
+                 && s_nothing_ahead (self, &f->hit, moves[m].ideal, moves[m].aim, fit->point,
+                                     fit->normal))
+                || (least_bad && fit->overhang > FF__SOLE_OVERHANG
+                    && !s_ground_beyond (self, fit))) {
+                ff_vec3 where = moves[m].has_ideal ? moves[m].ideal : moves[m].landing.point;
                 s_warn (self,
                         "step %d: foot %s found no foothold for its sole near where it should "
                         "land (%.4g %.4g %.4g): the terrain ends or drops away; the walk ends "
                         "after %d steps",
-                        step + 1, rig->feet[moves[m].foot].name, moves[m].ideal.x,
-                        moves[m].ideal.y, moves[m].ideal.z, step);
+                        step + 1, rig->feet[moves[m].foot].name, where.x, where.y, where.z,
+                        step);
                 return 1;
             }
+            if (least_bad)
+                s_warn (self,
+                        "step %d: foot %s: no footprint near (%.4g %.4g %.4g) carries the whole "
+                        "sole; it lands with %.0f%% of it over nothing or ground inside it",
+                        step + 1, rig->feet[moves[m].foot].name, moves[m].landing.point.x,
+                        moves[m].landing.point.y, moves[m].landing.point.z, 100 * fit->overhang);
         }
     ff_vec3 before = s_centroid (self);
+    ff_vec3 side_end = ff_frame_make (self->up, heading_end, heading_end).side;
     for (int m = 0; m < count; m++) {
         if (self->natural) {
             if (s_natural_swing (self, step, &moves[m]))
                 return -1;
+            s_foot_t *f = &self->feet[moves[m].foot];
+            double off = ff_v3_dot (ff_v3_sub (targets[moves[m].foot], f->hit.point), side_end);
+            double slack = S_PLAN_SLACK * 2 * fabs (f->rest.x);
+            f->planned = ff_v3_madd (f->hit.point, side_end, fmax (-slack, fmin (slack, off)));
         } else if (s_key_swing (self, step, &moves[m], heading_end, ground_up))
             return -1;
     }
@@ -1119,6 +1184,7 @@ s_set_out (s_walker_t *self, ff_err_t *err)
                              &fit);
             f->plant = ff__plant_make (&self->rest_frame, fit.point, fit.normal, fit.forward);
             f->hit = fit.hit;
+            f->planned = f->hit.point;
             f->orient = f->plant.q;
             f->landed = p->start_frame;
             f->struck = false;

@@ -570,6 +570,7 @@ s_judge (const s_swing_t *self, const ff__foot_work_t *work, const ff_frame_t *r
     //  as the rise falls to nothing (a foot leaving or reaching the ground
     //  is near it); nothing is ever inside the sole.
     bool end = t <= 0 || t >= 1;
+    double contact = FF__SOLE_CONTACT * sole->length / FF__SOLE_CONTACT_LENGTH + 1e-5;
     double clear = rig->clearance * fmin (1, s_bump (t) / 0.5);
     double gain = s_bump (t) * ff_v3_dot (self->e2, axes.up);
     //  only the ground within the sole's reach along the chord
@@ -602,11 +603,15 @@ s_judge (const s_swing_t *self, const ff__foot_work_t *work, const ff_frame_t *r
                 continue;
             d = ff_v3_dot (rb, toes.up);
         }
-        //  The ground the foot stands on at either end may touch the sole
-        //  (to the float32 the keys are written in), never be inside it.
         if (d > FF__FOOT_HEIGHT * sole->length)
             continue; //  over the foot: the leg's to pass
-        double need = work->ground[k].rest ? (end ? -1e-5 : 0) : end ? 0 : clear + margin;
+        //  The ground the foot stands on at either end touches the sole as
+        //  the landing judged it (ff_walk_sole.h): up to the contact
+        //  tolerance above its plane, where the plane raised onto the
+        //  highest support leaves a sample that was just too high to
+        //  support it (on a hollow's far side, 1.25 cm under a 0.43 m sole
+        //  whose tolerance is 1.67). Between, it may not be above the sole.
+        double need = work->ground[k].rest ? (end ? -contact : 0) : end ? 0 : clear + margin;
         double deficit = d + need;
         if (deficit <= 0)
             continue;

@@ -153,6 +153,42 @@ def test_hills_sampled_as_coarsely_as_the_sole_is_wide(terrain):
             assert tilt <= 10, (s.foot, point, normal, tilt)
 
 
+def test_the_step_width_holds_on_ground_sloping_along_and_across(terrain):
+    """Hills slope along the walk and across it at once: the heading laid on
+    the ground leans downhill, and feet aimed along it landed aside by a few
+    centimetres a step, which the planted feet handed on as the track; the
+    width swung from 0.09 to 0.33 m and turns of 3.6 degrees were capped.
+    Aimed square to the body's side, the width stays near its rest 0.2 m."""
+    hills = terrain("hills", 24, 0.04)
+    w = walk(hills, "biped", "--steps", 30, "--turn", 3.6, "--at", "0,1,0")
+    assert w.steps_done == 30, w.warnings
+    assert not [x for x in w.warnings if "turned less than asked" in x], w.warnings
+    widths = [width for _, _, width in wf.step_widths(w, rig("biped"))]
+    assert max(widths) <= 0.28, widths
+
+
+def test_the_ground_the_foot_stands_on_touches_the_sole_as_the_landing_judged(terrain, tmp_path):
+    """A sole's plane rests on its highest support, and ground just too high
+    to support it may lie up to the contact tolerance above it (a hollow's
+    far side). The swing leaving that stance must take it as the landing
+    did, not as the sole inside the ground: the MEL tutorial's character
+    (a rig with no sole of its own, 0.91 m legs) warned twice that its
+    swings came 0.9 and 1.2 cm inside their clearance at the lift."""
+    hills = terrain("hills", 12, 0.05)
+    hero = tmp_path / "hero.json"
+    hero.write_text(json.dumps({
+        "format": "footfall.rig", "version": 1, "name": "hips_ctrl",
+        "body": {"name": "hero:hips_ctrl", "pivot": [0, 0, 0]},
+        "forward": [1, 0, 0], "up": [0, 1, 0],
+        "feet": [{"name": "hero:L_leg_ik", "rest": [0, -0.91, -0.1], "group": "L"},
+                 {"name": "hero:R_leg_ik", "rest": [0, -0.91, 0.1], "group": "R"}],
+        "gait": ["L", "R"], "step_length": 0.8, "step_height": 0.12, "body_mode": "upright"}))
+    w = walk(hills, str(hero), "--steps", 12, "--turn", 10, "--at", "0,0.95,0",
+             "--facing", "1,0,0")
+    assert w.steps_done == 12, w.warnings
+    assert not [x for x in w.warnings if "inside its clearance" in x], w.warnings
+
+
 def test_the_walk_ends_at_the_edge_instead_of_stepping_in_place(terrain):
     """A sole laid back from the edge lands no nearer the ideal point than
     its foot stands: the walk ends there, as the thesis walk does."""
