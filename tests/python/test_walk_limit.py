@@ -116,3 +116,53 @@ def test_the_model_writes_no_angle_its_readers_would_refuse(walk_text):
     assert e.value.code == "bad_input"
     assert re.match(r"walk: body\.keys\[0\]\.rot\[2\]: -36000364 is past ±36000360 degrees",
                     e.value.message), e.value.message
+
+
+def mutated(walk_text, where, value):
+    """The walk with the field at `where` (keys and indices) set to value."""
+    raw = json.loads(walk_text)
+    node = raw
+    for part in where[:-1]:
+        node = node[part]
+    node[where[-1]] = value
+    return json.dumps(raw)
+
+
+def field_name(where):
+    out = ""
+    for part in where:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else part)
+    return out
+
+
+@pytest.mark.parametrize("where,value,read", [
+    (("body", "keys", 0, "pos", 0), 1e9, True),
+    (("body", "keys", 0, "pos", 0), 2e9, False),
+    (("feet", 0, "keys", 1, "pos", 2), -1e39, False),     # past float32: was taken as -inf
+    (("feet", 0, "keys", 1, "pos", 1), 10 ** 400, False),  # no double holds it: struct.error
+    (("feet", 1, "keys", 0, "frame"), 5e6, False),
+    (("steps", 0, "end", 0), 3e9, False),
+    (("steps", 0, "normal_start", 1), 1.5, False),
+    (("fps",), 2000, False),
+    (("fps",), 0.5, False),
+])
+def test_the_engine_and_the_model_read_the_same_numbers(walk_text, tmp_path, where, value, read):
+    """Every bound of the engine's walk reader (engine/ff_walk_read.c) is the
+    model's too, in the same words: a walk one refuses the other refuses,
+    and never with an exception other than FootfallError."""
+    text = mutated(walk_text, where, value)
+    path = tmp_path / "walk.json"
+    path.write_text(text)
+    engine = footfall(["export", path, "--format", "json"], check=False)
+    if read:
+        assert engine.returncode == 0, engine.stderr.decode()
+        assert Walk.from_json(text).to_json().encode() == engine.stdout
+        return
+    assert engine.returncode == 65, engine.stderr.decode()
+    with pytest.raises(FootfallError) as e:
+        Walk.from_json(text, str(path))
+    assert e.value.code == "bad_input"
+    assert f": {field_name(where)}: " in e.value.message, e.value.message
+    if isinstance(value, int) and value > 1e300:
+        return  # jansson refuses the integer itself, in its own words
+    assert engine.stderr.decode().strip() == f"footfall: {e.value.message}"

@@ -29,6 +29,10 @@ __all__ = ["Walk", "Step", "Track", "Key", "EULER_LIMIT"]
 #: this one, accept every ``rot`` within it and refuse one past it, and
 #: ``to_json`` will not write one past it.
 EULER_LIMIT = 36_000_360
+#: The coordinate bound of every position (the engine's FF_COORD_LIMIT) and
+#: the frame bound (FF_WALK_LAST_FRAME), as the engine's walk reader has them.
+COORD_LIMIT = 1e9
+LAST_FRAME = 4_000_000
 
 
 class Key(NamedTuple):
@@ -75,8 +79,18 @@ _STEP = ("foot", "group", "start", "mid", "end", "normal_start", "normal_end", "
 _VECTORS = ("start", "mid", "end", "normal_start", "normal_end")
 
 
+def _said(v):
+    """A number as an error message quotes it (an integer no double holds,
+    cut short)."""
+    try:
+        return format(float(v), ".9g")
+    except OverflowError:
+        return str(v)[:12] + "..."
+
+
 class _Reader:
-    """Checks the walk JSON's shape, naming the field that is wrong."""
+    """Checks the walk JSON's shape and the engine reader's bounds, naming
+    the field that is wrong."""
 
     def __init__(self, name):
         self.name = name
@@ -99,15 +113,24 @@ class _Reader:
             self.fail(where, "expected a string")
         return value
 
-    def number(self, value, where):
+    def number(self, value, where, lo=-math.inf, hi=math.inf):
+        """A number within [lo, hi] as the engine's reader bounds it
+        (engine/ff_walk_read.c), checked as written, before float32."""
         if not jsontext.is_number(value):
             self.fail(where, "expected a number")
+        if not lo <= value <= hi:
+            self.fail(where, f"{_said(value)} is outside [{lo:.9g}, {hi:.9g}]")
         return f32(value)
 
-    def vector(self, value, where):
+    def vector(self, value, where, limit=COORD_LIMIT):
+        """Three numbers, each within ±limit (coordinates: COORD_LIMIT, the
+        engine's FF_COORD_LIMIT)."""
         if (not isinstance(value, list) or len(value) != 3
                 or not all(jsontext.is_number(v) for v in value)):
             self.fail(where, "expected an array of 3 numbers")
+        for i, v in enumerate(value):
+            if not abs(v) <= limit:
+                self.fail(f"{where}[{i}]", f"{_said(v)} is outside [-{limit:.9g}, {limit:.9g}]")
         return (f32(value[0]), f32(value[1]), f32(value[2]))
 
     def rotation(self, value, where):
@@ -117,13 +140,9 @@ class _Reader:
                 and all(jsontext.is_number(v) for v in value):
             for i, v in enumerate(value):
                 if not abs(v) <= EULER_LIMIT:
-                    try:
-                        said = format(float(v), ".9g")
-                    except OverflowError:  # an integer no double holds
-                        said = str(v)[:12] + "..."
                     self.fail(f"{where}[{i}]",
-                              f"{said} is outside [-{EULER_LIMIT}, {EULER_LIMIT}]")
-        return self.vector(value, where)
+                              f"{_said(v)} is outside [-{EULER_LIMIT}, {EULER_LIMIT}]")
+        return self.vector(value, where, EULER_LIMIT)
 
     def array(self, value, where):
         if not isinstance(value, list):
@@ -136,7 +155,7 @@ class _Reader:
         for k, key in enumerate(self.array(value["keys"], f"{where}.keys")):
             at = f"{where}.keys[{k}]"
             self.keys(key, ("frame", "pos", "rot"), at)
-            keys.append(Key(self.number(key["frame"], f"{at}.frame"),
+            keys.append(Key(self.number(key["frame"], f"{at}.frame", -LAST_FRAME, LAST_FRAME),
                             self.vector(key["pos"], f"{at}.pos"),
                             self.rotation(key["rot"], f"{at}.rot")))
         return Track(self.string(value["name"], f"{where}.name"), keys)
@@ -199,19 +218,23 @@ class Walk:
         for s, step in enumerate(r.array(root["steps"], "steps")):
             at = f"steps[{s}]"
             r.keys(step, _STEP, at)
-            vectors = [r.vector(step[k], f"{at}.{k}") for k in _VECTORS]
+            vectors = [r.vector(step[k], f"{at}.{k}", 1.001 if k.startswith("normal") else
+                                COORD_LIMIT) for k in _VECTORS]
             steps.append(Step(r.string(step["foot"], f"{at}.foot"),
                               r.string(step["group"], f"{at}.group"), *vectors,
-                              r.number(step["start_frame"], f"{at}.start_frame"),
-                              r.number(step["end_frame"], f"{at}.end_frame")))
+                              r.number(step["start_frame"], f"{at}.start_frame", -LAST_FRAME,
+                                       LAST_FRAME),
+                              r.number(step["end_frame"], f"{at}.end_frame", -LAST_FRAME,
+                                       LAST_FRAME)))
         feet = [r.track(t, f"feet[{f}]") for f, t in enumerate(r.array(root["feet"], "feet"))]
         warnings = [r.string(w, f"warnings[{i}]")
                     for i, w in enumerate(r.array(root["warnings"], "warnings"))]
         return cls(terrain=r.string(root["terrain"], "terrain"),
                    rig=r.string(root["rig"], "rig"),
-                   fps=r.number(root["fps"], "fps"),
-                   start_frame=r.number(root["start_frame"], "start_frame"),
-                   end_frame=r.number(root["end_frame"], "end_frame"),
+                   fps=r.number(root["fps"], "fps", 1, 1000),
+                   start_frame=r.number(root["start_frame"], "start_frame", -LAST_FRAME,
+                                        LAST_FRAME),
+                   end_frame=r.number(root["end_frame"], "end_frame", -LAST_FRAME, LAST_FRAME),
                    steps_done=steps_done, steps=steps, feet=feet,
                    body=r.track(root["body"], "body"), warnings=warnings, style=style,
                    key_tolerance=key_tolerance)
