@@ -285,7 +285,10 @@ ff_terrain_generate (ff_gen_kind_t kind, const ff_gen_options_t *options, ff_err
                     o.separation);
         return NULL;
     }
-    if (!(isfinite (o.tread) && o.tread >= o.separation && o.tread <= o.size)) {
+    //  Only stairs have treads: a coarse hill must not be refused for a
+    //  default tread finer than its samples
+    if (kind == FF_GEN_STAIRS
+        && !(isfinite (o.tread) && o.tread >= o.separation && o.tread <= o.size)) {
         ff_err_set (err, FF_EINVAL,
                     "--tread must be at least the separation and at most the size (got %g)",
                     o.tread);

@@ -1,6 +1,7 @@
 /*  test_terrain.c - the sample cloud, its formats, its content id. */
 #include "ff_test.h"
 #include "ff_number.h"
+#include "ff_terrain_gen.h"
 #include "ff_terrain_io.h"
 
 #include <unistd.h>
@@ -271,6 +272,32 @@ test_terrain_id_validation (void)
     FF_CHECK (!ff_terrain_id_is_valid (NULL));
     FF_CHECK (!ff_terrain_id_is_valid (
         "0123456789abcdef0123456789abcdef0123456789abcdef0123456789abcdef0"));
+}
+
+//  The tread is the stairs' own option: every other kind generates at a
+//  separation coarser than the default tread, and stairs still refuse one
+//  finer than their samples, naming the option.
+void
+test_terrain_tread_is_checked_only_for_stairs (void)
+{
+    ff_gen_options_t o = ff_gen_options_default ();
+    o.size = 6;
+    o.separation = 0.5;
+    o.height = 0.3;
+    ff_err_t err;
+    ff_gen_kind_t coarse[] = {FF_GEN_PLANE, FF_GEN_HILLS, FF_GEN_TILTED};
+    for (size_t i = 0; i < sizeof coarse / sizeof coarse[0]; i++) {
+        ff_terrain_t *t = ff_terrain_generate (coarse[i], &o, &err);
+        FF_CHECK_MSG (t, "kind %d: %s", (int) coarse[i], err.message);
+        ff_terrain_destroy (&t);
+    }
+    ff_terrain_t *stairs = ff_terrain_generate (FF_GEN_STAIRS, &o, &err);
+    FF_CHECK (!stairs);
+    FF_CHECK_CONTAINS (err.message, "--tread");
+    o.tread = 0.6;
+    stairs = ff_terrain_generate (FF_GEN_STAIRS, &o, &err);
+    FF_CHECK_MSG (stairs, "%s", err.message);
+    ff_terrain_destroy (&stairs);
 }
 
 void
