@@ -113,7 +113,7 @@ s_group_index (ff_rig_t *rig, const char *name)
 static int
 s_parse_feet (ff_rig_t *rig, json_t *feet, char (*foot_groups)[FF_RIG_NAME_MAX], ff_err_t *err)
 {
-    static const char *const known[] = {"name", "rest", "group", NULL};
+    static const char *const known[] = {"name", "rest", "group", "hip", "leg_length", NULL};
     if (!json_is_array (feet) || json_array_size (feet) == 0)
         return ff_err_set (err, FF_EINVAL, "feet: expected a non-empty array");
     if (json_array_size (feet) > FF_RIG_MAX_FEET)
@@ -136,6 +136,16 @@ s_parse_feet (ff_rig_t *rig, json_t *feet, char (*foot_groups)[FF_RIG_NAME_MAX],
             return -1;
         snprintf (field, sizeof field, "feet[%d].group", i);
         if (s_name (json_object_get (foot, "group"), field, foot_groups[i], err))
+            return -1;
+        rig->feet[i].hip = ff_v3 (NAN, NAN, NAN);
+        rig->feet[i].leg_length = NAN;
+        json_t *value = json_object_get (foot, "hip");
+        snprintf (field, sizeof field, "feet[%d].hip", i);
+        if (value && s_vector (value, field, &rig->feet[i].hip, err))
+            return -1;
+        value = json_object_get (foot, "leg_length");
+        snprintf (field, sizeof field, "feet[%d].leg_length", i);
+        if (value && s_number (value, field, 1e-6, 1000, &rig->feet[i].leg_length, err))
             return -1;
     }
     return 0;
@@ -194,6 +204,42 @@ ff_style_from_name (const char *name, ff_style_t *style)
     return 0;
 }
 
+//  The natural body's fields: reach, com, bob, sway, duty_factor. Absent
+//  ones are left NAN for ff_rig_validate to default.
+static int
+s_parse_body_fields (ff_rig_t *rig, json_t *root, ff_err_t *err)
+{
+    rig->reach_min = rig->reach_max = rig->bob = rig->sway = rig->duty_factor = NAN;
+    rig->com = ff_v3 (NAN, NAN, NAN);
+    json_t *reach = json_object_get (root, "reach");
+    if (reach) {
+        static const char *const keys[] = {"max", "min", NULL};
+        if (!json_is_object (reach))
+            return ff_err_set (err, FF_EINVAL, "reach: expected an object with max and min");
+        if (s_known_keys (reach, keys, "reach", err))
+            return -1;
+        json_t *value;
+        if ((value = json_object_get (reach, "max"))
+            && s_number (value, "reach.max", 0.05, 1.5, &rig->reach_max, err))
+            return -1;
+        if ((value = json_object_get (reach, "min"))
+            && s_number (value, "reach.min", 0, 1.5, &rig->reach_min, err))
+            return -1;
+    }
+    json_t *value;
+    if ((value = json_object_get (root, "com")) && s_vector (value, "com", &rig->com, err))
+        return -1;
+    if ((value = json_object_get (root, "bob")) && s_number (value, "bob", 0, 1000, &rig->bob, err))
+        return -1;
+    if ((value = json_object_get (root, "sway"))
+        && s_number (value, "sway", 0, 1000, &rig->sway, err))
+        return -1;
+    if ((value = json_object_get (root, "duty_factor"))
+        && s_number (value, "duty_factor", 0, 0.95, &rig->duty_factor, err))
+        return -1;
+    return 0;
+}
+
 //  The natural style's fields: style, sole, min_step_width. Absent ones are
 //  left NAN (the style: natural) for ff_rig_validate to default.
 static int
@@ -229,7 +275,7 @@ s_parse_style (ff_rig_t *rig, json_t *root, ff_err_t *err)
     if ((value = json_object_get (root, "min_step_width"))
         && s_number (value, "min_step_width", 0, 1, &rig->min_step_width, err))
         return -1;
-    return 0;
+    return s_parse_body_fields (rig, root, err);
 }
 
 int
@@ -239,7 +285,9 @@ ff_rig_parse (ff_rig_t *rig, const char *text, size_t length, const char *name, 
                                         "forward",     "up",          "feet",        "gait",
                                         "step_length", "step_height", "foot_radius", "clearance",
                                         "max_angle",   "body_mode",   "style",
-                                        "sole",        "min_step_width", NULL};
+                                        "sole",        "min_step_width", "reach",
+                                        "com",         "bob",         "sway",
+                                        "duty_factor", NULL};
     memset (rig, 0, sizeof *rig);
     json_error_t parse_error;
     json_t *root = json_loadb (text, length, JSON_REJECT_DUPLICATES, &parse_error);
@@ -370,6 +418,16 @@ s_canonicalise (ff_rig_t *rig)
     rig->sole.heel = s_f32 (rig->sole.heel);
     rig->sole.ball = s_f32 (rig->sole.ball);
     rig->min_step_width = s_f32 (rig->min_step_width);
+    for (int i = 0; i < rig->foot_count; i++) {
+        rig->feet[i].hip = s_f32_vector (rig->feet[i].hip);
+        rig->feet[i].leg_length = s_f32 (rig->feet[i].leg_length);
+    }
+    rig->reach_min = s_f32 (rig->reach_min);
+    rig->reach_max = s_f32 (rig->reach_max);
+    rig->com = s_f32_vector (rig->com);
+    rig->bob = s_f32 (rig->bob);
+    rig->sway = s_f32 (rig->sway);
+    rig->duty_factor = s_f32 (rig->duty_factor);
 }
 
 //  How far from unit length, or from perpendicular, a vector rounded to
@@ -423,6 +481,69 @@ s_validate_sole (ff_rig_t *rig, const char *name, const char *colon, ff_err_t *e
                            "%s%ssole.ball: %g must be in (0, sole.length - sole.heel = %g]: the "
                            "ball lies in front of the key point, not past the toe",
                            name, colon, sole->ball, sole->length - sole->heel);
+    return 0;
+}
+
+//  The natural body's fields, defaulted and checked. A leg's hip is its rest
+//  position raised to the pivot's height (along up) and its length the
+//  hip's height above the rest position, unless given; reach 0.6 to 0.97 of
+//  it; the centre of mass at the pivot; a bob of 3.5% of the mean leg and a
+//  sway of 3% for two feet (1% and none for more); the duty factor the
+//  larger of 0.6 and the thesis' 1 - 1/groups (the least that keeps one
+//  group in the air at a time). A rig built in code with zeros there gets
+//  the same defaults.
+static int
+s_validate_body (ff_rig_t *rig, const char *name, const char *colon, ff_err_t *err)
+{
+    double legs = 0;
+    for (int i = 0; i < rig->foot_count; i++) {
+        ff_foot_t *foot = &rig->feet[i];
+        bool hip_unset = !ff_v3_is_finite (foot->hip)
+                         || (foot->hip.x == 0 && foot->hip.y == 0 && foot->hip.z == 0
+                             && !(foot->leg_length > 0));
+        if (hip_unset) {
+            double raise = ff_v3_dot (ff_v3_sub (rig->pivot, foot->rest), rig->up);
+            foot->hip = ff_v3_madd (foot->rest, rig->up, raise);
+        }
+        if (!(foot->leg_length > 0))
+            foot->leg_length = ff_v3_len (ff_v3_sub (foot->hip, foot->rest));
+        if (!(foot->leg_length > 1e-6 && foot->leg_length <= 1000))
+            return ff_err_set (err, FF_EINVAL,
+                               "%s%sfeet[%d].leg_length: %g must be in (0, 1000] (give the "
+                               "leg's hip above its rest position, or its length)",
+                               name, colon, i, foot->leg_length);
+        legs += foot->leg_length / rig->foot_count;
+    }
+    if (rig->reach_max == 0 && rig->reach_min == 0) //  a rig built in code without them
+        rig->reach_max = rig->reach_min = NAN;
+    if (isnan (rig->reach_max))
+        rig->reach_max = 0.97;
+    if (isnan (rig->reach_min))
+        rig->reach_min = 0.6;
+    if (!(rig->reach_min >= 0 && rig->reach_min < rig->reach_max && rig->reach_max <= 1.5))
+        return ff_err_set (err, FF_EINVAL,
+                           "%s%sreach: min %g and max %g must be 0 <= min < max <= 1.5", name,
+                           colon, rig->reach_min, rig->reach_max);
+    if (!ff_v3_is_finite (rig->com))
+        rig->com = rig->pivot;
+    bool two = rig->foot_count <= 2;
+    if (isnan (rig->bob))
+        rig->bob = (two ? 0.035 : 0.01) * legs;
+    if (isnan (rig->sway))
+        rig->sway = (two ? 0.03 : 0) * legs;
+    double thesis = 1 - 1.0 / rig->group_count;
+    if (isnan (rig->duty_factor) || rig->duty_factor == 0)
+        rig->duty_factor = fmax (0.6, thesis);
+    if (rig->duty_factor > 0.95)
+        rig->duty_factor = 0.95;
+    if (!(rig->duty_factor >= thesis - 1e-9 && rig->duty_factor <= 0.95))
+        return ff_err_set (err, FF_EINVAL,
+                           "%s%sduty_factor: %g, but with %d gait groups a foot stands at least "
+                           "%g of the cycle (one group in the air at a time) and at most 0.95",
+                           name, colon, rig->duty_factor, rig->group_count, thesis);
+    if (!(rig->bob <= legs && rig->sway <= legs))
+        return ff_err_set (err, FF_EINVAL, "%s%sbob, sway: at most the leg's length (%g)", name,
+                           colon, legs);
     return 0;
 }
 
@@ -483,6 +604,8 @@ ff_rig_validate (ff_rig_t *rig, const char *name, ff_err_t *err)
                            rig->min_step_width);
     if (rig->style != FF_STYLE_NATURAL && rig->style != FF_STYLE_THESIS)
         return ff_err_set (err, FF_EINVAL, "%s%sstyle: not a style", name, colon);
+    if (s_validate_body (rig, name, colon, err))
+        return -1;
     s_canonicalise (rig);
     return 0;
 }
@@ -556,6 +679,8 @@ ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *
     rig->up = ff_v3 (0, 1, 0);
     rig->step_height = rig->clearance = rig->foot_radius = rig->max_angle = NAN;
     rig->min_step_width = NAN;
+    rig->reach_min = rig->reach_max = rig->bob = rig->sway = rig->duty_factor = NAN;
+    rig->com = ff_v3 (NAN, NAN, NAN);
     snprintf (rig->name, sizeof rig->name, "%s", s_template_names[kind]);
     snprintf (rig->body_name, sizeof rig->body_name, "%s_body", s_template_names[kind]);
     switch (kind) {
@@ -568,6 +693,7 @@ ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *
             rig->step_height = 0.15;
             rig->foot_radius = 0.06; //  half a shoe's width
             rig->sole = (ff_sole_t){0.26, 0.10, 0.06, 0.14};
+            rig->bob = 0.035, rig->sway = 0.03, rig->duty_factor = 0.6;
             rig->body_mode = FF_BODY_UPRIGHT;
             break;
         case FF_RIG_QUADRUPED:
@@ -580,6 +706,7 @@ ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *
             rig->step_length = 0.6;
             rig->step_height = 0.1;
             rig->sole = (ff_sole_t){0.09, 0.07, 0.03, 0.04}; //  a paw
+            rig->bob = 0.01, rig->sway = 0.005, rig->duty_factor = 0.75;
             rig->body_mode = FF_BODY_ALIGNED;
             break;
         case FF_RIG_HEXAPOD:
@@ -594,6 +721,7 @@ ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *
             rig->step_length = 0.1;
             rig->step_height = 0.03;
             rig->sole = (ff_sole_t){0.02, 0.012, 0.005, 0.01}; //  the tarsus' tip
+            rig->bob = 0.002, rig->sway = 0, rig->duty_factor = 0.5; //  alternating tripods
             rig->body_mode = FF_BODY_ALIGNED;
             break;
         case FF_RIG_SPIDER:
@@ -614,10 +742,13 @@ ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *
             rig->step_length = 0.08;
             rig->step_height = 0.03;
             rig->sole = (ff_sole_t){0.016, 0.01, 0.004, 0.008};
+            rig->bob = 0.002, rig->sway = 0, rig->duty_factor = 0.5; //  alternating tetrapods
             rig->body_mode = FF_BODY_ALIGNED;
             break;
         }
     }
+    rig->bob *= scale;
+    rig->sway *= scale;
     rig->sole.length *= scale;
     rig->sole.width *= scale;
     rig->sole.heel *= scale;
@@ -625,8 +756,19 @@ ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *
     if (!isnan (rig->foot_radius))
         rig->foot_radius *= scale;
     rig->pivot = ff_v3_scale (rig->pivot, scale);
-    for (int i = 0; i < rig->foot_count; i++)
-        rig->feet[i].rest = ff_v3_scale (rig->feet[i].rest, scale);
+    for (int i = 0; i < rig->foot_count; i++) {
+        ff_foot_t *foot = &rig->feet[i];
+        foot->rest = ff_v3_scale (foot->rest, scale);
+        foot->hip = ff_v3 (NAN, NAN, NAN);
+        foot->leg_length = NAN;
+        if (kind == FF_RIG_HEXAPOD || kind == FF_RIG_SPIDER) {
+            //  legs splayed from hips near the body's middle, the rest pose
+            //  at 85% of the leg's reach: a foot on a bump bends the leg,
+            //  not the body
+            foot->hip = ff_v3 (0.3 * foot->rest.x, rig->pivot.y, 0.6 * foot->rest.z);
+            foot->leg_length = ff_v3_len (ff_v3_sub (foot->hip, foot->rest)) / 0.85;
+        }
+    }
     rig->step_length *= scale;
     rig->step_height *= scale;
     return ff_rig_validate (rig, rig->name, err);
@@ -668,6 +810,10 @@ ff_rig_write_json (const ff_rig_t *rig, ff_buf_t *out)
         s_write_vector (out, rig->feet[i].rest);
         ff_buf_puts (out, ", \"group\": ");
         ff_buf_json_string (out, rig->groups[rig->feet[i].group]);
+        ff_buf_puts (out, ", \"hip\": ");
+        s_write_vector (out, rig->feet[i].hip);
+        ff_buf_puts (out, ", \"leg_length\": ");
+        ff_buf_number (out, rig->feet[i].leg_length);
         ff_buf_puts (out, i + 1 < rig->foot_count ? "},\n" : "}\n");
     }
     ff_buf_puts (out, "  ],\n  \"gait\": [");
@@ -698,6 +844,18 @@ ff_rig_write_json (const ff_rig_t *rig, ff_buf_t *out)
     ff_buf_number (out, rig->sole.ball);
     ff_buf_puts (out, "},\n  \"min_step_width\": ");
     ff_buf_number (out, rig->min_step_width);
+    ff_buf_puts (out, ",\n  \"reach\": {\"max\": ");
+    ff_buf_number (out, rig->reach_max);
+    ff_buf_puts (out, ", \"min\": ");
+    ff_buf_number (out, rig->reach_min);
+    ff_buf_puts (out, "},\n  \"com\": ");
+    s_write_vector (out, rig->com);
+    ff_buf_puts (out, ",\n  \"bob\": ");
+    ff_buf_number (out, rig->bob);
+    ff_buf_puts (out, ",\n  \"sway\": ");
+    ff_buf_number (out, rig->sway);
+    ff_buf_puts (out, ",\n  \"duty_factor\": ");
+    ff_buf_number (out, rig->duty_factor);
     ff_buf_puts (out, "\n}\n");
     return out->failed ? -1 : 0;
 }

@@ -51,8 +51,10 @@ typedef struct
 typedef struct
 {
     char name[FF_RIG_NAME_MAX];
-    ff_vec3 rest; //  rest position, in the rig's own coordinates
-    int group;    //  index into the rig's groups
+    ff_vec3 rest;      //  rest position, in the rig's own coordinates
+    int group;         //  index into the rig's groups
+    ff_vec3 hip;       //  (natural) the leg's root, in the rig's coordinates
+    double leg_length; //  (natural) hip to foot, straight
 } ff_foot_t;
 
 typedef struct
@@ -76,6 +78,14 @@ typedef struct
     ff_sole_t sole;        //  (natural style) the footprint each landing is fitted by
     double min_step_width; //  (natural) the least a landing lies beside the feet of the other
                            //  side, as a fraction of their rest spacing
+    //  (natural) the body: every standing leg's hip-to-foot distance within
+    //  [reach_min, reach_max] of its length; the centre of mass kept over the
+    //  standing feet; the body's bob and sway (metres); the fraction of a
+    //  gait cycle a foot stands
+    double reach_min, reach_max;
+    ff_vec3 com;
+    double bob, sway;
+    double duty_factor;
 } ff_rig_t;
 
 typedef enum

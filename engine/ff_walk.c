@@ -2,6 +2,7 @@
     ff_walk.h; the reasons for its details are given where they are made.
 */
 #include "ff_walk.h"
+#include "ff_walk_body.h"
 #include "ff_walk_foot.h"
 #include "ff_walk_keys.h"
 #include "ff_walk_sole.h"
@@ -119,6 +120,13 @@ s_warn (s_walker_t *self, const char *format, ...)
     va_start (args, format);
     vsnprintf (text, sizeof walk->warnings[0], format, args);
     va_end (args);
+}
+
+//  The body stage's warnings, as the walk's.
+static void
+s_warn_text (void *arg, const char *text)
+{
+    s_warn (arg, "%s", text);
 }
 
 static int
@@ -1336,6 +1344,12 @@ ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_para
     if (self->natural && walk->steps_done > 0)
         walk->end_frame += ceil (FF__STRIKE_SLOTS * p.frames_per_step);
     if (rc == 0 && s_hold_to_end (self))
+        rc = ff_err_set (err, FF_ENOMEM, "out of memory");
+    //  natural: the body keyed a step at a time is the plan of one that walks
+    if (rc == 0 && self->natural
+        && ff__body_solve (walk, self->world_up,
+                           (ff__tolerance_t){walk->key_tolerance, FF_WALK_KEY_DEGREES},
+                           s_warn_text, self))
         rc = ff_err_set (err, FF_ENOMEM, "out of memory");
     ff__sole_work_destroy (&self->sole_work);
     ff__foot_work_destroy (&self->foot_work);

@@ -1,0 +1,587 @@
+/*  ff_walk_body.c - the natural style's body, solved at every frame from
+    the feet (ff_walk_body.h). */
+#include "ff_walk_body.h"
+
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+//  What the solve keeps for each frame.
+typedef struct
+{
+    ff_quat_t plan;   //  the planned rotation, roll drawn back
+    ff_vec3 centroid; //  of every foot, averaged over a gait cycle
+    ff_vec3 shift;    //  multipeds: the move that keeps the centre of mass supported
+    double lateral;   //  where the standing feet lie across: -1 (right) to 1 (left)
+    double pitch;     //  multipeds: the spine's pitch off the plan, fore up, radians
+    double dip;       //  the gait's rhythm: 1 as a foot lands, 0 half a step away
+    double target;    //  the highest the pivot may be (along the plan's up, from nominal)
+    double height;    //  ... and where it is
+    double ease;      //  0 at the walk's ends, 1 from a cycle in: how much rhythm the body has
+    uint64_t standing; //  bit i: foot i on the ground
+} s_frame_t;
+
+typedef struct
+{
+    ff_walk_t *walk;
+    const ff_rig_t *rig;
+    ff_frame_t rest;   //  the rig's own frame
+    int count;         //  frames solved: start_frame + k
+    s_frame_t *f;
+    double *work;      //  scratch for the filters
+    double *gentle;    //  count: the height regularised as the walk's ends want it
+    ff_vec3 offset;    //  the pivot from the feet's rest centroid, in the rig's coordinates
+    double leg;        //  the mean leg length
+    double slack;      //  how far inside its reach a leg is kept: the keys' rounding
+    int cursor[FF_RIG_MAX_FEET];
+} s_solve_t;
+
+//  -------------------------------------------------------------------------
+//  Small helpers
+
+static double
+s_frame_at (const s_solve_t *self, int k)
+{
+    double frame = self->walk->start_frame + k;
+    return frame < self->walk->end_frame ? frame : self->walk->end_frame;
+}
+
+//  Foot i's key point at frame k as linear playback gives it; frames must
+//  come in increasing order between calls to s_rewind.
+static ff_vec3
+s_foot (s_solve_t *self, int i, int k)
+{
+    const ff_track_t *track = &self->walk->feet[i];
+    double frame = s_frame_at (self, k);
+    int c = self->cursor[i];
+    while (c + 1 < track->count && track->keys[c + 1].frame <= frame)
+        c++;
+    self->cursor[i] = c;
+    if (c + 1 >= track->count || frame <= track->keys[c].frame)
+        return track->keys[c].pos;
+    const ff_key_t *a = &track->keys[c], *b = &track->keys[c + 1];
+    return ff_v3_lerp (a->pos, b->pos, (frame - a->frame) / (b->frame - a->frame));
+}
+
+static void
+s_rewind (s_solve_t *self)
+{
+    for (int i = 0; i < FF_RIG_MAX_FEET; i++)
+        self->cursor[i] = 0;
+}
+
+//  A moving average of values[0..count) (every `stride` doubles) over
+//  2 half + 1 frames: linear in count, by a running sum. Beyond the walk
+//  the values are held (`trend` false: a level, as a sway) or carried on
+//  by their reflection through the end value (`trend` true: a path, whose
+//  average must not pull its ends along it).
+static void
+s_box (double *values, int count, size_t stride, int half, bool trend, double *work)
+{
+    if (half < 1 || count < 2)
+        return;
+    //  work[j]: the sum of the first j values of the held sequence, which
+    //  starts `half` frames before the walk
+    int total = count + 2 * half;
+    work[0] = 0;
+    for (int j = 0; j < total; j++) {
+        int k = j - half;
+        double v;
+        if (k >= 0 && k < count)
+            v = values[(size_t) k * stride];
+        else {
+            int edge = k < 0 ? 0 : count - 1;
+            int mirror = 2 * edge - k;
+            mirror = mirror < 0 ? 0 : mirror >= count ? count - 1 : mirror;
+            double e = values[(size_t) edge * stride];
+            v = trend ? 2 * e - values[(size_t) mirror * stride] : e;
+        }
+        work[j + 1] = work[j] + v;
+    }
+    for (int k = 0; k < count; k++)
+        values[(size_t) k * stride] = (work[k + 2 * half + 1] - work[k]) / (2 * half + 1);
+}
+
+//  The same three times (a bell of three boxes): its result's slope
+//  changes gently, by at most 3/4 of the values' slope change over a box.
+static void
+s_smooth (double *values, int count, size_t stride, int half, bool trend, double *work)
+{
+    for (int pass = 0; pass < 3; pass++)
+        s_box (values, count, stride, half, trend, work);
+}
+
+#define S_FIELD(self, k, member) ((double *) &(self)->f[k].member)
+#define S_STRIDE (sizeof (s_frame_t) / sizeof (double))
+_Static_assert (sizeof (s_frame_t) % sizeof (double) == 0, "s_frame_t is a row of doubles");
+
+//  The pose of the body at frame k, as solved so far.
+static void
+s_pose (const s_solve_t *self, int k, ff_vec3 *pos, ff_quat_t *q)
+{
+    const s_frame_t *f = &self->f[k];
+    ff_vec3 side = ff_quat_apply (f->plan, self->rest.side);
+    ff_vec3 up = ff_quat_apply (f->plan, self->rest.up);
+    //  pitching fore up is a negative turn about side (side = up x forward)
+    *q = ff_quat_multiply (ff_quat_axis_angle (side, -f->pitch), f->plan);
+    ff_vec3 p = ff_v3_add (f->centroid, ff_quat_apply (f->plan, self->offset));
+    p = ff_v3_madd (p, up, f->height);
+    p = ff_v3_madd (p, side, self->rig->sway / 2 * f->lateral * (0.5 + 0.5 * f->ease));
+    *pos = ff_v3_add (p, f->shift);
+}
+
+//  How far along `up` a hip may move for its leg to be at most `most` long:
+//  d is hip minus foot. Sets *over when no move can do it (the foot too far
+//  across), and gives the move that brings the hip level with the foot.
+static double
+s_reach (ff_vec3 d, ff_vec3 up, double most, bool *over)
+{
+    double along = ff_v3_dot (d, up);
+    double across2 = ff_v3_len2 (d) - along * along;
+    if (across2 > most * most) {
+        *over = true;
+        return -along;
+    }
+    return -along + sqrt (most * most - across2);
+}
+
+//  -------------------------------------------------------------------------
+//  The stages
+
+//  The plan's rotation at every frame: the body keys' rotations, spherically
+//  interpolated on a smooth step between them; an aligned body's roll off
+//  gravity's up drawn back (on floors and slopes; a wall's body keeps its).
+static void
+s_plan (s_solve_t *self, ff_vec3 gravity_up)
+{
+    const ff_track_t *body = &self->walk->body;
+    bool aligned = self->rig->body_mode == FF_BODY_ALIGNED;
+    int c = 0;
+    for (int k = 0; k < self->count; k++) {
+        double frame = s_frame_at (self, k);
+        while (c + 1 < body->count && body->keys[c + 1].frame <= frame)
+            c++;
+        ff_quat_t q = ff_euler_xyz_to_quat (body->keys[c].rot);
+        if (c + 1 < body->count && frame > body->keys[c].frame) {
+            const ff_key_t *a = &body->keys[c], *b = &body->keys[c + 1];
+            double t = (frame - a->frame) / (b->frame - a->frame);
+            q = ff_quat_slerp (q, ff_euler_xyz_to_quat (b->rot), t * t * (3 - 2 * t));
+        }
+        ff_vec3 up = ff_quat_apply (q, self->rest.up);
+        ff_vec3 forward = ff_quat_apply (q, self->rest.forward);
+        ff_vec3 across = ff_v3_cross (forward, gravity_up);
+        if (aligned && ff_v3_dot (up, gravity_up) > 0.5 && ff_v3_len2 (across) > 1e-6) {
+            across = ff_v3_normalize (across);
+            up = ff_v3_normalize (ff_v3_madd (up, across, -FF__BODY_ROLL_TO_UP
+                                                              * ff_v3_dot (up, across)));
+            ff_frame_t frame_now = ff_frame_make (up, forward, forward);
+            q = ff_frame_rotation (&self->rest, &frame_now);
+        }
+        self->f[k].plan = q;
+    }
+}
+
+//  Which feet stand at each frame (not strictly inside one of their swings),
+//  and the gait's rhythm: a cosine dip a step wide about each landing.
+static void
+s_gait (s_solve_t *self)
+{
+    ff_walk_t *walk = self->walk;
+    uint64_t all = self->rig->foot_count >= 64 ? UINT64_MAX
+                                               : ((uint64_t) 1 << self->rig->foot_count) - 1;
+    for (int k = 0; k < self->count; k++)
+        self->f[k].standing = all, self->f[k].dip = 0;
+    double width = walk->frames_per_step;
+    for (int k = 0; k < self->count; k++) {
+        int end = k < self->count - 1 - k ? k : self->count - 1 - k;
+        double t = fmax (0, fmin (1, (end - width) / (2 * width)));
+        self->f[k].ease = t * t * (3 - 2 * t);
+    }
+    for (int s = 0; s < walk->step_count; s++) {
+        const ff_step_t *step = &walk->steps[s];
+        int from = (int) floor (step->start_frame - walk->start_frame) + 1;
+        int to = (int) ceil (step->end_frame - walk->start_frame) - 1;
+        for (int k = from < 0 ? 0 : from; k <= to && k < self->count; k++)
+            self->f[k].standing &= ~((uint64_t) 1 << step->foot);
+        int land = (int) lround (step->end_frame - walk->start_frame);
+        int reach = (int) ceil (width / 2);
+        for (int k = land - reach; k <= land + reach; k++) {
+            if (k < 0 || k >= self->count)
+                continue;
+            double x = (k - land) / (width / 2);
+            if (fabs (x) < 1)
+                self->f[k].dip = fmax (self->f[k].dip, 0.5 * (1 + cos (FF_PI * x)));
+        }
+    }
+}
+
+//  Carried by the feet: their centroid averaged over a gait cycle; swayed
+//  towards the standing ones.
+static void
+s_carry (s_solve_t *self)
+{
+    const ff_rig_t *rig = self->rig;
+    s_rewind (self);
+    for (int k = 0; k < self->count; k++) {
+        s_frame_t *f = &self->f[k];
+        ff_vec3 sum = ff_v3 (0, 0, 0);
+        double lateral = 0;
+        int standing = 0;
+        for (int i = 0; i < rig->foot_count; i++) {
+            sum = ff_v3_add (sum, s_foot (self, i, k));
+            if (f->standing >> i & 1) {
+                double x = ff_v3_dot (ff_v3_sub (rig->feet[i].hip, rig->pivot), self->rest.side);
+                lateral += x > 0 ? 1 : x < 0 ? -1 : 0;
+                standing++;
+            }
+        }
+        f->centroid = ff_v3_scale (sum, 1.0 / rig->foot_count);
+        f->lateral = standing ? lateral / standing : 0;
+    }
+    int cycle = self->walk->frames_per_step * rig->group_count;
+    int half = (cycle + 1) / 2;
+    for (int axis = 0; axis < 3; axis++)
+        s_smooth (S_FIELD (self, 0, centroid) + axis, self->count, S_STRIDE, half, true,
+                  self->work);
+    s_smooth (S_FIELD (self, 0, lateral), self->count, S_STRIDE,
+              (self->walk->frames_per_step + 3) / 4, false, self->work);
+}
+
+//  The most the pivot may rise along the plan's up at frame k, for every
+//  standing leg to keep within its reach at the pose solved so far (its
+//  height taken as 0). *fore and *hind: the same for the legs ahead of the
+//  pivot and behind it alone (INFINITY when none stands). Counts the legs
+//  that cannot reach at all in *over.
+static double
+s_top (s_solve_t *self, int k, double *fore, double *hind, int *over)
+{
+    const ff_rig_t *rig = self->rig;
+    s_frame_t *f = &self->f[k];
+    double height = f->height;
+    f->height = 0;
+    ff_vec3 pos;
+    ff_quat_t q;
+    s_pose (self, k, &pos, &q);
+    f->height = height;
+    ff_vec3 up = ff_quat_apply (f->plan, self->rest.up);
+    double top = INFINITY;
+    *fore = *hind = INFINITY;
+    for (int i = 0; i < rig->foot_count; i++) {
+        ff_vec3 foot = s_foot (self, i, k);
+        if (!(f->standing >> i & 1))
+            continue;
+        ff_vec3 local = ff_v3_sub (rig->feet[i].hip, rig->pivot);
+        ff_vec3 hip = ff_v3_add (pos, ff_quat_apply (q, local));
+        bool cannot = false;
+        double most = s_reach (ff_v3_sub (hip, foot), up,
+                               rig->reach_max * rig->feet[i].leg_length - self->slack, &cannot);
+        *over += cannot;
+        top = fmin (top, most);
+        double z = ff_v3_dot (local, self->rest.forward);
+        if (z > 0)
+            *fore = fmin (*fore, most);
+        else if (z < 0)
+            *hind = fmin (*hind, most);
+    }
+    return top;
+}
+
+//  Multipeds: the spine pitched so that the fore legs and the hind legs each
+//  keep their reach; smoothed over a step, held where one end has no leg down.
+static void
+s_pitch (s_solve_t *self)
+{
+    const ff_rig_t *rig = self->rig;
+    double fore = 0, hind = 0;
+    int fores = 0, hinds = 0;
+    for (int i = 0; i < rig->foot_count; i++) {
+        double z = ff_v3_dot (ff_v3_sub (rig->feet[i].hip, rig->pivot), self->rest.forward);
+        if (z > 0)
+            fore += z, fores++;
+        else if (z < 0)
+            hind += z, hinds++;
+    }
+    if (!fores || !hinds)
+        return;
+    double span = fore / fores - hind / hinds;
+    s_rewind (self);
+    int unused = 0;
+    double last = 0;
+    for (int k = 0; k < self->count; k++) {
+        double tf, th;
+        s_top (self, k, &tf, &th, &unused);
+        if (isfinite (tf) && isfinite (th))
+            last = fmax (-FF__BODY_MAX_PITCH, fmin (FF__BODY_MAX_PITCH, atan ((tf - th) / span)));
+        self->f[k].pitch = last;
+    }
+    s_smooth (S_FIELD (self, 0, pitch), self->count, S_STRIDE,
+              (self->walk->frames_per_step + 1) / 2, false, self->work);
+}
+
+//  The convex hull's nearest point to p, seen in a plane: pts[0..n), n >= 3.
+//  False when p is inside (or the hull is degenerate).
+typedef struct
+{
+    double x, y;
+} s_point_t;
+
+static double
+s_cross2 (s_point_t o, s_point_t a, s_point_t b)
+{
+    return (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x);
+}
+
+static int
+s_by_xy (const void *pa, const void *pb)
+{
+    const s_point_t *a = pa, *b = pb;
+    return a->x < b->x ? -1 : a->x > b->x ? 1 : (a->y < b->y ? -1 : a->y > b->y);
+}
+
+static bool
+s_outside_hull (s_point_t *pts, int n, s_point_t p, s_point_t *nearest)
+{
+    qsort (pts, (size_t) n, sizeof *pts, s_by_xy);
+    s_point_t hull[2 * FF_RIG_MAX_FEET + 1];
+    int h = 0;
+    for (int i = 0; i < n; i++) { //  the monotone chain, lower then upper
+        while (h >= 2 && s_cross2 (hull[h - 2], hull[h - 1], pts[i]) <= 0)
+            h--;
+        hull[h++] = pts[i];
+    }
+    for (int i = n - 2, lower = h + 1; i >= 0; i--) {
+        while (h >= lower && s_cross2 (hull[h - 2], hull[h - 1], pts[i]) <= 0)
+            h--;
+        hull[h++] = pts[i];
+    }
+    h--; //  the first point closes it
+    if (h < 3)
+        return false;
+    bool inside = true;
+    double best = INFINITY;
+    for (int i = 0; i < h; i++) {
+        s_point_t a = hull[i], b = hull[(i + 1) % h];
+        if (s_cross2 (a, b, p) < 0)
+            inside = false;
+        double dx = b.x - a.x, dy = b.y - a.y, len2 = dx * dx + dy * dy;
+        double t = len2 > 0 ? ((p.x - a.x) * dx + (p.y - a.y) * dy) / len2 : 0;
+        t = fmax (0, fmin (1, t));
+        s_point_t q = {a.x + t * dx, a.y + t * dy};
+        double d2 = (q.x - p.x) * (q.x - p.x) + (q.y - p.y) * (q.y - p.y);
+        if (d2 < best)
+            best = d2, *nearest = q;
+    }
+    return !inside;
+}
+
+//  Multipeds on floors and slopes: the centre of mass, seen along gravity's
+//  up, kept inside the standing feet's polygon (by a margin of 2% of the
+//  leg) by the least shift across gravity, smoothed; a few rounds, as
+//  smoothing gives some of each shift back.
+static void
+s_balance (s_solve_t *self, ff_vec3 gravity_up)
+{
+    const ff_rig_t *rig = self->rig;
+    if (rig->foot_count < 3)
+        return;
+    ff_frame_t plane = ff_frame_make (gravity_up, self->rest.forward, self->rest.side);
+    ff_vec3 com = ff_v3_sub (rig->com, rig->pivot);
+    double margin = 0.02 * self->leg;
+    for (int round = 0; round < 4; round++) {
+        s_rewind (self);
+        for (int k = 0; k < self->count; k++) {
+            s_frame_t *f = &self->f[k];
+            s_point_t pts[FF_RIG_MAX_FEET];
+            int n = 0;
+            for (int i = 0; i < rig->foot_count; i++) {
+                ff_vec3 foot = s_foot (self, i, k);
+                if (f->standing >> i & 1)
+                    pts[n++] = (s_point_t){ff_v3_dot (foot, plane.side),
+                                           ff_v3_dot (foot, plane.forward)};
+            }
+            if (n < 3 || ff_v3_dot (ff_quat_apply (f->plan, self->rest.up), gravity_up) < 0.5)
+                continue;
+            ff_vec3 pos;
+            ff_quat_t q;
+            s_pose (self, k, &pos, &q);
+            ff_vec3 mass = ff_v3_add (pos, ff_quat_apply (q, com));
+            s_point_t p = {ff_v3_dot (mass, plane.side), ff_v3_dot (mass, plane.forward)}, near = p;
+            if (!s_outside_hull (pts, n, p, &near))
+                continue;
+            double dx = near.x - p.x, dy = near.y - p.y, d = sqrt (dx * dx + dy * dy);
+            if (!(d > 0))
+                continue;
+            double go = (d + margin) / d;
+            f->shift = ff_v3_madd (ff_v3_madd (f->shift, plane.side, dx * go), plane.forward,
+                                   dy * go);
+        }
+        for (int axis = 0; axis < 3; axis++)
+            s_smooth (S_FIELD (self, 0, shift) + axis, self->count, S_STRIDE,
+                      (self->walk->frames_per_step + 3) / 4, false, self->work);
+    }
+}
+
+//  The regularisation of Lasry and Lions on frames: below `values` (every
+//  stride doubles) wherever they are, and with a second difference within
+//  +-limit. An infimal convolution with the parabola (limit / 4) t^2, then a
+//  supremal one with (limit / 2) t^2: the first is below the values and
+//  bends up no faster than limit / 2, the second below the first's values
+//  bends down no faster than limit and keeps that. Parabolas wider than
+//  the values' range cannot win, which bounds the window.
+static void
+s_regularise (double *values, int count, size_t stride, double limit, double *work)
+{
+    double lo = INFINITY, hi = -INFINITY;
+    for (int k = 0; k < count; k++) {
+        lo = fmin (lo, values[(size_t) k * stride]);
+        hi = fmax (hi, values[(size_t) k * stride]);
+    }
+    if (!(hi > lo) || !(limit > 0))
+        return;
+    double window = ceil (sqrt (4 * (hi - lo) / limit));
+    int w = window < count ? (int) window : count;
+    double *inf = work;
+    for (int t = 0; t < count; t++) {
+        double best = values[(size_t) t * stride];
+        for (int j = t - w < 0 ? 0 : t - w; j <= t + w && j < count; j++)
+            best = fmin (best, values[(size_t) j * stride] + limit / 4 * (t - j) * (t - j));
+        inf[t] = best;
+    }
+    for (int t = 0; t < count; t++) {
+        double best = inf[t];
+        for (int j = t - w < 0 ? 0 : t - w; j <= t + w && j < count; j++)
+            best = fmax (best, inf[j] - limit / 2 * (t - j) * (t - j));
+        values[(size_t) t * stride] = best;
+    }
+}
+
+//  The height: as high as the standing legs allow, never above the rest
+//  height, dipped in the gait's rhythm by `bob` below the best the legs
+//  allow around it, then regularised twice: to FF__BODY_ACCELERATION, and
+//  gently (FF__BODY_END_ACCELERATION) for the walk's ends, where the body
+//  starts from rest and comes back to it; the two blended by the ease.
+//  Then every standing leg is checked at the solved pose (the pitch, the
+//  sway and the blend move hips too): where one still overreaches, the
+//  target there is lowered and the height solved again.
+static void
+s_regularise_blend (s_solve_t *self, double limit, double gentle)
+{
+    for (int k = 0; k < self->count; k++)
+        self->f[k].height = self->gentle[k] = self->f[k].target;
+    s_regularise (S_FIELD (self, 0, height), self->count, S_STRIDE, limit, self->work);
+    s_regularise (self->gentle, self->count, 1, gentle, self->work);
+    for (int k = 0; k < self->count; k++) {
+        s_frame_t *f = &self->f[k];
+        f->height = f->ease * f->height + (1 - f->ease) * self->gentle[k];
+    }
+}
+
+static int
+s_heights (s_solve_t *self)
+{
+    const ff_rig_t *rig = self->rig;
+    ff_walk_t *walk = self->walk;
+    double per_frame = self->leg / (walk->fps * walk->fps);
+    //  a tenth in hand: the regularisation is exact only between frames' parabolas
+    double limit = 0.85 * FF__BODY_ACCELERATION * per_frame;
+    double gentle = 0.85 * FF__BODY_END_ACCELERATION * per_frame;
+    int over = 0;
+    double fore, hind;
+    s_rewind (self);
+    for (int k = 0; k < self->count; k++)
+        self->f[k].height = fmin (0, s_top (self, k, &fore, &hind, &over));
+    //  the rhythm: a dip by bob below the best the legs allow within half a
+    //  step either side
+    int half = (walk->frames_per_step + 1) / 2;
+    for (int k = 0; k < self->count; k++) {
+        double best = -INFINITY;
+        for (int j = k - half < 0 ? 0 : k - half; j <= k + half && j < self->count; j++)
+            best = fmax (best, self->f[j].height);
+        self->f[k].target = fmin (self->f[k].height, best - rig->bob * self->f[k].dip);
+    }
+    s_regularise_blend (self, limit, gentle);
+    for (int round = 0; round < 6; round++) {
+        bool lowered = false;
+        s_rewind (self);
+        for (int k = 0; k < self->count; k++) {
+            s_frame_t *f = &self->f[k];
+            double top = s_top (self, k, &fore, &hind, &(int){0});
+            if (f->height > top) {
+                f->target = fmin (f->target, f->height - (f->height - top) * 1.5 - 1e-6);
+                lowered = true;
+            }
+        }
+        if (!lowered)
+            break;
+        s_regularise_blend (self, limit, gentle);
+    }
+    return over;
+}
+
+//  -------------------------------------------------------------------------
+
+int
+ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, ff__tolerance_t tolerance,
+                ff__body_warn_fn *warn, void *arg)
+{
+    const ff_rig_t *rig = &walk->rig;
+    if (walk->body.count < 2 || !(walk->end_frame > walk->start_frame))
+        return 0; //  standing still: the plan is the body
+    s_solve_t self = {.walk = walk, .rig = rig};
+    self.rest = ff_frame_make (rig->up, rig->forward, rig->forward);
+    double span = walk->end_frame - walk->start_frame;
+    self.count = (int) floor (span) + 1 + (span - floor (span) > 1e-9);
+    int filter = self.count + 2 * walk->frames_per_step * rig->group_count + 8;
+    self.f = calloc ((size_t) self.count, sizeof *self.f);
+    self.work = malloc ((size_t) filter * sizeof *self.work);
+    self.gentle = malloc ((size_t) self.count * sizeof *self.gentle);
+    ff__sample_t *samples = malloc ((size_t) self.count * sizeof *samples);
+    ff_track_t body = {0};
+    int rc = -1;
+    if (!self.f || !self.work || !self.gentle || !samples)
+        goto done;
+    ff_vec3 centre = ff_v3 (0, 0, 0);
+    for (int i = 0; i < rig->foot_count; i++) {
+        centre = ff_v3_add (centre, rig->feet[i].rest);
+        self.leg += rig->feet[i].leg_length / rig->foot_count;
+    }
+    self.offset = ff_v3_sub (rig->pivot, ff_v3_scale (centre, 1.0 / rig->foot_count));
+    self.slack = tolerance.position / 10 + 1e-6 * self.leg;
+
+    s_plan (&self, gravity_up);
+    s_gait (&self);
+    s_carry (&self);
+    if (rig->body_mode == FF_BODY_ALIGNED)
+        s_pitch (&self);
+    s_balance (&self, gravity_up);
+    int over = s_heights (&self);
+    if (over && warn) {
+        char text[200];
+        snprintf (text, sizeof text,
+                  "a standing leg could not keep within its reach (the foot too far across for "
+                  "the leg's length) %d times: the body was held as low as it goes",
+                  over);
+        warn (arg, text);
+    }
+    for (int k = 0; k < self.count; k++) {
+        ff__sample_t *s = &samples[k];
+        s->frame = s_frame_at (&self, k);
+        s_pose (&self, k, &s->pos, &s->q);
+        s->euler = ff_quat_to_euler_xyz (s->q, k ? &samples[k - 1].euler : NULL);
+    }
+    ff__tolerance_t fine = {tolerance.position / 10, tolerance.degrees / 2};
+    //  (the slack above keeps the legs within reach through this rounding)
+    if (ff__keys_reduce (samples, self.count, fine, &body))
+        goto done;
+    free (walk->body.keys);
+    walk->body = body;
+    body.keys = NULL;
+    rc = 0;
+done:
+    free (body.keys);
+    free (self.f);
+    free (self.work);
+    free (self.gentle);
+    free (samples);
+    return rc;
+}

@@ -1,0 +1,65 @@
+/*  ff_walk_body.h - the natural style's body: solved at every frame from
+    the feet the earlier stages keyed (issue "A body that walks").
+
+    The step-by-step planner keys the body once a step (where the thesis
+    puts it: the feet's centroid plus the rest offset, turned to the
+    planned heading and up). That track is the plan; this stage replaces it
+    with a body that walks, frame by frame:
+
+    - carried along by the feet's centroid averaged over a gait cycle (twice:
+      its speed ramps up over the first cycle and down over the last, with
+      no lurch at each step), and turned by the plan's rotations
+      interpolated smoothly between steps;
+    - aligned bodies (multipeds) have their roll off the world's up drawn
+      back by FF__BODY_ROLL_TO_UP, and pitch so that the fore and the hind
+      legs each keep their reach: the spine follows the ground;
+    - swayed across towards the standing feet by the rig's `sway`;
+    - as high as the standing legs allow: every standing leg's hip (the
+      rig's `feet[i].hip`, carried by the body) within reach.max x its
+      `leg_length` of its foot's key point, never above the rest height,
+      dipped in the gait's rhythm by the rig's `bob` (lowest as a foot
+      lands), and its vertical acceleration at most FF__BODY_ACCELERATION x
+      the mean leg length (m/s^2), by a Lasry-Lions regularisation that
+      stays below the reach limit;
+    - multipeds: the centre of mass (the rig's `com`) kept over the polygon
+      of the standing feet, seen along the world's up, by the least shift
+      that does it (not on walls and ceilings, where the feet hold on).
+
+    The result is sampled at every frame and reduced to keys as the feet
+    are (ff_walk_keys.h), within a tenth of the walk's tolerance: the body's
+    curves are gentle, and its velocity under linear playback must not jump.
+
+    Internal to the engine (ff__).
+*/
+#ifndef FF_WALK_BODY_H_INCLUDED
+#define FF_WALK_BODY_H_INCLUDED
+
+#include "ff_walk.h"
+#include "ff_walk_keys.h"
+
+//  The most the body's height accelerates, per metre of mean leg length, in
+//  m/s^2 (3 m/s^2 for the biped template's 1 m legs).
+#define FF__BODY_ACCELERATION 3.0
+//  ... and at the walk's ends, over the first and the last step, fading to
+//  the above over the next: the body starts from rest and comes back to it
+//  without a jolt (0.5 m/s^2 is 0.02 m/s a frame at 24 fps).
+#define FF__BODY_END_ACCELERATION 0.5
+//  How much of an aligned body's roll off the world's up is drawn back (0:
+//  the ground's roll, 1: none).
+#define FF__BODY_ROLL_TO_UP 0.5
+//  The most a multiped's spine pitches off the plan to keep its legs'
+//  reach, in radians.
+#define FF__BODY_MAX_PITCH 0.5
+
+//  A message for the walk's warnings.
+typedef void (ff__body_warn_fn) (void *arg, const char *text);
+
+//  Solve the body of a walk whose feet are keyed and whose body track holds
+//  the plan (a key at the start and after each step): walk->body is
+//  replaced. gravity_up is the placed rig's up. Warnings (legs that could
+//  not keep their reach) go to warn (arg, text). 0, or -1 when out of
+//  memory (walk->body is then unchanged).
+int ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, ff__tolerance_t tolerance,
+                    ff__body_warn_fn *warn, void *arg);
+
+#endif
