@@ -693,7 +693,7 @@ ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *
             rig->step_height = 0.15;
             rig->foot_radius = 0.06; //  half a shoe's width
             rig->sole = (ff_sole_t){0.26, 0.10, 0.06, 0.14};
-            rig->bob = 0.035, rig->sway = 0.03, rig->duty_factor = 0.6;
+            rig->bob = 0.045, rig->sway = 0.03, rig->duty_factor = 0.6;
             rig->body_mode = FF_BODY_UPRIGHT;
             break;
         case FF_RIG_QUADRUPED:

@@ -18,6 +18,8 @@ typedef struct
     double target;    //  the highest the pivot may be (along the plan's up, from nominal)
     double height;    //  ... and where it is
     double ease;      //  0 at the walk's ends, 1 from a cycle in: how much rhythm the body has
+    double base;      //  the pivot's height along gravity's up, its own height 0
+    double lean;      //  how much of a move along the plan's up is along gravity's (>= 0.5)
     uint64_t standing; //  bit i: foot i on the ground
 } s_frame_t;
 
@@ -33,6 +35,7 @@ typedef struct
     ff_vec3 offset;    //  the pivot from the feet's rest centroid, in the rig's coordinates
     double leg;        //  the mean leg length
     double slack;      //  how far inside its reach a leg is kept: the keys' rounding
+    ff_vec3 gravity_up;
     int cursor[FF_RIG_MAX_FEET];
 } s_solve_t;
 
@@ -387,7 +390,7 @@ s_balance (s_solve_t *self, ff_vec3 gravity_up)
     ff_frame_t plane = ff_frame_make (gravity_up, self->rest.forward, self->rest.side);
     ff_vec3 com = ff_v3_sub (rig->com, rig->pivot);
     double margin = 0.02 * self->leg;
-    for (int round = 0; round < 4; round++) {
+    for (int round = 0; round < 8; round++) {
         s_rewind (self);
         for (int k = 0; k < self->count; k++) {
             s_frame_t *f = &self->f[k];
@@ -463,16 +466,27 @@ s_regularise (double *values, int count, size_t stride, double limit, double *wo
 //  Then every standing leg is checked at the solved pose (the pitch, the
 //  sway and the blend move hips too): where one still overreaches, the
 //  target there is lowered and the height solved again.
+//  Regularised as heights along gravity's up, the pivot's whole height (the
+//  feet's path over hills and its own dip): that is what accelerates.
 static void
-s_regularise_blend (s_solve_t *self, double limit, double gentle)
+s_regularise_blend (s_solve_t *self, double limit, double gentle, double bound)
 {
-    for (int k = 0; k < self->count; k++)
-        self->f[k].height = self->gentle[k] = self->f[k].target;
+    for (int k = 0; k < self->count; k++) {
+        s_frame_t *f = &self->f[k];
+        f->height = self->gentle[k] = f->base + f->lean * f->target;
+    }
     s_regularise (S_FIELD (self, 0, height), self->count, S_STRIDE, limit, self->work);
     s_regularise (self->gentle, self->count, 1, gentle, self->work);
+    //  blended, and once more to the bound itself: the blend's own bends
+    //  (where the ease turns) may pass it
     for (int k = 0; k < self->count; k++) {
         s_frame_t *f = &self->f[k];
         f->height = f->ease * f->height + (1 - f->ease) * self->gentle[k];
+    }
+    s_regularise (S_FIELD (self, 0, height), self->count, S_STRIDE, bound, self->work);
+    for (int k = 0; k < self->count; k++) {
+        s_frame_t *f = &self->f[k];
+        f->height = (f->height - f->base) / f->lean;
     }
 }
 
@@ -485,11 +499,20 @@ s_heights (s_solve_t *self)
     //  a tenth in hand: the regularisation is exact only between frames' parabolas
     double limit = 0.85 * FF__BODY_ACCELERATION * per_frame;
     double gentle = 0.85 * FF__BODY_END_ACCELERATION * per_frame;
+    double bound = 0.92 * FF__BODY_ACCELERATION * per_frame; //  the keys' rounding in hand
     int over = 0;
     double fore, hind;
     s_rewind (self);
-    for (int k = 0; k < self->count; k++)
-        self->f[k].height = fmin (0, s_top (self, k, &fore, &hind, &over));
+    for (int k = 0; k < self->count; k++) {
+        s_frame_t *f = &self->f[k];
+        f->height = 0;
+        ff_vec3 pos;
+        ff_quat_t q;
+        s_pose (self, k, &pos, &q);
+        f->base = ff_v3_dot (pos, self->gravity_up);
+        f->lean = fmax (0.5, ff_v3_dot (ff_quat_apply (f->plan, self->rest.up), self->gravity_up));
+        f->height = fmin (0, s_top (self, k, &fore, &hind, &over));
+    }
     //  the rhythm: a dip by bob below the best the legs allow within half a
     //  step either side
     int half = (walk->frames_per_step + 1) / 2;
@@ -499,7 +522,7 @@ s_heights (s_solve_t *self)
             best = fmax (best, self->f[j].height);
         self->f[k].target = fmin (self->f[k].height, best - rig->bob * self->f[k].dip);
     }
-    s_regularise_blend (self, limit, gentle);
+    s_regularise_blend (self, limit, gentle, bound);
     for (int round = 0; round < 6; round++) {
         bool lowered = false;
         s_rewind (self);
@@ -513,7 +536,7 @@ s_heights (s_solve_t *self)
         }
         if (!lowered)
             break;
-        s_regularise_blend (self, limit, gentle);
+        s_regularise_blend (self, limit, gentle, bound);
     }
     return over;
 }
@@ -527,7 +550,7 @@ ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, ff__tolerance_t tolerance,
     const ff_rig_t *rig = &walk->rig;
     if (walk->body.count < 2 || !(walk->end_frame > walk->start_frame))
         return 0; //  standing still: the plan is the body
-    s_solve_t self = {.walk = walk, .rig = rig};
+    s_solve_t self = {.walk = walk, .rig = rig, .gravity_up = gravity_up};
     self.rest = ff_frame_make (rig->up, rig->forward, rig->forward);
     double span = walk->end_frame - walk->start_frame;
     self.count = (int) floor (span) + 1 + (span - floor (span) > 1e-9);
@@ -546,7 +569,7 @@ ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, ff__tolerance_t tolerance,
         self.leg += rig->feet[i].leg_length / rig->foot_count;
     }
     self.offset = ff_v3_sub (rig->pivot, ff_v3_scale (centre, 1.0 / rig->foot_count));
-    self.slack = tolerance.position / 10 + 1e-6 * self.leg;
+    self.slack = fmin (tolerance.position / 10, 1e-4 * self.leg) + 1e-6 * self.leg;
 
     s_plan (&self, gravity_up);
     s_gait (&self);
@@ -569,7 +592,11 @@ ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, ff__tolerance_t tolerance,
         s_pose (&self, k, &s->pos, &s->q);
         s->euler = ff_quat_to_euler_xyz (s->q, k ? &samples[k - 1].euler : NULL);
     }
-    ff__tolerance_t fine = {tolerance.position / 10, tolerance.degrees / 2};
+    //  a tenth of the walk's tolerance, and at most 0.01% of the leg: a
+    //  small rig's body accelerates little, and its keys' rounding must not
+    //  add to that
+    ff__tolerance_t fine = {fmin (tolerance.position / 10, 1e-4 * self.leg),
+                            tolerance.degrees / 2};
     //  (the slack above keeps the legs within reach through this rounding)
     if (ff__keys_reduce (samples, self.count, fine, &body))
         goto done;

@@ -50,6 +50,7 @@ FF_TEST (walk_foot_rolls_off_the_ball_and_swings_eased)
 FF_TEST (walk_foot_lifts_before_moving_at_a_riser)
 FF_TEST (walk_natural_holds_planted_feet_and_keeps_to_the_path)
 FF_TEST (walk_natural_turns_within_the_step_width)
+FF_TEST (walk_natural_body_keeps_the_legs_within_reach)
 FF_TEST (walk_rejects_bad_parameters)
 /* writers */
 FF_TEST (writers_golden_mel)

@@ -99,6 +99,28 @@ test_rig_errors_name_the_field (void)
          "\"group\": \"a\"}]}",
          "step_length: expected a number"},
         {"{\"body\": {\"pivot\": [0,1,0]}, \"feet\": [{\"name\": \"f\", \"rest\": [0,0,0], "
+         "\"group\": \"a\"}], \"step_length\": 1, \"reach\": {\"max\": 0.5, \"min\": 0.7}}",
+         "reach: min 0.7 and max 0.5 must be 0 <= min < max <= 1.5"},
+        {"{\"body\": {\"pivot\": [0,1,0]}, \"feet\": [{\"name\": \"f\", \"rest\": [0,0,0], "
+         "\"group\": \"a\"}], \"step_length\": 1, \"reach\": {\"most\": 0.9}}",
+         "reach: 'most' is not a rig field"},
+        {"{\"body\": {\"pivot\": [0,1,0]}, \"feet\": [{\"name\": \"f\", \"rest\": [0,0,0], "
+         "\"group\": \"a\", \"leg_length\": -1}], \"step_length\": 1}",
+         "feet[0].leg_length"},
+        {"{\"body\": {\"pivot\": [0,0,0]}, \"feet\": [{\"name\": \"f\", \"rest\": [0,0,0], "
+         "\"group\": \"a\"}], \"step_length\": 1}",
+         "feet[0].leg_length: 0 must be in (0, 1000]"},
+        {"{\"body\": {\"pivot\": [0,1,0]}, \"feet\": [{\"name\": \"f\", \"rest\": [0,0,0], "
+         "\"group\": \"a\"}, {\"name\": \"g\", \"rest\": [0,0,1], \"group\": \"b\"}], "
+         "\"step_length\": 1, \"duty_factor\": 0.3}",
+         "duty_factor: 0.3, but with 2 gait groups"},
+        {"{\"body\": {\"pivot\": [0,1,0]}, \"feet\": [{\"name\": \"f\", \"rest\": [0,0,0], "
+         "\"group\": \"a\"}], \"step_length\": 1, \"bob\": 2}",
+         "bob, sway: at most the leg's length"},
+        {"{\"body\": {\"pivot\": [0,1,0]}, \"feet\": [{\"name\": \"f\", \"rest\": [0,0,0], "
+         "\"group\": \"a\"}], \"step_length\": 1, \"com\": [0, 1]}",
+         "com: expected an array of 3 numbers"},
+        {"{\"body\": {\"pivot\": [0,1,0]}, \"feet\": [{\"name\": \"f\", \"rest\": [0,0,0], "
          "\"group\": \"a\"}], \"step_length\": -1}",
          "step_length: -1 is outside"},
         {"{\"body\": {\"pivot\": [0,1,0]}, \"feet\": [{\"name\": \"f\", \"rest\": [0,0,0], "

@@ -365,3 +365,67 @@ test_walk_natural_turns_within_the_step_width (void)
     }
     ff_grid_destroy (&floor);
 }
+
+//  -------------------------------------------------------------------------
+//  The body (ff_walk_body.c): on hills, every standing leg's hip within its
+//  reach at every frame as the keys play back, the pivot never above its
+//  rest height over the feet, and keyed between the steps (it bobs).
+
+static ff_vec3
+s_played (const ff_track_t *track, double frame)
+{
+    int k = 0;
+    while (k + 1 < track->count && track->keys[k + 1].frame <= frame)
+        k++;
+    if (k + 1 >= track->count || frame <= track->keys[k].frame)
+        return track->keys[k].pos;
+    const ff_key_t *a = &track->keys[k], *b = &track->keys[k + 1];
+    return ff_v3_lerp (a->pos, b->pos, (frame - a->frame) / (b->frame - a->frame));
+}
+
+static ff_vec3
+s_played_rot (const ff_track_t *track, double frame)
+{
+    int k = 0;
+    while (k + 1 < track->count && track->keys[k + 1].frame <= frame)
+        k++;
+    if (k + 1 >= track->count || frame <= track->keys[k].frame)
+        return track->keys[k].rot;
+    const ff_key_t *a = &track->keys[k], *b = &track->keys[k + 1];
+    return ff_v3_lerp (a->rot, b->rot, (frame - a->frame) / (b->frame - a->frame));
+}
+
+void
+test_walk_natural_body_keeps_the_legs_within_reach (void)
+{
+    ff_grid_t *grid = s_grid (FF_GEN_HILLS, 12, 0.05, NAN);
+    ff_rig_t rig = s_biped ();
+    ff_walk_params_t p = ff_walk_params_default ();
+    p.steps = 10;
+    ff_err_t err;
+    ff_walk_t *walk = ff_walk_generate (grid, &rig, &p, &err);
+    FF_CHECK_MSG (walk, "%s", err.message);
+    FF_CHECK (walk->body.count > 3 * (walk->steps_done + 1));
+    int checked = 0;
+    for (double frame = walk->start_frame; frame <= walk->end_frame; frame += 1) {
+        ff_vec3 pos = s_played (&walk->body, frame);
+        ff_quat_t q = ff_euler_xyz_to_quat (s_played_rot (&walk->body, frame));
+        for (int i = 0; i < rig.foot_count; i++) {
+            bool swinging = false;
+            for (int s = 0; s < walk->step_count; s++)
+                swinging |= walk->steps[s].foot == i && walk->steps[s].start_frame < frame
+                            && frame < walk->steps[s].end_frame;
+            if (swinging)
+                continue;
+            const ff_foot_t *foot = &walk->rig.feet[i];
+            ff_vec3 hip = ff_v3_add (pos, ff_quat_apply (q, ff_v3_sub (foot->hip, rig.pivot)));
+            double reach = ff_v3_len (ff_v3_sub (hip, s_played (&walk->feet[i], frame)));
+            FF_CHECK_MSG (reach <= walk->rig.reach_max * foot->leg_length + 1e-5,
+                          "frame %g %s: %g of %g", frame, foot->name, reach, foot->leg_length);
+            checked++;
+        }
+    }
+    FF_CHECK (checked > walk->steps_done * p.frames_per_step);
+    ff_walk_destroy (&walk);
+    ff_grid_destroy (&grid);
+}

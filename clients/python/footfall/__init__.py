@@ -31,11 +31,11 @@ __version__ = "0.4.0"
 # `python3 -m footfall --help` (and a Maya or Blender start-up) does not pay
 # for numpy and ZeroMQ until a terrain or a farm is really needed.
 _LAZY = {"Client": "client", "LocalEngine": "local", "Rig": "rig", "RigBody": "rig",
-         "RigFoot": "rig", "RigSole": "rig", "Walk": "walk", "Step": "walk", "Track": "walk",
-         "Key": "walk", "Terrain": "terrain", "format_number": "number"}
+         "RigFoot": "rig", "RigReach": "rig", "RigSole": "rig", "Walk": "walk", "Step": "walk",
+         "Track": "walk", "Key": "walk", "Terrain": "terrain", "format_number": "number"}
 
-__all__ = ["Client", "LocalEngine", "Rig", "RigBody", "RigFoot", "RigSole", "Walk", "Step",
-           "Track", "Key", "Terrain", "FootfallError", "FootfallTimeout", "BatchError",
+__all__ = ["Client", "LocalEngine", "Rig", "RigBody", "RigFoot", "RigReach", "RigSole", "Walk",
+           "Step", "Track", "Key", "Terrain", "FootfallError", "FootfallTimeout", "BatchError",
            "format_number"]
 
 

@@ -4,7 +4,9 @@ A ``Rig`` names the body and its pivot, the way the rig faces and its up,
 every foot with its rest position and gait group, the order the groups step
 in, the step's length and height, the body mode, and how its walks are made:
 the style (``natural`` or ``thesis``), the sole each landing is fitted by and
-the least step width. It is checked, filled
+the least step width, and the natural body: each leg's hip and length, the
+reach its standing legs keep, the centre of mass, the bob and sway and the
+duty factor. It is checked, filled
 with the engine's defaults and rounded to float32 when it is made (whether
 in code, from JSON or from a template), exactly as ``ff_rig_parse`` and
 ``ff_rig_validate`` do, with the same messages; ``to_json`` then writes what
@@ -20,7 +22,8 @@ from .errors import FootfallError
 from .files import write_file
 from .number import f32, format_number
 
-__all__ = ["Rig", "RigBody", "RigFoot", "RigSole", "TEMPLATES", "STYLES", "is_valid_name"]
+__all__ = ["Rig", "RigBody", "RigFoot", "RigReach", "RigSole", "TEMPLATES", "STYLES",
+           "is_valid_name"]
 
 TEMPLATES = ("biped", "quadruped", "hexapod", "spider")
 #: The walk styles, by their names in rig and walk files (ff_style_name).
@@ -31,8 +34,10 @@ _NAME_MAX = 63
 _COORD_LIMIT = 1e9
 _FIELDS = ("format", "version", "name", "body", "forward", "up", "feet", "gait", "step_length",
            "step_height", "foot_radius", "clearance", "max_angle", "body_mode", "style", "sole",
-           "min_step_width")
+           "min_step_width", "reach", "com", "bob", "sway", "duty_factor")
+_FOOT_FIELDS = ("name", "rest", "group", "hip", "leg_length")
 _SOLE_FIELDS = ("length", "width", "heel", "ball")
+_REACH_FIELDS = ("max", "min")
 
 
 def is_valid_name(text):
@@ -73,6 +78,18 @@ def _normalize(a):
         return (0.0, 0.0, 0.0)
     s = 1.0 / length
     return (a[0] * s, a[1] * s, a[2] * s)
+
+
+def _sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _madd(a, b, s):
+    return (a[0] + b[0] * s, a[1] + b[1] * s, a[2] + b[2] * s)
+
+
+def _is_finite(a):
+    return all(math.isfinite(v) for v in a)
 
 
 def _reject(a, n):
@@ -161,10 +178,16 @@ class RigBody:
 @dataclass
 class RigFoot:
     """A foot: the node its keys go to, its rest position in the rig's
-    coordinates, and its gait group."""
+    coordinates, and its gait group; for the natural body, the leg's ``hip``
+    (its root, in the rig's coordinates, carried by the body) and its
+    ``leg_length`` (hip to foot, straight). Left out, the hip is the rest
+    position raised along up to the pivot's height and the length the hip's
+    distance from the rest position."""
     name: str
     rest: tuple
     group: str
+    hip: tuple = None
+    leg_length: float = None
 
 
 @dataclass
@@ -177,6 +200,15 @@ class RigSole:
     width: float
     heel: float
     ball: float
+
+
+@dataclass
+class RigReach:
+    """(natural) How far every standing leg's hip lies from its foot, as a
+    fraction of the leg's length: at most ``max`` (default 0.97), at least
+    ``min`` (0.6). Either may be left out (None)."""
+    max: float = None
+    min: float = None
 
 
 @dataclass
@@ -197,7 +229,12 @@ class Rig:
     the order the feet name them, ``style`` natural, ``sole`` the size the
     foot_radius suggests: a width of 5/3 foot_radius, 2.6 widths long, heel
     0.6 and ball 1.4 widths, ``min_step_width`` 0.5; a ``RigSole`` or a dict
-    gives all four of its fields); ``forward`` and ``up`` are normalised and
+    gives all four of its fields; each foot's ``hip`` and ``leg_length`` as
+    ``RigFoot`` says, ``reach`` (a ``RigReach`` or a dict with ``max`` and
+    ``min``, either left out) 0.97 and 0.6, ``com`` the pivot, ``bob`` 3.5%
+    of the mean leg for two feet or fewer and 1% for more, ``sway`` 3% and
+    none, ``duty_factor`` the larger of 0.6 and 1 - 1/groups, at most 0.95);
+    ``forward`` and ``up`` are normalised and
     every number rounded to float32. A bad field raises
     ``FootfallError("bad_input", "NAME: field: what")`` in the engine's words.
     Change a rig by making a new one (``dataclasses.replace``): the defaults
@@ -218,6 +255,11 @@ class Rig:
     style: str = "natural"
     sole: RigSole = None
     min_step_width: float = None
+    reach: RigReach = None
+    com: tuple = None
+    bob: float = None
+    sway: float = None
+    duty_factor: float = None
 
     def __post_init__(self):
         self._check("rig")
@@ -251,13 +293,16 @@ class Rig:
         parsed = []
         for i, foot in enumerate(feet):
             if isinstance(foot, dict):
-                _unknown_keys(foot, ("name", "rest", "group"), f"feet[{i}]")
-                foot = RigFoot(foot.get("name"), foot.get("rest"), foot.get("group"))
+                _unknown_keys(foot, _FOOT_FIELDS, f"feet[{i}]")
+                foot = RigFoot(*(_given(foot, key) for key in _FOOT_FIELDS))
             elif not isinstance(foot, RigFoot):
                 raise _bad(f"feet[{i}]: expected an object")
-            parsed.append(RigFoot(_name(foot.name, f"feet[{i}].name"),
-                                  _vector(foot.rest, f"feet[{i}].rest"),
-                                  _name(foot.group, f"feet[{i}].group")))
+            parsed.append(RigFoot(
+                _name(foot.name, f"feet[{i}].name"), _vector(foot.rest, f"feet[{i}].rest"),
+                _name(foot.group, f"feet[{i}].group"),
+                None if foot.hip is None else _vector(foot.hip, f"feet[{i}].hip"),
+                None if foot.leg_length is None
+                else _number(foot.leg_length, f"feet[{i}].leg_length", 1e-6, 1000)))
         self.feet = parsed
         self.gait = self._parse_gait()
         if self.body_mode not in ("upright", "aligned"):
@@ -292,6 +337,29 @@ class Rig:
         self.sole = sole
         if self.min_step_width is not None:
             self.min_step_width = _number(self.min_step_width, "min_step_width", 0, 1)
+        self._parse_body_fields()
+
+    def _parse_body_fields(self):
+        """ff_rig.c's s_parse_body_fields: reach (max and min, either left
+        out), com, bob, sway, duty_factor."""
+        reach = self.reach
+        if reach is not None:
+            if isinstance(reach, RigReach):
+                reach = {k: getattr(reach, k) for k in _REACH_FIELDS
+                         if getattr(reach, k) is not None}
+            if not isinstance(reach, dict):
+                raise _bad("reach: expected an object with max and min")
+            _unknown_keys(reach, _REACH_FIELDS, "reach")
+            reach = RigReach(
+                _number(reach["max"], "reach.max", 0.05, 1.5) if "max" in reach else None,
+                _number(reach["min"], "reach.min", 0, 1.5) if "min" in reach else None)
+        self.reach = reach
+        if self.com is not None:
+            self.com = _vector(self.com, "com")
+        for key, hi in (("bob", 1000), ("sway", 1000), ("duty_factor", 0.95)):
+            value = getattr(self, key)
+            if value is not None:
+                setattr(self, key, _number(value, key, 0, hi))
 
     def _parse_gait(self):
         groups = []
@@ -352,14 +420,76 @@ class Rig:
             self.min_step_width = 0.5
         if not 0 <= self.min_step_width <= 1:
             raise _bad("min_step_width: %g is outside [0, 1]" % self.min_step_width)
+        self._validate_body()
         self.body = RigBody(self.body.name, _f32_vector(self.body.pivot))
         self.forward = _f32_vector(self.forward)
         self.up = _f32_vector(self.up)
-        self.feet = [RigFoot(f.name, _f32_vector(f.rest), f.group) for f in self.feet]
+        self.feet = [RigFoot(f.name, _f32_vector(f.rest), f.group, _f32_vector(f.hip),
+                             f32(f.leg_length)) for f in self.feet]
         for key in ("step_length", "step_height", "foot_radius", "clearance", "max_angle",
-                    "min_step_width"):
+                    "min_step_width", "bob", "sway", "duty_factor"):
             setattr(self, key, f32(getattr(self, key)))
         self.sole = RigSole(*(f32(getattr(self.sole, k)) for k in _SOLE_FIELDS))
+        self.reach = RigReach(f32(self.reach.max), f32(self.reach.min))
+        self.com = _f32_vector(self.com)
+
+    def _validate_body(self):
+        """ff_rig.c's s_validate_body: each leg's hip (the rest position
+        raised to the pivot's height along up) and length (the hip's distance
+        from the rest position), unless given; reach 0.6 to 0.97; the centre
+        of mass at the pivot; bob and sway from the mean leg; the duty factor
+        the larger of 0.6 and 1 - 1/groups. As in the engine, a hip of zeros
+        without a leg_length, a duty_factor of 0 and a reach of zeros count
+        as left out."""
+        nan = math.nan
+        legs = 0.0
+        feet = []
+        for i, foot in enumerate(self.feet):
+            hip = (nan, nan, nan) if foot.hip is None else foot.hip
+            leg = nan if foot.leg_length is None else foot.leg_length
+            if not _is_finite(hip) or (hip[0] == 0 and hip[1] == 0 and hip[2] == 0
+                                       and not leg > 0):
+                hip = _madd(foot.rest, self.up, _dot(_sub(self.body.pivot, foot.rest), self.up))
+            if not leg > 0:
+                d = _sub(hip, foot.rest)
+                leg = math.sqrt(_dot(d, d))
+            if not (leg > 1e-6 and leg <= 1000):
+                raise _bad("feet[%d].leg_length: %g must be in (0, 1000] (give the leg's hip "
+                           "above its rest position, or its length)" % (i, leg))
+            legs += leg / len(self.feet)
+            feet.append(RigFoot(foot.name, foot.rest, foot.group, hip, leg))
+        self.feet = feet
+        reach_max, reach_min = (nan, nan) if self.reach is None else (
+            nan if self.reach.max is None else self.reach.max,
+            nan if self.reach.min is None else self.reach.min)
+        if reach_max == 0 and reach_min == 0:
+            reach_max = reach_min = nan
+        if math.isnan(reach_max):
+            reach_max = 0.97
+        if math.isnan(reach_min):
+            reach_min = 0.6
+        if not (reach_min >= 0 and reach_min < reach_max and reach_max <= 1.5):
+            raise _bad("reach: min %g and max %g must be 0 <= min < max <= 1.5"
+                       % (reach_min, reach_max))
+        self.reach = RigReach(reach_max, reach_min)
+        if self.com is None or not _is_finite(self.com):
+            self.com = self.body.pivot
+        two = len(self.feet) <= 2
+        if self.bob is None:
+            self.bob = (0.035 if two else 0.01) * legs
+        if self.sway is None:
+            self.sway = (0.03 if two else 0.0) * legs
+        thesis = 1 - 1.0 / len(self.gait)
+        if self.duty_factor is None or self.duty_factor == 0:
+            self.duty_factor = max(0.6, thesis)
+        if self.duty_factor > 0.95:
+            self.duty_factor = 0.95
+        if not (self.duty_factor >= thesis - 1e-9 and self.duty_factor <= 0.95):
+            raise _bad("duty_factor: %g, but with %d gait groups a foot stands at least %g of "
+                       "the cycle (one group in the air at a time) and at most 0.95"
+                       % (self.duty_factor, len(self.gait), thesis))
+        if not (self.bob <= legs and self.sway <= legs):
+            raise _bad("bob, sway: at most the leg's length (%g)" % legs)
 
     def _validate_sole(self):
         """ff_rig.c's s_validate_sole: a rig without a sole (or with one all
@@ -409,6 +539,7 @@ class Rig:
             rig.clearance = rig.max_angle = None
             rig.body_mode, rig.style, rig.sole, rig.min_step_width = "upright", "natural", None, \
                 None
+            rig.reach = rig.com = rig.bob = rig.sway = rig.duty_factor = None
             for key, value in values.items():
                 setattr(rig, key, _Null if value is None else value)
             rig._parse_fields()
@@ -460,14 +591,21 @@ class Rig:
                ',\n  "feet": [\n']
         for i, foot in enumerate(self.feet):
             out += ['    {"name": ', s(foot.name), ', "rest": ', vector(foot.rest),
-                    ', "group": ', s(foot.group), "},\n" if i + 1 < len(self.feet) else "}\n"]
+                    ', "group": ', s(foot.group), ', "hip": ', vector(foot.hip),
+                    ', "leg_length": ', format_number(foot.leg_length),
+                    "},\n" if i + 1 < len(self.feet) else "}\n"]
         out += ['  ],\n  "gait": [', ", ".join(s(g) for g in self.gait), "]"]
         for key in ("step_length", "step_height", "foot_radius", "clearance", "max_angle"):
             out += [',\n  "', key, '": ', format_number(getattr(self, key))]
         out += [',\n  "body_mode": "', self.body_mode, '",\n  "style": "', self.style,
                 '",\n  "sole": {']
         out += [", ".join(f'"{k}": {format_number(getattr(self.sole, k))}' for k in _SOLE_FIELDS)]
-        out += ['},\n  "min_step_width": ', format_number(self.min_step_width), "\n}\n"]
+        out += ['},\n  "min_step_width": ', format_number(self.min_step_width),
+                ',\n  "reach": {"max": ', format_number(self.reach.max), ', "min": ',
+                format_number(self.reach.min), '},\n  "com": ', vector(self.com)]
+        for key in ("bob", "sway", "duty_factor"):
+            out += [',\n  "', key, '": ', format_number(getattr(self, key))]
+        out += ["\n}\n"]
         return "".join(out)
 
     def save(self, path):
@@ -493,6 +631,13 @@ class _NullType:
 _Null = _NullType()
 
 
+def _given(obj, key):
+    """obj[key] from parsed JSON: None when absent, _Null when null."""
+    if key not in obj:
+        return None
+    return _Null if obj[key] is None else obj[key]
+
+
 def _template(cls, kind, scale):
     """ff_rig_template: the same doubles, scaled the same way, then checked."""
     feet = []
@@ -501,12 +646,14 @@ def _template(cls, kind, scale):
         feet = [("L_foot", (0.1, 0.0, 0.0), "L"), ("R_foot", (-0.1, 0.0, 0.0), "R")]
         step_length, step_height, foot_radius, mode = 1.2, 0.15, 0.06, "upright"
         sole = (0.26, 0.10, 0.06, 0.14)
+        bob, sway, duty_factor = 0.035, 0.03, 0.6
     elif kind == "quadruped":
         pivot = (0.0, 0.6, 0.0)
         feet = [("LH_foot", (0.15, 0.0, -0.4), "LH"), ("LF_foot", (0.15, 0.0, 0.4), "LF"),
                 ("RH_foot", (-0.15, 0.0, -0.4), "RH"), ("RF_foot", (-0.15, 0.0, 0.4), "RF")]
         step_length, step_height, foot_radius, mode = 0.6, 0.1, None, "aligned"
         sole = (0.09, 0.07, 0.03, 0.04)  # a paw
+        bob, sway, duty_factor = 0.01, 0.005, 0.75
     elif kind == "hexapod":
         pivot = (0.0, 0.08, 0.0)
         feet = [("L1_foot", (0.15, 0.0, 0.1), "A"), ("R1_foot", (-0.15, 0.0, 0.1), "B"),
@@ -514,6 +661,7 @@ def _template(cls, kind, scale):
                 ("L3_foot", (0.15, 0.0, -0.1), "A"), ("R3_foot", (-0.15, 0.0, -0.1), "B")]
         step_length, step_height, foot_radius, mode = 0.1, 0.03, None, "aligned"
         sole = (0.02, 0.012, 0.005, 0.01)  # the tarsus' tip
+        bob, sway, duty_factor = 0.002, 0.0, 0.5  # alternating tripods
     else:
         pivot = (0.0, 0.06, 0.0)
         for k, degrees in enumerate((40.0, 75.0, 105.0, 140.0)):
@@ -524,6 +672,7 @@ def _template(cls, kind, scale):
                          "A" if k % 2 else "B"))
         step_length, step_height, foot_radius, mode = 0.08, 0.03, None, "aligned"
         sole = (0.016, 0.01, 0.004, 0.008)
+        bob, sway, duty_factor = 0.002, 0.0, 0.5  # alternating tetrapods
 
     def scaled(v):
         return (v[0] * scale, v[1] * scale, v[2] * scale)
@@ -532,7 +681,17 @@ def _template(cls, kind, scale):
     rig.name = kind
     rig.body = RigBody(f"{kind}_body", scaled(pivot))
     rig.forward, rig.up = (0.0, 0.0, 1.0), (0.0, 1.0, 0.0)
-    rig.feet = [RigFoot(n, scaled(rest), g) for n, rest, g in feet]
+    rig.feet = []
+    for n, rest, g in feet:
+        rest = scaled(rest)
+        hip = leg_length = None
+        if kind in ("hexapod", "spider"):
+            # legs splayed from hips near the body's middle, the rest pose at
+            # 85% of the leg's reach: a foot on a bump bends the leg
+            hip = (0.3 * rest[0], rig.body.pivot[1], 0.6 * rest[2])
+            d = _sub(hip, rest)
+            leg_length = math.sqrt(_dot(d, d)) / 0.85
+        rig.feet.append(RigFoot(n, rest, g, hip, leg_length))
     rig.gait = None
     rig.step_length = step_length * scale
     rig.step_height = step_height * scale
@@ -541,5 +700,7 @@ def _template(cls, kind, scale):
     rig.body_mode = mode
     rig.style, rig.min_step_width = "natural", None
     rig.sole = RigSole(*(x * scale for x in sole))
+    rig.reach = rig.com = None
+    rig.bob, rig.sway, rig.duty_factor = bob * scale, sway * scale, duty_factor
     rig._check(kind)
     return rig

@@ -1,0 +1,138 @@
+"""The natural style's body, measured as a character TD measures it
+(tests/lib/bodyfigures.py, from the walk JSON and the rig alone): every
+standing leg within its reach, the body's height accelerating within the
+documented bound, a biped's bob and sway on a level floor, a multiped's
+centre of mass over its standing feet. For the four templates on a level
+floor, hills, a 30 degree ramp (up, down, across) and stairs; the thesis
+style's body untouched.
+
+The bounds (docs/how-walks-are-made.md, "The body that walks"):
+- a standing leg's hip-to-foot distance at most reach.max x leg_length in
+  every frame (terrain sampled finely enough for the rig's steps: on
+  coarser samples the landings are rounded and a spider's legs can be
+  asked for more than they have; the walk warns);
+- the body's vertical acceleration at most FF__BODY_ACCELERATION (3 m/s^2)
+  x the mean leg length;
+- a biped on a level floor sways 2 to 4 cm and bobs 2.5 to 5 cm: at the
+  default 12 frames a step the acceleration bound allows 2.9 cm (the issue
+  asks 3 to 5; a slower cadence bobs more);
+- a multiped's centre of mass over its standing feet in 95% of frames on
+  floors and hills, 90% on a 30 degree ramp.
+"""
+
+import json
+import sys
+
+import pytest
+
+from cli_helpers import REPO, run, run_ok
+
+sys.path.insert(0, str(REPO / "tests" / "lib"))
+sys.path.insert(0, str(REPO / "clients" / "python"))
+import bodyfigures  # noqa: E402
+from footfall import Walk  # noqa: E402
+
+ACCELERATION = 3.0  # FF__BODY_ACCELERATION, per metre of leg
+TEMPLATES = ("biped", "quadruped", "hexapod", "spider")
+RIGS = {}
+
+
+def rig(kind):
+    if kind not in RIGS:
+        RIGS[kind] = json.loads(run_ok(["rig", "template", kind]))
+    return RIGS[kind]
+
+
+def mean_leg(kind):
+    feet = rig(kind)["feet"]
+    return sum(f["leg_length"] for f in feet) / len(feet)
+
+
+def walk(terrain, kind, *args):
+    code, out, err = run(["walk", "--terrain", terrain, "--rig", kind, *args])
+    assert code == 0, err
+    return Walk.from_json(out, "walk")
+
+
+def check_body(w, kind, **options):
+    f = bodyfigures.figures(w, rig(kind), **options)
+    reach = rig(kind)["reach"]["max"]
+    assert f["reach_over"] == 0, (
+        f"{f['reach_over']:.1%} of standing legs beyond {reach}: the longest {f['reach_max']:.4f}")
+    assert f["reach_max"] <= reach + 1e-4, f
+    bound = ACCELERATION * mean_leg(kind)
+    assert f["acceleration"] <= bound, f"vertical acceleration {f['acceleration']:.2f} > {bound}"
+    return f
+
+
+def separation(kind):
+    # fine enough for the rig's shortest step (docs/rig-format.md, "Terrain resolution")
+    return {"biped": 0.05, "quadruped": 0.03, "hexapod": 0.01, "spider": 0.01}[kind]
+
+
+def size(kind):
+    return {"biped": 12, "quadruped": 8, "hexapod": 4, "spider": 4}[kind]
+
+
+@pytest.mark.parametrize("kind", TEMPLATES)
+def test_level_floor(terrain, kind):
+    floor = terrain("plane", size(kind), separation(kind))
+    w = walk(floor, kind, "--steps", 12, "--at", f"0,{rig(kind)['body']['pivot'][1]},"
+             f"{-size(kind) / 4}")
+    f = check_body(w, kind)
+    if kind == "biped":
+        assert 0.025 <= f["bob"] <= 0.05, f"bob {f['bob']:.3f}"
+        assert 0.02 <= f["sway"] <= 0.04, f"sway {f['sway']:.3f}"
+    else:
+        assert f["support"] >= 0.95, f"centre of mass over the feet in {f['support']:.0%}"
+
+
+@pytest.mark.parametrize("kind", TEMPLATES)
+def test_hills(terrain, kind):
+    hills = terrain("hills", size(kind), separation(kind))
+    w = walk(hills, kind, "--steps", 12)
+    f = check_body(w, kind)
+    if kind != "biped":
+        assert f["support"] >= 0.95, f"centre of mass over the feet in {f['support']:.0%}"
+
+
+@pytest.mark.parametrize("facing", ["0,0,1", "0,0,-1", "1,0,0"])
+@pytest.mark.parametrize("kind", ["biped", "quadruped"])
+def test_a_thirty_degree_ramp(terrain, kind, facing):
+    ramp = terrain("tilted", 10, 0.03, "ffb", "--normal", "0,0.866,-0.5")
+    w = walk(ramp, kind, "--steps", 8, "--facing", facing)
+    f = check_body(w, kind)
+    if kind == "quadruped":
+        assert f["support"] >= 0.90, f"centre of mass over the feet in {f['support']:.0%}"
+
+
+def test_stairs(terrain):
+    stairs = terrain("stairs", 6, 0.02, "ffb", "--height", 0.15, "--tread", 0.3)
+    w = walk(stairs, "biped", "--steps", 8, "--at", "0,1,-1.2")
+    check_body(w, "biped")
+
+
+def test_the_body_is_keyed_between_the_steps(terrain):
+    """The natural body moves at every frame (bob, sway, a smooth path);
+    the thesis body keeps its key a step, to the byte as before."""
+    floor = terrain("plane", 12, 0.05)
+    natural = walk(floor, "biped", "--steps", 6)
+    thesis = walk(floor, "biped", "--steps", 6, "--style", "thesis")
+    assert len(thesis.body.keys) == thesis.steps_done + 1
+    assert len(natural.body.keys) > 3 * (natural.steps_done + 1)
+    heights = [k.pos[1] for k in natural.body.keys]
+    assert max(heights) - min(heights) > 0.01  # it bobs
+    assert max(heights) <= rig("biped")["body"]["pivot"][1]  # never above its rest height
+
+
+def test_a_short_leg_is_warned_of(terrain, tmp_path):
+    """A rig whose legs cannot reach the ground they stand on: the body is
+    held as low as it goes and the walk says so."""
+    r = dict(rig("biped"))
+    r["feet"] = [dict(f, leg_length=0.05) for f in r["feet"]]
+    r["bob"] = r["sway"] = 0
+    path = tmp_path / "short.json"
+    path.write_text(json.dumps(r))
+    floor = terrain("plane", 12, 0.05)
+    w = walk(floor, str(path), "--steps", 2)
+    assert any("could not keep within its reach" in x for x in w.warnings), w.warnings
