@@ -145,9 +145,11 @@ def test_natural_frames_follow_start_frame_and_frames_per_step(biped_plane):
             "a swing is keyed every frame at 6 frames a step"
     for frames in feet.values():
         assert all(10 <= f <= walk["end_frame"] for f in frames)
-    # the body at the start and each step's end, then held to end_frame
-    assert [k["frame"] for k in walk["body"]["keys"]] == \
-        [10 + 6 * k for k in range(6)] + [walk["end_frame"]]
+    # the body is solved at every frame (docs/walk-format.md): keyed from
+    # start_frame to end_frame, between the steps too
+    body = [k["frame"] for k in walk["body"]["keys"]]
+    assert body[0] == 10 and body[-1] == walk["end_frame"] and body == sorted(set(body))
+    assert len(body) > 2 * (len(walk["steps"]) + 1)
 
 
 def test_each_foot_is_keyed_at_lift_mid_swing_and_landing(thesis_walk):

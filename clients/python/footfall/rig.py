@@ -646,7 +646,7 @@ def _template(cls, kind, scale):
         feet = [("L_foot", (0.1, 0.0, 0.0), "L"), ("R_foot", (-0.1, 0.0, 0.0), "R")]
         step_length, step_height, foot_radius, mode = 1.2, 0.15, 0.06, "upright"
         sole = (0.26, 0.10, 0.06, 0.14)
-        bob, sway, duty_factor = 0.035, 0.03, 0.6
+        bob, sway, duty_factor = 0.045, 0.03, 0.6
     elif kind == "quadruped":
         pivot = (0.0, 0.6, 0.0)
         feet = [("LH_foot", (0.15, 0.0, -0.4), "LH"), ("LF_foot", (0.15, 0.0, 0.4), "LF"),
