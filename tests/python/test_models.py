@@ -300,6 +300,18 @@ BAD_RIGS = [
     minimal(sole={"length": 0.2, "width": 0.1, "heel": 0.05, "ball": 0.16}),
     minimal(min_step_width=1.5),
     minimal(min_step_width="half"),
+    # the natural body's fields (test_rig_body_fields.py has the rest)
+    minimal(feet=[{"name": "f", "rest": [0, 0, 0], "group": "g", "hip": [0, 1]}]),
+    minimal(feet=[{"name": "f", "rest": [0, 0, 0], "group": "g", "leg_length": 0}]),
+    minimal(body={"pivot": [0, 0, 0]}),
+    minimal(reach={"max": 0.9, "mid": 0.5}),
+    minimal(reach={"max": 0.5}),
+    minimal(com=[0, 1]),
+    minimal(bob=2),
+    minimal(sway=-1),
+    minimal(duty_factor=0.99),
+    minimal(feet=[{"name": "a", "rest": [0, 0, 0], "group": "g"},
+                  {"name": "b", "rest": [1, 0, 0], "group": "h"}], duty_factor=0.3),
 ]
 
 
@@ -327,7 +339,8 @@ def test_the_natural_styles_rig_fields_round_trip(tmp_path, terrains):
               style="thesis", sole=RigSole(0.27, 0.095, 0.07, 0.15), min_step_width=0.3)
     text = rig.to_json()
     assert '"body_mode": "upright",\n  "style": "thesis",\n  "sole": {"length": 0.27, ' \
-           '"width": 0.095, "heel": 0.07, "ball": 0.15},\n  "min_step_width": 0.3\n}\n' in text
+           '"width": 0.095, "heel": 0.07, "ball": 0.15},\n  "min_step_width": 0.3,\n' \
+           '  "reach": ' in text
     assert Rig.from_json(text).to_json() == text
     assert Rig(name="hero", body=RigBody("hips", (0, 0.9, 0)), feet=feet, step_length=0.9,
                style="thesis", sole={"length": 0.27, "width": 0.095, "heel": 0.07,

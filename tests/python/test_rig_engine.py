@@ -1,7 +1,7 @@
 """footfall.Rig validates as the engine's ff_rig_validate does, bit for bit,
 on rigs no template covers: tilted ups and forwards of any length, some
-already perpendicular; soles of any size, given or left to the foot_radius,
-and the ones it refuses, in its words. The witness is the engine itself: a small program
+already perpendicular (and the hips such an up raises); soles of any size,
+given or left to the foot_radius, and the ones it refuses, in its words. The witness is the engine itself: a small program
 linked with libfootfall that loads each rig file and writes it back
 (ff_rig_load, ff_rig_write_json), compiled when a C compiler and the
 built library are here.
@@ -79,6 +79,13 @@ def test_rigs_with_any_frame_validate_to_the_engines_bits(engine_rig, tmp_path):
                           if i % 5 == 0 else
                           [generator.uniform(-5, 5), generator.uniform(-0.5, 0.5),
                            generator.uniform(0.2, 5)])
+        if i % 3 == 0:
+            # the natural body's fields left out: each hip is then raised
+            # along this up, and bob and sway follow from the legs
+            for key in ("reach", "com", "bob", "sway", "duty_factor"):
+                del rig[key]
+            rig["feet"] = [{k: foot[k] for k in ("name", "rest", "group")}
+                           for foot in rig["feet"]]
         rigs.append(rig)
     paths = []
     for i, rig in enumerate(rigs):
