@@ -745,6 +745,17 @@ s_natural_swing (s_walker_t *self, int step, const s_move_t *move)
     ff_track_t *track = &walk->feet[move->foot];
     double f0 = self->params.start_frame + (double) step * self->params.frames_per_step;
     double f1 = f0 + self->params.frames_per_step;
+    //  The duty factor: a foot stands that part of a gait cycle, so its swing
+    //  is the rest of it, centred in the step's slot; the slots keep the
+    //  rhythm (a biped's 0.6: the swing is 0.8 of its slot, and both feet
+    //  stand a tenth of the cycle either side of it)
+    const ff_rig_t *rig = self->rig;
+    double swing_frames = (1 - rig->duty_factor) * rig->group_count * self->params.frames_per_step;
+    //  (to a thousandth of a frame: the duty factor is a float32, and 0.6
+    //  should lift at 2.2, not 2.2000003)
+    double inset = fmax (0, round ((self->params.frames_per_step - swing_frames) * 500) / 1000);
+    f0 += inset;
+    f1 -= inset;
     double lift_deg;
     if (ff__foot_stance (self->foot_work, &self->foot, &f->plant, f->landed, f0, f->struck, true,
                          &lift_deg, track))

@@ -13,7 +13,8 @@ The bounds (docs/how-walks-are-made.md, "The body that walks"):
   asked for more than they have; the walk warns);
 - the body's vertical acceleration at most FF__BODY_ACCELERATION (3 m/s^2)
   x the mean leg length;
-- a biped on a level floor sways 2 to 4 cm and bobs 2.5 to 5 cm: at the
+- a biped on a level floor stands on both feet 20% of the time (its duty
+  factor 0.6), sways 2 to 4 cm and bobs 2.5 to 5 cm: at the
   default 12 frames a step the acceleration bound allows 2.9 cm (the issue
   asks 3 to 5; a slower cadence bobs more);
 - a multiped's centre of mass over its standing feet in 95% of frames on
@@ -83,6 +84,9 @@ def test_level_floor(terrain, kind):
     if kind == "biped":
         assert 0.025 <= f["bob"] <= 0.05, f"bob {f['bob']:.3f}"
         assert 0.02 <= f["sway"] <= 0.04, f"sway {f['sway']:.3f}"
+        # duty factor 0.6: both feet down a tenth of the cycle either side of
+        # each swing, 20% of the time (the first lift comes early: 19%)
+        assert abs(f["double_support"] - 0.2) <= 0.02, f["double_support"]
     else:
         assert f["support"] >= 0.95, f"centre of mass over the feet in {f['support']:.0%}"
 

@@ -134,14 +134,17 @@ def test_natural_frames_follow_start_frame_and_frames_per_step(biped_plane):
     walk = walk_json(biped_plane, "biped", *FRAMES)
     assert walk["fps"] == 30 and walk["start_frame"] == 10
     for k, step in enumerate(walk["steps"]):
-        assert (step["start_frame"], step["end_frame"]) == (10 + 6 * k, 10 + 6 * (k + 1))
+        assert (step["start_frame"], step["end_frame"]) == \
+            (10 + 6 * k + 0.6, 10 + 6 * (k + 1) - 0.6), \
+            "the biped's duty factor 0.6: its swing is 0.8 of its step, centred"
     assert walk["end_frame"] == 10 + 5 * 6 + math.ceil(0.2 * 6)
     feet = {f["name"]: [k["frame"] for k in f["keys"]] for f in walk["feet"]}
     for step in walk["steps"]:
         frames = feet[step["foot"]]
         assert step["start_frame"] in frames and step["end_frame"] in frames
         inside = [f for f in frames if step["start_frame"] < f < step["end_frame"]]
-        assert inside == list(range(step["start_frame"] + 1, step["end_frame"])), \
+        assert inside == list(range(math.ceil(step["start_frame"]),
+                                    math.floor(step["end_frame"]) + 1)), \
             "a swing is keyed every frame at 6 frames a step"
     for frames in feet.values():
         assert all(10 <= f <= walk["end_frame"] for f in frames)

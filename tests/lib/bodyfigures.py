@@ -59,6 +59,27 @@ def standing(walk, foot, frame):
     return not any(s.foot == foot and s.start_frame < frame < s.end_frame for s in walk.steps)
 
 
+def double_support(walk, rig):
+    """The part of the walk's time (start_frame to the last landing) when
+    every foot but at most len(feet) - 2 stands: for a biped, both feet
+    down. Exact, from the steps' frames."""
+    events = []
+    for s in walk.steps:
+        events += [(s.start_frame, 1), (s.end_frame, -1)]
+    if not events:
+        return 1.0
+    events.sort()
+    start, end = walk.start_frame, max(s.end_frame for s in walk.steps)
+    feet = len(rig["feet"])
+    swinging, t, down = 0, start, 0.0
+    for frame, change in events:
+        if feet - swinging >= 2:
+            down += frame - t
+        swinging += change
+        t = frame
+    return down / (end - start) if end > start else 1.0
+
+
 def figures(walk, rig, frames_per_step=12, gravity_up=(0, 1, 0), walk_axis=None):
     """Per-walk figures: reach (max, fraction of standing-leg frames over
     reach.max, min), the body height's acceleration (m/s^2, the largest),
@@ -132,7 +153,7 @@ def figures(walk, rig, frames_per_step=12, gravity_up=(0, 1, 0), walk_axis=None)
         "acceleration": float(np.abs(accel).max()),
         "bob": float(h.max() - h.min()) if len(h) else 0.0,
         "sway": float(lateral.max() - lateral.min()) if len(lateral) else 0.0,
-        "double_support": doubles / len(frames),
+        "double_support": double_support(walk, rig),
         "support": supported / polygons if polygons else 1.0,
         "end_velocity_change": float(max(ends)) if ends else 0.0,
         "frames": len(frames),

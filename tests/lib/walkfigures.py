@@ -262,13 +262,18 @@ def swing_clearance(walk, rig, ground, slerped=False, per_frame=1):
             near = min(hold, key=lambda h: min(abs(h[1] - f), abs(h[2] - f)))
             ups.append(euler_matrix(near[4]) @ rf.up)
         least, at = math.inf, None
-        steps = max(1, int(round((f1 - f0) * per_frame)))
-        for k in range(1, steps):
-            f = f0 + (f1 - f0) * k / steps
+        # the frames a renderer plays (whole frames, or per_frame of them a
+        # frame) strictly inside the swing: a swing's ends need not be whole
+        # frames (a duty factor centres the swing in its step)
+        first = math.floor(f0 * per_frame) + 1
+        last = math.ceil(f1 * per_frame) - 1
+        inner = [k / per_frame for k in range(first, last + 1)]
+        for f in inner:
             p, m = play(track, f, slerped)
             fwd, up, side = rf.axes(m)
+            # judged against the ground's up at the nearer end
             u = under_sole(ground, (fwd, up, side), p, rf,
-                           flat_up=ups[0] if k < steps / 2 else ups[1])
+                           flat_up=ups[0] if f - f0 < (f1 - f0) / 2 else ups[1])
             if not len(u):
                 continue
             gap = float(-u[:, 2].max())
