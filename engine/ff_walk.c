@@ -65,6 +65,7 @@ typedef struct
     int capped;                            //  steps whose turn was held back
     int capped_steps[8];                   //  ...the first of them
     double capped_most;                    //  ...by this much at most (degrees)
+    int settle; //  (natural) frames the body takes to come to rest after the closing step
     ff__sole_work_t *sole_work;
     ff__foot_work_t *foot_work;
     ff__foot_context_t foot;
@@ -935,6 +936,21 @@ s_note_capped (s_walker_t *self, int step, double asked, double taken)
     self->capped_most = fmax (self->capped_most, fabs (asked - taken));
 }
 
+//  After a closing step, the frames the body takes to come to rest over the
+//  feet (its speed falls to 0 over twice this, evenly): 1.25 steps, so a
+//  biped at 1.2 m/s and 12 frames a step slows by 0.04 m/s a frame.
+#define S_SETTLE_FRAMES(frames_per_step) ((int) ceil (1.25 * (frames_per_step)))
+
+//  Whether step `step` is a natural walk's closing step: a biped's last,
+//  after at least a cycle (a path's walk ends where its waypoints do, which
+//  no step knows before). Multipeds' closing steps are not made yet.
+static bool
+s_closing (const s_walker_t *self, int step)
+{
+    return self->natural && self->rig->group_count == 2 && self->rig->foot_count == 2
+           && !self->params.path && step == self->params.steps - 1 && step >= 2;
+}
+
 //  Step `step`: move one gait group. Returns 0, 1 when the walk ends here
 //  (no foothold: nothing of this step is kept), -1 when out of memory.
 static int
@@ -950,6 +966,14 @@ s_take_step (s_walker_t *self, int step)
     int j = step + 1 < groups ? step + 1 : groups;
     double stride = self->length * j / groups;
     double lead = stride * (1 - j / (2.0 * groups));
+    //  Natural biped: the last step closes, half a stride that brings
+    //  the group beside the other (it lands half a stride past the centroid
+    //  of feet half a stride apart: its rest place about the final centre)
+    //  rather than a stride ahead of it, and the walk stops standing
+    if (s_closing (self, step)) {
+        stride = self->length / 2;
+        lead = stride / 4;
+    }
     double body_advance = stride * self->group_size[group] / rig->foot_count;
 
     ff_vec3 ground_up = s_mean_normal (self, self->up);
@@ -1033,6 +1057,8 @@ s_take_step (s_walker_t *self, int step)
     self->drift = fmax (-limit, fmin (limit, self->drift - ff_v3_dot (actual, across)));
     s_update_body (self, heading_end);
     self->walk->steps_done = step + 1;
+    if (s_closing (self, step))
+        self->settle = S_SETTLE_FRAMES (self->params.frames_per_step);
     double end = self->params.start_frame + (double) (step + 1) * self->params.frames_per_step;
     return s_key_body (self, end) ? -1 : 0;
 }
@@ -1286,7 +1312,8 @@ ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_para
     walk->key_tolerance = isnan (p.key_tolerance) ? FF_WALK_KEY_TOLERANCE : p.key_tolerance;
     self->natural = walk->style == FF_STYLE_NATURAL;
     double last = p.start_frame + (double) p.steps * p.frames_per_step
-                  + ceil (FF__STRIKE_SLOTS * p.frames_per_step);
+                  + ceil (FF__STRIKE_SLOTS * p.frames_per_step)
+                  + S_SETTLE_FRAMES (p.frames_per_step);
     if (self->natural && p.steps > 0 && last > FF_WALK_LAST_FRAME) {
         ff_err_set (err, FF_ELIMIT,
                     "the walk would end at frame %.0f (its last feet flat), past the last "
@@ -1353,12 +1380,12 @@ ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_para
     walk->end_frame = p.start_frame + (double) walk->steps_done * p.frames_per_step;
     //  natural: the last feet to land roll flat before the walk ends
     if (self->natural && walk->steps_done > 0)
-        walk->end_frame += ceil (FF__STRIKE_SLOTS * p.frames_per_step);
+        walk->end_frame += ceil (FF__STRIKE_SLOTS * p.frames_per_step) + self->settle;
     if (rc == 0 && s_hold_to_end (self))
         rc = ff_err_set (err, FF_ENOMEM, "out of memory");
     //  natural: the body keyed a step at a time is the plan of one that walks
     if (rc == 0 && self->natural
-        && ff__body_solve (walk, self->world_up,
+        && ff__body_solve (walk, self->world_up, self->settle,
                            (ff__tolerance_t){walk->key_tolerance, FF_WALK_KEY_DEGREES},
                            s_warn_text, self))
         rc = ff_err_set (err, FF_ENOMEM, "out of memory");

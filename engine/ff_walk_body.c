@@ -221,7 +221,7 @@ s_gait (s_solve_t *self)
 //  Carried by the feet: their centroid averaged over a gait cycle; swayed
 //  towards the standing ones.
 static void
-s_carry (s_solve_t *self)
+s_carry (s_solve_t *self, int settle)
 {
     const ff_rig_t *rig = self->rig;
     s_rewind (self);
@@ -243,11 +243,45 @@ s_carry (s_solve_t *self)
     }
     int cycle = self->walk->frames_per_step * rig->group_count;
     int half = (cycle + 1) / 2;
+    //  (the settle's frames are the warp's: the path's average ends before
+    //  them, on the feet's centroid itself)
+    int path = self->count - settle;
     for (int axis = 0; axis < 3; axis++)
-        s_smooth (S_FIELD (self, 0, centroid) + axis, self->count, S_STRIDE, half, true,
-                  self->work);
+        s_smooth (S_FIELD (self, 0, centroid) + axis, path, S_STRIDE, half, true, self->work);
     s_smooth (S_FIELD (self, 0, lateral), self->count, S_STRIDE,
               (self->walk->frames_per_step + 3) / 4, false, self->work);
+}
+
+//  After a closing step: the body's path played slower and slower over the
+//  last 2 x settle frames, its rate falling linearly from 1 to 0, so that
+//  it covers `settle` frames of the path in twice that time and arrives,
+//  at the walk's end, where the path ended (over the feet, standing) with
+//  no speed left. The path itself was made `settle` frames shorter.
+static void
+s_settle (s_solve_t *self, int settle)
+{
+    if (settle < 1)
+        return;
+    int n = self->count;
+    double span = 2 * settle;
+    double from = (n - 1) - span; //  where the slowing starts
+    if (from < 0)
+        return;
+    //  the warped frames read the path as it was: copy it first
+    double *x = self->gentle, *work = self->work; //  count each, free until the heights
+    for (int axis = 0; axis < 3; axis++) {
+        for (int k = 0; k < n; k++)
+            x[k] = S_FIELD (self, k, centroid)[axis];
+        for (int k = (int) ceil (from); k < n; k++) {
+            double t = k - from;
+            double at = from + t - t * t / (2 * span);
+            int i = (int) floor (at);
+            double a = at - i;
+            work[k] = i + 1 < n ? x[i] * (1 - a) + x[i + 1] * a : x[n - 1];
+        }
+        for (int k = (int) ceil (from); k < n; k++)
+            S_FIELD (self, k, centroid)[axis] = work[k];
+    }
 }
 
 //  The most the pivot may rise along the plan's up at frame k, for every
@@ -544,7 +578,7 @@ s_heights (s_solve_t *self)
 //  -------------------------------------------------------------------------
 
 int
-ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, ff__tolerance_t tolerance,
+ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, double settle, ff__tolerance_t tolerance,
                 ff__body_warn_fn *warn, void *arg)
 {
     const ff_rig_t *rig = &walk->rig;
@@ -573,7 +607,9 @@ ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, ff__tolerance_t tolerance,
 
     s_plan (&self, gravity_up);
     s_gait (&self);
-    s_carry (&self);
+    int settling = settle >= 1 && 3 * settle < self.count ? (int) settle : 0;
+    s_carry (&self, settling);
+    s_settle (&self, settling);
     if (rig->body_mode == FF_BODY_ALIGNED)
         s_pitch (&self);
     s_balance (&self, gravity_up);

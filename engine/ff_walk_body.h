@@ -21,6 +21,11 @@
       lands), and its vertical acceleration at most FF__BODY_ACCELERATION x
       the mean leg length (m/s^2), by a Lasry-Lions regularisation that
       stays below the reach limit;
+    - after a closing step, slowed to rest over the feet in the walk's last
+      `settle` frames: its path is played slower and slower (a time warp
+      whose rate falls linearly to 0 over 2 x settle frames), so it arrives
+      over the feet as they stand with no speed left, its speed falling by
+      at most 1/(2 x settle) of it a frame;
     - multipeds: the centre of mass (the rig's `com`) kept over the polygon
       of the standing feet, seen along the world's up, by the least shift
       that does it (not on walls and ceilings, where the feet hold on).
@@ -59,7 +64,9 @@ typedef void (ff__body_warn_fn) (void *arg, const char *text);
 //  replaced. gravity_up is the placed rig's up. Warnings (legs that could
 //  not keep their reach) go to warn (arg, text). 0, or -1 when out of
 //  memory (walk->body is then unchanged).
-int ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, ff__tolerance_t tolerance,
+//  settle: the frames at the walk's end (after its closing step) in which
+//  the feet stand and the body comes to rest over them; 0 for none.
+int ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, double settle, ff__tolerance_t tolerance,
                     ff__body_warn_fn *warn, void *arg);
 
 #endif

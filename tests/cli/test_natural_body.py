@@ -140,3 +140,27 @@ def test_a_short_leg_is_warned_of(terrain, tmp_path):
     floor = terrain("plane", 12, 0.05)
     w = walk(floor, str(path), "--steps", 2)
     assert any("could not keep within its reach" in x for x in w.warnings), w.warnings
+
+
+def test_the_biped_closes_its_feet_and_comes_to_rest(terrain):
+    """The last step brings the feet side by side (within 5 cm along the
+    walk), and the body slows to rest over them: its last frames' speed
+    falls by at most 0.05 m/s a frame, to nothing, over the feet's centroid."""
+    import numpy as np
+    import walkfigures
+    floor = terrain("plane", 12, 0.05)
+    w = walk(floor, "biped", "--steps", 10, "--key-tolerance", 0)
+    last = {s.foot: s for s in w.steps[-2:]}
+    left, right = np.array(last["L_foot"].end), np.array(last["R_foot"].end)
+    assert abs(left[2] - right[2]) <= 0.05, (left, right)
+    body = walkfigures.keys_of(w.body)
+    landed = max(s.end_frame for s in w.steps)
+    frames = np.arange(int(landed), int(w.end_frame) + 1, dtype=float)
+    pos = np.array([walkfigures.play(body, f)[0] for f in frames])
+    velocity = np.diff(pos, axis=0) * w.fps
+    change = np.linalg.norm(np.diff(velocity, axis=0), axis=1)
+    assert change.max() <= 0.05, change.max()
+    assert np.linalg.norm(velocity[-1]) <= 0.05, velocity[-1]
+    centre = (left + right) / 2
+    assert abs(pos[-1][0] - centre[0]) <= 0.01 and abs(pos[-1][2] - centre[2]) <= 0.01, \
+        (pos[-1], centre)

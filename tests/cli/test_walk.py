@@ -137,7 +137,9 @@ def test_natural_frames_follow_start_frame_and_frames_per_step(biped_plane):
         assert (step["start_frame"], step["end_frame"]) == \
             (10 + 6 * k + 0.6, 10 + 6 * (k + 1) - 0.6), \
             "the biped's duty factor 0.6: its swing is 0.8 of its step, centred"
-    assert walk["end_frame"] == 10 + 5 * 6 + math.ceil(0.2 * 6)
+    # ... and, after the closing step, the body comes to rest over the feet
+    # in ceil(1.25 x frames per step) more
+    assert walk["end_frame"] == 10 + 5 * 6 + math.ceil(0.2 * 6) + math.ceil(1.25 * 6)
     feet = {f["name"]: [k["frame"] for k in f["keys"]] for f in walk["feet"]}
     for step in walk["steps"]:
         frames = feet[step["foot"]]
@@ -214,19 +216,28 @@ def test_natural_feet_land_on_a_plane_and_swing_above_it(biped_walk):
 
 
 def test_biped_strides_forward_its_step_length(biped_walk):
-    # After the first cycle's ramp every foot travels a whole step.
-    for step in biped_walk["steps"][2:]:
+    # After the first cycle's ramp every foot travels a whole step, until
+    # the natural walk's closing step: half of one, to beside the other foot
+    steps = biped_walk["steps"]
+    for step in steps[2:-1]:
         travel = math.dist(step["start"], step["end"])
         assert travel == pytest.approx(1.2, abs=0.05)
         assert step["end"][2] > step["start"][2]
+    close = steps[-1]
+    assert math.dist(close["start"], close["end"]) == pytest.approx(0.6, abs=0.05)
+    other = steps[-2]["end"]
+    assert abs(close["end"][2] - other[2]) <= 0.05, "the feet end side by side" 
 
 
 @pytest.mark.parametrize("style", ["natural", "thesis"])
 def test_step_length_and_height_options_override_the_rig(biped_plane, style):
     walk = walk_json(biped_plane, "biped", "--steps", 4, "--step-length", 0.5,
                      "--step-height", 0.3, "--style", style)
-    for step in walk["steps"][2:]:
-        assert math.dist(step["start"], step["end"]) == pytest.approx(0.5, abs=0.05)
+    last = len(walk["steps"]) - 1
+    for k, step in enumerate(walk["steps"][2:], 2):
+        closing = style == "natural" and k == last  # half a step, to beside the other foot
+        assert math.dist(step["start"], step["end"]) == \
+            pytest.approx(0.25 if closing else 0.5, abs=0.05)
         if style == "thesis":
             assert step["mid"][1] == pytest.approx(0.3)
         else:  # the apex: the step height at least

@@ -135,7 +135,11 @@ def figures(walk, rig, frames_per_step=12, gravity_up=(0, 1, 0), walk_axis=None)
     positions = np.array(positions)
     heights = np.array(heights)
     accel = np.diff(heights, 2) * fps * fps if len(heights) > 2 else np.zeros(1)
-    middle = slice(cycle, len(frames) - cycle) if len(frames) > 3 * cycle else slice(None)
+    # the walk's middle: a cycle in from its start and from its last landing
+    # (after which a natural biped closes its feet and its body comes to rest)
+    last_landing = max((s.end_frame for s in walk.steps), default=frames[-1])
+    stop = int(np.searchsorted(frames, last_landing)) - cycle
+    middle = slice(cycle, stop) if stop - cycle > cycle else slice(None)
     h = heights[middle]
     if walk_axis is None:
         span = positions[-1] - positions[0]

@@ -271,6 +271,31 @@ test_walk_foot_lifts_before_moving_at_a_riser (void)
     ff_grid_destroy (&stairs);
 }
 
+//  Linear playback of a track at a frame: its position and Euler angles.
+static ff_vec3
+s_played (const ff_track_t *track, double frame)
+{
+    int k = 0;
+    while (k + 1 < track->count && track->keys[k + 1].frame <= frame)
+        k++;
+    if (k + 1 >= track->count || frame <= track->keys[k].frame)
+        return track->keys[k].pos;
+    const ff_key_t *a = &track->keys[k], *b = &track->keys[k + 1];
+    return ff_v3_lerp (a->pos, b->pos, (frame - a->frame) / (b->frame - a->frame));
+}
+
+static ff_vec3
+s_played_rot (const ff_track_t *track, double frame)
+{
+    int k = 0;
+    while (k + 1 < track->count && track->keys[k + 1].frame <= frame)
+        k++;
+    if (k + 1 >= track->count || frame <= track->keys[k].frame)
+        return track->keys[k].rot;
+    const ff_key_t *a = &track->keys[k], *b = &track->keys[k + 1];
+    return ff_v3_lerp (a->rot, b->rot, (frame - a->frame) / (b->frame - a->frame));
+}
+
 //  -------------------------------------------------------------------------
 //  Whole walks
 
@@ -291,7 +316,8 @@ test_walk_natural_holds_planted_feet_and_keeps_to_the_path (void)
     FF_CHECK_MSG (path, "%s", err.message);
     FF_CHECK (keyed->style == FF_STYLE_NATURAL && keyed->key_tolerance == FF_WALK_KEY_TOLERANCE);
     FF_CHECK_INT (keyed->steps_done, 10);
-    FF_CHECK (keyed->end_frame == 1 + 10 * 30 + 6);
+    //  the last feet flat, then the body at rest over them (ceil 1.25 steps)
+    FF_CHECK (keyed->end_frame == 1 + 10 * 30 + 6 + 38);
     for (int f = 0; f < rig.foot_count; f++) {
         const ff_track_t *a = &keyed->feet[f], *b = &path->feet[f];
         FF_CHECK (a->count < b->count);
@@ -342,16 +368,14 @@ test_walk_natural_turns_within_the_step_width (void)
         for (int s = 0; s < walk->step_count; s++) {
             const ff_step_t *step = &walk->steps[s];
             int other = 1 - step->foot;
-            const ff_track_t *body = &walk->body, *o = &walk->feet[other];
-            const ff_key_t *bk = NULL, *ok = NULL;
-            for (int k = 0; k < body->count; k++)
-                if (body->keys[k].frame == step->end_frame)
-                    bk = &body->keys[k];
+            const ff_track_t *o = &walk->feet[other];
+            const ff_key_t *ok = NULL;
             for (int k = 0; k < o->count; k++)
                 if (o->keys[k].frame <= step->end_frame)
                     ok = &o->keys[k];
-            FF_CHECK (bk && ok);
-            ff_vec3 side = ff_quat_apply (ff_euler_xyz_to_quat (bk->rot), rest.side);
+            FF_CHECK (ok);
+            ff_vec3 rot = s_played_rot (&walk->body, step->end_frame);
+            ff_vec3 side = ff_quat_apply (ff_euler_xyz_to_quat (rot), rest.side);
             double sign = rig.feet[step->foot].rest.x > 0 ? 1 : -1;
             double width = sign * ff_v3_dot (ff_v3_sub (step->end, ok->pos), side);
             FF_CHECK_MSG (width >= rig.min_step_width * 0.2 - 1e-6, "turn %g, step %d: width %.3f",
@@ -370,30 +394,6 @@ test_walk_natural_turns_within_the_step_width (void)
 //  The body (ff_walk_body.c): on hills, every standing leg's hip within its
 //  reach at every frame as the keys play back, the pivot never above its
 //  rest height over the feet, and keyed between the steps (it bobs).
-
-static ff_vec3
-s_played (const ff_track_t *track, double frame)
-{
-    int k = 0;
-    while (k + 1 < track->count && track->keys[k + 1].frame <= frame)
-        k++;
-    if (k + 1 >= track->count || frame <= track->keys[k].frame)
-        return track->keys[k].pos;
-    const ff_key_t *a = &track->keys[k], *b = &track->keys[k + 1];
-    return ff_v3_lerp (a->pos, b->pos, (frame - a->frame) / (b->frame - a->frame));
-}
-
-static ff_vec3
-s_played_rot (const ff_track_t *track, double frame)
-{
-    int k = 0;
-    while (k + 1 < track->count && track->keys[k + 1].frame <= frame)
-        k++;
-    if (k + 1 >= track->count || frame <= track->keys[k].frame)
-        return track->keys[k].rot;
-    const ff_key_t *a = &track->keys[k], *b = &track->keys[k + 1];
-    return ff_v3_lerp (a->rot, b->rot, (frame - a->frame) / (b->frame - a->frame));
-}
 
 void
 test_walk_natural_body_keeps_the_legs_within_reach (void)
