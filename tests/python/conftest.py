@@ -210,3 +210,53 @@ def terrains(tmp_path_factory, binaries):
         footfall(["terrain", "gen", *args, "-o", path])
         made[name] = path
     return made
+
+
+# The engine's own reading of rig files, which footfall.Rig is held to
+DUMPER = r"""
+#include "ff_buf.h"
+#include "ff_rig.h"
+#include <stdio.h>
+#include <string.h>
+int main (int argc, char **argv)
+{
+    for (int i = 1; i < argc; i++) {
+        ff_rig_t rig;
+        memset (&rig, 0, sizeof rig);
+        ff_err_t err;
+        ff_buf_t out;
+        ff_buf_init (&out, 0);
+        if (ff_rig_load (&rig, argv[i], &err) == 0 && ff_rig_write_json (&rig, &out) == 0)
+            fwrite (out.data, 1, out.length, stdout);
+        else
+            printf ("refused: %s", err.message);
+        fputs ("\n=====\n", stdout);
+        ff_buf_free (&out);
+    }
+    return 0;
+}
+"""
+
+
+@pytest.fixture(scope="session")
+def engine_rig(tmp_path_factory):
+    """engine([paths]): for each rig file, the text ff_rig_load then
+    ff_rig_write_json make of it, or "refused: " and the engine's message."""
+    compiler = shutil.which("cc") or shutil.which("gcc")
+    build = Path(os.environ.get("FF_BUILD_DIR", REPO / "build"))
+    library = (build if build.is_absolute() else REPO / build) / "lib" / "libfootfall.a"
+    if not compiler or not library.is_file():
+        pytest.skip(f"needs a C compiler and {library} (make)")
+    directory = tmp_path_factory.mktemp("rigdump")
+    source, program = directory / "rigdump.c", directory / "rigdump"
+    source.write_text(DUMPER)
+    subprocess.run([compiler, "-std=c11", "-D_POSIX_C_SOURCE=200809L", "-fno-tree-slp-vectorize",
+                    f"-I{REPO / 'engine'}", str(source), str(library), "-lsodium", "-ljansson",
+                    "-lassimp", "-lm", "-o", str(program)], check=True, capture_output=True,
+                   timeout=120)
+
+    def engine(paths):
+        result = subprocess.run([str(program)] + [str(p) for p in paths], capture_output=True,
+                                text=True, timeout=120, check=True)
+        return result.stdout.split("\n=====\n")[:len(paths)]
+    return engine

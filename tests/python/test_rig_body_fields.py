@@ -4,8 +4,8 @@ footfall.Rig reads, defaults, checks and writes them as the engine does: the
 templates are `footfall rig template`'s bytes at any scale, a rig file that
 leaves them out (or gives some) reads to the rig the engine reads, and a bad
 value is refused in the engine's words, naming the field. The witness for
-files is the engine itself, through test_rig_engine's dumper (ff_rig_load
-then ff_rig_write_json)."""
+files is the engine itself, through conftest's engine_rig (ff_rig_load then
+ff_rig_write_json)."""
 
 import json
 import math
@@ -16,7 +16,6 @@ import pytest
 from conftest import footfall, parallel
 from footfall import FootfallError, Rig, RigBody, RigFoot, RigReach
 from footfall.number import f32
-from test_rig_engine import engine_rig  # noqa: F401  (the fixture)
 
 KINDS = ["biped", "quadruped", "hexapod", "spider"]
 BODY_FIELDS = ("reach", "com", "bob", "sway", "duty_factor")

@@ -1,69 +1,19 @@
 """footfall.Rig validates as the engine's ff_rig_validate does, bit for bit,
 on rigs no template covers: tilted ups and forwards of any length, some
 already perpendicular (and the hips such an up raises); soles of any size,
-given or left to the foot_radius, and the ones it refuses, in its words. The witness is the engine itself: a small program
-linked with libfootfall that loads each rig file and writes it back
-(ff_rig_load, ff_rig_write_json), compiled when a C compiler and the
-built library are here.
+given or left to the foot_radius, and the ones it refuses, in its words. The
+witness is the engine itself (conftest's engine_rig: a small program linked
+with libfootfall that loads each rig file and writes it back, ff_rig_load and
+ff_rig_write_json).
 """
 
 import json
-import os
 import random
-import shutil
-import subprocess
-from pathlib import Path
 
 import pytest
 
-from conftest import REPO, footfall
+from conftest import footfall
 from footfall import FootfallError, Rig
-
-DUMPER = r"""
-#include "ff_buf.h"
-#include "ff_rig.h"
-#include <stdio.h>
-#include <string.h>
-int main (int argc, char **argv)
-{
-    for (int i = 1; i < argc; i++) {
-        ff_rig_t rig;
-        memset (&rig, 0, sizeof rig);
-        ff_err_t err;
-        ff_buf_t out;
-        ff_buf_init (&out, 0);
-        if (ff_rig_load (&rig, argv[i], &err) == 0 && ff_rig_write_json (&rig, &out) == 0)
-            fwrite (out.data, 1, out.length, stdout);
-        else
-            printf ("refused: %s", err.message);
-        fputs ("\n=====\n", stdout);
-        ff_buf_free (&out);
-    }
-    return 0;
-}
-"""
-
-
-@pytest.fixture(scope="module")
-def engine_rig(tmp_path_factory):
-    compiler = shutil.which("cc") or shutil.which("gcc")
-    build = Path(os.environ.get("FF_BUILD_DIR", REPO / "build"))
-    library = (build if build.is_absolute() else REPO / build) / "lib" / "libfootfall.a"
-    if not compiler or not library.is_file():
-        pytest.skip(f"needs a C compiler and {library} (make)")
-    directory = tmp_path_factory.mktemp("rigdump")
-    source, program = directory / "rigdump.c", directory / "rigdump"
-    source.write_text(DUMPER)
-    subprocess.run([compiler, "-std=c11", "-D_POSIX_C_SOURCE=200809L", "-fno-tree-slp-vectorize",
-                    f"-I{REPO / 'engine'}", str(source), str(library), "-lsodium", "-ljansson",
-                    "-lassimp", "-lm", "-o", str(program)], check=True, capture_output=True,
-                   timeout=120)
-
-    def engine(paths):
-        result = subprocess.run([str(program)] + [str(p) for p in paths], capture_output=True,
-                                text=True, timeout=120, check=True)
-        return result.stdout.split("\n=====\n")[:len(paths)]
-    return engine
 
 
 def test_rigs_with_any_frame_validate_to_the_engines_bits(engine_rig, tmp_path):
