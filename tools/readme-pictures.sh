@@ -6,8 +6,12 @@
 #   docs/images/swing-profile.svg     one swing's speed and height, both styles
 #   docs/images/biped-on-hills.svg    make demo's biped (footfall walk --format svg)
 #   docs/images/spider-on-hills.svg   make demo's spider
+#   docs/images/reach-on-a-slope.svg  a biped's standing legs' reach, ramp and hills, both styles
+#   docs/images/quadruped-support.svg a quadruped's centre of mass over its feet, both styles
+#   docs/images/gait-diagram.svg      when each foot stands: biped both styles, quadruped
 #   docs/images/preview.png           footfall preview in headless Chromium
-# Each is measured as it is drawn (tools/walk-pictures.py); read the diff, and
+# Each is measured as it is drawn (tools/walk-pictures.py, tools/body-pictures.py,
+# which prints its figures); read the diff, and
 # the figures the pictures print, before committing them.
 #
 #   tools/readme-pictures.sh [BUILD]
@@ -55,6 +59,12 @@ echo "pictures: make demo's biped and spider over its hills"
     --at -2,1,-8 -o "$images/biped-on-hills.svg"
 "$footfall" walk --terrain "$work/hills.ffb" --rig "$work/spider.json" --steps 40 \
     --at 3,0.3,-6 --facing -0.3,0,1 -o "$images/spider-on-hills.svg"
+
+echo "pictures: the body that walks (tools/body-pictures.py makes its own walks)"
+for picture in reach:reach-on-a-slope support:quadruped-support gait:gait-diagram; do
+    $python tools/body-pictures.py "${picture%%:*}" "$images/${picture#*:}.svg" \
+        --footfall "$footfall"
+done
 
 echo "pictures: footfall preview"
 FOOTFALL_BIN=$footfall tests/browser/readme-screenshot.sh "$images/preview.png" >/dev/null
