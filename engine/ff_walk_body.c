@@ -458,38 +458,68 @@ s_balance (s_solve_t *self, ff_vec3 gravity_up)
     }
 }
 
+//  The lower envelope of the parabolas c (t - j)^2 + v[j] over every j,
+//  at every t: out[t] = min_j (v[j] + c (t - j)^2), in linear time (the
+//  distance transform of Felzenszwalb and Huttenlocher). v and out may be
+//  the same array; where holds count ints, bounds count + 1 doubles.
+static void
+s_envelope (const double *v, double *out, int count, double c, int *where, double *bounds)
+{
+    int hull = 0;
+    where[0] = 0;
+    bounds[0] = -INFINITY;
+    bounds[1] = INFINITY;
+    for (int q = 1; q < count; q++) {
+        double cross;
+        for (;;) { //  bounds[0] is -inf: it ends at the first parabola at the latest
+            int p = where[hull];
+            cross = ((v[q] + c * (double) q * q) - (v[p] + c * (double) p * p))
+                    / (2 * c * (q - p));
+            if (cross > bounds[hull])
+                break;
+            hull--;
+        }
+        hull++;
+        where[hull] = q;
+        bounds[hull] = cross;
+        bounds[hull + 1] = INFINITY;
+    }
+    //  read it off left to right (out may alias v: keep what is still read)
+    int k = 0;
+    for (int t = 0; t < count; t++) {
+        while (bounds[k + 1] < t)
+            k++;
+        int p = where[k];
+        double d = t - p;
+        bounds[count + 1 + t] = v[p] + c * d * d; //  (scratch beyond the hull's bounds)
+    }
+    for (int t = 0; t < count; t++)
+        out[t] = bounds[count + 1 + t];
+}
+
 //  The regularisation of Lasry and Lions on frames: below `values` (every
 //  stride doubles) wherever they are, and with a second difference within
 //  +-limit. An infimal convolution with the parabola (limit / 4) t^2, then a
 //  supremal one with (limit / 2) t^2: the first is below the values and
 //  bends up no faster than limit / 2, the second below the first's values
-//  bends down no faster than limit and keeps that. Parabolas wider than
-//  the values' range cannot win, which bounds the window.
+//  bends down no faster than limit and keeps that. Each is a lower
+//  envelope of parabolas, linear in count. scratch: 4 count + 2 doubles.
 static void
-s_regularise (double *values, int count, size_t stride, double limit, double *work)
+s_regularise (double *values, int count, size_t stride, double limit, double *scratch)
 {
-    double lo = INFINITY, hi = -INFINITY;
-    for (int k = 0; k < count; k++) {
-        lo = fmin (lo, values[(size_t) k * stride]);
-        hi = fmax (hi, values[(size_t) k * stride]);
-    }
-    if (!(hi > lo) || !(limit > 0))
+    if (!(limit > 0) || count < 3)
         return;
-    double window = ceil (sqrt (4 * (hi - lo) / limit));
-    int w = window < count ? (int) window : count;
-    double *inf = work;
-    for (int t = 0; t < count; t++) {
-        double best = values[(size_t) t * stride];
-        for (int j = t - w < 0 ? 0 : t - w; j <= t + w && j < count; j++)
-            best = fmin (best, values[(size_t) j * stride] + limit / 4 * (t - j) * (t - j));
-        inf[t] = best;
-    }
-    for (int t = 0; t < count; t++) {
-        double best = inf[t];
-        for (int j = t - w < 0 ? 0 : t - w; j <= t + w && j < count; j++)
-            best = fmax (best, inf[j] - limit / 2 * (t - j) * (t - j));
-        values[(size_t) t * stride] = best;
-    }
+    double *line = scratch, *bounds = scratch + count;
+    int *where = (int *) (scratch + 3 * count + 2);
+    for (int t = 0; t < count; t++)
+        line[t] = values[(size_t) t * stride];
+    s_envelope (line, line, count, limit / 4, where, bounds);
+    //  max_j (u[j] - c (t - j)^2) = -min_j (-u[j] + c (t - j)^2)
+    for (int t = 0; t < count; t++)
+        line[t] = -line[t];
+    s_envelope (line, line, count, limit / 2, where, bounds);
+    for (int t = 0; t < count; t++)
+        values[(size_t) t * stride] = -line[t];
 }
 
 //  The height: as high as the standing legs allow, never above the rest
@@ -589,6 +619,8 @@ ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, double settle, ff__toleranc
     double span = walk->end_frame - walk->start_frame;
     self.count = (int) floor (span) + 1 + (span - floor (span) > 1e-9);
     int filter = self.count + 2 * walk->frames_per_step * rig->group_count + 8;
+    if (filter < 4 * self.count + 2) //  s_regularise's scratch
+        filter = 4 * self.count + 2;
     self.f = calloc ((size_t) self.count, sizeof *self.f);
     self.work = malloc ((size_t) filter * sizeof *self.work);
     self.gentle = malloc ((size_t) self.count * sizeof *self.gentle);
