@@ -235,7 +235,7 @@ s_parse_body_fields (ff_rig_t *rig, json_t *root, ff_err_t *err)
         && s_number (value, "sway", 0, 1000, &rig->sway, err))
         return -1;
     if ((value = json_object_get (root, "duty_factor"))
-        && s_number (value, "duty_factor", 0, 0.95, &rig->duty_factor, err))
+        && s_number (value, "duty_factor", 0, 0.99, &rig->duty_factor, err))
         return -1;
     return 0;
 }
@@ -531,16 +531,15 @@ s_validate_body (ff_rig_t *rig, const char *name, const char *colon, ff_err_t *e
         rig->bob = (two ? 0.035 : 0.01) * legs;
     if (isnan (rig->sway))
         rig->sway = (two ? 0.03 : 0) * legs;
-    double thesis = 1 - 1.0 / rig->group_count;
+    //  (the bounds with a float32's rounding in hand: 1 - 1/6 rounds below)
+    double thesis = 1 - 1.0 / rig->group_count, most = fmax (0.95, thesis);
     if (isnan (rig->duty_factor) || rig->duty_factor == 0)
         rig->duty_factor = fmax (0.6, thesis);
-    if (rig->duty_factor > 0.95)
-        rig->duty_factor = 0.95;
-    if (!(rig->duty_factor >= thesis - 1e-9 && rig->duty_factor <= 0.95))
+    if (!(rig->duty_factor >= thesis - 1e-6 && rig->duty_factor <= most + 1e-6))
         return ff_err_set (err, FF_EINVAL,
                            "%s%sduty_factor: %g, but with %d gait groups a foot stands at least "
-                           "%g of the cycle (one group in the air at a time) and at most 0.95",
-                           name, colon, rig->duty_factor, rig->group_count, thesis);
+                           "%g of the cycle (one group in the air at a time) and at most %g",
+                           name, colon, rig->duty_factor, rig->group_count, thesis, most);
     if (!(rig->bob <= legs && rig->sway <= legs))
         return ff_err_set (err, FF_EINVAL, "%s%sbob, sway: at most the leg's length (%g)", name,
                            colon, legs);

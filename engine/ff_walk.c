@@ -66,6 +66,7 @@ typedef struct
     int capped_steps[8];                   //  ...the first of them
     double capped_most;                    //  ...by this much at most (degrees)
     int settle; //  (natural) frames the body takes to come to rest after the closing step
+    int lead_in; //  (natural biped) frames the body takes to set off before the first lift
     ff__sole_work_t *sole_work;
     ff__foot_work_t *foot_work;
     ff__foot_context_t foot;
@@ -744,7 +745,8 @@ s_natural_swing (s_walker_t *self, int step, const s_move_t *move)
     s_foot_t *f = &self->feet[move->foot];
     ff_walk_t *walk = self->walk;
     ff_track_t *track = &walk->feet[move->foot];
-    double f0 = self->params.start_frame + (double) step * self->params.frames_per_step;
+    double f0 = self->params.start_frame + self->lead_in
+                + (double) step * self->params.frames_per_step;
     double f1 = f0 + self->params.frames_per_step;
     //  The duty factor: a foot stands that part of a gait cycle, so its swing
     //  is the rest of it, centred in the step's slot; the slots keep the
@@ -941,6 +943,15 @@ s_note_capped (s_walker_t *self, int step, double asked, double taken)
 //  biped at 1.2 m/s and 12 frames a step slows by 0.04 m/s a frame.
 #define S_SETTLE_FRAMES(frames_per_step) ((int) ceil (1.25 * (frames_per_step)))
 
+//  Whether a walk sets off with a lead-in: a natural biped's, in which its
+//  body starts from rest over its feet and gathers speed before the first
+//  foot lifts (S_SETTLE_FRAMES of them).
+static bool
+s_leads_in (const s_walker_t *self)
+{
+    return self->natural && self->rig->group_count == 2 && self->rig->foot_count == 2;
+}
+
 //  Whether step `step` is a natural walk's closing step: a biped's last,
 //  after at least a cycle (a path's walk ends where its waypoints do, which
 //  no step knows before). Multipeds' closing steps are not made yet.
@@ -1059,7 +1070,8 @@ s_take_step (s_walker_t *self, int step)
     self->walk->steps_done = step + 1;
     if (s_closing (self, step))
         self->settle = S_SETTLE_FRAMES (self->params.frames_per_step);
-    double end = self->params.start_frame + (double) (step + 1) * self->params.frames_per_step;
+    double end = self->params.start_frame + self->lead_in
+                 + (double) (step + 1) * self->params.frames_per_step;
     return s_key_body (self, end) ? -1 : 0;
 }
 
@@ -1313,7 +1325,7 @@ ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_para
     self->natural = walk->style == FF_STYLE_NATURAL;
     double last = p.start_frame + (double) p.steps * p.frames_per_step
                   + ceil (FF__STRIKE_SLOTS * p.frames_per_step)
-                  + S_SETTLE_FRAMES (p.frames_per_step);
+                  + 2 * S_SETTLE_FRAMES (p.frames_per_step);
     if (self->natural && p.steps > 0 && last > FF_WALK_LAST_FRAME) {
         ff_err_set (err, FF_ELIMIT,
                     "the walk would end at frame %.0f (its last feet flat), past the last "
@@ -1340,6 +1352,8 @@ ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_para
         }
     }
 
+    if (s_leads_in (self))
+        self->lead_in = S_SETTLE_FRAMES (p.frames_per_step);
     int rc = s_set_out (self, err);
     double separation = ff_grid_separation (grid);
     if (rc == 0 && p.steps > 0 && separation > self->length / 3)
@@ -1380,12 +1394,14 @@ ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_para
     walk->end_frame = p.start_frame + (double) walk->steps_done * p.frames_per_step;
     //  natural: the last feet to land roll flat before the walk ends
     if (self->natural && walk->steps_done > 0)
-        walk->end_frame += ceil (FF__STRIKE_SLOTS * p.frames_per_step) + self->settle;
+        walk->end_frame +=
+            self->lead_in + ceil (FF__STRIKE_SLOTS * p.frames_per_step) + self->settle;
     if (rc == 0 && s_hold_to_end (self))
         rc = ff_err_set (err, FF_ENOMEM, "out of memory");
     //  natural: the body keyed a step at a time is the plan of one that walks
     if (rc == 0 && self->natural
-        && ff__body_solve (walk, self->world_up, self->settle,
+        && ff__body_solve (walk, self->world_up, walk->steps_done ? self->lead_in : 0,
+                           self->settle,
                            (ff__tolerance_t){walk->key_tolerance, FF_WALK_KEY_DEGREES},
                            s_warn_text, self))
         rc = ff_err_set (err, FF_ENOMEM, "out of memory");

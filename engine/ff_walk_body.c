@@ -221,7 +221,7 @@ s_gait (s_solve_t *self)
 //  Carried by the feet: their centroid averaged over a gait cycle; swayed
 //  towards the standing ones.
 static void
-s_carry (s_solve_t *self, int settle)
+s_carry (s_solve_t *self, int lead_in, int settle)
 {
     const ff_rig_t *rig = self->rig;
     s_rewind (self);
@@ -245,11 +245,40 @@ s_carry (s_solve_t *self, int settle)
     int half = (cycle + 1) / 2;
     //  (the settle's frames are the warp's: the path's average ends before
     //  them, on the feet's centroid itself)
-    int path = self->count - settle;
+    //  and so are the lead-in's: it starts at the first lift
+    int path = self->count - settle - lead_in;
     for (int axis = 0; axis < 3; axis++)
-        s_smooth (S_FIELD (self, 0, centroid) + axis, path, S_STRIDE, half, true, self->work);
+        s_smooth (S_FIELD (self, lead_in, centroid) + axis, path, S_STRIDE, half, true,
+                  self->work);
     s_smooth (S_FIELD (self, 0, lateral), self->count, S_STRIDE,
               (self->walk->frames_per_step + 3) / 4, false, self->work);
+}
+
+//  With a lead-in: the body's path from the first lift (frame lead_in)
+//  played faster and faster over the first 2 x lead_in frames, its rate
+//  rising linearly from 0 to 1: frame t reads the path at lead_in + t^2 /
+//  (4 lead_in), which reaches frame 2 lead_in at t = 2 lead_in with the
+//  path's own pace. So the body sets off from rest over the standing feet
+//  (the path's first value, their centroid) and gathers speed evenly.
+static void
+s_set_off (s_solve_t *self, int lead_in)
+{
+    if (lead_in < 1)
+        return;
+    int span = 2 * lead_in;
+    double *x = self->gentle, *work = self->work;
+    for (int axis = 0; axis < 3; axis++) {
+        for (int k = 0; k <= span && k < self->count; k++)
+            x[k] = S_FIELD (self, k, centroid)[axis];
+        for (int k = 0; k <= span && k < self->count; k++) {
+            double at = lead_in + (double) k * k / (4.0 * lead_in);
+            int i = (int) floor (at);
+            double a = at - i;
+            work[k] = i + 1 <= span ? x[i] * (1 - a) + x[i + 1] * a : x[span];
+        }
+        for (int k = 0; k <= span && k < self->count; k++)
+            S_FIELD (self, k, centroid)[axis] = work[k];
+    }
 }
 
 //  After a closing step: the body's path played slower and slower over the
@@ -579,11 +608,19 @@ s_heights (s_solve_t *self)
     }
     //  the rhythm: a dip by bob below the best the legs allow within half a
     //  step either side
+    //  (a sliding maximum: the frames whose heights no later one passes,
+    //  in a queue, linear however long a step)
     int half = (walk->frames_per_step + 1) / 2;
-    for (int k = 0; k < self->count; k++) {
-        double best = -INFINITY;
-        for (int j = k - half < 0 ? 0 : k - half; j <= k + half && j < self->count; j++)
-            best = fmax (best, self->f[j].height);
+    int *queue = (int *) self->gentle, head = 0, tail = 0; //  count ints fit in count doubles
+    for (int k = 0, next = 0; k < self->count; k++) {
+        for (; next <= k + half && next < self->count; next++) {
+            while (tail > head && self->f[queue[tail - 1]].height <= self->f[next].height)
+                tail--;
+            queue[tail++] = next;
+        }
+        while (queue[head] < k - half)
+            head++;
+        double best = self->f[queue[head]].height;
         self->f[k].target = fmin (self->f[k].height, best - rig->bob * self->f[k].dip);
     }
     s_regularise_blend (self, limit, gentle, bound);
@@ -608,8 +645,8 @@ s_heights (s_solve_t *self)
 //  -------------------------------------------------------------------------
 
 int
-ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, double settle, ff__tolerance_t tolerance,
-                ff__body_warn_fn *warn, void *arg)
+ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, int lead_in, int settle,
+                ff__tolerance_t tolerance, ff__body_warn_fn *warn, void *arg)
 {
     const ff_rig_t *rig = &walk->rig;
     if (walk->body.count < 2 || !(walk->end_frame > walk->start_frame))
@@ -639,8 +676,10 @@ ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, double settle, ff__toleranc
 
     s_plan (&self, gravity_up);
     s_gait (&self);
-    int settling = settle >= 1 && 3 * settle < self.count ? (int) settle : 0;
-    s_carry (&self, settling);
+    int settling = settle >= 1 && 3 * settle < self.count ? settle : 0;
+    int leading = lead_in >= 1 && 3 * (lead_in + settling) < self.count ? lead_in : 0;
+    s_carry (&self, leading, settling);
+    s_set_off (&self, leading);
     s_settle (&self, settling);
     if (rig->body_mode == FF_BODY_ALIGNED)
         s_pitch (&self);

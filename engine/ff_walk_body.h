@@ -21,6 +21,10 @@
       lands), and its vertical acceleration at most FF__BODY_ACCELERATION x
       the mean leg length (m/s^2), by a Lasry-Lions regularisation that
       stays below the reach limit;
+    - setting off from rest over the feet, when the walk has a lead-in: its
+      path (from the first lift) played faster and faster over the first
+      2 x lead_in frames, its rate rising linearly from 0 to 1, so it
+      leaves with no speed and is on the path, at its pace, from there;
     - after a closing step, slowed to rest over the feet in the walk's last
       `settle` frames: its path is played slower and slower (a time warp
       whose rate falls linearly to 0 over 2 x settle frames), so it arrives
@@ -64,9 +68,11 @@ typedef void (ff__body_warn_fn) (void *arg, const char *text);
 //  replaced. gravity_up is the placed rig's up. Warnings (legs that could
 //  not keep their reach) go to warn (arg, text). 0, or -1 when out of
 //  memory (walk->body is then unchanged).
-//  settle: the frames at the walk's end (after its closing step) in which
+//  settle (an int): the frames at the walk's end (after its closing step) in which
 //  the feet stand and the body comes to rest over them; 0 for none.
-int ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, double settle, ff__tolerance_t tolerance,
-                    ff__body_warn_fn *warn, void *arg);
+//  lead_in: the frames at its start in which the feet stand and the body
+//  sets off from rest over them, before the first lift; 0 for none.
+int ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, int lead_in, int settle,
+                    ff__tolerance_t tolerance, ff__body_warn_fn *warn, void *arg);
 
 #endif

@@ -191,13 +191,14 @@ def reach_series(walk, rig):
 
 
 def feet_down(walk, rig):
-    """The walk's time (start_frame to the last landing) by how many feet
-    stand, exact from the steps' frames (bodyfigures.double_support's
-    measure): {count: fraction}, and the intervals [(from, to, count)]."""
+    """The walking time (the first lift to the last landing: not a
+    natural biped's standing start and stop) by how many feet stand, exact
+    from the steps' frames (bodyfigures.double_support's measure):
+    {count: fraction}, and the intervals [(from, to, count)]."""
     events = sorted([(s.start_frame, 1) for s in walk.steps] +
                     [(s.end_frame, -1) for s in walk.steps])
     feet = len(rig["feet"])
-    start, end = walk.start_frame, max(s.end_frame for s in walk.steps)
+    start, end = min(s.start_frame for s in walk.steps), max(s.end_frame for s in walk.steps)
     swinging, t, spans = 0, start, []
     for frame, change in events:
         if frame > t:

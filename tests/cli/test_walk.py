@@ -133,13 +133,15 @@ def test_natural_frames_follow_start_frame_and_frames_per_step(biped_plane):
     # slot) after the last landing
     walk = walk_json(biped_plane, "biped", *FRAMES)
     assert walk["fps"] == 30 and walk["start_frame"] == 10
+    # a biped sets off over ceil(1.25 x frames per step) frames first
+    lead_in = math.ceil(1.25 * 6)
     for k, step in enumerate(walk["steps"]):
         assert (step["start_frame"], step["end_frame"]) == \
-            (10 + 6 * k + 0.6, 10 + 6 * (k + 1) - 0.6), \
+            (10 + lead_in + 6 * k + 0.6, 10 + lead_in + 6 * (k + 1) - 0.6), \
             "the biped's duty factor 0.6: its swing is 0.8 of its step, centred"
     # ... and, after the closing step, the body comes to rest over the feet
-    # in ceil(1.25 x frames per step) more
-    assert walk["end_frame"] == 10 + 5 * 6 + math.ceil(0.2 * 6) + math.ceil(1.25 * 6)
+    # in as many more
+    assert walk["end_frame"] == 10 + lead_in + 5 * 6 + math.ceil(0.2 * 6) + math.ceil(1.25 * 6)
     feet = {f["name"]: [k["frame"] for k in f["keys"]] for f in walk["feet"]}
     for step in walk["steps"]:
         frames = feet[step["foot"]]

@@ -60,16 +60,16 @@ def standing(walk, foot, frame):
 
 
 def double_support(walk, rig):
-    """The part of the walk's time (start_frame to the last landing) when
-    every foot but at most len(feet) - 2 stands: for a biped, both feet
-    down. Exact, from the steps' frames."""
+    """The part of the walking time (the first lift to the last landing:
+    not the standing start or stop) when every foot but at most len(feet) -
+    2 stands: for a biped, both feet down. Exact, from the steps' frames."""
     events = []
     for s in walk.steps:
         events += [(s.start_frame, 1), (s.end_frame, -1)]
     if not events:
         return 1.0
     events.sort()
-    start, end = walk.start_frame, max(s.end_frame for s in walk.steps)
+    start, end = min(s.start_frame for s in walk.steps), max(s.end_frame for s in walk.steps)
     feet = len(rig["feet"])
     swinging, t, down = 0, start, 0.0
     for frame, change in events:

@@ -86,8 +86,12 @@ def test_a_natural_walks_fields(terrains):
     left = walk.foot("L_foot")
     assert left.frames() == [f32(k["frame"]) for k in raw["feet"][0]["keys"]]
     assert left.frames() != [round(f) for f in left.frames()]  # keys between frames too
-    # it ends once the last feet are flat: ceil(0.2 x frames_per_step) after the last landing
-    assert walk.end_frame == walk.start_frame + 4 * 12 + 3 == walk.steps[-1].end_frame + 3
+    # a biped sets off over ceil(1.25 x frames_per_step) frames before its first
+    # step, and after its closing step's landing (its swing ends 0.1 of a step
+    # early: duty factor 0.6) its feet roll flat (ceil(0.2 x frames_per_step))
+    # and its body comes to rest over them (ceil(1.25 x frames_per_step))
+    assert walk.end_frame == walk.start_frame + 15 + 4 * 12 + 3 + 15
+    assert walk.end_frame == f32(walk.steps[-1].end_frame + 1.2) + 3 + 15
 
 
 def test_a_walk_written_by_hand_gets_the_engines_escapes():

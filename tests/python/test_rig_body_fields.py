@@ -126,14 +126,14 @@ def test_rig_files_without_the_fields_get_the_engines_defaults(engine_rig, tmp_p
     for rig, (engine_text, ours) in zip(rigs, results):
         assert ours == engine_text, rig
     assert sum(text.startswith("refused") for text, _ in results) == 0
-    # and what was written reads back as the engine reads it back: to itself,
-    # except where the engine refuses it too (6 gait groups: the default duty
-    # factor 5/6 rounds to a float32 below 5/6 by more than ff_rig.c's 1e-9)
+    # and what was written reads back as the engine reads it back: to itself
+    # (6 gait groups too: the default duty factor 5/6 rounds to a float32
+    # below 5/6, within the checks' 1e-6)
     written = [ours + "\n" for _, ours in results]
     again = through_both(engine_rig, tmp_path, written)
     for text, (engine_text, ours) in zip(written, again):
         assert ours == engine_text
-        assert ours == text.rstrip("\n") or '"duty_factor": 0.8333333\n' in text, ours
+        assert ours == text.rstrip("\n"), ours
 
 
 def test_a_rig_built_in_code_gets_the_body_defaults():
@@ -303,8 +303,10 @@ BAD = [
     (dict(sway=-1), "sway: -1 is outside [0, 1000]"),
     (dict(sway=True), "sway: expected a number"),
     (dict(sway=1.01), "bob, sway: at most the leg's length (1)"),
-    (dict(duty_factor=0.96), "duty_factor: 0.96 is outside [0, 0.95]"),
-    (dict(duty_factor=-0.5), "duty_factor: -0.5 is outside [0, 0.95]"),
+    (dict(duty_factor=0.995), "duty_factor: 0.995 is outside [0, 0.99]"),
+    (dict(duty_factor=0.96), "duty_factor: 0.96, but with 2 gait groups a foot stands at least "
+                             "0.5 of the cycle (one group in the air at a time) and at most 0.95"),
+    (dict(duty_factor=-0.5), "duty_factor: -0.5 is outside [0, 0.99]"),
     (dict(duty_factor="half"), "duty_factor: expected a number"),
     (dict(duty_factor=0.4), "duty_factor: 0.4, but with 2 gait groups a foot stands at least "
                             "0.5 of the cycle (one group in the air at a time) and at most 0.95"),
@@ -349,7 +351,10 @@ def test_bad_body_fields_in_files_are_refused_by_the_command(tmp_path, terrains)
     (dict(com=(0, 1)), "rig: com: expected an array of 3 numbers"),
     (dict(bob=2), "rig: bob, sway: at most the leg's length (1)"),
     (dict(sway=-0.1), "rig: sway: -0.1 is outside [0, 1000]"),
-    (dict(duty_factor=0.99), "rig: duty_factor: 0.99 is outside [0, 0.95]"),
+    (dict(duty_factor=0.995), "rig: duty_factor: 0.995 is outside [0, 0.99]"),
+    (dict(duty_factor=0.99), "rig: duty_factor: 0.99, but with 1 gait groups a foot stands at "
+                             "least 0 of the cycle (one group in the air at a time) and at "
+                             "most 0.95"),
     (dict(feet=[RigFoot("f", (0, 0, 0), "g", hip=(0, 1))]),
      "rig: feet[0].hip: expected an array of 3 numbers"),
     (dict(feet=[RigFoot("f", (0, 0, 0), "g", leg_length=-1)]),

@@ -356,7 +356,7 @@ class Rig:
         self.reach = reach
         if self.com is not None:
             self.com = _vector(self.com, "com")
-        for key, hi in (("bob", 1000), ("sway", 1000), ("duty_factor", 0.95)):
+        for key, hi in (("bob", 1000), ("sway", 1000), ("duty_factor", 0.99)):
             value = getattr(self, key)
             if value is not None:
                 setattr(self, key, _number(value, key, 0, hi))
@@ -479,15 +479,15 @@ class Rig:
             self.bob = (0.035 if two else 0.01) * legs
         if self.sway is None:
             self.sway = (0.03 if two else 0.0) * legs
+        # (the bounds with a float32's rounding in hand: 1 - 1/6 rounds below)
         thesis = 1 - 1.0 / len(self.gait)
+        most = max(0.95, thesis)
         if self.duty_factor is None or self.duty_factor == 0:
             self.duty_factor = max(0.6, thesis)
-        if self.duty_factor > 0.95:
-            self.duty_factor = 0.95
-        if not (self.duty_factor >= thesis - 1e-9 and self.duty_factor <= 0.95):
+        if not (thesis - 1e-6 <= self.duty_factor <= most + 1e-6):
             raise _bad("duty_factor: %g, but with %d gait groups a foot stands at least %g of "
-                       "the cycle (one group in the air at a time) and at most 0.95"
-                       % (self.duty_factor, len(self.gait), thesis))
+                       "the cycle (one group in the air at a time) and at most %g"
+                       % (self.duty_factor, len(self.gait), thesis, most))
         if not (self.bob <= legs and self.sway <= legs):
             raise _bad("bob, sway: at most the leg's length (%g)" % legs)
 
