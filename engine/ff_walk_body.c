@@ -17,7 +17,8 @@ typedef struct
     double dip;       //  the gait's rhythm: 1 as a foot lands, 0 half a step away
     double target;    //  the highest the pivot may be (along the plan's up, from nominal)
     double height;    //  ... and where it is
-    double ease;      //  0 at the walk's ends, 1 from a cycle in: how much rhythm the body has
+    double ease;      //  how much rhythm the body has: 0 while it sets off or comes to rest
+                      //  and a step beyond, rising to 1 over the next two
     double base;      //  the pivot's height along gravity's up, its own height 0
     double lean;      //  how much of a move along the plan's up is along gravity's (>= 0.5)
     uint64_t standing; //  bit i: foot i on the ground
@@ -187,7 +188,7 @@ s_plan (s_solve_t *self, ff_vec3 gravity_up)
 //  Which feet stand at each frame (not strictly inside one of their swings),
 //  and the gait's rhythm: a cosine dip a step wide about each landing.
 static void
-s_gait (s_solve_t *self)
+s_gait (s_solve_t *self, int lead_in, int settle)
 {
     ff_walk_t *walk = self->walk;
     uint64_t all = self->rig->foot_count >= 64 ? UINT64_MAX
@@ -196,7 +197,10 @@ s_gait (s_solve_t *self)
         self->f[k].standing = all, self->f[k].dip = 0;
     double width = walk->frames_per_step;
     for (int k = 0; k < self->count; k++) {
-        int end = k < self->count - 1 - k ? k : self->count - 1 - k;
+        //  (counted from the end of a lead-in and to the start of a settle:
+        //  the body sets off and comes to rest gently)
+        int from_start = k - 2 * lead_in, to_end = self->count - 1 - 2 * settle - k;
+        int end = from_start < to_end ? from_start : to_end;
         double t = fmax (0, fmin (1, (end - width) / (2 * width)));
         self->f[k].ease = t * t * (3 - 2 * t);
     }
@@ -675,9 +679,9 @@ ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, int lead_in, int settle,
     self.slack = fmin (tolerance.position / 10, 1e-4 * self.leg) + 1e-6 * self.leg;
 
     s_plan (&self, gravity_up);
-    s_gait (&self);
     int settling = settle >= 1 && 3 * settle < self.count ? settle : 0;
     int leading = lead_in >= 1 && 3 * (lead_in + settling) < self.count ? lead_in : 0;
+    s_gait (&self, leading, settling);
     s_carry (&self, leading, settling);
     s_set_off (&self, leading);
     s_settle (&self, settling);

@@ -164,3 +164,26 @@ def test_the_biped_closes_its_feet_and_comes_to_rest(terrain):
     centre = (left + right) / 2
     assert abs(pos[-1][0] - centre[0]) <= 0.01 and abs(pos[-1][2] - centre[2]) <= 0.01, \
         (pos[-1], centre)
+
+
+def test_the_biped_sets_off_from_rest(terrain):
+    """Before the first lift the feet stand while the body sets off: on the
+    first frame it is over them and still, and its speed grows by at most
+    0.05 m/s a frame until the first foot has landed."""
+    import numpy as np
+    import walkfigures
+    floor = terrain("plane", 12, 0.05)
+    w = walk(floor, "biped", "--steps", 6, "--key-tolerance", 0)
+    first = w.steps[0]
+    assert first.start_frame > w.start_frame + 12  # a lead-in of 15 frames, then 0.1 of a step
+    body = walkfigures.keys_of(w.body)
+    frames = np.arange(w.start_frame, first.end_frame + 1, dtype=float)
+    pos = np.array([walkfigures.play(body, f)[0] for f in frames])
+    velocity = np.diff(pos, axis=0) * w.fps
+    assert np.linalg.norm(velocity[0]) <= 0.05, velocity[0]
+    change = np.linalg.norm(np.diff(velocity, axis=0), axis=1)
+    assert change.max() <= 0.05, change.max()
+    feet = [walkfigures.play(walkfigures.keys_of(t), w.start_frame)[0] for t in w.feet]
+    centre = sum(feet) / len(feet)
+    assert abs(pos[0][0] - centre[0]) <= 0.01 and abs(pos[0][2] - centre[2]) <= 0.01, \
+        (pos[0], centre)
