@@ -4,8 +4,10 @@
     this file fills each one. Everything inlined is made safe for where it
     lands: base64 (three.js, the samples) has no markup characters at all,
     the walk's JSON has every '<' written as \u003c (it can only occur
-    inside strings, where the escape reads back the same), and the viewer,
-    inlined as source, is refused if it holds "</script" or "<!--".
+    inside strings, where the escape reads back the same), the page's facts
+    are numbers and rig names (letters, digits, '_', ':' and '|' only: the
+    rig's parser refuses any other), and the viewer, inlined as source, is
+    refused if it holds "</script" or "<!--".
 */
 #include "preview_page.h"
 #include "ff_bytes.h"
@@ -174,6 +176,29 @@ s_rig_facts (ff_buf_t *out, const ff_rig_t *rig)
     ff_buf_puts (out, "}}");
 }
 
+//  The rig's legs, as a member of the page's facts beside its "rig": the
+//  body's pivot and mode, and each foot's hip and leg length, in the rig's
+//  coordinates and the walk's order of feet (the caller checked they are the
+//  rig's), so that the page can draw each leg from its hip on the body.
+static void
+s_leg_facts (ff_buf_t *out, const ff_rig_t *rig)
+{
+    ff_buf_puts (out, ", \"legs\": {\"pivot\": ");
+    ff__write_vec3 (out, rig->pivot, "[", "]");
+    ff_buf_printf (out, ", \"body_mode\": \"%s\", \"feet\": [",
+                   rig->body_mode == FF_BODY_ALIGNED ? "aligned" : "upright");
+    for (int f = 0; f < rig->foot_count; f++) {
+        ff_buf_puts (out, f ? ", {\"name\": " : "{\"name\": ");
+        ff_buf_json_string (out, rig->feet[f].name);
+        ff_buf_puts (out, ", \"hip\": ");
+        ff__write_vec3 (out, rig->feet[f].hip, "[", "]");
+        ff_buf_puts (out, ", \"leg_length\": ");
+        ff_buf_number (out, rig->feet[f].leg_length);
+        ff_buf_puts (out, "}");
+    }
+    ff_buf_puts (out, "]}");
+}
+
 //  What fills the template's fields.
 typedef struct
 {
@@ -217,8 +242,10 @@ s_fill (ff_buf_t *out, const char *name, size_t length, const s_page_t *page, ff
         ff_buf_puts (out, ", ");
         ff_buf_number (out, max.y);
         ff_buf_puts (out, "]");
-        if (page->rig)
+        if (page->rig) {
             s_rig_facts (out, page->rig);
+            s_leg_facts (out, page->rig);
+        }
         ff_buf_puts (out, "}");
     } else if (S_IS ("NOTE")) {
         if (shown < terrain->count)

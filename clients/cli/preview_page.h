@@ -6,9 +6,10 @@
     (clients/preview/viewer.js), the walk as its JSON (docs/walk-format.md,
     written again from the walk read), and the terrain samples shown as
     base64 float32 positions and RGB colours, and in the page's facts the
-    rig's rest axes and sole when they are known (the walk JSON does not
-    carry them: `footfall preview --rig`, or the template a natural walk's
-    "rig" names), so the page draws each foot as its sole. Nothing is
+    rig's rest axes, sole, body pivot and each leg's hip and length when
+    they are known (the walk JSON does not carry them: `footfall preview
+    --rig`, or the template a natural walk's "rig" names), so the page draws
+    each foot as its sole and each leg from its hip. Nothing is
     fetched when the page is viewed. docs/preview.md describes the page.
 */
 #ifndef FF_PREVIEW_PAGE_H_INCLUDED
@@ -38,7 +39,8 @@ size_t cli_preview_pick (size_t count, size_t max_samples, size_t i);
 //  Append the page for walk over terrain to out. The terrain must be the
 //  walk's (the caller checks the id); rig, when not NULL, is the rig the
 //  walk was made with (its feet the walk's: the caller checks), whose
-//  forward, up and sole the page draws the feet by. Returns 0, or -1 with
+//  forward, up and sole the page draws the feet by, and whose pivot, hips
+//  and leg lengths it draws the legs by. Returns 0, or -1 with
 //  err filled: the buffer's limit reached, or an embedded asset that could
 //  not be inlined safely (a build error, named).
 int cli_preview_page (const ff_walk_t *walk, const ff_terrain_t *terrain, const ff_rig_t *rig,

@@ -20,6 +20,17 @@
 // parabola through each step's start, mid and end. Without the rig the feet are
 // boxes and the landings discs.
 //
+// With the rig the page also knows its legs (#ff-meta's "legs": the body's
+// pivot, each foot's hip and leg length): each leg is drawn as two sticks, hip
+// to knee to the foot's key point, the hip carried by the body (its played
+// position plus its rotation of the hip's offset from the pivot), the knee
+// from a two-bone solve (thigh and shin each half the leg's length) bent
+// towards the body's forward; a foot farther from its hip than the leg is
+// long is reached for by a straight leg, drawn red. The body is then its frame:
+// the hips joined across and each hip to the pivot. The "legs" check box shows
+// them, or (off) the body's box and a line from it to each foot, as the page
+// draws them without the rig.
+//
 // For tests and scripts, window.footfall is a small read-only hook:
 //   frameRange          [start_frame, end_frame]
 //   setFrame(f)         pause and show frame f (clamped to the range); returns it
@@ -35,6 +46,12 @@
 //                       (null without the rig), raised landingLift along the
 //                       foot's up off its key
 //   landingLift         how far the landing soles are raised
+//   legs()              {shown, feet: {foot name: {hip, knee, foot, colour,
+//                       overreach}}, frame: [[a, b], ...]} as drawn (null
+//                       without the rig): each leg's joints, its colour and
+//                       whether it is drawn as overreaching; the body frame's
+//                       segments
+//   legColours          {reach, overreach}: a leg's colour in reach, beyond it
 //   samples             {shown, total}: terrain samples drawn, and in the file
 //   framesRendered()    frames drawn so far (the page draws only when something
 //                       changed: playing, the scrubber, the camera, the size)
@@ -44,6 +61,7 @@ import { OrbitControls } from "three/addons/controls/OrbitControls.js";
 const walk = JSON.parse(document.getElementById("ff-walk").textContent);
 const meta = JSON.parse(document.getElementById("ff-meta").textContent);
 const rigFacts = meta.rig ?? null; // forward, up and sole; null: not known
+const legFacts = (rigFacts && meta.legs) ?? null; // pivot, hips, leg lengths; null: not known
 const natural = walk.style === "natural";
 
 function decodeBase64(id) {
@@ -266,6 +284,136 @@ function buildSteps(scene, colours, scale, spacing) {
     return { records, lift };
 }
 
+// The legs' colours: in reach, and a foot farther from its hip than the leg is
+// long (sRGB, as a CSS colour).
+const LEG_COLOURS = Object.freeze({ reach: "#e8ebf2", overreach: "#ff3b30" });
+// A pole this close to the leg's line (the sine of the angle between them)
+// gives no direction to bend in: the next one is taken.
+const POLE_LEAST = 0.2;
+
+// A two-bone leg from hip to foot, thigh and shin each half its length: the
+// knee is where the two bones meet, on the side of the first of `poles` that
+// is not along the leg (its part square to the leg). A foot beyond the leg's
+// length is reached for by the leg straight toward it: the knee half the
+// leg's length from the hip, on the line to the foot. Returns {knee, over}.
+// The poles always hold the body's forward and up, square to each other: no leg
+// lies within POLE_LEAST of both, so one of them always gives the bend.
+function solveLeg(hip, foot, length, poles) {
+    const toFoot = new THREE.Vector3().subVectors(foot, hip);
+    const distance = toFoot.length();
+    const half = length / 2;
+    const axis = distance > 0 ? toFoot.clone().divideScalar(distance) : new THREE.Vector3();
+    if (distance > length)
+        return { knee: hip.clone().addScaledVector(axis, half), over: true };
+    let bend = null;
+    for (const pole of poles) {
+        const square = pole.clone().addScaledVector(axis, -pole.dot(axis));
+        if (square.length() > POLE_LEAST * pole.length()) {
+            bend = square.normalize();
+            break;
+        }
+    }
+    const rise = Math.sqrt(Math.max(half * half - distance * distance / 4, 0));
+    return { knee: hip.clone().addScaledVector(axis, distance / 2).addScaledVector(bend, rise), over: false };
+}
+
+// The body's frame, as pairs of hips (indices into the feet) joined across:
+// the hips on the left (along the rest side, +) and on the right each in
+// order from back to front, paired in that order when there are as many on
+// each side, else each left hip with the right one nearest along forward.
+function hipPairs(basis) {
+    const pivot = new THREE.Vector3(...legFacts.pivot);
+    const local = legFacts.feet.map(foot => new THREE.Vector3(...foot.hip).sub(pivot));
+    const side = local.map(v => v.dot(basis.side)), along = local.map(v => v.dot(basis.forward));
+    const order = (a, b) => along[a] - along[b];
+    const lefts = local.map((_, i) => i).filter(i => side[i] > 0).sort(order);
+    const rights = local.map((_, i) => i).filter(i => side[i] < 0).sort(order);
+    if (lefts.length === rights.length)
+        return lefts.map((l, k) => [l, rights[k]]);
+    if (!rights.length)
+        return [];
+    return lefts.map(l => [l, rights.reduce((best, r) =>
+        Math.abs(along[r] - along[l]) < Math.abs(along[best] - along[l]) ? r : best)]);
+}
+
+// The legs (two sticks each, coloured per vertex) and the body's frame (the
+// hips joined across, each hip to the pivot), moved every frame by posing.
+function buildLegs(scene) {
+    const basis = restBasis(rigFacts);
+    const count = legFacts.feet.length;
+    const sticks = new THREE.BufferGeometry();
+    sticks.setAttribute("position", new THREE.BufferAttribute(new Float32Array(count * 4 * 3), 3));
+    sticks.setAttribute("color", new THREE.BufferAttribute(new Float32Array(count * 4 * 3), 3));
+    const legs = new THREE.LineSegments(sticks, new THREE.LineBasicMaterial({ vertexColors: true }));
+    const pairs = hipPairs(basis);
+    const frameGeometry = new THREE.BufferGeometry();
+    frameGeometry.setAttribute("position",
+        new THREE.BufferAttribute(new Float32Array((pairs.length + count) * 2 * 3), 3));
+    const frame = new THREE.LineSegments(frameGeometry, new THREE.LineBasicMaterial({ color: 0xdddddd }));
+    // the joints (hips, knees, the pivot), so that a knee reads as one
+    const jointGeometry = new THREE.BufferGeometry();
+    jointGeometry.setAttribute("position", new THREE.BufferAttribute(new Float32Array((count * 2 + 1) * 3), 3));
+    const size = Math.max(...legFacts.feet.map(f => f.leg_length)) * 0.035;
+    const joints = new THREE.Points(jointGeometry, new THREE.PointsMaterial({ color: 0xdddddd, size }));
+    const group = new THREE.Group();
+    group.add(legs, frame, joints);
+    scene.add(group);
+    const pivot = new THREE.Vector3(...legFacts.pivot);
+    const local = legFacts.feet.map(foot => new THREE.Vector3(...foot.hip).sub(pivot));
+    const colours = { reach: new THREE.Color(LEG_COLOURS.reach), overreach: new THREE.Color(LEG_COLOURS.overreach) };
+    const aligned = legFacts.body_mode === "aligned";
+    // the legs as the body and the feet are at a frame
+    function pose(body, feet) {
+        const q = keyQuaternion(body), at = new THREE.Vector3(...body.pos);
+        const forward = basis.forward.clone().applyQuaternion(q), up = basis.up.clone().applyQuaternion(q);
+        const stick = sticks.attributes.position, tint = sticks.attributes.color;
+        const bone = frameGeometry.attributes.position, joint = jointGeometry.attributes.position;
+        const hips = local.map(v => v.clone().applyQuaternion(q).add(at));
+        feet.forEach((key, f) => {
+            const foot = new THREE.Vector3(...key.pos);
+            const poles = aligned ? [forward, basis.forward.clone().applyQuaternion(keyQuaternion(key)), up]
+                : [forward, up];
+            const leg = solveLeg(hips[f], foot, legFacts.feet[f].leg_length, poles);
+            [hips[f], leg.knee, leg.knee, foot].forEach((p, k) => {
+                stick.setXYZ(4 * f + k, p.x, p.y, p.z);
+                const c = leg.over ? colours.overreach : colours.reach;
+                tint.setXYZ(4 * f + k, c.r, c.g, c.b);
+            });
+            joint.setXYZ(2 * f, hips[f].x, hips[f].y, hips[f].z);
+            joint.setXYZ(2 * f + 1, leg.knee.x, leg.knee.y, leg.knee.z);
+        });
+        pairs.forEach(([l, r], k) => {
+            bone.setXYZ(2 * k, hips[l].x, hips[l].y, hips[l].z);
+            bone.setXYZ(2 * k + 1, hips[r].x, hips[r].y, hips[r].z);
+        });
+        hips.forEach((hip, f) => {
+            bone.setXYZ(2 * (pairs.length + f), hip.x, hip.y, hip.z);
+            bone.setXYZ(2 * (pairs.length + f) + 1, at.x, at.y, at.z);
+        });
+        joint.setXYZ(2 * feet.length, at.x, at.y, at.z);
+        for (const attribute of [stick, tint, bone, joint])
+            attribute.needsUpdate = true;
+        for (const geometry of [sticks, frameGeometry, jointGeometry])
+            geometry.computeBoundingSphere();
+    }
+    // what the hook reads back: the joints and colours as drawn
+    function drawn() {
+        const stick = sticks.attributes.position, tint = sticks.attributes.color;
+        const bone = frameGeometry.attributes.position;
+        const point = (a, i) => [a.getX(i), a.getY(i), a.getZ(i)];
+        const feet = Object.fromEntries(walk.feet.map((foot, f) => {
+            const colour = "#" + new THREE.Color(tint.getX(4 * f), tint.getY(4 * f), tint.getZ(4 * f)).getHexString();
+            return [foot.name, { hip: point(stick, 4 * f), knee: point(stick, 4 * f + 1), foot: point(stick, 4 * f + 3),
+                                 colour, overreach: colour === LEG_COLOURS.overreach }];
+        }));
+        const segments = [];
+        for (let i = 0; i < bone.count; i += 2)
+            segments.push([point(bone, i), point(bone, i + 1)]);
+        return { shown: group.visible, feet, frame: segments };
+    }
+    return { group, pose, drawn };
+}
+
 // A foot: its sole as a box heel to toe, the sole's width, on the sole's plane
 // (in the rig's rest frame, posed by the key), or without the rig a box about
 // the key point, Y up and Z forward.
@@ -291,11 +439,13 @@ function buildRig(scene, colours, scale) {
         new THREE.MeshStandardMaterial({ color: 0xdddddd, roughness: 0.5 }));
     body.name = walk.body.name;
     scene.add(body);
-    // a line from the body to each foot, moved every frame
-    const legs = new THREE.BufferGeometry();
-    legs.setAttribute("position", new THREE.BufferAttribute(new Float32Array(walk.feet.length * 6), 3));
-    scene.add(new THREE.LineSegments(legs, new THREE.LineBasicMaterial({ color: 0x9aa0aa })));
-    return { feet, body, legs };
+    // a line from the body to each foot, moved every frame (without the
+    // rig's legs, or with them turned off)
+    const spokes = new THREE.BufferGeometry();
+    spokes.setAttribute("position", new THREE.BufferAttribute(new Float32Array(walk.feet.length * 6), 3));
+    const spokeLines = new THREE.LineSegments(spokes, new THREE.LineBasicMaterial({ color: 0x9aa0aa }));
+    scene.add(spokeLines);
+    return { feet, body, spokes, spokeLines, legs: legFacts ? buildLegs(scene) : null };
 }
 
 function fillLegend(colours) {
@@ -317,10 +467,12 @@ function describe() {
     const arcs = natural ? "lines are the swings as played, through their keys"
         : "arcs are the parabola through each swing's lift, mid and landing";
     const landings = rigFacts ? "plates are the soles where each landing stands flat" : "discs mark the landings";
+    const legs = legFacts ? "; legs run hip, knee, foot (thigh and shin half the leg each, the knee bent forward), "
+        + "red where the foot is beyond the leg's length; the body's frame joins the hips" : "";
     const how = natural ? "moving linearly between keys, as every format plays a natural walk"
         : "moving linearly between keys";
     document.getElementById("how").textContent =
-        `${feet}; feet and body ${how}; ${arcs}; ${landings}. Drag to orbit, scroll to zoom.`;
+        `${feet}; feet and body ${how}; ${arcs}; ${landings}${legs}. Drag to orbit, scroll to zoom.`;
 }
 
 function formatFrame(frame) {
@@ -361,6 +513,7 @@ function start() {
     const shownFrame = document.getElementById("frame");
     const play = document.getElementById("play");
     const speed = document.getElementById("speed");
+    const legsBox = document.getElementById("legs");
     scrubber.min = String(first);
     scrubber.max = String(last);
     // drawn only when something changed: a paused page costs nothing
@@ -368,16 +521,19 @@ function start() {
 
     function show(frame) {
         state.frame = Math.min(Math.max(frame, first), last);
-        const legs = rig.legs.attributes.position;
+        const spokes = rig.spokes.attributes.position;
         const body = sampleTrack(walk.body.keys, state.frame);
         setPose(rig.body, body);
-        walk.feet.forEach((foot, f) => {
+        const keys = walk.feet.map((foot, f) => {
             const key = sampleTrack(foot.keys, state.frame);
             setPose(rig.feet[f], key);
-            legs.setXYZ(2 * f, body.pos[0], body.pos[1], body.pos[2]);
-            legs.setXYZ(2 * f + 1, key.pos[0], key.pos[1], key.pos[2]);
+            spokes.setXYZ(2 * f, body.pos[0], body.pos[1], body.pos[2]);
+            spokes.setXYZ(2 * f + 1, key.pos[0], key.pos[1], key.pos[2]);
+            return key;
         });
-        legs.needsUpdate = true;
+        spokes.needsUpdate = true;
+        if (rig.legs)
+            rig.legs.pose(body, keys);
         scrubber.value = String(state.frame);
         shownFrame.value = formatFrame(state.frame);
         state.dirty = true;
@@ -387,6 +543,20 @@ function start() {
         state.clock = performance.now();
         play.textContent = on ? "Pause" : "Play";
     }
+
+    // the legs and the body's frame, or (off, or without the rig) the body's
+    // box and a line from it to each foot
+    function showLegs() {
+        const on = rig.legs !== null && legsBox.checked;
+        if (rig.legs)
+            rig.legs.group.visible = on;
+        rig.spokeLines.visible = rig.body.visible = !on;
+        state.dirty = true;
+    }
+    legsBox.parentElement.hidden = rig.legs === null;
+    legsBox.disabled = rig.legs === null;
+    legsBox.addEventListener("change", showLegs);
+    showLegs();
 
     play.addEventListener("click", () => setPlaying(!state.playing));
     scrubber.addEventListener("input", () => {
@@ -480,6 +650,8 @@ function start() {
             });
         },
         landingLift: steps.lift,
+        legs: () => (rig.legs ? rig.legs.drawn() : null),
+        legColours: LEG_COLOURS,
         framesRendered: () => state.rendered,
     });
     requestAnimationFrame(tick);

@@ -11,8 +11,9 @@
 // needs anything beyond itself fails the test instead of fetching it. For every
 // frame the scrubber is set as a user would (fill on the <input type=range>, which
 // sends its input event), and the feet (their positions and their soles' heel and
-// toe) are read back through window.footfall; the swing arcs and the landing soles
-// as drawn once.
+// toe, and the legs' joints) are read back through window.footfall; the swing arcs
+// and the landing soles as drawn once. The "legs" check box, where the page shows
+// it, is turned off and on again (the legs hidden, then shown).
 //
 // screenshot: the image in the README (docs/preview.md says how it is made).
 import { readFileSync } from "node:fs";
@@ -97,7 +98,34 @@ async function setScrubber(page, frame) {
         feet: window.footfall.footPositions(),
         body: window.footfall.bodyPosition(),
         soles: window.footfall.footSoles(),
+        // "missing": a page from before the legs were drawn
+        legs: window.footfall.legs ? window.footfall.legs() : "missing",
     }));
+}
+
+// The legs' check box, as the page shows it (null: no such control).
+function legsControl(page) {
+    return page.evaluate(() => {
+        const box = document.getElementById("legs");
+        return box && { checked: box.checked, hidden: box.parentElement.hidden, disabled: box.disabled };
+    });
+}
+
+// Turn the legs off and on again with their check box, as a user would: each
+// time whether they are shown, and whether the page drew again.
+async function checkLegsToggle(page) {
+    const states = [];
+    for (let k = 0; k < 2; k++) {
+        const rendered = await page.evaluate(() => window.footfall.framesRendered());
+        await page.locator("#legs").click();
+        await animationFrames(page, 2);
+        states.push(await page.evaluate(r => ({
+            checked: document.getElementById("legs").checked,
+            shown: window.footfall.legs().shown,
+            redrawn: window.footfall.framesRendered() > r,
+        }), rendered));
+    }
+    return states;
 }
 
 // Play for a moment: the frame must move on its own, then Pause must stop it.
@@ -136,7 +164,9 @@ async function checkPage(context, spec) {
         arcs: window.footfall.swingArcs(),
         landings: window.footfall.landingSoles(),
         landingLift: window.footfall.landingLift,
+        legColours: window.footfall.legColours ?? null,
     }));
+    facts.legsControl = await legsControl(page);
     const frames = [];
     const t0 = Date.now();
     for (const frame of spec.frames)
@@ -145,6 +175,7 @@ async function checkPage(context, spec) {
     let t1 = Date.now();
     // the hook clamps to the walk's frames, and says where it went
     const clamped = await page.evaluate(() => [window.footfall.setFrame(-1e9), window.footfall.setFrame(1e9)]);
+    const legsToggle = facts.legsControl && !facts.legsControl.hidden ? await checkLegsToggle(page) : null;
     const play = spec.play === false ? null : await checkPlay(page);
     process.stderr.write(`play ${Date.now() - t1} ms\n`);
     let drawn = null;
@@ -155,7 +186,7 @@ async function checkPage(context, spec) {
         drawn = await drawnFraction(page);
     }
     await page.close();
-    return { ...facts, frames, clamped, play, drawn, ...seen };
+    return { ...facts, frames, clamped, legsToggle, play, drawn, ...seen };
 }
 
 async function check(specPath) {

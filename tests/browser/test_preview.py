@@ -17,6 +17,12 @@ each page showed:
   landings are the soles standing flat after each landing; a natural walk's
   swing arcs are its feet's played paths (through every key between lift and
   landing), a thesis walk's the parabola through start, mid and end;
+- with the rig known, each leg is drawn from its hip on the body (the body's
+  played position and rotation) to its foot: the knee of a reachable leg a
+  half leg from both (the two-bone solve, bent towards the body's forward),
+  a leg whose foot is beyond its length straight and red; the body's frame
+  joins the hips; the "legs" check box hides and shows them; without the
+  rig no legs are drawn;
 - a terrain above the sample bound is decimated and the page says so;
 - text from the walk cannot end the page's <script> elements;
 - a screenshot is kept in build/test-artifacts/preview.png.
@@ -25,6 +31,7 @@ each page showed:
 import json
 import math
 import os
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -158,7 +165,7 @@ def pages(tmp_path_factory):
     rigs = {}
 
     def page(name, terrain, walk_args, preview_args=(), edit=None, frames=12, play=True,
-             from_file=False, rig=None):
+             from_file=False, rig=None, rig_file=None):
         walk = directory / f"{name}.json"
         ff("walk", "--terrain", terrain, *walk_args, "-o", walk)
         if edit:
@@ -170,6 +177,8 @@ def pages(tmp_path_factory):
         info = json.loads(ff("terrain", "info", terrain).stdout)
         made[name] = (json.loads(walk.read_text()), info, html, frames, play, from_file)
         rigs[name] = json.loads(ff("rig", "template", rig).stdout) if rig else None
+        if rig_file:
+            rigs[name] = json.loads(Path(rig_file).read_text())
 
     # a thesis biped at 11 frames a step: its mid keys fall on half frames;
     # drawn as before (no rig: boxes, discs, parabolas)
@@ -188,6 +197,14 @@ def pages(tmp_path_factory):
                                                                "--rig", "hexapod"],
          edit=spoil, frames=8, rig="hexapod")
     page("big", big, ["--rig", "quadruped", "--steps", 2], frames=3, rig="quadruped")
+    # a biped walk drawn with a rig whose left leg is too short for it (0.6 m
+    # from a hip 1 m up): that leg overreaches at every frame, the right never
+    short = json.loads(ff("rig", "template", "biped").stdout)
+    short["feet"][0]["leg_length"] = 0.6
+    short_rig = directory / "short.json"
+    short_rig.write_text(json.dumps(short))
+    page("reach", hills, ["--rig", "biped", "--steps", 3], ["--rig", short_rig], frames=10,
+         play=False, rig_file=short_rig)
     # no steps: one pose, nothing to play; opened from its file, as a double-click would
     plane = directory / "plane.ffb"
     ff("terrain", "gen", "plane", "--size", 2, "--separation", 0.05, "-o", plane)
@@ -205,11 +222,16 @@ def pages(tmp_path_factory):
                             text=True, timeout=BROWSER_TIMEOUT, cwd=REPO)
     assert result.returncode == 0, f"preview.mjs failed:\n{result.stderr}"
     shown = json.loads(result.stdout)["pages"]
+    for (_, (*_, html, _, _, _)), one in zip(made.items(), shown):
+        # the page's facts, as the viewer reads them
+        found = re.search(r'<script type="application/json" id="ff-meta">(.*?)</script>',
+                          html.read_text(), re.S)
+        one["meta"] = json.loads(found.group(1))
     return {name: (walk, info, one, rigs[name])
             for (name, (walk, info, *_)), one in zip(made.items(), shown)}
 
 
-NAMES = ["biped", "stairs", "hexapod", "big", "still"]
+NAMES = ["biped", "stairs", "hexapod", "big", "still", "reach"]
 PLAYING = ["biped", "stairs", "hexapod", "big"]
 SOLES = ["stairs", "hexapod", "big", "still"]   # natural walks of a template: their soles
 
@@ -386,3 +408,153 @@ def test_a_thesis_walk_is_drawn_as_before(pages):
             want = [a * s + b * m + c * e
                     for s, m, e in zip(step["start"], step["mid"], step["end"])]
             assert got == pytest.approx(want, abs=1e-5)
+
+
+LEGS = ["stairs", "hexapod", "big", "still", "reach"]   # pages that know the rig: its legs
+
+
+def sub(a, b):
+    return [x - y for x, y in zip(a, b)]
+
+
+def dot(a, b):
+    return sum(x * y for x, y in zip(a, b))
+
+
+def norm(a):
+    return math.sqrt(dot(a, a))
+
+
+def hip_at(walk, rig, foot, frame):
+    """A foot's hip in the world at frame: the body's played position plus
+    its played rotation of the hip's offset from the pivot."""
+    body = walk["body"]["keys"]
+    hip = next(f["hip"] for f in rig["feet"] if f["name"] == foot)
+    return along(key_at(body, frame), (1, rotate(euler_at(body, frame),
+                                                 sub(hip, rig["body"]["pivot"]))))
+
+
+def knee_for(hip, foot, length, poles):
+    """The two-bone knee, thigh and shin each length / 2, bent towards the
+    first pole not within POLE_LEAST (the sine of their angle) of the leg."""
+    axis = [x / norm(sub(foot, hip)) for x in sub(foot, hip)]
+    for pole in poles:
+        square = along(pole, (-dot(pole, axis), axis))
+        if norm(square) > 0.2 * norm(pole):
+            break
+    bend = [x / norm(square) for x in square]
+    d = norm(sub(foot, hip))
+    rise = math.sqrt(max(length * length / 4 - d * d / 4, 0))
+    return along(hip, (d / 2, axis), (rise, bend))
+
+
+def test_the_page_carries_each_legs_hip_and_length(pages):
+    for name in LEGS:
+        _, _, page, rig = pages[name]
+        assert page["meta"]["legs"] == {
+            "pivot": rig["body"]["pivot"], "body_mode": rig["body_mode"],
+            "feet": [{"name": f["name"], "hip": f["hip"], "leg_length": f["leg_length"]}
+                     for f in rig["feet"]]}, name
+    assert "legs" not in pages["biped"][2]["meta"]
+
+
+@pytest.mark.parametrize("name", LEGS)
+def test_each_leg_runs_from_its_hip_on_the_body_to_its_foot(pages, name):
+    walk, _, page, rig = pages[name]
+    fwd, _, side = rest_axes(rig)
+    pivot = rig["body"]["pivot"]
+    names = [f["name"] for f in rig["feet"]]
+    # the body's frame: each left hip joined to its right one (L1_foot to
+    # R1_foot, LH_foot to RH_foot: the templates' hips pair across so), and
+    # every hip to the pivot
+    lefts = [f for f in rig["feet"] if dot(sub(f["hip"], pivot), side) > 0]
+    for shown in page["frames"]:
+        frame, legs = shown["asked"], shown["legs"]
+        assert legs != "missing" and legs["shown"], frame
+        assert list(legs["feet"]) == names
+        hips = {}
+        for foot in walk["feet"]:
+            got = legs["feet"][foot["name"]]
+            hips[foot["name"]] = hip_at(walk, rig, foot["name"], frame)
+            assert got["hip"] == pytest.approx(hips[foot["name"]], abs=1e-5), (foot["name"], frame)
+            assert got["foot"] == pytest.approx(key_at(foot["keys"], frame), abs=1e-5)
+        body = key_at(walk["body"]["keys"], frame)
+        want = [(hips[f["name"]], hips["R" + f["name"][1:]]) for f in lefts]
+        want += [(hips[n], body) for n in names]
+        assert len(legs["frame"]) == len(want) == len(lefts) + len(names)
+        for c, d in want:
+            assert any(a == pytest.approx(c, abs=1e-5) and b == pytest.approx(d, abs=1e-5)
+                       for a, b in legs["frame"]), (frame, c, d)
+    assert page["legsControl"] == {"checked": True, "hidden": False, "disabled": False}
+    assert "legs run hip, knee, foot" in page["how"]
+
+
+@pytest.mark.parametrize("name", LEGS)
+def test_a_reachable_knee_is_half_a_leg_from_hip_and_foot(pages, name):
+    walk, _, page, rig = pages[name]
+    fwd, up, _ = rest_axes(rig)
+    reachable = 0
+    for shown in page["frames"]:
+        frame = shown["asked"]
+        body_rot = euler_at(walk["body"]["keys"], frame)
+        for foot, spec in zip(walk["feet"], rig["feet"]):
+            got = shown["legs"]["feet"][foot["name"]]
+            hip, at = hip_at(walk, rig, foot["name"], frame), key_at(foot["keys"], frame)
+            length = spec["leg_length"]
+            if norm(sub(at, hip)) > length * (1 - 1e-6):
+                continue   # out of reach (or at its very end): the next test's
+            reachable += 1
+            assert not got["overreach"] and got["colour"] == page["legColours"]["reach"]
+            knee = got["knee"]
+            assert norm(sub(knee, got["hip"])) == pytest.approx(length / 2, abs=1e-5)
+            assert norm(sub(knee, got["foot"])) == pytest.approx(length / 2, abs=1e-5)
+            poles = [rotate(body_rot, fwd)]
+            if rig["body_mode"] == "aligned":
+                poles.append(rotate(euler_at(foot["keys"], frame), fwd))
+            poles.append(rotate(body_rot, up))
+            assert knee == pytest.approx(knee_for(hip, at, length, poles), abs=1e-5), frame
+            if name in ("stairs", "big", "reach"):
+                # a biped's and a quadruped's knees bend towards the body's forward
+                middle = [(h + f) / 2 for h, f in zip(hip, at)]
+                assert dot(sub(knee, middle), poles[0]) > 0, (foot["name"], frame)
+    assert reachable >= len(page["frames"]) * (1 if name == "reach" else len(walk["feet"]))
+
+
+def test_an_overreaching_leg_is_drawn_straight_and_red(pages):
+    walk, _, page, rig = pages["reach"]
+    colours = page["legColours"]
+    red = [int(colours["overreach"][i:i + 2], 16) for i in (1, 3, 5)]
+    assert red[0] >= 0xc0 and max(red[1:]) <= 0x80, "overreaching legs are red"
+    assert colours["reach"] != colours["overreach"]
+    short = rig["feet"][0]
+    assert short["name"] == "L_foot" and short["leg_length"] == 0.6
+    for shown in page["frames"]:
+        frame = shown["asked"]
+        got = shown["legs"]["feet"]["L_foot"]
+        hip = hip_at(walk, rig, "L_foot", frame)
+        at = key_at(walk["feet"][0]["keys"], frame)
+        distance = norm(sub(at, hip))
+        assert distance > 0.6
+        assert got["overreach"] and got["colour"] == colours["overreach"], frame
+        # straight toward the foot: the knee a half leg along the line to it
+        assert got["knee"] == pytest.approx(along(hip, (0.3 / distance, sub(at, hip))), abs=1e-5)
+        assert got["foot"] == pytest.approx(at, abs=1e-5)
+        assert not shown["legs"]["feet"]["R_foot"]["overreach"]
+    assert "red where the foot is beyond the leg's length" in page["how"]
+
+
+@pytest.mark.parametrize("name", LEGS)
+def test_the_legs_check_box_hides_and_shows_them(pages, name):
+    _, _, page, _ = pages[name]
+    assert page["legsToggle"] == [{"checked": False, "shown": False, "redrawn": True},
+                                  {"checked": True, "shown": True, "redrawn": True}]
+
+
+def test_without_the_rig_no_legs_are_drawn(pages):
+    walk, _, page, rig = pages["biped"]
+    assert rig is None and "legs" not in page["meta"]
+    assert page["frames"] and all(shown["legs"] is None for shown in page["frames"])
+    # the check box is there, hidden and off: nothing for it to show
+    assert page["legsControl"] == {"checked": True, "hidden": True, "disabled": True}
+    assert page["legsToggle"] is None
+    assert "legs run" not in page["how"]
