@@ -113,7 +113,8 @@ s_group_index (ff_rig_t *rig, const char *name)
 static int
 s_parse_feet (ff_rig_t *rig, json_t *feet, char (*foot_groups)[FF_RIG_NAME_MAX], ff_err_t *err)
 {
-    static const char *const known[] = {"name", "rest", "group", "hip", "leg_length", NULL};
+    static const char *const known[] = {"name", "rest", "group", "hip", "leg_length", "knee",
+                                        NULL};
     if (!json_is_array (feet) || json_array_size (feet) == 0)
         return ff_err_set (err, FF_EINVAL, "feet: expected a non-empty array");
     if (json_array_size (feet) > FF_RIG_MAX_FEET)
@@ -146,6 +147,95 @@ s_parse_feet (ff_rig_t *rig, json_t *feet, char (*foot_groups)[FF_RIG_NAME_MAX],
         value = json_object_get (foot, "leg_length");
         snprintf (field, sizeof field, "feet[%d].leg_length", i);
         if (value && s_number (value, field, 1e-6, 1000, &rig->feet[i].leg_length, err))
+            return -1;
+    }
+    return 0;
+}
+
+//  -------------------------------------------------------------------------
+//  The upper body's nodes
+
+static const char *const s_role_names[FF_NODE_ROLE_COUNT] = {
+    "pelvis", "chest", "head", "shoulders", "tail", "arm", "knee"};
+
+const char *
+ff_node_role_name (ff_node_role_t role)
+{
+    return role >= 0 && role < FF_NODE_ROLE_COUNT ? s_role_names[role] : "?";
+}
+
+//  One node's object: {"name": NAME} and, but for a knee, "rest" (and an
+//  arm's "side"). Appends it to the rig's nodes.
+static int
+s_parse_node (ff_rig_t *rig, json_t *value, const char *field, ff_node_role_t role, int foot,
+              ff_err_t *err)
+{
+    static const char *const plain[] = {"name", "rest", NULL};
+    static const char *const arm[] = {"name", "side", "rest", NULL};
+    static const char *const knee[] = {"name", NULL};
+    if (!json_is_object (value))
+        return ff_err_set (err, FF_EINVAL, "%s: expected an object with a name", field);
+    if (s_known_keys (value, role == FF_NODE_ARM ? arm : role == FF_NODE_KNEE ? knee : plain,
+                      field, err))
+        return -1;
+    if (rig->node_count >= FF_RIG_MAX_NODES)
+        return ff_err_set (err, FF_ELIMIT, "%s: more than %d nodes", field, FF_RIG_MAX_NODES);
+    ff_rig_node_t *node = &rig->nodes[rig->node_count];
+    *node = (ff_rig_node_t){.role = role, .foot = foot, .rest = ff_v3 (NAN, NAN, NAN)};
+    char where[96];
+    snprintf (where, sizeof where, "%s.name", field);
+    if (s_name (json_object_get (value, "name"), where, node->name, err))
+        return -1;
+    json_t *rest = json_object_get (value, "rest");
+    snprintf (where, sizeof where, "%s.rest", field);
+    if (rest && s_vector (rest, where, &node->rest, err))
+        return -1;
+    if (role == FF_NODE_ARM) {
+        json_t *side = json_object_get (value, "side");
+        const char *text = json_is_string (side) ? json_string_value (side) : "";
+        if (strcmp (text, "left") == 0)
+            node->side = 1;
+        else if (strcmp (text, "right") == 0)
+            node->side = -1;
+        else
+            return ff_err_set (err, FF_EINVAL, "%s.side: expected \"left\" or \"right\"",
+                               field);
+    }
+    rig->node_count++;
+    return 0;
+}
+
+//  The nodes a rig declares, in the roles' order: pelvis, chest, head,
+//  shoulders, tail, the arms, the feet's knees.
+static int
+s_parse_nodes (ff_rig_t *rig, json_t *root, ff_err_t *err)
+{
+    rig->node_count = 0;
+    for (ff_node_role_t role = FF_NODE_PELVIS; role < FF_NODE_ARM; role++) {
+        json_t *value = json_object_get (root, s_role_names[role]);
+        if (value && s_parse_node (rig, value, s_role_names[role], role, -1, err))
+            return -1;
+    }
+    json_t *arms = json_object_get (root, "arms");
+    if (arms) {
+        if (!json_is_array (arms))
+            return ff_err_set (err, FF_EINVAL, "arms: expected an array");
+        if (json_array_size (arms) > FF_RIG_MAX_ARMS)
+            return ff_err_set (err, FF_ELIMIT, "arms: %zu arms, more than the limit of %d",
+                               json_array_size (arms), FF_RIG_MAX_ARMS);
+        for (size_t i = 0; i < json_array_size (arms); i++) {
+            char field[32];
+            snprintf (field, sizeof field, "arms[%zu]", i);
+            if (s_parse_node (rig, json_array_get (arms, i), field, FF_NODE_ARM, -1, err))
+                return -1;
+        }
+    }
+    json_t *feet = json_object_get (root, "feet");
+    for (int i = 0; i < rig->foot_count; i++) {
+        json_t *knee = json_object_get (json_array_get (feet, (size_t) i), "knee");
+        char field[32];
+        snprintf (field, sizeof field, "feet[%d].knee", i);
+        if (knee && s_parse_node (rig, knee, field, FF_NODE_KNEE, i, err))
             return -1;
     }
     return 0;
@@ -287,7 +377,9 @@ ff_rig_parse (ff_rig_t *rig, const char *text, size_t length, const char *name, 
                                         "max_angle",   "body_mode",   "style",
                                         "sole",        "min_step_width", "reach",
                                         "com",         "bob",         "sway",
-                                        "duty_factor", NULL};
+                                        "duty_factor", "pelvis",      "chest",
+                                        "head",        "shoulders",   "tail",
+                                        "arms",        NULL};
     memset (rig, 0, sizeof *rig);
     json_error_t parse_error;
     json_t *root = json_loadb (text, length, JSON_REJECT_DUPLICATES, &parse_error);
@@ -374,7 +466,7 @@ ff_rig_parse (ff_rig_t *rig, const char *text, size_t length, const char *name, 
     if ((value = json_object_get (root, "max_angle"))
         && s_number (value, "max_angle", 0, 180, &rig->max_angle, err))
         goto done;
-    if (s_parse_style (rig, root, err))
+    if (s_parse_style (rig, root, err) || s_parse_nodes (rig, root, err))
         goto done;
     rc = ff_rig_validate (rig, "", err);
 done:
@@ -428,6 +520,8 @@ s_canonicalise (ff_rig_t *rig)
     rig->bob = s_f32 (rig->bob);
     rig->sway = s_f32 (rig->sway);
     rig->duty_factor = s_f32 (rig->duty_factor);
+    for (int n = 0; n < rig->node_count; n++)
+        rig->nodes[n].rest = s_f32_vector (rig->nodes[n].rest);
 }
 
 //  How far from unit length, or from perpendicular, a vector rounded to
@@ -546,6 +640,114 @@ s_validate_body (ff_rig_t *rig, const char *name, const char *colon, ff_err_t *e
     return 0;
 }
 
+//  The upper body's nodes, checked (in the roles' order, each single role
+//  once, names unique among the nodes, the feet and the body) and given
+//  their rest places where a rig leaves them out: the pelvis at the pivot,
+//  the chest 0.35 and a biped's head 0.7 of the mean leg above it, a
+//  multiped's head a quarter leg in front of its fore hips, the shoulders
+//  at the fore hips and the tail a quarter leg behind the hind ones, arms
+//  0.45 of the leg up and out beside the hips. A knee has no rest place:
+//  it is placed in front of its leg's knee at every frame.
+static int
+s_validate_nodes (ff_rig_t *rig, const char *name, const char *colon, ff_err_t *err)
+{
+    if (rig->node_count < 0 || rig->node_count > FF_RIG_MAX_NODES)
+        return ff_err_set (err, FF_EINVAL, "%s%snodes: %d is not a count of nodes", name, colon,
+                           rig->node_count);
+    ff_vec3 up = ff_v3_normalize (rig->up), forward = ff_v3_normalize (ff_v3_reject (rig->forward, up));
+    ff_vec3 side = ff_v3_cross (up, forward);
+    double legs = 0, fore = 0, hind = 0, across = 0;
+    ff_vec3 shoulders = ff_v3 (0, 0, 0);
+    int fores = 0;
+    for (int i = 0; i < rig->foot_count; i++) {
+        ff_vec3 r = ff_v3_sub (rig->feet[i].hip, rig->pivot);
+        double z = ff_v3_dot (r, forward);
+        legs += rig->feet[i].leg_length / rig->foot_count;
+        fore = fmax (fore, z);
+        hind = fmin (hind, z);
+        across += fabs (ff_v3_dot (r, side)) / rig->foot_count;
+        if (z > 0)
+            shoulders = ff_v3_add (shoulders, rig->feet[i].hip), fores++;
+    }
+    int arms = 0, previous_foot = -1;
+    for (int n = 0; n < rig->node_count; n++) {
+        ff_rig_node_t *node = &rig->nodes[n];
+        char field[48];
+        if (node->role == FF_NODE_ARM)
+            snprintf (field, sizeof field, "arms[%d]", arms++);
+        else if (node->role == FF_NODE_KNEE)
+            snprintf (field, sizeof field, "feet[%d].knee", node->foot);
+        else
+            snprintf (field, sizeof field, "%s", ff_node_role_name (node->role));
+        if (!(node->role >= 0 && node->role < FF_NODE_ROLE_COUNT)
+            || (n && (node->role < rig->nodes[n - 1].role
+                      || (node->role == rig->nodes[n - 1].role && node->role < FF_NODE_ARM))))
+            return ff_err_set (err, FF_EINVAL,
+                               "%s%s%s: nodes come one of each role, in the roles' order", name,
+                               colon, field);
+        if (node->role == FF_NODE_ARM && node->side != 1 && node->side != -1)
+            return ff_err_set (err, FF_EINVAL, "%s%s%s.side: not left or right", name, colon,
+                               field);
+        if (node->role == FF_NODE_KNEE
+            && !(node->foot > previous_foot && node->foot < rig->foot_count))
+            return ff_err_set (err, FF_EINVAL, "%s%s%s: not a foot's knee, in the feet's order",
+                               name, colon, field);
+        if (node->role == FF_NODE_KNEE)
+            previous_foot = node->foot;
+        if (!ff_rig_name_is_valid (node->name))
+            return ff_err_set (err, FF_EINVAL, "%s%s%s.name: '%s' is not a valid name", name,
+                               colon, field, node->name);
+        bool taken = strcmp (node->name, rig->body_name) == 0;
+        for (int i = 0; i < rig->foot_count && !taken; i++)
+            taken = strcmp (node->name, rig->feet[i].name) == 0;
+        for (int m = 0; m < n && !taken; m++)
+            taken = strcmp (node->name, rig->nodes[m].name) == 0;
+        if (taken)
+            return ff_err_set (err, FF_EINVAL,
+                               "%s%s%s.name: '%s' already names a foot, the body or a node", name,
+                               colon, field, node->name);
+        if (node->role == FF_NODE_KNEE) {
+            node->rest = ff_v3 (0, 0, 0);
+            continue;
+        }
+        if (ff_v3_is_finite (node->rest)) {
+            if (!(fabs (node->rest.x) <= 1e9 && fabs (node->rest.y) <= 1e9
+                  && fabs (node->rest.z) <= 1e9))
+                return ff_err_set (err, FF_EINVAL, "%s%s%s.rest: out of range", name, colon,
+                                   field);
+            continue;
+        }
+        bool biped = rig->foot_count <= 2;
+        ff_vec3 p = rig->pivot;
+        switch (node->role) {
+            case FF_NODE_PELVIS:
+                break;
+            case FF_NODE_CHEST:
+                p = ff_v3_madd (p, up, 0.35 * legs);
+                break;
+            case FF_NODE_HEAD:
+                p = biped ? ff_v3_madd (p, up, 0.7 * legs)
+                          : ff_v3_madd (ff_v3_madd (p, forward, fore + 0.25 * legs), up,
+                                        0.2 * legs);
+                break;
+            case FF_NODE_SHOULDERS:
+                p = fores ? ff_v3_scale (shoulders, 1.0 / fores) : ff_v3_madd (p, forward, 0.25 * legs);
+                break;
+            case FF_NODE_TAIL:
+                p = ff_v3_madd (p, forward, hind - 0.25 * legs);
+                break;
+            case FF_NODE_ARM:
+                p = ff_v3_madd (ff_v3_madd (p, up, 0.45 * legs), side,
+                                node->side * fmax (1.8 * across, 0.15 * legs));
+                break;
+            default:
+                break;
+        }
+        node->rest = p;
+    }
+    return 0;
+}
+
 int
 ff_rig_validate (ff_rig_t *rig, const char *name, ff_err_t *err)
 {
@@ -603,7 +805,7 @@ ff_rig_validate (ff_rig_t *rig, const char *name, ff_err_t *err)
                            rig->min_step_width);
     if (rig->style != FF_STYLE_NATURAL && rig->style != FF_STYLE_THESIS)
         return ff_err_set (err, FF_EINVAL, "%s%sstyle: not a style", name, colon);
-    if (s_validate_body (rig, name, colon, err))
+    if (s_validate_body (rig, name, colon, err) || s_validate_nodes (rig, name, colon, err))
         return -1;
     s_canonicalise (rig);
     return 0;
@@ -813,6 +1015,12 @@ ff_rig_write_json (const ff_rig_t *rig, ff_buf_t *out)
         s_write_vector (out, rig->feet[i].hip);
         ff_buf_puts (out, ", \"leg_length\": ");
         ff_buf_number (out, rig->feet[i].leg_length);
+        for (int n = 0; n < rig->node_count; n++)
+            if (rig->nodes[n].role == FF_NODE_KNEE && rig->nodes[n].foot == i) {
+                ff_buf_puts (out, ", \"knee\": {\"name\": ");
+                ff_buf_json_string (out, rig->nodes[n].name);
+                ff_buf_puts (out, "}");
+            }
         ff_buf_puts (out, i + 1 < rig->foot_count ? "},\n" : "}\n");
     }
     ff_buf_puts (out, "  ],\n  \"gait\": [");
@@ -855,6 +1063,25 @@ ff_rig_write_json (const ff_rig_t *rig, ff_buf_t *out)
     ff_buf_number (out, rig->sway);
     ff_buf_puts (out, ",\n  \"duty_factor\": ");
     ff_buf_number (out, rig->duty_factor);
+    int arms = 0;
+    for (int n = 0; n < rig->node_count; n++) {
+        const ff_rig_node_t *node = &rig->nodes[n];
+        if (node->role == FF_NODE_KNEE)
+            continue;
+        if (node->role == FF_NODE_ARM)
+            ff_buf_puts (out, arms++ ? ",\n    {\"name\": " : ",\n  \"arms\": [\n    {\"name\": ");
+        else
+            ff_buf_printf (out, ",\n  \"%s\": {\"name\": ", ff_node_role_name (node->role));
+        ff_buf_json_string (out, node->name);
+        if (node->role == FF_NODE_ARM)
+            ff_buf_puts (out, node->side > 0 ? ", \"side\": \"left\"" : ", \"side\": \"right\"");
+        ff_buf_puts (out, ", \"rest\": ");
+        s_write_vector (out, node->rest);
+        ff_buf_puts (out, "}");
+        if (node->role == FF_NODE_ARM
+            && (n + 1 >= rig->node_count || rig->nodes[n + 1].role != FF_NODE_ARM))
+            ff_buf_puts (out, "\n  ]");
+    }
     ff_buf_puts (out, "\n}\n");
     return out->failed ? -1 : 0;
 }

@@ -57,6 +57,36 @@ typedef struct
     double leg_length; //  (natural) hip to foot, straight
 } ff_foot_t;
 
+//  (natural) The upper body's nodes a rig may declare, each keyed in a
+//  natural walk: the pelvis (its yaw with the stride, its roll and tilt with
+//  the stance), the chest (counter-rotating it), the head (steady, looking
+//  along the heading), the shoulders and the tail (a quadruped's), an arm
+//  (swinging opposite its side's leg), a knee's pole target (in front of the
+//  knee, where the IK knee should point).
+typedef enum
+{
+    FF_NODE_PELVIS,
+    FF_NODE_CHEST,
+    FF_NODE_HEAD,
+    FF_NODE_SHOULDERS,
+    FF_NODE_TAIL,
+    FF_NODE_ARM,
+    FF_NODE_KNEE,
+    FF_NODE_ROLE_COUNT
+} ff_node_role_t;
+
+#define FF_RIG_MAX_ARMS 8
+#define FF_RIG_MAX_NODES (5 + FF_RIG_MAX_ARMS + FF_RIG_MAX_FEET)
+
+typedef struct
+{
+    char name[FF_RIG_NAME_MAX];
+    ff_node_role_t role;
+    int side;     //  an arm's: +1 left (the rig's side axis), -1 right
+    int foot;     //  a knee's foot
+    ff_vec3 rest; //  where it sits at rest, in the rig's coordinates (a knee: unused)
+} ff_rig_node_t;
+
 typedef struct
 {
     char name[FF_RIG_NAME_MAX];
@@ -86,7 +116,14 @@ typedef struct
     ff_vec3 com;
     double bob, sway;
     double duty_factor;
+    //  (natural) the upper body's nodes, in the order roles are listed
+    //  above (arms in the rig's order, knees in the feet's)
+    int node_count;
+    ff_rig_node_t nodes[FF_RIG_MAX_NODES];
 } ff_rig_t;
+
+//  A role's name in rig and walk files ("pelvis", ..., "arm", "knee").
+const char *ff_node_role_name (ff_node_role_t role);
 
 typedef enum
 {

@@ -6,6 +6,7 @@
 #include "ff_walk_foot.h"
 #include "ff_walk_keys.h"
 #include "ff_walk_sole.h"
+#include "ff_walk_upper.h"
 
 #include <stdarg.h>
 #include <stdio.h>
@@ -95,6 +96,8 @@ ff_walk_destroy (ff_walk_t **self_p)
         for (int f = 0; f < FF_RIG_MAX_FEET; f++)
             free (self->feet[f].keys);
         free (self->body.keys);
+        for (int n = 0; n < FF_RIG_MAX_NODES; n++)
+            free (self->nodes[n].keys);
         free (self->steps);
         free (self);
         *self_p = NULL;
@@ -1404,6 +1407,11 @@ ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_para
                            self->settle,
                            (ff__tolerance_t){walk->key_tolerance, FF_WALK_KEY_DEGREES},
                            s_warn_text, self))
+        rc = ff_err_set (err, FF_ENOMEM, "out of memory");
+    //  ... and the upper body the rig declares rides on it
+    if (rc == 0 && self->natural
+        && ff__upper_solve (walk, self->world_up,
+                            (ff__tolerance_t){walk->key_tolerance, FF_WALK_KEY_DEGREES}))
         rc = ff_err_set (err, FF_ENOMEM, "out of memory");
     ff__sole_work_destroy (&self->sole_work);
     ff__foot_work_destroy (&self->foot_work);

@@ -118,6 +118,9 @@ typedef struct
     ff_step_t *steps;
     ff_track_t feet[FF_RIG_MAX_FEET];
     ff_track_t body;
+    //  (natural) the upper body's tracks, one per node of the rig's, in its order
+    int node_count;
+    ff_track_t nodes[FF_RIG_MAX_NODES];
     int warning_count;
     char warnings[FF_WALK_MAX_WARNINGS][256];
 } ff_walk_t;

@@ -198,6 +198,98 @@ s_read_track (s_reader_t *self, json_t *keys, const char *where, ff_track_t *tra
     return 0;
 }
 
+//  The upper body's nodes: each its name (unique among the feet, the body
+//  and the nodes), its role ("arm" with a side, "knee" with its foot's
+//  name), its track; one of each single role, in the roles' order, as a rig
+//  declares them.
+static int
+s_read_nodes (s_reader_t *self, json_t *nodes)
+{
+    ff_walk_t *walk = self->walk;
+    ff_rig_t *rig = &walk->rig;
+    if (s_array (self, nodes, "nodes", FF_RIG_MAX_NODES))
+        return -1;
+    if (json_array_size (nodes) == 0)
+        return s_fail (self, FF_EINVAL, "nodes: empty (a walk without nodes leaves it out)");
+    static const char *const plain[] = {"name", "role", "keys", NULL};
+    static const char *const arm[] = {"name", "role", "side", "keys", NULL};
+    static const char *const knee[] = {"name", "role", "foot", "keys", NULL};
+    char field[S_FIELD_MAX], item[S_FIELD_MAX + 8];
+    int arms = 0, last_foot = -1;
+    for (size_t n = 0; n < json_array_size (nodes); n++) {
+        json_t *record = json_array_get (nodes, n);
+        ff_rig_node_t *node = &rig->nodes[n];
+        snprintf (field, sizeof field, "nodes[%zu]", n);
+        if (s_object (self, record, field))
+            return -1;
+        json_t *role = json_object_get (record, "role");
+        const char *text = json_is_string (role) ? json_string_value (role) : "";
+        node->role = FF_NODE_ROLE_COUNT;
+        for (int r = 0; r < FF_NODE_ROLE_COUNT; r++)
+            if (strcmp (text, ff_node_role_name ((ff_node_role_t) r)) == 0)
+                node->role = (ff_node_role_t) r;
+        if (node->role == FF_NODE_ROLE_COUNT)
+            return s_fail (self, FF_EINVAL,
+                           "%s.role: expected pelvis, chest, head, shoulders, tail, arm or knee",
+                           field);
+        if (n && (node->role < rig->nodes[n - 1].role
+                  || (node->role == rig->nodes[n - 1].role && node->role < FF_NODE_ARM)))
+            return s_fail (self, FF_EINVAL,
+                           "%s.role: '%s' out of order (one of each, pelvis, chest, head, "
+                           "shoulders, tail, then the arms and the knees)",
+                           field, text);
+        if (s_known_keys (self, record,
+                          node->role == FF_NODE_ARM ? arm : node->role == FF_NODE_KNEE ? knee : plain,
+                          field))
+            return -1;
+        snprintf (item, sizeof item, "%s.name", field);
+        if (s_name (self, json_object_get (record, "name"), item, node->name))
+            return -1;
+        bool taken = strcmp (node->name, rig->body_name) == 0;
+        for (int f = 0; f < rig->foot_count && !taken; f++)
+            taken = strcmp (node->name, rig->feet[f].name) == 0;
+        for (size_t m = 0; m < n && !taken; m++)
+            taken = strcmp (node->name, rig->nodes[m].name) == 0;
+        if (taken)
+            return s_fail (self, FF_EINVAL, "%s: '%s' already names a foot, the body or a node",
+                           item, node->name);
+        node->foot = -1;
+        node->side = 0;
+        if (node->role == FF_NODE_ARM) {
+            json_t *side = json_object_get (record, "side");
+            const char *which = json_is_string (side) ? json_string_value (side) : "";
+            node->side = strcmp (which, "left") == 0 ? 1 : strcmp (which, "right") == 0 ? -1 : 0;
+            if (!node->side)
+                return s_fail (self, FF_EINVAL, "%s.side: expected \"left\" or \"right\"",
+                               field);
+            if (++arms > FF_RIG_MAX_ARMS)
+                return s_fail (self, FF_ELIMIT, "%s: more than %d arms", field, FF_RIG_MAX_ARMS);
+        }
+        if (node->role == FF_NODE_KNEE) {
+            json_t *foot = json_object_get (record, "foot");
+            const char *name = json_is_string (foot) ? json_string_value (foot) : "";
+            for (int f = 0; f < rig->foot_count; f++)
+                if (strcmp (name, rig->feet[f].name) == 0)
+                    node->foot = f;
+            if (node->foot < 0)
+                return s_fail (self, FF_EINVAL, "%s.foot: expected the name of one of the feet",
+                               field);
+            if (node->foot <= last_foot)
+                return s_fail (self, FF_EINVAL,
+                               "%s.foot: '%s' out of order (the knees come in the feet's order, "
+                               "one each)",
+                               field, name);
+            last_foot = node->foot;
+        }
+        node->rest = ff_v3 (0, 0, 0);
+        rig->node_count = (int) n + 1;
+        walk->node_count = (int) n + 1;
+        if (s_read_track (self, json_object_get (record, "keys"), field, &walk->nodes[n]))
+            return -1;
+    }
+    return 0;
+}
+
 static int
 s_read_feet (s_reader_t *self, json_t *feet)
 {
@@ -396,7 +488,7 @@ s_read_walk (s_reader_t *self, json_t *root)
     static const char *const known[] = {
         "format",     "version",        "terrain", "rig",  "fps",  "start_frame", "end_frame",
         "steps_done", "rotation_order", "steps",   "feet", "body", "warnings",    "style",
-        "interpolation", "key_tolerance", NULL};
+        "interpolation", "key_tolerance", "nodes", NULL};
     if (!json_is_object (root))
         return s_fail (self, FF_EINVAL, "expected a JSON object (a walk)");
     if (s_string_is (self, json_object_get (root, "format"), "format", S_FORMAT))
@@ -441,6 +533,9 @@ s_read_walk (s_reader_t *self, json_t *root)
         if (strcmp (walk->rig.feet[f].name, walk->rig.body_name) == 0)
             return s_fail (self, FF_EINVAL, "body.name: '%s' is also the name of feet[%d]",
                            walk->rig.body_name, f);
+    json_t *nodes = json_object_get (root, "nodes");
+    if (nodes && s_read_nodes (self, nodes))
+        return -1;
     return s_read_warnings (self, json_object_get (root, "warnings"));
 }
 

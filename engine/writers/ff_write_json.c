@@ -88,7 +88,23 @@ ff_write_json (const ff_walk_t *walk, ff_buf_t *out)
     ff_buf_json_string (out, rig->body_name);
     ff_buf_puts (out, ", ");
     s_track (out, &walk->body);
-    ff_buf_puts (out, "},\n  \"warnings\": [");
+    //  the upper body's nodes: only when there are (a thesis walk, or a rig
+    //  without them, writes what it always wrote)
+    for (int n = 0; n < walk->node_count; n++) {
+        const ff_rig_node_t *node = &rig->nodes[n];
+        ff_buf_puts (out, n ? "},\n    {\"name\": " : "},\n  \"nodes\": [\n    {\"name\": ");
+        ff_buf_json_string (out, node->name);
+        ff_buf_printf (out, ", \"role\": \"%s\", ", ff_node_role_name (node->role));
+        if (node->role == FF_NODE_ARM)
+            ff_buf_puts (out, node->side > 0 ? "\"side\": \"left\", " : "\"side\": \"right\", ");
+        if (node->role == FF_NODE_KNEE) {
+            ff_buf_puts (out, "\"foot\": ");
+            ff_buf_json_string (out, rig->feet[node->foot].name);
+            ff_buf_puts (out, ", ");
+        }
+        s_track (out, &walk->nodes[n]);
+    }
+    ff_buf_puts (out, walk->node_count ? "}\n  ],\n  \"warnings\": [" : "},\n  \"warnings\": [");
     for (int w = 0; w < walk->warning_count; w++) {
         ff_buf_puts (out, w ? ",\n    " : "\n    ");
         ff_buf_json_string (out, walk->warnings[w]);
