@@ -112,8 +112,14 @@ def check_walk(w, terrain_path, rig, style):
             gap = math.dist(s["mid"], near[:3])
             assert height > 0 and gap > 0.5 * clearance, (
                 f"mid {s['mid']} is only {gap:.4f} from the ground ({height:.4f} along its normal)")
-        # strides as asked after the first cycle, or a warning says why
-        if move >= len(groups):
+        # strides as asked after the first cycle, or a warning says why (but
+        # a natural biped's closing step: half a stride, to beside the other
+        # foot, docs/how-walks-are-made.md)
+        closing = (style == "natural" and len(rig["feet"]) == 2 and len(groups) == 2
+                   and move == len(frames) - 1 and move >= 2)
+        if closing:
+            assert abs(math.dist(s["start"], s["end"]) - length / 2) <= max(0.25 * length, 0.1)
+        elif move >= len(groups):
             stride = math.dist(s["start"], s["end"])
             if abs(stride - length) > max(0.25 * length, 0.1):
                 assert move + 1 in warned, (
