@@ -14,6 +14,8 @@ typedef struct
     ff_vec3 shift;    //  multipeds: the move that keeps the centre of mass supported
     double lateral;   //  where the standing feet lie across: -1 (right) to 1 (left)
     double pitch;     //  multipeds: the spine's pitch off the plan, fore up, radians
+    double incline;   //  upright bodies: forward into a climb, radians
+    double bank;      //  upright bodies: towards the inside of a turn (left +), radians
     double dip;       //  the gait's rhythm: 1 as a foot lands, 0 half a step away
     double target;    //  the highest the pivot may be (along the plan's up, from nominal)
     double height;    //  ... and where it is
@@ -126,8 +128,13 @@ s_pose (const s_solve_t *self, int k, ff_vec3 *pos, ff_quat_t *q)
     const s_frame_t *f = &self->f[k];
     ff_vec3 side = ff_quat_apply (f->plan, self->rest.side);
     ff_vec3 up = ff_quat_apply (f->plan, self->rest.up);
-    //  pitching fore up is a negative turn about side (side = up x forward)
-    *q = ff_quat_multiply (ff_quat_axis_angle (side, -f->pitch), f->plan);
+    //  pitching fore up is a negative turn about side (side = up x forward);
+    //  leaning forward a positive one; banking left a negative turn about
+    //  forward
+    ff_vec3 forward = ff_quat_apply (f->plan, self->rest.forward);
+    ff_quat_t turn = ff_quat_multiply (ff_quat_axis_angle (side, f->incline - f->pitch),
+                                       ff_quat_axis_angle (forward, -f->bank));
+    *q = ff_quat_multiply (turn, f->plan);
     ff_vec3 p = ff_v3_add (f->centroid, ff_quat_apply (f->plan, self->offset));
     p = ff_v3_madd (p, up, f->height);
     p = ff_v3_madd (p, side, self->rig->sway / 2 * f->lateral * (0.5 + 0.5 * f->ease));
@@ -314,6 +321,60 @@ s_settle (s_solve_t *self, int settle)
         }
         for (int k = (int) ceil (from); k < n; k++)
             S_FIELD (self, k, centroid)[axis] = work[k];
+    }
+}
+
+//  Upright bodies lean into what they walk: forward into a climb (a third
+//  of its steps' slope, as a walker's does), back going down, and towards
+//  the inside of a turn as its speed and the turn ask (atan (v w / g)),
+//  each at most FF__BODY_MAX_LEAN, smoothed over half a step and changing
+//  by at most FF__BODY_LEAN_RATE a frame.
+static void
+s_lean (s_solve_t *self, ff_vec3 gravity_up)
+{
+    if (self->rig->body_mode != FF_BODY_UPRIGHT || self->count < 3)
+        return;
+    ff_walk_t *walk = self->walk;
+    int half = (walk->frames_per_step + 1) / 2;
+    double most = FF__BODY_MAX_LEAN * FF_DEG, rate = FF__BODY_LEAN_RATE * FF_DEG;
+    //  the climb: each step's, from where its foot lifted to where it landed
+    //  (both on the ground: the feet's centroid would count their lifting),
+    //  from its lift until the next step's
+    //  (steps are recorded in the order they lift)
+    double climb = 0;
+    for (int k = 0, s = 0; k < self->count; k++) {
+        for (; s < walk->step_count && walk->steps[s].start_frame - walk->start_frame <= k; s++) {
+            const ff_step_t *step = &walk->steps[s];
+            ff_vec3 run = ff_v3_sub (step->end, step->start);
+            double rise = ff_v3_dot (run, gravity_up);
+            double level = ff_v3_len (ff_v3_reject (run, gravity_up));
+            if (level >= 0.1 * walk->rig.step_length) //  not a step in place
+                climb = fmax (-most, fmin (most, atan (rise / level) / 3));
+        }
+        self->f[k].incline = climb;
+    }
+    for (int k = 0; k < self->count; k++) {
+        int a = k - half < 0 ? 0 : k - half, b = k + half >= self->count ? self->count - 1 : k + half;
+        s_frame_t *f = &self->f[k];
+        double level = ff_v3_len (ff_v3_reject (ff_v3_sub (self->f[b].centroid,
+                                                            self->f[a].centroid),
+                                                 gravity_up));
+        //  the turn: the plan's heading from a to b, over the time between
+        ff_vec3 fa = ff_quat_apply (self->f[a].plan, self->rest.forward);
+        ff_vec3 fb = ff_quat_apply (self->f[b].plan, self->rest.forward);
+        double turned = atan2 (ff_v3_dot (ff_v3_cross (fa, fb), gravity_up), ff_v3_dot (fa, fb));
+        double seconds = (b - a) / walk->fps;
+        double speed = level / fmax (seconds, 1e-9);
+        f->bank = b > a ? fmax (-most, fmin (most, atan (speed * turned / seconds / 9.81))) : 0;
+    }
+    for (int pass = 0; pass < 2; pass++) {
+        s_smooth (S_FIELD (self, 0, incline), self->count, S_STRIDE, half, false, self->work);
+        s_smooth (S_FIELD (self, 0, bank), self->count, S_STRIDE, half, false, self->work);
+    }
+    for (int k = 1; k < self->count; k++) { //  the rate, forward then back
+        s_frame_t *f = &self->f[k], *e = &self->f[k - 1];
+        f->incline = fmax (e->incline - rate, fmin (e->incline + rate, f->incline));
+        f->bank = fmax (e->bank - rate, fmin (e->bank + rate, f->bank));
     }
 }
 
@@ -685,6 +746,7 @@ ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, int lead_in, int settle,
     s_carry (&self, leading, settling);
     s_set_off (&self, leading);
     s_settle (&self, settling);
+    s_lean (&self, gravity_up);
     if (rig->body_mode == FF_BODY_ALIGNED)
         s_pitch (&self);
     s_balance (&self, gravity_up);

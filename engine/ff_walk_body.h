@@ -14,6 +14,9 @@
       back by FF__BODY_ROLL_TO_UP, and pitch so that the fore and the hind
       legs each keep their reach: the spine follows the ground;
     - swayed across towards the standing feet by the rig's `sway`;
+    - upright bodies lean forward into a climb (a third of its slope) and
+      towards the inside of a turn (atan (v w / g)), at most
+      FF__BODY_MAX_LEAN and changing by FF__BODY_LEAN_RATE a frame at most;
     - as high as the standing legs allow: every standing leg's hip (the
       rig's `feet[i].hip`, carried by the body) within reach.max x its
       `leg_length` of its foot's key point, never above the rest height,
@@ -59,6 +62,10 @@
 //  The most a multiped's spine pitches off the plan to keep its legs'
 //  reach, in radians.
 #define FF__BODY_MAX_PITCH 0.5
+//  The most an upright body leans into a climb or a turn (degrees), and how
+//  fast its lean may change (degrees a frame).
+#define FF__BODY_MAX_LEAN 8.0
+#define FF__BODY_LEAN_RATE 0.5
 
 //  A message for the walk's warnings.
 typedef void (ff__body_warn_fn) (void *arg, const char *text);

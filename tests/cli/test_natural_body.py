@@ -187,3 +187,50 @@ def test_the_biped_sets_off_from_rest(terrain):
     centre = sum(feet) / len(feet)
     assert abs(pos[0][0] - centre[0]) <= 0.01 and abs(pos[0][2] - centre[2]) <= 0.01, \
         (pos[0], centre)
+
+
+@pytest.mark.parametrize("facing, sign", [("0,0,1", 1), ("0,0,-1", -1), ("1,0,0", 0)])
+def test_an_upright_body_leans_into_a_climb(terrain, facing, sign):
+    """Up a 30 degree ramp the biped's body leans forward (a third of the
+    slope, at most 8 degrees), down it back, across it not at all; the lean
+    changes by at most 0.5 degrees a frame."""
+    import numpy as np
+    import walkfigures
+    ramp = terrain("tilted", 10, 0.03, "ffb", "--normal", "0,0.866,-0.5")
+    w = walk(ramp, "biped", "--steps", 8, "--facing", facing, "--key-tolerance", 0)
+    body = walkfigures.keys_of(w.body)
+    frames = np.arange(w.start_frame, w.end_frame + 1, dtype=float)
+    # the forward axis's angle below level: positive leans forward
+    lean = np.array([np.degrees(np.arcsin(-(walkfigures.play(body, f)[1] @ [0, 0, 1])[1]))
+                     for f in frames])
+    middle = lean[len(lean) // 3: 2 * len(lean) // 3]
+    if sign:
+        assert np.all(sign * middle > 5) and np.all(np.abs(middle) <= 8 + 1e-3), middle
+    else:
+        assert np.all(np.abs(middle) < 0.5), middle
+    assert np.abs(np.diff(lean)).max() <= 0.5 + 1e-3
+
+
+def test_an_upright_body_banks_into_a_turn(terrain):
+    """Turning, the biped's body tilts towards the turn's inside, as its
+    speed and the turn ask (atan (v w / g): about 2 degrees at 10 degrees a
+    step and 1.2 m/s), no more than 8 degrees, changing gently."""
+    import numpy as np
+    import walkfigures
+    floor = terrain("plane", 14, 0.05)
+    for turn in (10, -10):
+        w = walk(floor, "biped", "--steps", 10, "--turn", turn, "--key-tolerance", 0)
+        body = walkfigures.keys_of(w.body)
+        frames = np.arange(w.start_frame, w.end_frame + 1, dtype=float)
+        tilt = []
+        for f in frames:
+            m = walkfigures.play(body, f)[1]
+            up, forward = m @ [0, 1, 0], m @ [0, 0, 1]
+            left = np.cross([0, 1, 0], forward)
+            left /= np.linalg.norm(left)
+            tilt.append(np.degrees(np.arcsin(up @ left)))  # + leaning to the body's left
+        tilt = np.array(tilt)
+        middle = tilt[len(tilt) // 3: 2 * len(tilt) // 3]
+        # a positive --turn turns about the body's up towards its left
+        assert np.all(np.sign(turn) * middle > 0.5), middle
+        assert np.abs(tilt).max() <= 8 + 1e-3 and np.abs(np.diff(tilt)).max() <= 0.5 + 1e-3
