@@ -506,7 +506,7 @@ s_outside_hull (s_point_t *pts, int n, s_point_t p, s_point_t *nearest)
 }
 
 //  Multipeds on floors and slopes: the centre of mass, seen along gravity's
-//  up, kept inside the standing feet's polygon (by a margin of 2% of the
+//  up, kept inside the standing feet's polygon (by a margin of 4% of the
 //  leg) by the least shift across gravity, smoothed; a few rounds, as
 //  smoothing gives some of each shift back.
 static void
@@ -517,7 +517,7 @@ s_balance (s_solve_t *self, ff_vec3 gravity_up)
         return;
     ff_frame_t plane = ff_frame_make (gravity_up, self->rest.forward, self->rest.side);
     ff_vec3 com = ff_v3_sub (rig->com, rig->pivot);
-    double margin = 0.02 * self->leg;
+    double margin = 0.04 * self->leg;
     for (int round = 0; round < 8; round++) {
         s_rewind (self);
         for (int k = 0; k < self->count; k++) {

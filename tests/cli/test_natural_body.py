@@ -234,3 +234,27 @@ def test_an_upright_body_banks_into_a_turn(terrain):
         # a positive --turn turns about the body's up towards its left
         assert np.all(np.sign(turn) * middle > 0.5), middle
         assert np.abs(tilt).max() <= 8 + 1e-3 and np.abs(np.diff(tilt)).max() <= 0.5 + 1e-3
+
+
+def test_a_spider_round_a_ball(terrain):
+    """Round a 2 m ball the spider's standing legs keep their reach (its
+    acceleration and balance are judged along gravity, which a ball turns
+    about: the floor and slope tests hold them)."""
+    ball = terrain("sphere", 2, 0.02)
+    w = walk(ball, "spider", "--steps", 60, "--at", "0,1.06,0")
+    f = bodyfigures.figures(w, rig("spider"))
+    assert f["reach_over"] == 0 and f["reach_max"] <= rig("spider")["reach"]["max"] + 1e-4, f
+
+
+@pytest.mark.parametrize("kind, steps", [("biped", 8), ("quadruped", 12)])
+def test_an_imported_mesh(tmp_path, kind, steps):
+    """Down an imported hill (tests/data/meshes/hill_down.ply): reach,
+    acceleration and, for the quadruped, balance as on generated ground."""
+    mesh = REPO / "tests" / "data" / "meshes" / "hill_down.ply"
+    terrain = tmp_path / "mesh.ffb"
+    run_ok(["terrain", "import", mesh, "--separation", 0.02, "-o", terrain])
+    options = ["--step-length", 0.5] if kind == "biped" else []
+    w = walk(terrain, kind, "--steps", steps, "--at", "0,3,-3.5", *options)
+    f = check_body(w, kind)
+    if kind == "quadruped":
+        assert f["support"] >= 0.95, f"centre of mass over the feet in {f['support']:.0%}"

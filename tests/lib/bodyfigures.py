@@ -86,8 +86,8 @@ def figures(walk, rig, frames_per_step=12, gravity_up=(0, 1, 0), walk_axis=None)
     bob and sway (peak to peak, metres, over the walk's middle: a cycle in
     from either end), double support (fraction of frames with two or more
     feet of a biped down), support (fraction of a multiped's frames, with
-    three or more feet down, whose centre of mass lies over their polygon,
-    seen along gravity), and the largest frame-to-frame change of the
+    three or more feet down and its body's up within 60 degrees of gravity's,
+    whose centre of mass lies over their polygon, seen along gravity), and the largest frame-to-frame change of the
     body's velocity (m/s) over the first and the last cycle."""
     up = np.array(gravity_up, dtype=float)
     up /= np.linalg.norm(up)
@@ -125,7 +125,8 @@ def figures(walk, rig, frames_per_step=12, gravity_up=(0, 1, 0), walk_axis=None)
             ratios.append(r)
             over += r > reach_max + 1e-6
         doubles += len(down) >= 2
-        if len(feet) >= 3 and len(down) >= 3:
+        # (on floors and slopes: on a wall or round a ball the feet hold on)
+        if len(feet) >= 3 and len(down) >= 3 and (rot @ [0, 1.0, 0]) @ up > 0.5:
             hull = _hull([(float(p @ e1), float(p @ e2)) for p in down])
             mass = pos + rot @ com
             inside = _inside(hull, (float(mass @ e1), float(mass @ e2)))
