@@ -10,6 +10,7 @@
 typedef struct
 {
     ff_quat_t plan;   //  the planned rotation, roll drawn back
+    ff_quat_t turn;   //  ... and the body's: the plan pitched, leaned and banked (s_orient)
     ff_vec3 centroid; //  of every foot, averaged over a gait cycle
     ff_vec3 shift;    //  multipeds: the move that keeps the centre of mass supported
     double lateral;   //  where the standing feet lie across: -1 (right) to 1 (left)
@@ -128,17 +129,32 @@ s_pose (const s_solve_t *self, int k, ff_vec3 *pos, ff_quat_t *q)
     const s_frame_t *f = &self->f[k];
     ff_vec3 side = ff_quat_apply (f->plan, self->rest.side);
     ff_vec3 up = ff_quat_apply (f->plan, self->rest.up);
-    //  pitching fore up is a negative turn about side (side = up x forward);
-    //  leaning forward a positive one; banking left a negative turn about
-    //  forward
-    ff_vec3 forward = ff_quat_apply (f->plan, self->rest.forward);
-    ff_quat_t turn = ff_quat_multiply (ff_quat_axis_angle (side, f->incline - f->pitch),
-                                       ff_quat_axis_angle (forward, -f->bank));
-    *q = ff_quat_multiply (turn, f->plan);
+    *q = f->turn;
     ff_vec3 p = ff_v3_add (f->centroid, ff_quat_apply (f->plan, self->offset));
     p = ff_v3_madd (p, up, f->height);
     p = ff_v3_madd (p, side, self->rig->sway / 2 * f->lateral * (0.5 + 0.5 * f->ease));
     *pos = ff_v3_add (p, f->shift);
+}
+
+//  The body's rotation at every frame from its plan, pitch, lean and bank
+//  (once they are known: every pose reads it). Pitching fore up is a
+//  negative turn about side (side = up x forward), leaning forward a
+//  positive one; banking left is a negative turn about forward.
+static void
+s_orient (s_solve_t *self)
+{
+    for (int k = 0; k < self->count; k++) {
+        s_frame_t *f = &self->f[k];
+        if (f->incline == f->pitch && f->bank == 0) {
+            f->turn = f->plan;
+            continue;
+        }
+        ff_vec3 side = ff_quat_apply (f->plan, self->rest.side);
+        ff_vec3 forward = ff_quat_apply (f->plan, self->rest.forward);
+        ff_quat_t turn = ff_quat_multiply (ff_quat_axis_angle (side, f->incline - f->pitch),
+                                           ff_quat_axis_angle (forward, -f->bank));
+        f->turn = ff_quat_multiply (turn, f->plan);
+    }
 }
 
 //  How far along `up` a hip may move for its leg to be at most `most` long:
@@ -747,8 +763,11 @@ ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, int lead_in, int settle,
     s_set_off (&self, leading);
     s_settle (&self, settling);
     s_lean (&self, gravity_up);
-    if (rig->body_mode == FF_BODY_ALIGNED)
+    s_orient (&self);
+    if (rig->body_mode == FF_BODY_ALIGNED) {
         s_pitch (&self);
+        s_orient (&self);
+    }
     s_balance (&self, gravity_up);
     int over = s_heights (&self);
     if (over && warn) {
