@@ -275,7 +275,7 @@ BAD = [
                                       "the leg's hip above its rest position, or its length)"),
     (dict(foot={"hip": [0.1, 0, 0]}), "feet[0].leg_length: 0 must be in (0, 1000] (give the "
                                       "leg's hip above its rest position, or its length)"),
-    (dict(foot={"knee": [0, 0.5, 0]}), "feet[0]: 'knee' is not a rig field"),
+    (dict(foot={"knees": [0, 0.5, 0]}), "feet[0]: 'knees' is not a rig field"),
     (dict(body={"name": "hips", "pivot": [0, 0, 0]}),
      "feet[0].leg_length: 0 must be in (0, 1000] (give the leg's hip above its rest position, "
      "or its length)"),

@@ -7,7 +7,7 @@
 - ``Rig``: a character (the biped, quadruped, hexapod and spider templates,
   or your own), written as the engine writes it.
 - ``Walk``: a generated walk (the steps, a track of keys per foot and for the
-  body, the warnings), read from and written back to the engine's JSON byte
+  body, and for each upper-body node its rig declares, the warnings), read from and written back to the engine's JSON byte
   for byte.
 - ``Client``: a Footfall farm (a broker and workers, proto/PROTOCOL.md):
   uploads terrains once, walks, queries, batches with many jobs in flight,
@@ -31,11 +31,11 @@ __version__ = "0.4.0"
 # `python3 -m footfall --help` (and a Maya or Blender start-up) does not pay
 # for numpy and ZeroMQ until a terrain or a farm is really needed.
 _LAZY = {"Client": "client", "LocalEngine": "local", "Rig": "rig", "RigBody": "rig",
-         "RigFoot": "rig", "RigReach": "rig", "RigSole": "rig", "Walk": "walk", "Step": "walk",
-         "Track": "walk", "Key": "walk", "Terrain": "terrain", "format_number": "number"}
+         "RigFoot": "rig", "RigNode": "rig", "RigReach": "rig", "RigSole": "rig", "Walk": "walk",
+         "Step": "walk", "Track": "walk", "NodeTrack": "walk", "Key": "walk", "Terrain": "terrain", "format_number": "number"}
 
-__all__ = ["Client", "LocalEngine", "Rig", "RigBody", "RigFoot", "RigReach", "RigSole", "Walk",
-           "Step", "Track", "Key", "Terrain", "FootfallError", "FootfallTimeout", "BatchError",
+__all__ = ["Client", "LocalEngine", "Rig", "RigBody", "RigFoot", "RigNode", "RigReach", "RigSole",
+           "Walk", "Step", "Track", "NodeTrack", "Key", "Terrain", "FootfallError", "FootfallTimeout", "BatchError",
            "format_number"]
 
 

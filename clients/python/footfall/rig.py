@@ -6,7 +6,9 @@ in, the step's length and height, the body mode, and how its walks are made:
 the style (``natural`` or ``thesis``), the sole each landing is fitted by and
 the least step width, and the natural body: each leg's hip and length, the
 reach its standing legs keep, the centre of mass, the bob and sway and the
-duty factor. It is checked, filled
+duty factor; and the upper body's nodes a natural walk keys (pelvis, chest,
+head, shoulders, tail, arms, each foot's knee pole target). It is checked,
+filled
 with the engine's defaults and rounded to float32 when it is made (whether
 in code, from JSON or from a template), exactly as ``ff_rig_parse`` and
 ``ff_rig_validate`` do, with the same messages; ``to_json`` then writes what
@@ -16,26 +18,35 @@ text of ``footfall rig template spider``.
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 from . import jsontext
 from .errors import FootfallError
 from .files import write_file
 from .number import f32, format_number
 
-__all__ = ["Rig", "RigBody", "RigFoot", "RigReach", "RigSole", "TEMPLATES", "STYLES",
-           "is_valid_name"]
+__all__ = ["Rig", "RigBody", "RigFoot", "RigNode", "RigReach", "RigSole", "DeclaredNode",
+           "TEMPLATES", "STYLES", "NODE_ROLES", "SINGLE_ROLES", "MAX_ARMS", "is_valid_name"]
 
 TEMPLATES = ("biped", "quadruped", "hexapod", "spider")
 #: The walk styles, by their names in rig and walk files (ff_style_name).
 STYLES = ("natural", "thesis")
 MAX_FEET = 64
+#: The upper body's node roles, in the order a rig declares them and a walk
+#: lists them (ff_node_role_name): the single ones, then each arm, then each
+#: foot's knee pole target.
+NODE_ROLES = ("pelvis", "chest", "head", "shoulders", "tail", "arm", "knee")
+#: The roles a rig has at most one of, each its own rig field.
+SINGLE_ROLES = NODE_ROLES[:5]
+MAX_ARMS = 8
 MAX_FILE = 1 << 20
 _NAME_MAX = 63
 _COORD_LIMIT = 1e9
 _FIELDS = ("format", "version", "name", "body", "forward", "up", "feet", "gait", "step_length",
            "step_height", "foot_radius", "clearance", "max_angle", "body_mode", "style", "sole",
-           "min_step_width", "reach", "com", "bob", "sway", "duty_factor")
-_FOOT_FIELDS = ("name", "rest", "group", "hip", "leg_length")
+           "min_step_width", "reach", "com", "bob", "sway", "duty_factor") + SINGLE_ROLES \
+    + ("arms",)
+_FOOT_FIELDS = ("name", "rest", "group", "hip", "leg_length", "knee")
 _SOLE_FIELDS = ("length", "width", "heel", "ball")
 _REACH_FIELDS = ("max", "min")
 
@@ -90,6 +101,18 @@ def _madd(a, b, s):
 
 def _is_finite(a):
     return all(math.isfinite(v) for v in a)
+
+
+def _add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+def _scale(a, s):
+    return (a[0] * s, a[1] * s, a[2] * s)
+
+
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
 def _reject(a, n):
@@ -165,6 +188,29 @@ def _unknown_keys(obj, known, where):
             raise _bad(f"{prefix}'{_cut(key, 60)}' is not a rig field")
 
 
+_NODE_FIELDS = {"arm": ("name", "side", "rest"), "knee": ("name",)}
+
+
+def _parse_node(value, where, role):
+    """ff_rig.c's s_parse_node: one node's object (a RigNode or a dict of its
+    fields), checked; a RigNode of its name, rest (None: the default, filled
+    in by _validate_nodes) and an arm's side."""
+    if isinstance(value, RigNode):
+        value = {k: getattr(value, k) for k in ("name", "rest", "side")
+                 if getattr(value, k) is not None}
+    if not isinstance(value, dict):
+        raise _bad(f"{where}: expected an object with a name")
+    _unknown_keys(value, _NODE_FIELDS.get(role, ("name", "rest")), where)
+    name = _name(value.get("name"), f"{where}.name")
+    rest = _vector(value["rest"], f"{where}.rest") if "rest" in value else None
+    side = None
+    if role == "arm":
+        side = value.get("side")
+        if not (isinstance(side, str) and side in ("left", "right")):
+            raise _bad(f'{where}.side: expected "left" or "right"')
+    return RigNode(name, rest, side)
+
+
 # ---------------------------------------------------------------------------
 
 @dataclass
@@ -188,6 +234,33 @@ class RigFoot:
     group: str
     hip: tuple = None
     leg_length: float = None
+    #: (natural) the leg's knee pole target, a node of its own: a RigNode
+    #: with only a name (or {"name": ...}); None: the rig declares none
+    knee: "RigNode" = None
+
+
+@dataclass
+class RigNode:
+    """(natural) An upper-body node the rig declares, which a natural walk
+    keys: the node its keys go to (``name``, unique among the feet, the body
+    and the nodes) and where it sits at rest (``rest``, in the rig's
+    coordinates; None: the engine's default place for its role, filled in
+    when the rig is made). An arm has a ``side``, "left" or "right"; a knee
+    pole target (``RigFoot.knee``) has only its name."""
+    name: str
+    rest: tuple = None
+    side: str = None
+
+
+class DeclaredNode(NamedTuple):
+    """One of a rig's nodes as ``Rig.nodes()`` lists them: its ``name``, its
+    ``role`` (one of NODE_ROLES), an arm's ``side`` ("left" or "right"), a
+    knee's ``foot`` (the foot's name) and, but for a knee, its ``rest``."""
+    name: str
+    role: str
+    side: str = None
+    foot: str = None
+    rest: tuple = None
 
 
 @dataclass
@@ -234,7 +307,15 @@ class Rig:
     ``min``, either left out) 0.97 and 0.6, ``com`` the pivot, ``bob`` 3.5%
     of the mean leg for two feet or fewer and 1% for more, ``sway`` 3% and
     none, ``duty_factor`` the larger of 0.6 and 1 - 1/groups, at most 0.95);
-    ``forward`` and ``up`` are normalised and
+    the upper body's nodes, each a ``RigNode`` (or a dict of its fields) and
+    none unless given: ``pelvis`` (at rest, by default, at the body's
+    pivot), ``chest`` (0.35 of the mean leg above it), ``head`` (a biped's
+    0.7 of the leg above it; with more feet a quarter leg in front of the
+    fore hips and 0.2 of the leg up), ``shoulders`` (the mean of the fore
+    hips), ``tail`` (a quarter leg behind the hind hips), ``arms`` (up to 8,
+    each with its ``side``; 0.45 of the leg up and out beside the hips) and
+    each foot's ``knee`` (a pole target, a name only); ``nodes()`` lists
+    them in the engine's order. ``forward`` and ``up`` are normalised and
     every number rounded to float32. A bad field raises
     ``FootfallError("bad_input", "NAME: field: what")`` in the engine's words.
     Change a rig by making a new one (``dataclasses.replace``): the defaults
@@ -260,6 +341,12 @@ class Rig:
     bob: float = None
     sway: float = None
     duty_factor: float = None
+    pelvis: RigNode = None
+    chest: RigNode = None
+    head: RigNode = None
+    shoulders: RigNode = None
+    tail: RigNode = None
+    arms: list = None
 
     def __post_init__(self):
         self._check("rig")
@@ -302,7 +389,8 @@ class Rig:
                 _name(foot.group, f"feet[{i}].group"),
                 None if foot.hip is None else _vector(foot.hip, f"feet[{i}].hip"),
                 None if foot.leg_length is None
-                else _number(foot.leg_length, f"feet[{i}].leg_length", 1e-6, 1000)))
+                else _number(foot.leg_length, f"feet[{i}].leg_length", 1e-6, 1000),
+                getattr(foot, "knee", None)))
         self.feet = parsed
         self.gait = self._parse_gait()
         if self.body_mode not in ("upright", "aligned"):
@@ -314,6 +402,27 @@ class Rig:
             if value is not None:
                 setattr(self, key, _number(value, key, 0, hi))
         self._parse_style()
+        self._parse_nodes()
+
+    def _parse_nodes(self):
+        """ff_rig.c's s_parse_nodes: pelvis, chest, head, shoulders, tail,
+        the arms, then each foot's knee, each an object with a name and (but
+        for a knee) an optional rest, an arm's side."""
+        for role in SINGLE_ROLES:
+            value = getattr(self, role)
+            if value is not None:
+                setattr(self, role, _parse_node(value, role, role))
+        arms = self.arms
+        if arms is not None:
+            if isinstance(arms, (str, bytes, dict, RigNode)) or not hasattr(arms, "__len__"):
+                raise _bad("arms: expected an array")
+            if len(arms) > MAX_ARMS:
+                raise _bad(f"arms: {len(arms)} arms, more than the limit of {MAX_ARMS}")
+            arms = [_parse_node(arm, f"arms[{i}]", "arm") for i, arm in enumerate(arms)]
+        self.arms = arms or []
+        for i, foot in enumerate(self.feet):
+            if foot.knee is not None:
+                foot.knee = _parse_node(foot.knee, f"feet[{i}].knee", "knee")
 
     def _parse_style(self):
         """ff_rig.c's s_parse_style: the style, the sole (all four fields or
@@ -421,17 +530,93 @@ class Rig:
         if not 0 <= self.min_step_width <= 1:
             raise _bad("min_step_width: %g is outside [0, 1]" % self.min_step_width)
         self._validate_body()
+        self._validate_nodes()
         self.body = RigBody(self.body.name, _f32_vector(self.body.pivot))
         self.forward = _f32_vector(self.forward)
         self.up = _f32_vector(self.up)
         self.feet = [RigFoot(f.name, _f32_vector(f.rest), f.group, _f32_vector(f.hip),
-                             f32(f.leg_length)) for f in self.feet]
+                             f32(f.leg_length), f.knee) for f in self.feet]
         for key in ("step_length", "step_height", "foot_radius", "clearance", "max_angle",
                     "min_step_width", "bob", "sway", "duty_factor"):
             setattr(self, key, f32(getattr(self, key)))
         self.sole = RigSole(*(f32(getattr(self.sole, k)) for k in _SOLE_FIELDS))
         self.reach = RigReach(f32(self.reach.max), f32(self.reach.min))
         self.com = _f32_vector(self.com)
+        for role in SINGLE_ROLES:
+            node = getattr(self, role)
+            if node is not None:
+                setattr(self, role, RigNode(node.name, _f32_vector(node.rest)))
+        self.arms = [RigNode(arm.name, _f32_vector(arm.rest), arm.side) for arm in self.arms]
+
+    def _validate_nodes(self):
+        """ff_rig.c's s_validate_nodes: every node's name unique among the
+        feet, the body and the nodes (in the engine's order: pelvis, chest,
+        head, shoulders, tail, the arms, the knees), and the rest places
+        left out: the pelvis at the pivot, the chest 0.35 and a biped's head
+        0.7 of the mean leg above it, a multiped's head a quarter leg in
+        front of its fore hips (and 0.2 up), the shoulders at the fore hips
+        (a quarter leg in front of the pivot without any), the tail a
+        quarter leg behind the hind hips, an arm 0.45 of the leg up and out
+        beside the hips (1.8 times their mean distance from the middle, at
+        least 0.15 of the leg)."""
+        up = _normalize(self.up)
+        forward = _normalize(_reject(self.forward, up))
+        side = _cross(up, forward)
+        count = len(self.feet)
+        legs = fore = hind = across = 0.0
+        shoulders, fores = (0.0, 0.0, 0.0), 0
+        for foot in self.feet:
+            r = _sub(foot.hip, self.body.pivot)
+            z = _dot(r, forward)
+            legs += foot.leg_length / count
+            fore = max(fore, z)
+            hind = min(hind, z)
+            across += abs(_dot(r, side)) / count
+            if z > 0:
+                shoulders, fores = _add(shoulders, foot.hip), fores + 1
+        taken = {self.body.name} | {foot.name for foot in self.feet}
+        biped = count <= 2
+        pivot = self.body.pivot
+        nodes = [(role, getattr(self, role), role) for role in SINGLE_ROLES
+                 if getattr(self, role) is not None]
+        nodes += [("arm", arm, f"arms[{i}]") for i, arm in enumerate(self.arms)]
+        nodes += [("knee", foot.knee, f"feet[{i}].knee") for i, foot in enumerate(self.feet)
+                  if foot.knee is not None]
+        for role, node, where in nodes:
+            if node.name in taken:
+                raise _bad(f"{where}.name: '{node.name}' already names a foot, the body or a "
+                           "node")
+            taken.add(node.name)
+            if role == "knee" or node.rest is not None:
+                continue
+            if role == "pelvis":
+                p = pivot
+            elif role == "chest":
+                p = _madd(pivot, up, 0.35 * legs)
+            elif role == "head":
+                p = _madd(pivot, up, 0.7 * legs) if biped else \
+                    _madd(_madd(pivot, forward, fore + 0.25 * legs), up, 0.2 * legs)
+            elif role == "shoulders":
+                p = _scale(shoulders, 1.0 / fores) if fores else \
+                    _madd(pivot, forward, 0.25 * legs)
+            elif role == "tail":
+                p = _madd(pivot, forward, hind - 0.25 * legs)
+            else:  # an arm
+                sign = 1.0 if node.side == "left" else -1.0
+                p = _madd(_madd(pivot, up, 0.45 * legs), side,
+                          sign * max(1.8 * across, 0.15 * legs))
+            node.rest = p
+
+    def nodes(self):
+        """The upper body's nodes, in the engine's order (the walk's
+        ``nodes``): pelvis, chest, head, shoulders, tail when declared, the
+        arms in the rig's order, then the knees in the feet's."""
+        out = [DeclaredNode(getattr(self, role).name, role, rest=getattr(self, role).rest)
+               for role in SINGLE_ROLES if getattr(self, role) is not None]
+        out += [DeclaredNode(arm.name, "arm", side=arm.side, rest=arm.rest) for arm in self.arms]
+        out += [DeclaredNode(foot.knee.name, "knee", foot=foot.name) for foot in self.feet
+                if foot.knee is not None]
+        return out
 
     def _validate_body(self):
         """ff_rig.c's s_validate_body: each leg's hip (the rest position
@@ -457,7 +642,7 @@ class Rig:
                 raise _bad("feet[%d].leg_length: %g must be in (0, 1000] (give the leg's hip "
                            "above its rest position, or its length)" % (i, leg))
             legs += leg / len(self.feet)
-            feet.append(RigFoot(foot.name, foot.rest, foot.group, hip, leg))
+            feet.append(RigFoot(foot.name, foot.rest, foot.group, hip, leg, foot.knee))
         self.feet = feet
         reach_max, reach_min = (nan, nan) if self.reach is None else (
             nan if self.reach.max is None else self.reach.max,
@@ -540,6 +725,7 @@ class Rig:
             rig.body_mode, rig.style, rig.sole, rig.min_step_width = "upright", "natural", None, \
                 None
             rig.reach = rig.com = rig.bob = rig.sway = rig.duty_factor = None
+            rig.pelvis = rig.chest = rig.head = rig.shoulders = rig.tail = rig.arms = None
             for key, value in values.items():
                 setattr(rig, key, _Null if value is None else value)
             rig._parse_fields()
@@ -592,8 +778,10 @@ class Rig:
         for i, foot in enumerate(self.feet):
             out += ['    {"name": ', s(foot.name), ', "rest": ', vector(foot.rest),
                     ', "group": ', s(foot.group), ', "hip": ', vector(foot.hip),
-                    ', "leg_length": ', format_number(foot.leg_length),
-                    "},\n" if i + 1 < len(self.feet) else "}\n"]
+                    ', "leg_length": ', format_number(foot.leg_length)]
+            if foot.knee is not None:
+                out += [', "knee": {"name": ', s(foot.knee.name), "}"]
+            out.append("},\n" if i + 1 < len(self.feet) else "}\n")
         out += ['  ],\n  "gait": [', ", ".join(s(g) for g in self.gait), "]"]
         for key in ("step_length", "step_height", "foot_radius", "clearance", "max_angle"):
             out += [',\n  "', key, '": ', format_number(getattr(self, key))]
@@ -605,6 +793,16 @@ class Rig:
                 format_number(self.reach.min), '},\n  "com": ', vector(self.com)]
         for key in ("bob", "sway", "duty_factor"):
             out += [',\n  "', key, '": ', format_number(getattr(self, key))]
+        for role in SINGLE_ROLES:
+            node = getattr(self, role)
+            if node is not None:
+                out += [',\n  "', role, '": {"name": ', s(node.name), ', "rest": ',
+                        vector(node.rest), "}"]
+        for i, arm in enumerate(self.arms):
+            out += [",\n    " if i else ',\n  "arms": [\n    ', '{"name": ', s(arm.name),
+                    ', "side": "', arm.side, '", "rest": ', vector(arm.rest), "}"]
+        if self.arms:
+            out.append("\n  ]")
         out += ["\n}\n"]
         return "".join(out)
 
@@ -702,5 +900,6 @@ def _template(cls, kind, scale):
     rig.sole = RigSole(*(x * scale for x in sole))
     rig.reach = rig.com = None
     rig.bob, rig.sway, rig.duty_factor = bob * scale, sway * scale, duty_factor
+    rig.pelvis = rig.chest = rig.head = rig.shoulders = rig.tail = rig.arms = None
     rig._check(kind)
     return rig

@@ -6,7 +6,9 @@
 float32 (``footfall.number``). Values are float32-rounded Python floats;
 positions are (x, y, z) tuples in the terrain's units, rotations Euler angles
 in degrees, rotate order xyz, unwrapped from key to key and so within
-``EULER_LIMIT``.
+``EULER_LIMIT``. A natural walk whose rig declares upper-body nodes (pelvis,
+chest, head, shoulders, tail, arms, knee pole targets) has a ``NodeTrack`` of
+keys for each, in ``nodes``.
 """
 
 import math
@@ -20,8 +22,9 @@ from . import jsontext
 from .errors import FootfallError
 from .files import write_file
 from .number import f32, format_number
+from .rig import MAX_ARMS, MAX_FEET, NODE_ROLES, SINGLE_ROLES, is_valid_name
 
-__all__ = ["Walk", "Step", "Track", "Key", "EULER_LIMIT"]
+__all__ = ["Walk", "Step", "Track", "NodeTrack", "Key", "EULER_LIMIT", "MAX_NODES"]
 
 #: The largest angle (degrees) of a walk, as the engine's FF_EULER_LIMIT
 #: (engine/ff_rotation.h, where it is derived): 360 x (100,000 steps + 1),
@@ -33,6 +36,9 @@ EULER_LIMIT = 36_000_360
 #: the frame bound (FF_WALK_LAST_FRAME), as the engine's walk reader has them.
 COORD_LIMIT = 1e9
 LAST_FRAME = 4_000_000
+#: The most nodes a walk has (FF_RIG_MAX_NODES): the five single roles, the
+#: arms and a knee a foot.
+MAX_NODES = len(SINGLE_ROLES) + MAX_ARMS + MAX_FEET
 
 
 class Key(NamedTuple):
@@ -52,6 +58,19 @@ class Track:
     def frames(self):
         """The frames of the keys."""
         return [k.frame for k in self.keys]
+
+
+@dataclass
+class NodeTrack(Track):
+    """(natural) The keys of one of the upper body's nodes the rig declares:
+    its ``role`` (one of pelvis, chest, head, shoulders, tail, arm, knee:
+    ``footfall.rig.NODE_ROLES``), an arm's ``side`` ("left" or "right") and
+    a knee pole target's ``foot`` (the foot's name). Its keys are like the
+    feet's and the body's: world positions, and the rotation taking the
+    rig's rest frame onto the node's (a knee's: the body's)."""
+    role: str = None
+    side: str = None
+    foot: str = None
 
 
 @dataclass
@@ -151,14 +170,75 @@ class _Reader:
 
     def track(self, value, where):
         self.keys(value, ("name", "keys"), where)
+        return Track(self.string(value["name"], f"{where}.name"),
+                     self.key_list(value["keys"], where))
+
+    def key_list(self, value, where):
         keys = []
-        for k, key in enumerate(self.array(value["keys"], f"{where}.keys")):
+        for k, key in enumerate(self.array(value, f"{where}.keys")):
             at = f"{where}.keys[{k}]"
             self.keys(key, ("frame", "pos", "rot"), at)
             keys.append(Key(self.number(key["frame"], f"{at}.frame", -LAST_FRAME, LAST_FRAME),
                             self.vector(key["pos"], f"{at}.pos"),
                             self.rotation(key["rot"], f"{at}.rot")))
-        return Track(self.string(value["name"], f"{where}.name"), keys)
+        return keys
+
+    def nodes(self, value, feet, body):
+        """The upper body's node tracks, checked as the engine's reader
+        checks them (engine/ff_walk_read.c): at most MAX_NODES, none empty;
+        each role known, one of each single role and in the roles' order;
+        names valid and unique among the feet, the body and the nodes; an
+        arm's side, at most MAX_ARMS arms; a knee's foot one of the walk's
+        feet, in the feet's order."""
+        nodes = self.array(value, "nodes")
+        if len(nodes) > MAX_NODES:
+            self.fail("nodes", f"{len(nodes)} entries, more than the limit of {MAX_NODES}")
+        if not nodes:
+            self.fail("nodes", "empty (a walk without nodes leaves it out)")
+        taken = set(feet) | {body}
+        out, arms, last_foot, previous = [], 0, -1, None
+        for n, record in enumerate(nodes):
+            at = f"nodes[{n}]"
+            if not isinstance(record, dict):
+                self.fail(at, "expected an object")
+            role = record.get("role")
+            if not (isinstance(role, str) and role in NODE_ROLES):
+                self.fail(f"{at}.role", "expected pelvis, chest, head, shoulders, tail, arm or "
+                          "knee")
+            rank = NODE_ROLES.index(role)
+            if previous is not None and (rank < previous
+                                         or (rank == previous and role in SINGLE_ROLES)):
+                self.fail(f"{at}.role", f"'{role}' out of order (one of each, pelvis, chest, "
+                          "head, shoulders, tail, then the arms and the knees)")
+            previous = rank
+            extra = {"arm": ("side",), "knee": ("foot",)}.get(role, ())
+            self.keys(record, ("name", "role") + extra + ("keys",), at)
+            name = self.string(record["name"], f"{at}.name")
+            if not is_valid_name(name):
+                self.fail(f"{at}.name", f"'{name[:80]}' is not a valid name (1 to 63 letters, "
+                          "digits, '_', ':' or '|', not starting with a digit)")
+            if name in taken:
+                self.fail(f"{at}.name", f"'{name}' already names a foot, the body or a node")
+            taken.add(name)
+            side = foot = None
+            if role == "arm":
+                side = record["side"]
+                if side not in ("left", "right") or not isinstance(side, str):
+                    self.fail(f"{at}.side", 'expected "left" or "right"')
+                arms += 1
+                if arms > MAX_ARMS:
+                    self.fail(at, f"more than {MAX_ARMS} arms")
+            if role == "knee":
+                foot = record["foot"]
+                if not (isinstance(foot, str) and foot in feet):
+                    self.fail(f"{at}.foot", "expected the name of one of the feet")
+                index = len(feet) - 1 - feet[::-1].index(foot)  # the engine's: the last
+                if index <= last_foot:
+                    self.fail(f"{at}.foot", f"'{foot}' out of order (the knees come in the "
+                              "feet's order, one each)")
+                last_foot = index
+            out.append(NodeTrack(name, self.key_list(record["keys"], at), role, side, foot))
+        return out
 
 
 @dataclass
@@ -166,9 +246,13 @@ class Walk:
     """A generated walk: the steps (foot contacts), a track of keys per foot
     and one for the body, and the warnings, as in docs/walk-format.md.
 
-    ``walk.foot("L_foot")`` is one foot's Track; ``walk.tracks()`` lists the
-    feet's tracks then the body's. ``walk.to_json()`` is the engine's JSON
-    text of it, byte for byte.
+    ``walk.foot("L_foot")`` is one foot's Track; a natural walk whose rig
+    declares upper-body nodes has a ``NodeTrack`` for each in ``nodes`` (in
+    the rig's order: pelvis, chest, head, shoulders, tail, the arms, the
+    knees; an empty list otherwise), ``walk.node("L_arm")`` one of them.
+    ``walk.tracks()`` lists every track: the feet's, the body's, then the
+    nodes'. ``walk.to_json()`` is the engine's JSON text of it, byte for
+    byte (with no "nodes" key when there are none).
     """
     terrain: str
     rig: str
@@ -185,6 +269,8 @@ class Walk:
     #: path) or "thesis" (the DCC interpolates)
     style: str = "thesis"
     key_tolerance: float = None
+    #: (natural) the upper body's NodeTracks, in the rig's order
+    nodes: list = field(default_factory=list)
 
     @classmethod
     def from_json(cls, text, name="walk"):
@@ -192,7 +278,7 @@ class Walk:
         errors name ``name`` and the field."""
         root = jsontext.load(text, name)
         r = _Reader(name)
-        r.keys(root, _TOP, "", optional=_STYLE)
+        r.keys(root, _TOP, "", optional=_STYLE + ("nodes",))
         style, key_tolerance = "thesis", None
         if "style" in root:
             if root["style"] != "natural":
@@ -227,6 +313,9 @@ class Walk:
                               r.number(step["end_frame"], f"{at}.end_frame", -LAST_FRAME,
                                        LAST_FRAME)))
         feet = [r.track(t, f"feet[{f}]") for f, t in enumerate(r.array(root["feet"], "feet"))]
+        body = r.track(root["body"], "body")
+        nodes = r.nodes(root["nodes"], [t.name for t in feet], body.name) \
+            if "nodes" in root else []
         warnings = [r.string(w, f"warnings[{i}]")
                     for i, w in enumerate(r.array(root["warnings"], "warnings"))]
         return cls(terrain=r.string(root["terrain"], "terrain"),
@@ -236,8 +325,8 @@ class Walk:
                                         LAST_FRAME),
                    end_frame=r.number(root["end_frame"], "end_frame", -LAST_FRAME, LAST_FRAME),
                    steps_done=steps_done, steps=steps, feet=feet,
-                   body=r.track(root["body"], "body"), warnings=warnings, style=style,
-                   key_tolerance=key_tolerance)
+                   body=body, warnings=warnings, style=style, key_tolerance=key_tolerance,
+                   nodes=nodes)
 
     @classmethod
     def load(cls, path):
@@ -255,9 +344,20 @@ class Walk:
                 return track
         raise KeyError(name)
 
+    def node(self, name):
+        """The NodeTrack of the upper-body node called ``name`` (KeyError
+        when there is none)."""
+        for track in self.nodes or ():
+            if track.name == name:
+                return track
+        raise KeyError(name)
+
     def tracks(self):
-        """Every track: the feet's, in the rig's order, then the body's."""
-        return list(self.feet) + [self.body]
+        """Every track, in the file's order: the feet's (in the rig's
+        order), the body's, then the upper body's nodes' (NodeTracks; none
+        in a thesis walk or for a rig without nodes). Each is a node of the
+        scene to key."""
+        return list(self.feet) + [self.body] + list(self.nodes or ())
 
     def to_json(self):
         """The walk as the engine writes it (``ff_write_json``), as text.
@@ -320,8 +420,17 @@ class Walk:
             for p in self.steps))
         out.append('\n  ],\n  "feet": [' if self.steps else '],\n  "feet": [')
         out.append(",".join(f'\n    {{"name": {s(t.name)}, {track(t)}}}' for t in self.feet))
-        out += ['\n  ],\n  "body": {"name": ', s(self.body.name), ", ", track(self.body),
-                '},\n  "warnings": [']
+        out += ['\n  ],\n  "body": {"name": ', s(self.body.name), ", ", track(self.body)]
+        if self.nodes:
+            out.append('},\n  "nodes": [')
+            out.append(",".join(
+                f'\n    {{"name": {s(t.name)}, "role": "{t.role}", '
+                + (f'"side": "{t.side}", ' if t.role == "arm" else "")
+                + (f'"foot": {s(t.foot)}, ' if t.role == "knee" else "")
+                + f"{track(t)}}}" for t in self.nodes))
+            out.append('\n  ],\n  "warnings": [')
+        else:
+            out.append('},\n  "warnings": [')
         out.append(",".join("\n    " + s(w) for w in self.warnings))
         out.append("\n  ]\n}\n" if self.warnings else "]\n}\n")
         return "".join(out)
@@ -350,6 +459,35 @@ class _Writing:
             self.fail("steps_done", "expected a whole number")
         for key in ("steps", "feet", "warnings"):
             self.items(getattr(w, key), key)
+        if w.nodes is not None:
+            self.node_fields(self.items(w.nodes, "nodes"))
+
+    def node_fields(self, nodes):
+        """What a reader of walks checks of each node but its keys: a
+        NodeTrack, its role (one of each single role, in the roles' order),
+        an arm's side, a knee's foot one of the walk's feet."""
+        feet = [getattr(t, "name", None) for t in self.walk.feet]
+        previous = None
+        for n, node in enumerate(nodes):
+            at = f"nodes[{n}]"
+            if not isinstance(node, NodeTrack):
+                self.fail(at, "expected a NodeTrack")
+            if not (isinstance(node.role, str) and node.role in NODE_ROLES):
+                self.fail(f"{at}.role", f"{node.role!r} is not one of {', '.join(NODE_ROLES)}")
+            rank = NODE_ROLES.index(node.role)
+            if previous is not None and (rank < previous
+                                         or (rank == previous and node.role in SINGLE_ROLES)):
+                self.fail(f"{at}.role", f"'{node.role}' out of order (one of each, pelvis, "
+                          "chest, head, shoulders, tail, then the arms and the knees)")
+            previous = rank
+            if node.role == "arm" and node.side not in ("left", "right"):
+                self.fail(f"{at}.side", f"{node.side!r}: an arm's is \"left\" or \"right\"")
+            if node.role != "arm" and node.side is not None:
+                self.fail(f"{at}.side", "only an arm has a side")
+            if node.role == "knee" and not (isinstance(node.foot, str) and node.foot in feet):
+                self.fail(f"{at}.foot", f"{node.foot!r} is not one of the walk's feet")
+            if node.role != "knee" and node.foot is not None:
+                self.fail(f"{at}.foot", "only a knee has a foot")
 
     def items(self, value, where):
         """A list's items (a string is not a list of its characters)."""
@@ -380,6 +518,8 @@ class _Writing:
         for f, track in enumerate(self.items(w.feet, "feet")):
             self.track(track, f"feet[{f}]")
         self.track(w.body, "body")
+        for n, node in enumerate(w.nodes or ()):
+            self.track(node, f"nodes[{n}]")
         for i, warning in enumerate(self.items(w.warnings, "warnings")):
             self.text(warning, f"warnings[{i}]")
 
