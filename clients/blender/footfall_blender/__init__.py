@@ -1,10 +1,12 @@
 """Footfall for Blender: walk a character's feet and body over a terrain mesh.
 
 Pick the terrain mesh, the feet (empties or IK targets) and the body in the
-3D view's sidebar (N), Footfall tab; set the steps and sizes; Generate. The
-mesh is sampled at the point separation, the walk is made by the footfall
-command on this machine or on a Footfall farm, and the keys land on the
-objects. See docs/clients/blender.md.
+3D view's sidebar (N), Footfall tab, and, if you like, the upper body's
+nodes (pelvis, chest, head, arms, knee targets, ...: objects or pose bones);
+set the steps and sizes; Generate. The mesh is sampled at the point
+separation, the walk is made by the footfall command on this machine or on
+a Footfall farm, and the keys land on the objects and bones. See
+docs/clients/blender.md.
 
 The add-on runs on the footfall Python package (clients/python): installed,
 on PYTHONPATH, or beside this add-on in the Footfall source tree.

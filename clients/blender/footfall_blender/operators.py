@@ -1,5 +1,6 @@
-"""The add-on's operators: Generate, Snap to terrain, Clear keys, and the
-feet list's Add selected / Remove / Move.
+"""The add-on's operators: Generate, Snap to terrain, Clear keys, the
+feet list's Add selected / Remove / Move, and the upper body list's Add node
+/ Remove node.
 
 Generate and Snap do all their work (sampling, the rig, the walk) before they
 touch the scene, and check every node before the first key: a failure (a
@@ -27,7 +28,7 @@ class _Plan:
         if problems:
             raise SetupError("; ".join(problems))
         self.scene_rig = scene_rig.build_rig(settings)
-        problems = keying.check_nodes(self.scene_rig.nodes())
+        problems = keying.check_nodes(self.scene_rig.keyed())
         if problems:
             raise SetupError("; ".join(problems))
         self.params = engine.walk_params(settings, context.scene, steps, start_frame)
@@ -116,10 +117,13 @@ class FOOTFALL_OT_generate(bpy.types.Operator):
         coarse = _coarse_warning(settings, plan.scene_rig.rig)
         all_warnings = warnings + ([coarse] if coarse and walk.warnings else []) \
             + list(walk.warnings)
+        skipped = len(keying.keyed_tracks(plan.scene_rig, walk)[1])
         settings.last_result = (f"{walk.steps_done} of {plan.params['steps']} steps, frames "
                                 f"{walk.start_frame:g} to {walk.end_frame:g}, {keys} keys, "
                                 f"{len(walk.warnings)} warnings; terrain {walk.terrain[:12]} "
-                                f"({len(plan.terrain)} samples, {plan.sampler})")
+                                f"({len(plan.terrain)} samples, {plan.sampler})"
+                                + (f"; {skipped} node{'s' if skipped != 1 else ''} not keyed "
+                                   f"(see the warnings)" if skipped else ""))
         _report_warnings(self, all_warnings)
         self.report({'INFO'}, f"Footfall: {settings.last_result}")
         return {'FINISHED'}
@@ -139,16 +143,18 @@ class FOOTFALL_OT_snap(bpy.types.Operator):
             walk = plan.walk(settings)
         except Exception as error:
             return _failure(self, settings, error)
-        tracks = list(walk.feet) + [walk.body]
-        for (_name, obj, rest), track in zip(plan.scene_rig.nodes(), tracks):
-            scene_rig.remember_rest(obj, rest)
-            keying.pose_now(obj, rest, track.keys[0], frame)
+        tracks, skipped = keying.keyed_tracks(plan.scene_rig, walk)
+        for _name, obj, rest, track in tracks:
+            if track.keys:
+                scene_rig.remember_rest(obj, rest)
+                keying.pose_now(obj, rest, track.keys[0], frame)
+        _report_warnings(self, skipped)
         self.report({'INFO'}, f"Footfall: snapped {len(tracks)} objects to the terrain")
         return {'FINISHED'}
 
 
 class FOOTFALL_OT_clear(bpy.types.Operator):
-    """Remove the feet's and the body's location and rotation keys and put them back where they stood before the first walk"""
+    """Remove the feet's, the body's and the upper body's location and rotation keys and put them back where they stood before the first walk"""
     bl_idname = "footfall.clear"
     bl_label = "Clear keys"
     bl_options = {'REGISTER', 'UNDO'}
@@ -158,7 +164,9 @@ class FOOTFALL_OT_clear(bpy.types.Operator):
         objects = [item.target for item in settings.feet if item.target is not None]
         if settings.body is not None:
             objects.append(settings.body)
-        linked = keying.linked(objects)
+        objects += [node for node in map(scene_rig.node_target, settings.nodes)
+                    if node is not None]
+        linked = keying.linked(list(dict.fromkeys(node.id_data for node in objects)))
         if linked:  # a library's object or action cannot be changed here
             self.report({'ERROR'}, "Footfall: no keys were cleared: " + "; ".join(linked))
             return {'CANCELLED'}
@@ -176,6 +184,8 @@ class FOOTFALL_OT_add_selected(bpy.types.Operator):
     def execute(self, context):
         settings = context.scene.footfall
         listed = {item.target.name for item in settings.feet if item.target is not None}
+        listed |= {item.target.name for item in settings.nodes
+                   if item.target is not None and not item.bone}
         added = 0
         for obj in sorted(context.selected_objects, key=lambda o: o.name):
             if obj in (settings.terrain, settings.body) or obj.name in listed:
@@ -187,7 +197,56 @@ class FOOTFALL_OT_add_selected(bpy.types.Operator):
         settings.foot_index = len(settings.feet) - 1
         if not added:
             self.report({'WARNING'}, "Footfall: no selected object to add (the terrain, the "
-                                     "body and listed feet are left out)")
+                                     "body, listed feet and nodes are left out)")
+        return {'FINISHED'}
+
+
+_NODE_KINDS = [('PELVIS', "Pelvis", ""), ('CHEST', "Chest", ""), ('HEAD', "Head", ""),
+               ('SHOULDERS', "Shoulders", "A quadruped's"), ('TAIL', "Tail", ""),
+               ('ARM_LEFT', "Left arm", ""), ('ARM_RIGHT', "Right arm", ""),
+               ('KNEE', "Knee target", "The pole target of the next foot without one")]
+
+
+class FOOTFALL_OT_add_node(bpy.types.Operator):
+    """Add an upper-body node to the rig, mapped to the active object (or, in Pose Mode, the active bone) unless that is the terrain, the body or a foot"""
+    bl_idname = "footfall.add_node"
+    bl_label = "Add node"
+    bl_options = {'REGISTER', 'UNDO'}
+    kind: bpy.props.EnumProperty(name="Node", items=_NODE_KINDS)
+
+    def execute(self, context):
+        settings = context.scene.footfall
+        item = settings.nodes.add()
+        item.role = 'ARM' if self.kind.startswith('ARM') else self.kind
+        item.side = 'RIGHT' if self.kind == 'ARM_RIGHT' else 'LEFT'
+        if self.kind == 'KNEE':
+            taken = {node.foot for node in settings.nodes if node.role == 'KNEE' and node != item}
+            item.foot = next((i for i in range(1, len(settings.feet) + 1) if i not in taken),
+                             max(1, len(settings.feet)))
+        obj = context.active_object
+        feet = [foot.target for foot in settings.feet]
+        if obj is not None and obj not in (settings.terrain, settings.body) and obj not in feet:
+            bone = context.active_pose_bone
+            bone = bone.name if obj.type == 'ARMATURE' and obj.mode == 'POSE' and bone else ""
+            mapped = {(node.target, node.bone) for node in settings.nodes if node != item}
+            if (obj, bone) not in mapped:  # the active object (or bone) maps one node only
+                item.target = obj
+                item.bone = bone
+        settings.node_index = len(settings.nodes) - 1
+        return {'FINISHED'}
+
+
+class FOOTFALL_OT_remove_node(bpy.types.Operator):
+    """Remove the highlighted node from the upper body"""
+    bl_idname = "footfall.remove_node"
+    bl_label = "Remove node"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def execute(self, context):
+        settings = context.scene.footfall
+        if 0 <= settings.node_index < len(settings.nodes):
+            settings.nodes.remove(settings.node_index)
+            settings.node_index = min(settings.node_index, len(settings.nodes) - 1)
         return {'FINISHED'}
 
 
@@ -223,7 +282,8 @@ class FOOTFALL_OT_move_foot(bpy.types.Operator):
 
 
 CLASSES = (FOOTFALL_OT_generate, FOOTFALL_OT_snap, FOOTFALL_OT_clear, FOOTFALL_OT_add_selected,
-           FOOTFALL_OT_remove_foot, FOOTFALL_OT_move_foot)
+           FOOTFALL_OT_remove_foot, FOOTFALL_OT_move_foot, FOOTFALL_OT_add_node,
+           FOOTFALL_OT_remove_node)
 
 
 # Blender's own pair: registers in order, unregisters in reverse.

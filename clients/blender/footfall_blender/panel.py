@@ -17,6 +17,29 @@ class FOOTFALL_UL_feet(bpy.types.UIList):
             row.label(text=f"G{index + 1}")
 
 
+class FOOTFALL_UL_nodes(bpy.types.UIList):
+    """The upper body's nodes, a mapping row each: the role (an arm's side,
+    a knee's foot), then the object and, for an armature, the bone."""
+
+    def draw_item(self, context, layout, data, item, icon, active_data, active_property,
+                  index=0, flt_flag=0):
+        row = layout.row(align=True)
+        split = row.split(factor=0.35, align=True)
+        left = split.row(align=True)
+        if item.role == 'ARM':
+            left.label(text="Arm")
+            left.prop(item, "side", text="")
+        elif item.role == 'KNEE':
+            left.label(text="Knee")
+            left.prop(item, "foot", text="Foot")
+        else:
+            left.label(text=item.bl_rna.properties["role"].enum_items[item.role].name)
+        right = split.row(align=True)
+        right.prop(item, "target", text="", emboss=True)
+        if item.target is not None and item.target.type == 'ARMATURE':
+            right.prop_search(item, "bone", item.target.pose, "bones", text="")
+
+
 class FOOTFALL_PT_walk(bpy.types.Panel):
     bl_label = "Footfall"
     bl_idname = "FOOTFALL_PT_walk"
@@ -53,6 +76,18 @@ class FOOTFALL_PT_walk(bpy.types.Panel):
         box.operator("footfall.add_selected", icon='RESTRICT_SELECT_OFF')
 
         box = layout.box()
+        box.label(text="Upper body", icon='OUTLINER_OB_ARMATURE')
+        row = box.row()
+        if settings.nodes:
+            row.template_list("FOOTFALL_UL_nodes", "", settings, "nodes", settings,
+                              "node_index", rows=3)
+        else:
+            row.label(text="No nodes: the walk keys the feet and the body")
+        column = row.column(align=True)
+        column.operator_menu_enum("footfall.add_node", "kind", icon='ADD', text="")
+        column.operator("footfall.remove_node", icon='REMOVE', text="")
+
+        box = layout.box()
         box.label(text="Walk", icon='MOD_DYNAMICPAINT')
         box.prop(settings, "steps")
         box.prop(settings, "frames_per_step")
@@ -84,7 +119,7 @@ class FOOTFALL_PT_walk(bpy.types.Panel):
             layout.label(text=settings.last_result, icon='INFO')
 
 
-CLASSES = (FOOTFALL_UL_feet, FOOTFALL_PT_walk)
+CLASSES = (FOOTFALL_UL_feet, FOOTFALL_UL_nodes, FOOTFALL_PT_walk)
 
 
 # Blender's own pair: registers in order, unregisters in reverse.

@@ -21,6 +21,44 @@ class FootfallFoot(bpy.types.PropertyGroup):
                                       "step together; groups step in the order first named)")
 
 
+#: The upper body's roles (footfall.rig.NODE_ROLES), as the panel names them.
+NODE_ROLES = [
+    ('PELVIS', "Pelvis", "Yaws with the stride, rolls with the stance"),
+    ('CHEST', "Chest", "Counter-rotates the pelvis"),
+    ('HEAD', "Head", "Steady: upright, facing the heading"),
+    ('SHOULDERS', "Shoulders", "A quadruped's: as the pelvis, from the fore feet"),
+    ('TAIL', "Tail", "A quadruped's: yaws against the hind feet's stride"),
+    ('ARM', "Arm", "Swings opposite its side's legs"),
+    ('KNEE', "Knee", "A foot's knee pole target, in front of the knee")]
+
+
+def _node_target_changed(self, _context):
+    if self.target is None or self.target.type != 'ARMATURE':
+        self.bone = ""
+
+
+class FootfallNode(bpy.types.PropertyGroup):
+    """One upper-body node the rig declares (a natural walk keys it): its
+    role, an arm's side, a knee's foot, and what its keys go to: an object,
+    or a pose bone of an armature (keyed in the armature's space). Without
+    an object the rig still declares it (at the engine's default place) and
+    its keys are skipped, with a message."""
+    role: EnumProperty(name="Role", items=NODE_ROLES, default='PELVIS')
+    side: EnumProperty(name="Side", default='LEFT', items=[
+        ('LEFT', "Left", "The body's left (the rig's side axis)"),
+        ('RIGHT', "Right", "The body's right")])
+    foot: IntProperty(name="Foot", default=1, min=1,
+                      description="Knee: the foot (its number in the feet list) whose knee "
+                                  "this pole target is")
+    target: PointerProperty(name="Object", type=bpy.types.Object, update=_node_target_changed,
+                            description="The object the node's keys go to, or the armature "
+                                        "whose bone they go to")
+    bone: StringProperty(name="Bone", default="",
+                         description="The pose bone of the armature the keys go to (its "
+                                     "location and rotation, in the armature's space); "
+                                     "empty: the object itself")
+
+
 class FootfallSettings(bpy.types.PropertyGroup):
     terrain: PointerProperty(name="Terrain", type=bpy.types.Object, poll=_is_mesh,
                              description="The mesh the character walks on (sampled as "
@@ -37,6 +75,8 @@ class FootfallSettings(bpy.types.PropertyGroup):
         ('PAIRS', "Pairs", "Feet 1 and 2 step together, then 3 and 4, ... (list order)"),
         ('CUSTOM', "Custom", "Each foot's group as set in the list; groups step in the "
                              "order first named")])
+    nodes: CollectionProperty(type=FootfallNode)
+    node_index: IntProperty(name="Node", default=0)
     body: PointerProperty(name="Body", type=bpy.types.Object,
                           description="The object the body's keys go to; its facing is "
                                       "the walk's forward")
@@ -80,7 +120,7 @@ class FootfallSettings(bpy.types.PropertyGroup):
                                 description="What the last Generate did")
 
 
-CLASSES = (FootfallFoot, FootfallSettings)
+CLASSES = (FootfallFoot, FootfallNode, FootfallSettings)
 
 
 _register_classes, _unregister_classes = bpy.utils.register_classes_factory(CLASSES)

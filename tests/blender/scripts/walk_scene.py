@@ -1,11 +1,14 @@
 """Run inside Blender (blender -b --python walk_scene.py -- CONFIG.json OUT.json).
 
 Builds the scene CONFIG describes (a grid mesh, the feet's and the body's
-empties), registers the add-on from clients/blender, sets the panel's
-properties, runs the operators it lists (or keys a walk file as Generate
-keys its walk: "apply_walk"), and writes what it finds as JSON: each
-object's F-curves (frames, values, interpolation) and, with "play", their
-values at every frame of the walk; the walk the operator kept, the terrain
+empties, other empties and armatures with bones for the upper body's
+nodes), registers the add-on from clients/blender, sets the panel's
+properties (the upper body's rows too), runs the operators it lists (or
+keys a walk file as Generate keys its walk: "apply_walk"), and writes what
+it finds as JSON: each object's F-curves (frames, values, interpolation)
+and, with "play", their values at every frame of the walk; each mapped
+node's F-curves (a bone's in its armature's action), its rest and, with
+"play", its world matrix at every frame; the walk the operator kept, the terrain
 and rig it used (so the test can make the same walk with the C command), and
 where the feet stand while they hold still (their distance to the mesh,
 their up axis, their drift)."""
@@ -80,6 +83,32 @@ def empty(spec):
     return obj
 
 
+def armature(spec):
+    """An armature object with bones {"name", "head", "tail", "roll",
+    "parent"} (in the armature's space), moved and turned as the spec says."""
+    data = bpy.data.armatures.new(spec["name"] + "Data")
+    obj = bpy.data.objects.new(spec["name"], data)
+    bpy.context.scene.collection.objects.link(obj)
+    obj.location = spec.get("location", (0, 0, 0))
+    obj.rotation_euler = [math.radians(a) for a in spec.get("rotation", (0, 0, 0))]
+    bpy.context.view_layer.objects.active = obj
+    bpy.ops.object.mode_set(mode='EDIT')
+    for bone in spec["bones"]:
+        edit = data.edit_bones.new(bone["name"])
+        edit.head, edit.tail = bone["head"], bone["tail"]
+        edit.roll = math.radians(bone.get("roll", 0))
+    for bone in spec["bones"]:
+        if bone.get("parent"):
+            data.edit_bones[bone["name"]].parent = data.edit_bones[bone["parent"]]
+    bpy.ops.object.mode_set(mode='OBJECT')
+    for bone in spec["bones"]:
+        pose = obj.pose.bones[bone["name"]]
+        pose.location = bone.get("pose_location", (0, 0, 0))
+        for axis in bone.get("lock_rotation", []):
+            pose.lock_rotation["XYZ".index(axis)] = True
+    return obj
+
+
 def linked_from_library(obj):
     """The object written to a library .blend (with its action) and linked
     back in its place."""
@@ -138,6 +167,7 @@ def build():
     if config.get("link_body"):
         body = linked_from_library(body)
     extra = [empty(spec) for spec in config.get("others", [])]
+    extra += [armature(spec) for spec in config.get("armatures", [])]
     specs = config["feet"] + [config["body"]] + config.get("others", [])
     parent_all(specs, {obj.name: obj for obj in feet + [body] + extra})
     for _ in range(config.get("register_cycles", 0)):  # a session that turned it off and on
@@ -154,8 +184,52 @@ def build():
         item.target = foot
     for key, value in config["settings"].items():
         setattr(settings, key, value)
+    for spec in config.get("nodes", []):
+        item = settings.nodes.add()
+        item.role = spec["role"]
+        item.side = spec.get("side", 'LEFT')
+        item.foot = spec.get("foot", 1)
+        if spec.get("target"):
+            item.target = bpy.data.objects[spec["target"]]
+        item.bone = spec.get("bone", "")
     bpy.context.view_layer.update()
     return ground, feet, body
+
+
+def node_targets(settings):
+    """{label: object or pose bone} of the upper body's mapped rows."""
+    return {scene_rig.label(node): node for node in map(scene_rig.node_target, settings.nodes)
+            if node is not None}
+
+
+def node_world(node):
+    if scene_rig.is_bone(node):
+        return node.id_data.matrix_world @ node.matrix
+    return node.matrix_world
+
+
+def node_state(node):
+    """A mapped node's F-curves (a bone's, in its armature's action, by the
+    channel's own path), rotation mode, stored rest and world matrix."""
+    prefix = node.path_from_id() + "." if scene_rig.is_bone(node) else ""
+    curves = {path[len(prefix):]: keys for path, keys in fcurves(node.id_data).items()
+              if path.startswith(prefix) and (prefix or not path.startswith("pose."))}
+    return {"fcurves": curves, "rotation_mode": node.rotation_mode,
+            "rest": list(node.get("footfall_rest", [])) or None,
+            "matrix_world": [list(r) for r in node_world(node)]}
+
+
+def played_worlds(nodes, first, last):
+    """Each node's world matrix at every frame from first to last, as Blender
+    evaluates the scene there."""
+    scene = bpy.context.scene
+    frames = list(range(int(math.ceil(first)), int(math.floor(last)) + 1))
+    out = {name: [] for name in nodes}
+    for frame in frames:
+        scene.frame_set(frame)
+        for name, node in nodes.items():
+            out[name].append([list(r) for r in node_world(node)])
+    return out
 
 
 def fcurves(obj):
@@ -228,7 +302,7 @@ def played(objects, first, last):
     return {"frames": frames, "curves": out}
 
 
-def apply_walk_file(path, settings):
+def apply_walk_file(path, settings, out):
     """Key a walk file on the scene's rig as Generate keys the walk it makes
     (keying.apply_walk, on the rig Generate would build): a walk made by the
     footfall command, in a style Generate does not ask for."""
@@ -238,7 +312,7 @@ def apply_walk_file(path, settings):
     problems = keying.check_tracks(rig, walk)
     if problems:
         raise RuntimeError("; ".join(problems))
-    keying.apply_walk(rig, walk, bpy.data)
+    out["apply_warnings"] = keying.apply_walk(rig, walk, bpy.data)[1]
     return walk
 
 
@@ -283,7 +357,7 @@ def main():
     if config.get("undo_after"):
         bpy.ops.ed.undo()
     settings = bpy.context.scene.footfall
-    applied = apply_walk_file(config["apply_walk"], settings) if config.get("apply_walk") \
+    applied = apply_walk_file(config["apply_walk"], settings, out) if config.get("apply_walk") \
         else None
     objects = [item.target for item in settings.feet] + [settings.body]
     for obj in objects:
@@ -295,6 +369,8 @@ def main():
     out["walk"] = text.as_string() if text else None
     if applied is not None:
         out["walk"] = applied.to_json()
+    nodes = node_targets(settings)
+    out["nodes"] = {name: node_state(node) for name, node in nodes.items()}
     out["last_result"] = settings.last_result
     out["actions"] = sorted(action.name for action in bpy.data.actions)
     last = scene_terrain.last_terrain()
@@ -302,6 +378,8 @@ def main():
     walk = Walk.from_json(out["walk"]) if out["walk"] else None
     if walk and config.get("play"):
         out["played"] = played(objects, walk.start_frame, walk.end_frame)
+        if nodes:
+            out["played_nodes"] = played_worlds(nodes, walk.start_frame, walk.end_frame)
     if walk and config.get("measure", True):
         nodes = scene_rig.build_rig(settings).nodes()
         out["planted"] = measure(walk, bpy.data.objects["Ground"], nodes)
