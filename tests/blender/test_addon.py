@@ -577,9 +577,10 @@ def test_the_scenes_rate_and_first_frame_are_the_walks(tmp_path):
     assert out["operations"][0]["result"] == ["FINISHED"], out["operations"]
     walk = walk_of(out["walk"])
     assert walk.fps == pytest.approx(30 / 1.001, abs=1e-5)
-    # two steps of 12 frames from 101 (a natural walk ends once the last
-    # foot is flat, a fraction of a step later)
-    assert walk.start_frame == 101 and 101 + 2 * 12 <= walk.end_frame < 101 + 3 * 12
+    # two steps of 12 frames from 101, with a natural biped's setting off
+    # from rest before them and its feet rolling flat and its body settling
+    # after (docs/how-walks-are-made.md): each at most a step and a half
+    assert walk.start_frame == 101 and 101 + 2 * 12 <= walk.end_frame <= 101 + 5 * 12
     frames = [p[0] for p in out["objects"]["Foot.R"]["fcurves"]["location[0]"]]
     assert frames[0] == 101 and frames[-1] == pytest.approx(walk.end_frame)
     curve = out["objects"]["Foot.L"]["fcurves"]["location[0]"]
