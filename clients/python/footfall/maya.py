@@ -7,7 +7,13 @@ terrains taken from a Maya scene.
 1. every node is checked before anything is keyed: it exists, its name
    matches one node, and its six channels (translateX/Y/Z, rotateX/Y/Z)
    exist and are unlocked. All the problems are collected and raised in one
-   ``FootfallError`` (code ``bad_input``) naming each: nothing is keyed;
+   ``FootfallError`` (code ``bad_input``) naming each: nothing is keyed.
+   The upper body's nodes (a natural walk's pelvis, chest, head, arms, knee
+   pole targets, ...: ``walk.nodes``) are keyed like the feet and the body
+   on the transform or joint of their name (or as ``nodes`` maps them); one
+   the scene does not have (and ``nodes`` does not name), or that ``nodes``
+   maps to None, is skipped with a warning, where the MEL output would
+   refuse the walk;
 2. warnings about the scene: a node whose rotate order is not xyz, a scene
    time unit other than the walk's rate;
 3. one undo chunk ("Footfall walk"), inside which the current units are set
@@ -64,12 +70,15 @@ def time_unit(fps):
 
 class ApplyResult:
     """What apply_walk did: ``keys`` (keys set, each on six channels),
-    ``nodes`` (the scene's node names, the feet then the body), ``first`` and
-    ``last`` frames, and every ``warning`` it gave."""
+    ``nodes`` (the scene's node names, the feet, the body, then the upper
+    body's nodes keyed), ``skipped`` (the rig names of the upper body's
+    nodes not keyed), ``first`` and ``last`` frames, and every ``warning``
+    it gave."""
 
-    def __init__(self, keys, nodes, first, last, warnings):
+    def __init__(self, keys, nodes, first, last, warnings, skipped=()):
         self.keys, self.nodes, self.first, self.last = keys, nodes, first, last
         self.warnings = warnings
+        self.skipped = list(skipped)
 
     def __repr__(self):
         return (f"<Footfall: keyed {self.keys} keys on {len(self.nodes)} nodes, frames "
@@ -84,9 +93,30 @@ def _node_name(name, namespace, nodes):
     return f"{namespace}:{name}" if namespace else name
 
 
-def _scene_nodes(walk, namespace, nodes):
-    """[(scene node, track)]: the feet in the rig's order, then the body."""
-    return [(_node_name(track.name, namespace, nodes), track) for track in walk.tracks()]
+def _scene_nodes(walk, namespace, nodes, cmds):
+    """[(scene node, track)]: the feet in the rig's order, the body, then
+    the upper body's nodes the scene has (or `nodes` maps); and a warning
+    for each of those skipped, with its rig name."""
+    scene = [(_node_name(track.name, namespace, nodes), track)
+             for track in list(walk.feet) + [walk.body]]
+    skipped = []
+    for track in walk.nodes or ():
+        if nodes and track.name in nodes:
+            if nodes[track.name] is None:
+                skipped.append((track.name, f"Footfall: the walk's {track.role} {track.name} "
+                                            f"is mapped to no node: its keys were skipped"))
+            else:
+                scene.append((nodes[track.name], track))  # checked: a typo is refused
+            continue
+        node = _node_name(track.name, namespace, None)
+        if cmds.objExists(node):
+            scene.append((node, track))
+        else:
+            skipped.append((track.name, f"Footfall: the walk's {track.role} {track.name} has no "
+                                        f"node in the scene ({node} does not exist; map it "
+                                        f"with nodes={{{track.name!r}: ...}}): its keys were "
+                                        f"skipped"))
+    return scene, skipped
 
 
 def check_nodes(names, cmds=None):
@@ -210,21 +240,24 @@ def _all_or_nothing(cmds, chunk):
 
 
 def _checked_scene(walk, cmds, namespace, nodes):
-    """The (node, track) pairs a walk moves and their node names, once every
-    node and channel has been checked; FootfallError naming each problem
-    otherwise (nothing changed)."""
-    scene = _scene_nodes(walk, namespace, nodes)
+    """The (node, track) pairs a walk moves, their node names and the
+    upper body's nodes skipped ([(rig name, warning)]), once every node and
+    channel has been checked; FootfallError naming each problem otherwise
+    (nothing changed)."""
+    scene, skipped = _scene_nodes(walk, namespace, nodes, cmds)
     names = [node for node, _track in scene]
     problems = check_nodes(names, cmds)
     if problems:
         _refuse(problems)
-    return scene, names
+    return scene, names, skipped
 
 
 def apply_walk(walk, cmds=None, namespace="", nodes=None):
     """Key `walk` (a footfall.Walk) on the scene's nodes, as the MEL output
     would. Node names are the walk's, in `namespace` when given ("dog01" or
-    "dog01:"), or as `nodes` maps them ({rig name: scene node}). A natural
+    "dog01:"), or as `nodes` maps them ({rig name: scene node}; a transform
+    or a joint). The upper body's nodes the scene lacks, or that `nodes`
+    maps to None, are skipped with a warning (step 1 above). A natural
     walk's keys are linear, a thesis walk's spline with flat holds (step 4
     above), all in one undo chunk.
 
@@ -233,8 +266,8 @@ def apply_walk(walk, cmds=None, namespace="", nodes=None):
     ``maya_error`` when a Maya command fails part-way (the keys set before
     are undone)."""
     cmds = _maya(cmds)
-    scene, names = _checked_scene(walk, cmds, namespace, nodes)
-    warnings = _scene_warnings(cmds, names, walk.fps)
+    scene, names, skipped = _checked_scene(walk, cmds, namespace, nodes)
+    warnings = [text for _name, text in skipped] + _scene_warnings(cmds, names, walk.fps)
     for text in warnings:
         cmds.warning(text)
     keys = 0
@@ -248,15 +281,18 @@ def apply_walk(walk, cmds=None, namespace="", nodes=None):
     for text in walk.warnings:
         cmds.warning(text)
     return ApplyResult(keys, names, walk.start_frame, walk.end_frame,
-                       warnings + list(walk.warnings))
+                       warnings + list(walk.warnings), [name for name, _text in skipped])
 
 
 def snap_to_terrain(walk, cmds=None, namespace="", nodes=None):
     """Put every node at its track's first key (the standing pose snapped to
     the terrain: a walk of 0 steps), without keying, with the same checks,
-    undo chunk and units as apply_walk. Returns the scene's node names."""
+    undo chunk and units as apply_walk (the upper body's nodes the scene
+    lacks skipped, with a warning). Returns the scene's node names."""
     cmds = _maya(cmds)
-    scene, names = _checked_scene(walk, cmds, namespace, nodes)
+    scene, names, skipped = _checked_scene(walk, cmds, namespace, nodes)
+    for _name, text in skipped:
+        cmds.warning(text)
     with _all_or_nothing(cmds, "Footfall snap") as where:
         for node, track in scene:
             if track.keys:
@@ -287,10 +323,18 @@ def scene_up(cmds=None):
 
 
 def rig_from_scene(feet, body, step_length, cmds=None, groups=None, gait=None,
-                   forward_axis=None, up=None, namespace="", name=None, **fields):
+                   forward_axis=None, up=None, namespace="", name=None, pelvis=None,
+                   chest=None, head=None, shoulders=None, tail=None, arms=(), knees=None,
+                   **fields):
     """A footfall.Rig from the scene: the feet (IK handles or foot controls)
     and the body, at their world-space pivots in metres, whatever the scene's
-    units.
+    units; and the upper body's nodes the rig declares for a natural walk to
+    key, each a scene node (a transform or a joint) whose world pivot is its
+    rest: `pelvis`, `chest`, `head`, `shoulders`, `tail` (a node's name),
+    `arms` ([(node, "left" or "right")], or {node: side}) and `knees` (each
+    foot's pole target: a list beside `feet`, None for a foot without, or
+    {foot node: pole node}). Any of them may instead be a footfall.RigNode
+    (a node at the engine's default place: one the scene lacks).
 
     groups: each foot's gait group (default: each foot its own, "G1", "G2",
     ... stepping in list order). up: default the scene's up axis.
@@ -300,12 +344,26 @@ def rig_from_scene(feet, body, step_length, cmds=None, groups=None, gait=None,
     namespace=...) finds them again. Other rig fields (step_height,
     body_mode, max_angle, ...) pass through to Rig. Raises FootfallError."""
     import numpy as np
-    from .rig import Rig, RigBody, RigFoot
+    from .rig import Rig, RigBody, RigFoot, RigNode
     cmds = _maya(cmds)
     feet = list(feet)
     if not feet:
         raise FootfallError("bad_input", "rig_from_scene: no feet given")
-    problems = [f"{node} does not exist" for node in feet + [body] if not cmds.objExists(node)]
+    upper = {role: value for role, value in (("pelvis", pelvis), ("chest", chest),
+                                              ("head", head), ("shoulders", shoulders),
+                                              ("tail", tail)) if value is not None}
+    arms = list(arms.items()) if isinstance(arms, dict) else list(arms or ())
+    if isinstance(knees, dict):
+        knees = [knees.get(node) for node in feet]
+    knees = list(knees) if knees is not None else [None] * len(feet)
+    if len(knees) != len(feet):
+        raise FootfallError("bad_input", f"rig_from_scene: knees: {len(knees)} for "
+                                         f"{len(feet)} feet")
+    scene_nodes = [v for v in upper.values() if isinstance(v, str)]
+    scene_nodes += [a[0] for a in arms if isinstance(a, (tuple, list))]
+    scene_nodes += [k for k in knees if isinstance(k, str)]
+    problems = [f"{node} does not exist" for node in feet + [body] + scene_nodes
+                if not cmds.objExists(node)]
     if problems:
         raise FootfallError("bad_input", "rig_from_scene: " + "; ".join(problems))
     up = np.asarray(up if up is not None else scene_up(cmds), dtype=np.float64)
@@ -317,6 +375,8 @@ def rig_from_scene(feet, body, step_length, cmds=None, groups=None, gait=None,
     with metres_and_degrees(cmds):
         pivots = [cmds.xform(node, query=True, worldSpace=True, rotatePivot=True)
                   for node in feet + [body]]
+        rests = {node: tuple(cmds.xform(node, query=True, worldSpace=True, rotatePivot=True))
+                 for node in scene_nodes}
         matrix = cmds.xform(body, query=True, worldSpace=True, matrix=True)
     # Maya's matrices are row-major with row vectors: rows 0-2 are the local
     # axes in world space.
@@ -329,11 +389,25 @@ def rig_from_scene(feet, body, step_length, cmds=None, groups=None, gait=None,
                                          f"along up; give another forward_axis")
     if groups is None:
         groups = [f"G{i + 1}" for i in range(len(feet))]
+
+    def node(value, knee=False, side=None):
+        if not isinstance(value, str):
+            return value  # a RigNode or a dict of its fields: as it is
+        short = _short(value, namespace)
+        if knee:
+            return RigNode(short)
+        return RigNode(short, rests[value], side)
+    for role, value in upper.items():
+        fields[role] = node(value)
+    if arms:
+        fields["arms"] = [node(arm[0], side=arm[1]) if isinstance(arm, (tuple, list)) else arm
+                          for arm in arms]
     return Rig(name=name or _short(body, namespace).split("|")[-1].split(":")[-1],
                body=RigBody(_short(body, namespace), tuple(pivots[-1])),
                forward=tuple(float(v) for v in forward), up=tuple(float(v) for v in up),
-               feet=[RigFoot(_short(node, namespace), tuple(p), g)
-                     for node, p, g in zip(feet, pivots[:-1], groups)],
+               feet=[RigFoot(_short(foot, namespace), tuple(p), g,
+                             knee=None if k is None else node(k, knee=True))
+                     for foot, p, g, k in zip(feet, pivots[:-1], groups, knees)],
                gait=gait, step_length=step_length, **fields)
 
 
