@@ -29,7 +29,19 @@
 // long is reached for by a straight leg, drawn red. The body is then its frame:
 // the hips joined across and each hip to the pivot. The "legs" check box shows
 // them, or (off) the body's box and a line from it to each foot, as the page
-// draws them without the rig.
+// draws them without the rig. A foot whose knee has a pole target in the walk
+// (a "knee" node) bends its knee towards that target instead, as a DCC's IK
+// does.
+//
+// A natural walk's upper body ("nodes": pelvis, chest, head, shoulders, tail,
+// arms, knee pole targets, each a track like the body's) is drawn as sticks:
+// the spine from the body's pivot through the pelvis, chest (shoulders) and
+// head (a multiped's pelvis and tail behind the pivot, its chest, shoulders and
+// head in front), each arm a stick from its node hanging along the node's down
+// (its rotation of the rest up, negated) ARM_FRACTION of the mean leg long, the
+// head a ball with a line along its forward, and each knee pole target a small
+// cross with a faint line to the knee the legs are drawn with. The "upper body"
+// check box shows them; a walk without nodes has neither them nor the box.
 //
 // For tests and scripts, window.footfall is a small read-only hook:
 //   frameRange          [start_frame, end_frame]
@@ -52,6 +64,16 @@
 //                       whether it is drawn as overreaching; the body frame's
 //                       segments
 //   legColours          {reach, overreach}: a leg's colour in reach, beyond it
+//   upperBody()         {shown, nodes: {name: {role, pos}}, spine: [[a, b], ...],
+//                       arms: {name: {root, hand}}, head: {pos, look} | null,
+//                       knees: {name: {foot, target, cross, knee}}, armLength,
+//                       lookLength} as drawn (null without nodes): each node's
+//                       drawn point, the spine's segments, each arm's ends, the
+//                       head and the end of its forward line, each knee target,
+//                       its cross's three segments and the knee its faint line
+//                       runs to (null when no legs are drawn)
+//   upperColours        {spine, pole}: the spine's, arms' and head's colour; the
+//                       knee targets'
 //   samples             {shown, total}: terrain samples drawn, and in the file
 //   framesRendered()    frames drawn so far (the page draws only when something
 //                       changed: playing, the scrubber, the camera, the size)
@@ -62,6 +84,7 @@ const walk = JSON.parse(document.getElementById("ff-walk").textContent);
 const meta = JSON.parse(document.getElementById("ff-meta").textContent);
 const rigFacts = meta.rig ?? null; // forward, up and sole; null: not known
 const legFacts = (rigFacts && meta.legs) ?? null; // pivot, hips, leg lengths; null: not known
+const nodeTracks = walk.nodes ?? []; // the upper body's nodes, in the walk's order
 const natural = walk.style === "natural";
 
 function decodeBase64(id) {
@@ -164,7 +187,7 @@ function footColour(i, count) {
 // hundredth of the extent for a walk that never stepped.
 function walkScale() {
     const box = new THREE.Box3();
-    for (const track of [...walk.feet, walk.body])
+    for (const track of [...walk.feet, walk.body, ...nodeTracks])
         for (const key of track.keys)
             box.expandByPoint(new THREE.Vector3(...key.pos));
     const diagonal = Math.max(box.getSize(new THREE.Vector3()).length(), 1e-3);
@@ -338,6 +361,9 @@ function hipPairs(basis) {
 
 // The legs (two sticks each, coloured per vertex) and the body's frame (the
 // hips joined across, each hip to the pivot), moved every frame by posing.
+// A foot with a knee pole target (targets[f], a point; null: none) bends its
+// knee towards it: the target's offset from the hip is the first pole, the
+// body's (and an aligned rig's foot's) the fallbacks when it lies along the leg.
 function buildLegs(scene) {
     const basis = restBasis(rigFacts);
     const count = legFacts.feet.length;
@@ -362,8 +388,9 @@ function buildLegs(scene) {
     const local = legFacts.feet.map(foot => new THREE.Vector3(...foot.hip).sub(pivot));
     const colours = { reach: new THREE.Color(LEG_COLOURS.reach), overreach: new THREE.Color(LEG_COLOURS.overreach) };
     const aligned = legFacts.body_mode === "aligned";
-    // the legs as the body and the feet are at a frame
-    function pose(body, feet) {
+    const knees = legFacts.feet.map(() => new THREE.Vector3());
+    // the legs as the body, the feet and the knee targets are at a frame
+    function pose(body, feet, targets) {
         const q = keyQuaternion(body), at = new THREE.Vector3(...body.pos);
         const forward = basis.forward.clone().applyQuaternion(q), up = basis.up.clone().applyQuaternion(q);
         const stick = sticks.attributes.position, tint = sticks.attributes.color;
@@ -373,7 +400,10 @@ function buildLegs(scene) {
             const foot = new THREE.Vector3(...key.pos);
             const poles = aligned ? [forward, basis.forward.clone().applyQuaternion(keyQuaternion(key)), up]
                 : [forward, up];
+            if (targets[f])
+                poles.unshift(new THREE.Vector3().subVectors(targets[f], hips[f]));
             const leg = solveLeg(hips[f], foot, legFacts.feet[f].leg_length, poles);
+            knees[f].copy(leg.knee);
             [hips[f], leg.knee, leg.knee, foot].forEach((p, k) => {
                 stick.setXYZ(4 * f + k, p.x, p.y, p.z);
                 const c = leg.over ? colours.overreach : colours.reach;
@@ -411,7 +441,157 @@ function buildLegs(scene) {
             segments.push([point(bone, i), point(bone, i + 1)]);
         return { shown: group.visible, feet, frame: segments };
     }
-    return { group, pose, drawn };
+    return { group, pose, drawn, knees };
+}
+
+// The upper body's colours (sRGB, as CSS colours): the spine, arms and head;
+// the knee pole targets' crosses and their faint lines to the knees.
+const UPPER_COLOURS = Object.freeze({ spine: "#ffc857", pole: "#c58cff" });
+// An arm's length, the head's forward line and a knee target's cross, as
+// fractions of the mean leg (the rig's, or without it the body's mean distance
+// to the feet at the walk's first frame).
+const ARM_FRACTION = 0.6, LOOK_FRACTION = 0.25, CROSS_FRACTION = 0.12, HEAD_FRACTION = 0.05;
+
+// The spine's segments, as pairs of node indices (-1: the body's pivot): a
+// biped (two feet or fewer, as the engine counts it) from the pivot up through
+// the pelvis, chest, shoulders and head, its tail from the pelvis; a multiped's
+// pelvis and tail behind the pivot, its chest, shoulders and head in front;
+// then each arm's root joined to the chest (else the shoulders, else the
+// pivot). Roles the walk has not are left out of the chain.
+function spineSegments() {
+    const index = role => nodeTracks.findIndex(n => n.role === role);
+    const chain = (from, roles) => {
+        const out = [];
+        for (const i of roles.map(index).filter(i => i >= 0)) {
+            out.push([from, i]);
+            from = i;
+        }
+        return out;
+    };
+    const trunk = walk.feet.length <= 2
+        ? [...chain(-1, ["pelvis", "chest", "shoulders", "head"]), ...chain(index("pelvis"), ["tail"])]
+        : [...chain(-1, ["pelvis", "tail"]), ...chain(-1, ["chest", "shoulders", "head"])];
+    const shoulder = index("chest") >= 0 ? index("chest") : index("shoulders");
+    const arms = nodeTracks.map((n, i) => i).filter(i => nodeTracks[i].role === "arm");
+    return [...trunk, ...arms.map(i => [shoulder, i])];
+}
+
+// The mean leg the upper body is sized by.
+function meanLeg() {
+    if (legFacts)
+        return legFacts.feet.reduce((sum, f) => sum + f.leg_length, 0) / legFacts.feet.length;
+    const body = new THREE.Vector3(...walk.body.keys[0].pos);
+    const reach = walk.feet.map(f => body.distanceTo(new THREE.Vector3(...f.keys[0].pos)));
+    return Math.max(reach.reduce((sum, d) => sum + d, 0) / Math.max(reach.length, 1), 1e-3);
+}
+
+// The upper body: the spine, the arms, the head and the knee targets, moved
+// every frame by posing. The rest axes are the rig's, or without it Y up and Z
+// forward (as the feet's boxes are).
+function buildUpper(scene) {
+    const basis = rigFacts ? restBasis(rigFacts) : {
+        side: new THREE.Vector3(1, 0, 0), up: new THREE.Vector3(0, 1, 0), forward: new THREE.Vector3(0, 0, 1) };
+    const leg = meanLeg();
+    const armLength = ARM_FRACTION * leg, lookLength = LOOK_FRACTION * leg, cross = CROSS_FRACTION * leg;
+    const spine = spineSegments();
+    const arms = nodeTracks.map((n, i) => i).filter(i => nodeTracks[i].role === "arm");
+    const knees = nodeTracks.map((n, i) => i).filter(i => nodeTracks[i].role === "knee");
+    const head = nodeTracks.findIndex(n => n.role === "head");
+    const kneeFoot = knees.map(i => walk.feet.findIndex(f => f.name === nodeTracks[i].foot));
+    const lines = count => {
+        const geometry = new THREE.BufferGeometry();
+        geometry.setAttribute("position", new THREE.BufferAttribute(new Float32Array(Math.max(count, 1) * 3), 3));
+        geometry.setDrawRange(0, count);
+        return geometry;
+    };
+    const colour = new THREE.Color(UPPER_COLOURS.spine), poleColour = new THREE.Color(UPPER_COLOURS.pole);
+    // the spine, the arms and the head's forward line: one set of sticks
+    const sticks = lines(2 * (spine.length + arms.length + (head >= 0 ? 1 : 0)));
+    const crosses = lines(6 * knees.length), poleLines = lines(2 * knees.length);
+    const dots = lines(nodeTracks.length + 1);
+    const size = leg * 0.035;
+    const group = new THREE.Group();
+    const poles = new THREE.LineSegments(poleLines,
+        new THREE.LineBasicMaterial({ color: poleColour, transparent: true, opacity: 0.5 }));
+    group.add(new THREE.LineSegments(sticks, new THREE.LineBasicMaterial({ color: colour })),
+        new THREE.LineSegments(crosses, new THREE.LineBasicMaterial({ color: poleColour })), poles,
+        new THREE.Points(dots, new THREE.PointsMaterial({ color: colour, size })));
+    const headBall = head >= 0 ? new THREE.Mesh(new THREE.SphereGeometry(HEAD_FRACTION * leg, 16, 10),
+        // lit, but never dark against the background from its unlit side
+        new THREE.MeshStandardMaterial({ color: colour, emissive: colour, emissiveIntensity: 0.45, roughness: 0.6 }))
+        : null;
+    if (headBall)
+        group.add(headBall);
+    scene.add(group);
+    const headOffset = 2 * (spine.length + arms.length);
+    // the upper body as its nodes are at a frame; pivot: the body's played
+    // position; legKnees: the knees the legs are drawn with (null: none)
+    function pose(pivot, keys, legKnees) {
+        const at = keys.map(key => new THREE.Vector3(...key.pos));
+        const turn = keys.map(keyQuaternion);
+        const point = i => (i < 0 ? pivot : at[i]);
+        const stick = sticks.attributes.position, mark = crosses.attributes.position;
+        const line = poleLines.attributes.position, dot = dots.attributes.position;
+        const put = (attribute, i, p) => attribute.setXYZ(i, p.x, p.y, p.z);
+        spine.forEach(([a, b], k) => {
+            put(stick, 2 * k, point(a));
+            put(stick, 2 * k + 1, point(b));
+        });
+        arms.forEach((i, k) => {
+            const down = basis.up.clone().applyQuaternion(turn[i]).negate();
+            put(stick, 2 * (spine.length + k), at[i]);
+            put(stick, 2 * (spine.length + k) + 1, at[i].clone().addScaledVector(down, armLength));
+        });
+        if (head >= 0) {
+            const look = basis.forward.clone().applyQuaternion(turn[head]);
+            put(stick, headOffset, at[head]);
+            put(stick, headOffset + 1, at[head].clone().addScaledVector(look, lookLength));
+            headBall.position.copy(at[head]);
+        }
+        knees.forEach((i, k) => {
+            [basis.side, basis.up, basis.forward].forEach((axis, a) => {
+                const d = axis.clone().applyQuaternion(turn[i]).multiplyScalar(cross / 2);
+                put(mark, 6 * k + 2 * a, at[i].clone().sub(d));
+                put(mark, 6 * k + 2 * a + 1, at[i].clone().add(d));
+            });
+            put(line, 2 * k, at[i]);
+            put(line, 2 * k + 1, legKnees && kneeFoot[k] >= 0 ? legKnees[kneeFoot[k]] : at[i]);
+        });
+        at.forEach((p, i) => put(dot, i, p));
+        put(dot, nodeTracks.length, pivot);
+        for (const geometry of [sticks, crosses, poleLines, dots]) {
+            geometry.attributes.position.needsUpdate = true;
+            geometry.computeBoundingSphere();
+        }
+    }
+    // what the hook reads back, as drawn
+    function drawn() {
+        const stick = sticks.attributes.position, mark = crosses.attributes.position;
+        const line = poleLines.attributes.position, dot = dots.attributes.position;
+        const read = (a, i) => [a.getX(i), a.getY(i), a.getZ(i)];
+        const segments = spine.map((_, k) => [read(stick, 2 * k), read(stick, 2 * k + 1)]);
+        const armEnds = Object.fromEntries(arms.map((i, k) => [nodeTracks[i].name,
+            { root: read(stick, 2 * (spine.length + k)), hand: read(stick, 2 * (spine.length + k) + 1) }]));
+        const kneeMarks = Object.fromEntries(knees.map((i, k) => [nodeTracks[i].name, {
+            foot: nodeTracks[i].foot,
+            target: read(dot, i),
+            cross: [0, 1, 2].map(a => [read(mark, 6 * k + 2 * a), read(mark, 6 * k + 2 * a + 1)]),
+            knee: poles.visible ? read(line, 2 * k + 1) : null,
+        }]));
+        return {
+            shown: group.visible,
+            nodes: Object.fromEntries(nodeTracks.map((n, i) => [n.name, { role: n.role, pos: read(dot, i) }])),
+            spine: segments,
+            arms: armEnds,
+            head: head >= 0 ? { pos: headBall.position.toArray(), look: read(stick, headOffset + 1) } : null,
+            knees: kneeMarks,
+            armLength,
+            lookLength,
+        };
+    }
+    // the foot each knee target belongs to, by the walk's feet (-1: none)
+    const targetOf = walk.feet.map((_, f) => knees[kneeFoot.indexOf(f)] ?? -1);
+    return { group, poles, pose, drawn, targetOf };
 }
 
 // A foot: its sole as a box heel to toe, the sole's width, on the sole's plane
@@ -445,7 +625,8 @@ function buildRig(scene, colours, scale) {
     spokes.setAttribute("position", new THREE.BufferAttribute(new Float32Array(walk.feet.length * 6), 3));
     const spokeLines = new THREE.LineSegments(spokes, new THREE.LineBasicMaterial({ color: 0x9aa0aa }));
     scene.add(spokeLines);
-    return { feet, body, spokes, spokeLines, legs: legFacts ? buildLegs(scene) : null };
+    return { feet, body, spokes, spokeLines, legs: legFacts ? buildLegs(scene) : null,
+             upper: nodeTracks.length ? buildUpper(scene) : null };
 }
 
 function fillLegend(colours) {
@@ -467,12 +648,20 @@ function describe() {
     const arcs = natural ? "lines are the swings as played, through their keys"
         : "arcs are the parabola through each swing's lift, mid and landing";
     const landings = rigFacts ? "plates are the soles where each landing stands flat" : "discs mark the landings";
-    const legs = legFacts ? "; legs run hip, knee, foot (thigh and shin half the leg each, the knee bent forward), "
+    const targets = nodeTracks.some(n => n.role === "knee");
+    const legs = legFacts ? "; legs run hip, knee, foot (thigh and shin half the leg each, the knee bent "
+        + (targets ? "towards its pole target" : "forward") + "), "
         + "red where the foot is beyond the leg's length; the body's frame joins the hips" : "";
+    const has = role => nodeTracks.some(n => n.role === role);
+    const parts = [spineSegments().length ? "the spine from the body's pivot through its nodes" : null,
+        has("arm") ? `each arm hanging ${ARM_FRACTION} of the mean leg along its down` : null,
+        has("head") ? "the head a ball with a line along its forward" : null,
+        targets ? "the knee targets crosses" + (legFacts ? " with a faint line to their knees" : "") : null];
+    const upper = nodeTracks.length ? "; the upper body is sticks: " + parts.filter(Boolean).join(", ") : "";
     const how = natural ? "moving linearly between keys, as every format plays a natural walk"
         : "moving linearly between keys";
     document.getElementById("how").textContent =
-        `${feet}; feet and body ${how}; ${arcs}; ${landings}${legs}. Drag to orbit, scroll to zoom.`;
+        `${feet}; feet and body ${how}; ${arcs}; ${landings}${legs}${upper}. Drag to orbit, scroll to zoom.`;
 }
 
 function formatFrame(frame) {
@@ -514,6 +703,7 @@ function start() {
     const play = document.getElementById("play");
     const speed = document.getElementById("speed");
     const legsBox = document.getElementById("legs");
+    const upperBox = document.getElementById("upper");
     scrubber.min = String(first);
     scrubber.max = String(last);
     // drawn only when something changed: a paused page costs nothing
@@ -532,8 +722,14 @@ function start() {
             return key;
         });
         spokes.needsUpdate = true;
+        // the upper body's nodes, played like the feet; the knee targets bend the legs
+        const nodes = nodeTracks.map(node => sampleTrack(node.keys, state.frame));
+        const targets = walk.feet.map((_, f) => (rig.upper && rig.upper.targetOf[f] >= 0
+            ? new THREE.Vector3(...nodes[rig.upper.targetOf[f]].pos) : null));
         if (rig.legs)
-            rig.legs.pose(body, keys);
+            rig.legs.pose(body, keys, targets);
+        if (rig.upper)
+            rig.upper.pose(new THREE.Vector3(...body.pos), nodes, rig.legs ? rig.legs.knees : null);
         scrubber.value = String(state.frame);
         shownFrame.value = formatFrame(state.frame);
         state.dirty = true;
@@ -545,17 +741,25 @@ function start() {
     }
 
     // the legs and the body's frame, or (off, or without the rig) the body's
-    // box and a line from it to each foot
+    // box and a line from it to each foot; and the upper body, its knee
+    // targets' lines to the knees only with the legs
     function showLegs() {
         const on = rig.legs !== null && legsBox.checked;
         if (rig.legs)
             rig.legs.group.visible = on;
         rig.spokeLines.visible = rig.body.visible = !on;
+        if (rig.upper) {
+            rig.upper.group.visible = upperBox.checked;
+            rig.upper.poles.visible = on;
+        }
         state.dirty = true;
     }
     legsBox.parentElement.hidden = rig.legs === null;
     legsBox.disabled = rig.legs === null;
     legsBox.addEventListener("change", showLegs);
+    upperBox.parentElement.hidden = rig.upper === null;
+    upperBox.disabled = rig.upper === null;
+    upperBox.addEventListener("change", showLegs);
     showLegs();
 
     play.addEventListener("click", () => setPlaying(!state.playing));
@@ -652,6 +856,8 @@ function start() {
         landingLift: steps.lift,
         legs: () => (rig.legs ? rig.legs.drawn() : null),
         legColours: LEG_COLOURS,
+        upperBody: () => (rig.upper ? rig.upper.drawn() : null),
+        upperColours: UPPER_COLOURS,
         framesRendered: () => state.rendered,
     });
     requestAnimationFrame(tick);

@@ -11,9 +11,10 @@
 // needs anything beyond itself fails the test instead of fetching it. For every
 // frame the scrubber is set as a user would (fill on the <input type=range>, which
 // sends its input event), and the feet (their positions and their soles' heel and
-// toe, and the legs' joints) are read back through window.footfall; the swing arcs
-// and the landing soles as drawn once. The "legs" check box, where the page shows
-// it, is turned off and on again (the legs hidden, then shown).
+// toe, the legs' joints and the upper body's sticks) are read back through
+// window.footfall; the swing arcs and the landing soles as drawn once. The "legs"
+// and "upper body" check boxes, where the page shows them, are each turned off
+// and on again (the legs or the upper body hidden, then shown).
 //
 // screenshot: the image in the README (docs/preview.md says how it is made).
 import { readFileSync } from "node:fs";
@@ -98,30 +99,53 @@ async function setScrubber(page, frame) {
         feet: window.footfall.footPositions(),
         body: window.footfall.bodyPosition(),
         soles: window.footfall.footSoles(),
-        // "missing": a page from before the legs were drawn
+        // "missing": a page from before the legs (the upper body) were drawn
         legs: window.footfall.legs ? window.footfall.legs() : "missing",
+        upper: window.footfall.upperBody ? window.footfall.upperBody() : "missing",
     }));
 }
 
-// The legs' check box, as the page shows it (null: no such control).
-function legsControl(page) {
-    return page.evaluate(() => {
-        const box = document.getElementById("legs");
+// A check box ("legs", "upper"), as the page shows it (null: no such control).
+function boxControl(page, id) {
+    return page.evaluate(name => {
+        const box = document.getElementById(name);
         return box && { checked: box.checked, hidden: box.parentElement.hidden, disabled: box.disabled };
-    });
+    }, id);
 }
 
 // Turn the legs off and on again with their check box, as a user would: each
-// time whether they are shown, and whether the page drew again.
+// time whether they are shown, whether the page drew again, and (a page with
+// knee targets) whether the targets' lines to the knees are drawn.
 async function checkLegsToggle(page) {
     const states = [];
     for (let k = 0; k < 2; k++) {
         const rendered = await page.evaluate(() => window.footfall.framesRendered());
         await page.locator("#legs").click();
         await animationFrames(page, 2);
+        states.push(await page.evaluate(r => {
+            const upper = window.footfall.upperBody ? window.footfall.upperBody() : null;
+            return {
+                checked: document.getElementById("legs").checked,
+                shown: window.footfall.legs().shown,
+                redrawn: window.footfall.framesRendered() > r,
+                kneeLines: upper ? Object.values(upper.knees).map(k => k.knee !== null) : null,
+            };
+        }, rendered));
+    }
+    return states;
+}
+
+// The same for the upper body's check box.
+async function checkUpperToggle(page) {
+    const states = [];
+    for (let k = 0; k < 2; k++) {
+        const rendered = await page.evaluate(() => window.footfall.framesRendered());
+        await page.locator("#upper").click();
+        await animationFrames(page, 2);
         states.push(await page.evaluate(r => ({
-            checked: document.getElementById("legs").checked,
-            shown: window.footfall.legs().shown,
+            checked: document.getElementById("upper").checked,
+            shown: window.footfall.upperBody().shown,
+            legsShown: window.footfall.legs() ? window.footfall.legs().shown : null,
             redrawn: window.footfall.framesRendered() > r,
         }), rendered));
     }
@@ -165,8 +189,10 @@ async function checkPage(context, spec) {
         landings: window.footfall.landingSoles(),
         landingLift: window.footfall.landingLift,
         legColours: window.footfall.legColours ?? null,
+        upperColours: window.footfall.upperColours ?? null,
     }));
-    facts.legsControl = await legsControl(page);
+    facts.legsControl = await boxControl(page, "legs");
+    facts.upperControl = await boxControl(page, "upper");
     const frames = [];
     const t0 = Date.now();
     for (const frame of spec.frames)
@@ -176,6 +202,7 @@ async function checkPage(context, spec) {
     // the hook clamps to the walk's frames, and says where it went
     const clamped = await page.evaluate(() => [window.footfall.setFrame(-1e9), window.footfall.setFrame(1e9)]);
     const legsToggle = facts.legsControl && !facts.legsControl.hidden ? await checkLegsToggle(page) : null;
+    const upperToggle = facts.upperControl && !facts.upperControl.hidden ? await checkUpperToggle(page) : null;
     const play = spec.play === false ? null : await checkPlay(page);
     process.stderr.write(`play ${Date.now() - t1} ms\n`);
     let drawn = null;
@@ -186,7 +213,7 @@ async function checkPage(context, spec) {
         drawn = await drawnFraction(page);
     }
     await page.close();
-    return { ...facts, frames, clamped, legsToggle, play, drawn, ...seen };
+    return { ...facts, frames, clamped, legsToggle, upperToggle, play, drawn, ...seen };
 }
 
 async function check(specPath) {

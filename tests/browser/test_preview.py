@@ -23,6 +23,16 @@ each page showed:
   a leg whose foot is beyond its length straight and red; the body's frame
   joins the hips; the "legs" check box hides and shows them; without the
   rig no legs are drawn;
+- a walk with upper-body nodes (the HERO biped and the DOG quadruped of
+  tests/cli/test_natural_upper.py) draws them as sticks: each node where
+  its track puts it, the spine from the body's pivot through them, each arm
+  hanging along its node's down 0.6 of the mean leg, the head's line along
+  its forward (level, facing the heading), each knee target a cross with a
+  line to its knee, and a leg with a knee target bent towards it (on the
+  side of the hip-foot line where the target is, one target moved behind
+  and to the side by hand); without the rig the upper body is drawn all
+  the same, Y up; the "upper body" check box hides and shows it; a walk
+  without nodes draws none and hides the box;
 - a terrain above the sample bound is decimated and the page says so;
 - text from the walk cannot end the page's <script> elements;
 - a screenshot is kept in build/test-artifacts/preview.png.
@@ -51,6 +61,30 @@ def _path_from_env(name, default):
 
 
 ARTIFACTS = _path_from_env("FF_BUILD_DIR", "build") / "test-artifacts"
+
+# Rigs with an upper body, as tests/cli/test_natural_upper.py declares them:
+# every node's rest, every hip and leg length left to the engine's defaults.
+HERO = {
+    "name": "hero", "body": {"name": "hips", "pivot": [0, 1, 0]},
+    "feet": [{"name": "L_ik", "rest": [0.1, 0, 0], "group": "L", "knee": {"name": "L_pole"}},
+             {"name": "R_ik", "rest": [-0.1, 0, 0], "group": "R", "knee": {"name": "R_pole"}}],
+    "step_length": 1.2,
+    "pelvis": {"name": "pelvis"}, "chest": {"name": "chest"}, "head": {"name": "head"},
+    "arms": [{"name": "L_arm", "side": "left"}, {"name": "R_arm", "side": "right"}],
+}
+DOG = {
+    "name": "dog", "body": {"name": "dog_body", "pivot": [0, 0.6, 0]}, "body_mode": "aligned",
+    "feet": [{"name": n, "rest": r, "group": n, "knee": {"name": n + "_pole"}}
+             for n, r in (("LH", [0.15, 0, -0.4]), ("LF", [0.15, 0, 0.4]),
+                          ("RH", [-0.15, 0, -0.4]), ("RF", [-0.15, 0, 0.4]))],
+    "step_length": 0.6, "pelvis": {"name": "dog_pelvis"}, "head": {"name": "dog_head"},
+    "shoulders": {"name": "dog_shoulders"}, "tail": {"name": "dog_tail"},
+}
+# The HERO page's left knee target, moved from half a leg in front of its
+# knee to half a leg behind it and 0.6 m out to the left.
+POLE_MOVED = [0.6, 0, -1.0]
+# The upper body's sizes, fractions of the mean leg (docs/preview.md)
+ARM_FRACTION, LOOK_FRACTION, CROSS_FRACTION = 0.6, 0.25, 0.12
 
 
 class Footfall:
@@ -205,6 +239,24 @@ def pages(tmp_path_factory):
     short_rig.write_text(json.dumps(short))
     page("reach", hills, ["--rig", "biped", "--steps", 3], ["--rig", short_rig], frames=10,
          play=False, rig_file=short_rig)
+    # the upper body: the HERO biped of tests/cli/test_natural_upper.py, one
+    # knee target moved by hand behind its knee and out to the left (+x: the
+    # walk runs along +z), where no body-forward pole would bend it; the same
+    # walk without its rig; the DOG, whose fore knee targets are behind
+    hero_rig = directory / "hero.rig.json"
+    hero_rig.write_text(json.dumps(HERO))
+    dog_rig = directory / "dog.rig.json"
+    dog_rig.write_text(json.dumps(DOG))
+
+    def move_target(data):
+        node = next(n for n in data["nodes"] if n["name"] == "L_pole")
+        for key in node["keys"]:
+            key["pos"] = along(key["pos"], (1, POLE_MOVED))
+
+    page("hero", hills, ["--rig", hero_rig, "--steps", 4], ["--rig", hero_rig], edit=move_target,
+         frames=10, play=False)
+    page("hero_bare", hills, ["--rig", hero_rig, "--steps", 3], frames=6, play=False)
+    page("dog", hills, ["--rig", dog_rig, "--steps", 3], ["--rig", dog_rig], frames=8, play=False)
     # no steps: one pose, nothing to play; opened from its file, as a double-click would
     plane = directory / "plane.ffb"
     ff("terrain", "gen", "plane", "--size", 2, "--separation", 0.05, "-o", plane)
@@ -227,11 +279,24 @@ def pages(tmp_path_factory):
         found = re.search(r'<script type="application/json" id="ff-meta">(.*?)</script>',
                           html.read_text(), re.S)
         one["meta"] = json.loads(found.group(1))
+    for name, one in zip(made, shown):
+        if name in ("hero", "dog"):   # the rig's values as the engine filled them in
+            rigs[name] = rig_from_meta(one["meta"])
     return {name: (walk, info, one, rigs[name])
             for (name, (walk, info, *_)), one in zip(made.items(), shown)}
 
 
-NAMES = ["biped", "stairs", "hexapod", "big", "still", "reach"]
+def rig_from_meta(meta):
+    """A rig file's fields as the page's facts carry them: a rig given as
+    little as the HERO and the DOG are has its hips and leg lengths filled in
+    by the engine."""
+    return {"name": meta["rig"]["name"], "forward": meta["rig"]["forward"],
+            "up": meta["rig"]["up"], "sole": meta["rig"]["sole"],
+            "body": {"pivot": meta["legs"]["pivot"]}, "body_mode": meta["legs"]["body_mode"],
+            "feet": meta["legs"]["feet"]}
+
+
+NAMES = ["biped", "stairs", "hexapod", "big", "still", "reach", "hero", "hero_bare", "dog"]
 PLAYING = ["biped", "stairs", "hexapod", "big"]
 SOLES = ["stairs", "hexapod", "big", "still"]   # natural walks of a template: their soles
 
@@ -410,7 +475,9 @@ def test_a_thesis_walk_is_drawn_as_before(pages):
             assert got == pytest.approx(want, abs=1e-5)
 
 
-LEGS = ["stairs", "hexapod", "big", "still", "reach"]   # pages that know the rig: its legs
+# pages that know the rig: its legs; and those whose rig file the test has whole
+LEGS = ["stairs", "hexapod", "big", "still", "reach", "hero", "dog"]
+LEG_FILES = ["stairs", "hexapod", "big", "still", "reach"]
 
 
 def sub(a, b):
@@ -448,8 +515,25 @@ def knee_for(hip, foot, length, poles):
     return along(hip, (d / 2, axis), (rise, bend))
 
 
+def leg_poles(walk, rig, foot, frame, hip):
+    """The poles a leg bends by, in order: its knee target's offset from the
+    hip when the walk has one for the foot, the body's forward, an aligned
+    rig's foot's forward, the body's up."""
+    fwd, up, _ = rest_axes(rig)
+    body_rot = euler_at(walk["body"]["keys"], frame)
+    poles = [rotate(body_rot, fwd)]
+    if rig["body_mode"] == "aligned":
+        poles.append(rotate(euler_at(foot["keys"], frame), fwd))
+    poles.append(rotate(body_rot, up))
+    target = next((n for n in walk.get("nodes", []) if n["role"] == "knee"
+                   and n["foot"] == foot["name"]), None)
+    if target:
+        poles.insert(0, sub(key_at(target["keys"], frame), hip))
+    return poles
+
+
 def test_the_page_carries_each_legs_hip_and_length(pages):
-    for name in LEGS:
+    for name in LEG_FILES:
         _, _, page, rig = pages[name]
         assert page["meta"]["legs"] == {
             "pivot": rig["body"]["pivot"], "body_mode": rig["body_mode"],
@@ -492,11 +576,9 @@ def test_each_leg_runs_from_its_hip_on_the_body_to_its_foot(pages, name):
 @pytest.mark.parametrize("name", LEGS)
 def test_a_reachable_knee_is_half_a_leg_from_hip_and_foot(pages, name):
     walk, _, page, rig = pages[name]
-    fwd, up, _ = rest_axes(rig)
     reachable = 0
     for shown in page["frames"]:
         frame = shown["asked"]
-        body_rot = euler_at(walk["body"]["keys"], frame)
         for foot, spec in zip(walk["feet"], rig["feet"]):
             got = shown["legs"]["feet"][foot["name"]]
             hip, at = hip_at(walk, rig, foot["name"], frame), key_at(foot["keys"], frame)
@@ -508,10 +590,7 @@ def test_a_reachable_knee_is_half_a_leg_from_hip_and_foot(pages, name):
             knee = got["knee"]
             assert norm(sub(knee, got["hip"])) == pytest.approx(length / 2, abs=1e-5)
             assert norm(sub(knee, got["foot"])) == pytest.approx(length / 2, abs=1e-5)
-            poles = [rotate(body_rot, fwd)]
-            if rig["body_mode"] == "aligned":
-                poles.append(rotate(euler_at(foot["keys"], frame), fwd))
-            poles.append(rotate(body_rot, up))
+            poles = leg_poles(walk, rig, foot, frame, hip)
             assert knee == pytest.approx(knee_for(hip, at, length, poles), abs=1e-5), frame
             if name in ("stairs", "big", "reach"):
                 # a biped's and a quadruped's knees bend towards the body's forward
@@ -546,8 +625,10 @@ def test_an_overreaching_leg_is_drawn_straight_and_red(pages):
 @pytest.mark.parametrize("name", LEGS)
 def test_the_legs_check_box_hides_and_shows_them(pages, name):
     _, _, page, _ = pages[name]
-    assert page["legsToggle"] == [{"checked": False, "shown": False, "redrawn": True},
-                                  {"checked": True, "shown": True, "redrawn": True}]
+    states = [{k: state[k] for k in ("checked", "shown", "redrawn")}
+              for state in page["legsToggle"]]
+    assert states == [{"checked": False, "shown": False, "redrawn": True},
+                      {"checked": True, "shown": True, "redrawn": True}]
 
 
 def test_without_the_rig_no_legs_are_drawn(pages):
@@ -558,3 +639,219 @@ def test_without_the_rig_no_legs_are_drawn(pages):
     assert page["legsControl"] == {"checked": True, "hidden": True, "disabled": True}
     assert page["legsToggle"] is None
     assert "legs run" not in page["how"]
+
+
+UPPER = ["hero", "hero_bare", "dog"]   # walks with upper-body nodes
+NO_UPPER = ["biped", "stairs", "hexapod", "big", "still", "reach"]
+
+
+def mean_leg(walk, rig):
+    """The length the upper body is sized by: the rig's mean leg, or without
+    the rig the body's mean distance to the feet at the first frame."""
+    if rig:
+        return sum(f["leg_length"] for f in rig["feet"]) / len(rig["feet"])
+    body = walk["body"]["keys"][0]["pos"]
+    return sum(norm(sub(f["keys"][0]["pos"], body)) for f in walk["feet"]) / len(walk["feet"])
+
+
+def upper_axes(rig):
+    """The rest axes the upper body is posed in: the rig's, else Y up, Z forward."""
+    return rest_axes(rig) if rig else ([0, 0, 1], [0, 1, 0], [1, 0, 0])
+
+
+def spine_for(walk):
+    """The spine's segments by role, as node names (None: the body's pivot),
+    then each arm's root joined to the chest (else the shoulders, else the
+    pivot)."""
+    roles = {n["role"]: n["name"] for n in walk["nodes"]}
+
+    def chain(start, order):
+        out, at = [], start
+        for role in order:
+            if role in roles:
+                out.append((at, roles[role]))
+                at = roles[role]
+        return out
+    if len(walk["feet"]) <= 2:
+        trunk = chain(None, ["pelvis", "chest", "shoulders", "head"]) + \
+            chain(roles.get("pelvis"), ["tail"])
+    else:
+        trunk = chain(None, ["pelvis", "tail"]) + chain(None, ["chest", "shoulders", "head"])
+    shoulder = roles.get("chest", roles.get("shoulders"))
+    return trunk + [(shoulder, n["name"]) for n in walk["nodes"] if n["role"] == "arm"]
+
+
+@pytest.mark.parametrize("name", UPPER)
+def test_the_nodes_are_drawn_where_their_tracks_put_them(pages, name):
+    walk, _, page, rig = pages[name]
+    assert walk["nodes"], "the rig declares an upper body"
+    tracks = {n["name"]: n for n in walk["nodes"]}
+    want = spine_for(walk)
+    roles = {n["role"] for n in walk["nodes"]}
+    assert len(want) == (5 if name.startswith("hero") else 4)
+    for shown in page["frames"]:
+        frame, upper = shown["asked"], shown["upper"]
+        assert upper != "missing" and upper is not None and upper["shown"], frame
+        assert list(upper["nodes"]) == list(tracks)
+        at = {}
+        for node in walk["nodes"]:
+            got = upper["nodes"][node["name"]]
+            assert got["role"] == node["role"]
+            at[node["name"]] = key_at(node["keys"], frame)
+            assert got["pos"] == pytest.approx(at[node["name"]], abs=1e-5), (node["name"], frame)
+        at[None] = key_at(walk["body"]["keys"], frame)   # the pivot: the body as played
+        assert len(upper["spine"]) == len(want)
+        for (a, b), (got_a, got_b) in zip(want, upper["spine"]):
+            assert got_a == pytest.approx(at[a], abs=1e-5), (a, b, frame)
+            assert got_b == pytest.approx(at[b], abs=1e-5), (a, b, frame)
+    if "tail" in roles:   # a quadruped: pelvis, tail behind the pivot; shoulders, head in front
+        from_pivot = [pair for pair in want if None in pair]
+        assert from_pivot == [(None, "dog_pelvis"), (None, "dog_shoulders")]
+    assert page["upperControl"] == {"checked": True, "hidden": False, "disabled": False}
+    assert "the upper body is sticks" in page["how"]
+
+
+@pytest.mark.parametrize("name", UPPER)
+def test_the_arms_hang_along_their_nodes_down(pages, name):
+    walk, _, page, rig = pages[name]
+    _, up, _ = upper_axes(rig)
+    length = ARM_FRACTION * mean_leg(walk, rig)
+    arms = [n for n in walk["nodes"] if n["role"] == "arm"]
+    assert len(arms) == (0 if name == "dog" else 2)
+    swung = 0
+    for shown in page["frames"]:
+        frame, upper = shown["asked"], shown["upper"]
+        assert upper["armLength"] == pytest.approx(length, rel=1e-12)
+        assert list(upper["arms"]) == [a["name"] for a in arms]
+        for arm in arms:
+            got = upper["arms"][arm["name"]]
+            root, rot = key_at(arm["keys"], frame), euler_at(arm["keys"], frame)
+            down = [-v for v in rotate(rot, up)]
+            assert got["root"] == pytest.approx(root, abs=1e-5)
+            hand = along(root, (length, down))
+            assert got["hand"] == pytest.approx(hand, abs=1e-5), (arm["name"], frame)
+            # the swing shows: the hand is off the plumb line by the arm's turn
+            swung += abs(rot[0]) > 3
+    assert swung or name == "dog" or len(page["frames"]) < 4
+
+
+@pytest.mark.parametrize("name", UPPER)
+def test_the_head_looks_level_along_the_heading(pages, name):
+    walk, _, page, rig = pages[name]
+    fwd, up, _ = upper_axes(rig)
+    head = next(n for n in walk["nodes"] if n["role"] == "head")
+    length = LOOK_FRACTION * mean_leg(walk, rig)
+    for shown in page["frames"]:
+        frame, got = shown["asked"], shown["upper"]["head"]
+        pos = key_at(head["keys"], frame)
+        assert got["pos"] == pytest.approx(pos, abs=1e-5)
+        look = sub(got["look"], pos)
+        forward = rotate(euler_at(head["keys"], frame), fwd)
+        assert look == pytest.approx([length * v for v in forward], abs=1e-5), frame
+        # level: square to gravity's up (+y on these terrains), within 0.5 deg
+        assert abs(dot(look, up)) < length * math.sin(math.radians(0.5)), frame
+        # facing the heading: the body's forward, laid level
+        heading = rotate(euler_at(walk["body"]["keys"], frame), fwd)
+        heading = along(heading, (-dot(heading, up), up))
+        cosine = dot(look, heading) / norm(look) / norm(heading)
+        assert cosine > math.cos(math.radians(1)), frame
+
+
+@pytest.mark.parametrize("name", UPPER)
+def test_each_knee_target_is_a_cross_with_a_line_to_its_knee(pages, name):
+    walk, _, page, rig = pages[name]
+    fwd, up, side = upper_axes(rig)
+    size = CROSS_FRACTION * mean_leg(walk, rig)
+    knees = [n for n in walk["nodes"] if n["role"] == "knee"]
+    assert [k["foot"] for k in knees] == [f["name"] for f in walk["feet"]]
+    for shown in page["frames"]:
+        frame, upper = shown["asked"], shown["upper"]
+        for node in knees:
+            got = upper["knees"][node["name"]]
+            target, rot = key_at(node["keys"], frame), euler_at(node["keys"], frame)
+            assert got["foot"] == node["foot"]
+            assert got["target"] == pytest.approx(target, abs=1e-5)
+            for (a, b), axis in zip(got["cross"], (side, up, fwd)):
+                half = [size / 2 * v for v in rotate(rot, axis)]
+                assert a == pytest.approx(sub(target, half), abs=1e-5)
+                assert b == pytest.approx(along(target, (1, half)), abs=1e-5)
+            if rig is None:   # no legs: no knee to draw a line to
+                assert got["knee"] is None
+            else:
+                knee = shown["legs"]["feet"][node["foot"]]["knee"]
+                assert got["knee"] == pytest.approx(knee, abs=1e-6)
+
+
+@pytest.mark.parametrize("name", ["hero", "dog"])
+def test_a_knee_bends_towards_its_target(pages, name):
+    """The two-bone solve bends the knee towards the knee target (its offset
+    from the hip, less its part along the leg), as a DCC's IK does: the knee
+    lies on the side of the hip-foot line where the target is, and exactly
+    where the solve with that pole puts it."""
+    walk, _, page, rig = pages[name]
+    fwd, _, side = rest_axes(rig)
+    targets = {n["foot"]: n for n in walk["nodes"] if n["role"] == "knee"}
+    bent = {}
+    for shown in page["frames"]:
+        frame = shown["asked"]
+        body_rot = euler_at(walk["body"]["keys"], frame)
+        for foot, spec in zip(walk["feet"], rig["feet"]):
+            hip, at = hip_at(walk, rig, foot["name"], frame), key_at(foot["keys"], frame)
+            got = shown["legs"]["feet"][foot["name"]]["knee"]
+            length = spec["leg_length"]
+            d = norm(sub(at, hip))
+            if d > length * (1 - 1e-3):
+                continue   # straight: no bend to judge
+            axis = [v / d for v in sub(at, hip)]
+            target = key_at(targets[foot["name"]]["keys"], frame)
+
+            def off(p):   # p's offset from the hip-foot line, square to it
+                r = sub(p, hip)
+                return along(r, (-dot(r, axis), axis))
+            assert dot(off(got), off(target)) > 0, (foot["name"], frame)
+            poles = leg_poles(walk, rig, foot, frame, hip)
+            assert got == pytest.approx(knee_for(hip, at, length, poles), abs=1e-5)
+            bent.setdefault(foot["name"], []).append(
+                (dot(off(got), rotate(body_rot, fwd)), dot(off(got), rotate(body_rot, side))))
+    assert set(bent) == set(targets)
+    if name == "hero":
+        # the moved target: the left knee bends back and out to the left; the right one ahead
+        assert all(ahead < 0 and left > 0 for ahead, left in bent["L_ik"])
+        assert all(ahead > 0 for ahead, _ in bent["R_ik"])
+    else:
+        # the DOG's fore knees bend back towards their targets, its hind knees ahead
+        for foot in ("LF", "RF"):
+            assert all(ahead < 0 for ahead, _ in bent[foot]), foot
+        for foot in ("LH", "RH"):
+            assert all(ahead > 0 for ahead, _ in bent[foot]), foot
+    assert "towards its pole target" in page["how"]
+
+
+@pytest.mark.parametrize("name", UPPER)
+def test_the_upper_body_check_box_hides_and_shows_it(pages, name):
+    _, _, page, rig = pages[name]
+    legs = None if rig is None else True
+    assert page["upperToggle"] == [
+        {"checked": False, "shown": False, "legsShown": legs, "redrawn": True},
+        {"checked": True, "shown": True, "legsShown": legs, "redrawn": True}]
+    if rig is not None:   # the knee targets' lines go with the legs
+        assert [state["kneeLines"] for state in page["legsToggle"]] == \
+            [[False] * len(rig["feet"]), [True] * len(rig["feet"])]
+
+
+def test_without_the_rig_the_upper_body_is_drawn_y_up(pages):
+    walk, _, page, rig = pages["hero_bare"]
+    assert rig is None and "legs" not in page["meta"] and "rig" not in page["meta"]
+    assert page["legsControl"]["hidden"] and not page["upperControl"]["hidden"]
+    assert all(shown["legs"] is None and shown["upper"]["shown"] for shown in page["frames"])
+    assert "faint line" not in page["how"]
+
+
+@pytest.mark.parametrize("name", NO_UPPER)
+def test_a_walk_without_nodes_has_no_upper_body(pages, name):
+    walk, _, page, _ = pages[name]
+    assert "nodes" not in walk
+    assert page["frames"] and all(shown["upper"] is None for shown in page["frames"])
+    assert page["upperControl"] == {"checked": True, "hidden": True, "disabled": True}
+    assert page["upperToggle"] is None
+    assert "upper body" not in page["how"]
