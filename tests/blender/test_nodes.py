@@ -17,7 +17,7 @@ from blender_harness import run_blender
 from test_addon import biped, expected_walk, walk_of
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "lib"))
-from walkfigures import angle_between, euler_matrix, play  # noqa: E402
+from walkfigures import angle_between, play  # noqa: E402
 
 #: The armature (moved and turned 8 degrees about Z) whose bones the chest,
 #: the head and the left arm are: children of an unmapped spine bone that
