@@ -179,16 +179,46 @@ s_taken (char names[FF__EXPORT_NODES_MAX][FF__EXPORT_NAME_MAX], int count, const
 }
 
 int
+ff__walk_track_count (const ff_walk_t *walk)
+{
+    int nodes = walk->node_count;
+    if (nodes < 0 || nodes > walk->rig.node_count)
+        nodes = 0; //  never read past the rig's nodes (a walk built by hand)
+    return walk->rig.foot_count + 1 + nodes;
+}
+
+const ff_track_t *
+ff__walk_track (const ff_walk_t *walk, int t)
+{
+    int feet = walk->rig.foot_count;
+    return t < feet ? &walk->feet[t] : t == feet ? &walk->body : &walk->nodes[t - feet - 1];
+}
+
+const char *
+ff__walk_track_name (const ff_walk_t *walk, int t)
+{
+    int feet = walk->rig.foot_count;
+    return t < feet    ? walk->rig.feet[t].name
+           : t == feet ? walk->rig.body_name
+                       : walk->rig.nodes[t - feet - 1].name;
+}
+
+const ff_rig_node_t *
+ff__walk_track_node (const ff_walk_t *walk, int t)
+{
+    int feet = walk->rig.foot_count;
+    return t > feet ? &walk->rig.nodes[t - feet - 1] : NULL;
+}
+
+int
 ff__export_names (const ff_walk_t *walk, bool with_terrain, bool identifiers,
                   char names[FF__EXPORT_NODES_MAX][FF__EXPORT_NAME_MAX])
 {
-    const ff_rig_t *rig = &walk->rig;
     int count = 0;
-    int wanted = rig->foot_count + 1 + (with_terrain ? 1 : 0);
+    int tracks = ff__walk_track_count (walk);
+    int wanted = tracks + (with_terrain ? 1 : 0);
     for (int i = 0; i < wanted; i++) {
-        const char *name = i < rig->foot_count    ? rig->feet[i].name
-                           : i == rig->foot_count ? rig->body_name
-                                                  : "terrain";
+        const char *name = i < tracks ? ff__walk_track_name (walk, i) : "terrain";
         char base[FF__EXPORT_NAME_MAX];
         if (identifiers)
             ff__export_identifier (name, base);

@@ -19,11 +19,13 @@
     The three numbers after the node are the clipboard's addressing info
     (MAnimCurveClipboardItem): the node's row in its hierarchy, its number of
     children, and the attribute's index among the node's curves. Footfall's
-    nodes (IK handles or foot controls, and the body) are independent: each
-    is a root (row 0) with no animated children (0), and its six channels are
-    indexed 0..5. The importer pastes the curves onto the selected objects in
-    the order the nodes appear here: feet in rig order, then the body. A node
-    without keys is still listed (`anim NODE 0 0 0;`) so the order holds.
+    nodes (IK handles or foot controls, the body, the upper body's locators)
+    are independent: each is a root (row 0) with no animated children (0),
+    and its six channels are indexed 0..5. The importer pastes the curves
+    onto the selected objects in the order the nodes appear here: feet in
+    rig order, then the body, then the upper body's nodes in the rig's order
+    (a curve set per node, as for the body). A node without keys is still
+    listed (`anim NODE 0 0 0;`) so the order holds.
 
     Key lines are "time value inTangent outTangent tanLocked weightLocked
     breakdown". A natural walk's tangents are linear on every key, both
@@ -172,10 +174,9 @@ int
 ff_write_anim (const ff_walk_t *walk, ff_buf_t *out)
 {
     s_header (walk, out);
-    for (int n = 0; n <= walk->rig.foot_count && !out->failed; n++) {
-        bool body = n == walk->rig.foot_count;
-        const char *node = body ? walk->rig.body_name : walk->rig.feet[n].name;
-        const ff_track_t *track = body ? &walk->body : &walk->feet[n];
+    for (int n = 0; n < ff__walk_track_count (walk) && !out->failed; n++) {
+        const char *node = ff__walk_track_name (walk, n);
+        const ff_track_t *track = ff__walk_track (walk, n);
         if (track->count == 0)
             ff_buf_printf (out, "anim %s 0 0 0;\n", node);
         for (int c = 0; c < 6 && track->count > 0; c++)

@@ -3,8 +3,10 @@
         kind,name,frame,tx,ty,tz,rx,ry,rz
         foot,foot_l,1,0.1,0,0,0,0,0
 
-    kind is "foot" or "body", name the node; rows go node by node (feet in
-    rig order, then the body), each node's keys in frame order. Positions
+    kind is "foot" or "body", or for an upper-body node its role ("pelvis",
+    "chest", "head", "shoulders", "tail", "arm", "knee"), name the node; rows
+    go node by node (feet in rig order, the body, then the upper body's
+    nodes in the rig's order), each node's keys in frame order. Positions
     are metres, rotations Euler XYZ degrees (Maya's default order xyz),
     numbers as ff_format_number writes them. Rows end with a line feed.
     Rig names never need quoting (they are validated), but a field that
@@ -53,8 +55,12 @@ int
 ff_write_csv (const ff_walk_t *walk, ff_buf_t *out)
 {
     ff_buf_puts (out, "kind,name,frame,tx,ty,tz,rx,ry,rz\n");
-    for (int f = 0; f < walk->rig.foot_count; f++)
-        s_track (out, "foot", walk->rig.feet[f].name, &walk->feet[f]);
-    s_track (out, "body", walk->rig.body_name, &walk->body);
+    for (int t = 0; t < ff__walk_track_count (walk); t++) {
+        const ff_rig_node_t *node = ff__walk_track_node (walk, t);
+        const char *kind = node                       ? ff_node_role_name (node->role)
+                           : t < walk->rig.foot_count ? "foot"
+                                                      : "body";
+        s_track (out, kind, ff__walk_track_name (walk, t), ff__walk_track (walk, t));
+    }
     return out->failed ? -1 : 0;
 }

@@ -2,10 +2,16 @@
     as a base64 data: URI) or .glb (the binary container: a JSON chunk, then
     a BIN chunk).
 
-    The scene has a node per foot and one for the body (named from the rig,
-    made unique), and the terrain's node with one POINTS primitive (POSITION
-    and NORMAL) when it is given. One animation has, per node with keys, a
-    translation and a rotation sampler over the same input:
+    The scene has a node per foot, one for the body and one per upper-body
+    node of the walk (pelvis, chest, head, arms, knee pole targets, in the
+    rig's order; each with extras.footfall naming its role, and an arm's
+    side or a knee's foot), all named from the rig and made unique and all
+    roots of the scene (their keys are world transforms), and the terrain's
+    node with one POINTS primitive (POSITION and NORMAL) when it is given.
+    No skin: a skin binds a mesh to joints, and there is no mesh to bind;
+    the nodes are what a rig's controls are constrained to. One animation
+    has, per node with keys, a translation and a rotation sampler over the
+    same input:
     - input: each kept key's frame / fps in seconds (float32). glTF wants
       them strictly increasing: of two keys at one frame the later is kept
       (ff__export_key_kept); a walk starting before frame 0 is shifted so its
@@ -192,11 +198,29 @@ s_terrain_data (s_gltf_t *self, const ff_terrain_t *terrain, int acc[2])
     acc[1] = s_accessor (self, start, terrain->count, "VEC3", 3, NULL, NULL, true);
 }
 
+//  An upper-body node's extras: {"footfall": {"role": ..., "side" (an
+//  arm's) or "foot" (a knee's)}}, as the walk JSON has them.
+static void
+s_node_extras (ff_buf_t *json, const ff_rig_t *rig, const ff_rig_node_t *node)
+{
+    ff_buf_printf (json, ", \"extras\": {\"footfall\": {\"role\": \"%s\"",
+                   ff_node_role_name (node->role));
+    if (node->role == FF_NODE_ARM)
+        ff_buf_puts (json, node->side > 0 ? ", \"side\": \"left\"" : ", \"side\": \"right\"");
+    if (node->role == FF_NODE_KNEE && node->foot >= 0 && node->foot < rig->foot_count) {
+        ff_buf_puts (json, ", \"foot\": ");
+        ff_buf_json_string (json, rig->feet[node->foot].name);
+    }
+    ff_buf_puts (json, "}}");
+}
+
 //  A node: its name, and its first kept key's pose when it has one (the
 //  animation's first sample: of two keys at the first frame, the later;
-//  numbers that read back as the same float32 values as the buffer's).
+//  numbers that read back as the same float32 values as the buffer's);
+//  an upper-body node's extras (rig_node, else NULL).
 static void
-s_node (ff_buf_t *json, int index, const char *name, const ff_track_t *track)
+s_node (ff_buf_t *json, int index, const char *name, const ff_track_t *track, const ff_rig_t *rig,
+        const ff_rig_node_t *rig_node)
 {
     ff_buf_puts (json, index ? ",\n    {\"name\": " : "\n    {\"name\": ");
     ff_buf_json_string (json, name);
@@ -217,6 +241,8 @@ s_node (ff_buf_t *json, int index, const char *name, const ff_track_t *track)
     }
     if (!track)
         ff_buf_puts (json, ", \"mesh\": 0");
+    if (rig_node)
+        s_node_extras (json, rig, rig_node);
     ff_buf_puts (json, "}");
 }
 
@@ -229,7 +255,8 @@ s_document (s_gltf_t *self, const ff_terrain_t *terrain, const int (*acc)[3],
 {
     const ff_walk_t *walk = self->walk;
     const ff_rig_t *rig = &walk->rig;
-    int nodes = rig->foot_count + 1 + (terrain ? 1 : 0);
+    int tracks = ff__walk_track_count (walk);
+    int nodes = tracks + (terrain ? 1 : 0);
     ff_buf_puts (json,
                  "{\n  \"asset\": {\"version\": \"2.0\", \"generator\": \"footfall " FF_VERSION
                  "\", \"extras\": {\"footfall\": {\"terrain\": ");
@@ -249,10 +276,8 @@ s_document (s_gltf_t *self, const ff_terrain_t *terrain, const int (*acc)[3],
         ff_buf_printf (json, n ? ", %d" : "%d", n);
     ff_buf_puts (json, "]}],\n  \"nodes\": [");
     for (int n = 0; n < nodes; n++)
-        s_node (json, n, names[n],
-                n < rig->foot_count    ? &walk->feet[n]
-                : n == rig->foot_count ? &walk->body
-                                       : NULL);
+        s_node (json, n, names[n], n < tracks ? ff__walk_track (walk, n) : NULL, rig,
+                n < tracks ? ff__walk_track_node (walk, n) : NULL);
     //  each member after this one starts with its comma
     ff_buf_puts (json, "\n  ]");
     if (terrain)
@@ -263,14 +288,14 @@ s_document (s_gltf_t *self, const ff_terrain_t *terrain, const int (*acc)[3],
             terrain_acc[0], terrain_acc[1]);
     //  an animation must have a channel: none when no node has a key
     int channels = 0;
-    for (int n = 0; n <= rig->foot_count; n++)
+    for (int n = 0; n < tracks; n++)
         channels += acc[n][0] >= 0;
     if (channels) {
         ff_buf_puts (json, ",\n  \"animations\": [{\"name\": ");
         ff_buf_json_string (json, rig->name);
         ff_buf_puts (json, ", \"samplers\": [");
         int sampler = 0;
-        for (int n = 0; n <= rig->foot_count; n++)
+        for (int n = 0; n < tracks; n++)
             for (int path = 0; acc[n][0] >= 0 && path < 2; path++)
                 ff_buf_printf (json,
                                "%s\n      {\"input\": %d, \"output\": %d, \"interpolation\": "
@@ -278,7 +303,7 @@ s_document (s_gltf_t *self, const ff_terrain_t *terrain, const int (*acc)[3],
                                sampler++ ? "," : "", acc[n][0], acc[n][1 + path]);
         ff_buf_puts (json, "\n    ], \"channels\": [");
         sampler = 0;
-        for (int n = 0; n <= rig->foot_count; n++)
+        for (int n = 0; n < tracks; n++)
             for (int path = 0; acc[n][0] >= 0 && path < 2; path++, sampler++)
                 ff_buf_printf (json,
                                "%s\n      {\"sampler\": %d, \"target\": {\"node\": %d, "
@@ -340,9 +365,9 @@ int
 ff_write_gltf (const ff_walk_t *walk, const ff_terrain_t *terrain, bool binary, ff_buf_t *out,
                ff_err_t *err)
 {
-    const ff_rig_t *rig = &walk->rig;
     char names[FF__EXPORT_NODES_MAX][FF__EXPORT_NAME_MAX];
     ff__export_names (walk, terrain != NULL, false, names);
+    int tracks = ff__walk_track_count (walk);
     s_gltf_t self = {.walk = walk, .time_zero = walk->start_frame < 0 ? walk->start_frame : 0};
     ff_buf_init (&self.bin, out->limit);
     ff_buf_init (&self.views, out->limit);
@@ -352,11 +377,11 @@ ff_write_gltf (const ff_walk_t *walk, const ff_terrain_t *terrain, bool binary, 
     ff_buf_t json;
     ff_buf_init (&json, out->limit);
     ff_buf_t *document = binary ? &json : out;
-    int acc[FF_RIG_MAX_FEET + 1][3];
+    int acc[FF__EXPORT_NODES_MAX][3];
     int terrain_acc[2] = {-1, -1};
     int rc = -1;
-    for (int n = 0; n <= rig->foot_count; n++) {
-        const ff_track_t *track = n < rig->foot_count ? &walk->feet[n] : &walk->body;
+    for (int n = 0; n < tracks; n++) {
+        const ff_track_t *track = ff__walk_track (walk, n);
         int kept = ff__export_check_track (track, names[n], err);
         if (kept < 0)
             goto done;
@@ -366,8 +391,8 @@ ff_write_gltf (const ff_walk_t *walk, const ff_terrain_t *terrain, bool binary, 
         if (kept > 0 && track->keys[0].frame < self.time_zero)
             self.time_zero = track->keys[0].frame;
     }
-    for (int n = 0; n <= rig->foot_count; n++) {
-        const ff_track_t *track = n < rig->foot_count ? &walk->feet[n] : &walk->body;
+    for (int n = 0; n < tracks; n++) {
+        const ff_track_t *track = ff__walk_track (walk, n);
         if (track->count > 0 && s_track_data (&self, track, names[n], acc[n], err))
             goto done;
     }

@@ -2,8 +2,9 @@
 
     The script is a single block, so none of its variables leaks into the
     artist's session. Before it keys anything it checks every node it will
-    key: the node exists (objExists), its name is unique, and each of its six
-    channels exists and is unlocked. Every problem is collected and reported
+    key (each foot, the body and each upper-body node with keys): the node
+    exists (objExists), its name is unique, and each of its six channels
+    exists and is unlocked. Every problem is collected and reported
     in one `error`, which stops the script: a walk is applied whole or not at
     all. The keys then go into one undo chunk, so one undo removes the walk.
 
@@ -162,17 +163,18 @@ s_has_drop_frame (double fps)
     return (float) fps == 29.97f || (float) fps == 59.94f;
 }
 
-//  The node a track keys: the foot's name for 0..foot_count-1, then the body.
+//  The node a track keys: the feet, the body, then the upper body's nodes
+//  (ff__walk_track's order).
 static const char *
 s_node_name (const ff_walk_t *walk, int node)
 {
-    return node < walk->rig.foot_count ? walk->rig.feet[node].name : walk->rig.body_name;
+    return ff__walk_track_name (walk, node);
 }
 
 static const ff_track_t *
 s_node_track (const ff_walk_t *walk, int node)
 {
-    return node < walk->rig.foot_count ? &walk->feet[node] : &walk->body;
+    return ff__walk_track (walk, node);
 }
 
 //  The comment block that names the walk: version, terrain, rig, timing,
@@ -191,6 +193,11 @@ s_header (const ff_walk_t *walk, ff_buf_t *out)
     for (int f = 0; f < rig->foot_count; f++) {
         ff_buf_puts (out, " ");
         s_comment_text (out, rig->feet[f].name);
+    }
+    //  on the same line: tools read the fourth line as the walk's summary
+    for (int n = rig->foot_count + 1; n < ff__walk_track_count (walk); n++) {
+        ff_buf_puts (out, n == rig->foot_count + 1 ? ", nodes " : " ");
+        s_comment_text (out, s_node_name (walk, n));
     }
     ff_buf_puts (out, "\n// ");
     s_number (out, walk->fps);
@@ -211,7 +218,7 @@ s_checks (const ff_walk_t *walk, ff_buf_t *out)
 {
     ff_buf_puts (out, "{\n    string $ffNodes[] = {");
     int listed = 0;
-    for (int n = 0; n <= walk->rig.foot_count; n++) {
+    for (int n = 0; n < ff__walk_track_count (walk); n++) {
         if (s_node_track (walk, n)->count == 0)
             continue;
         ff_buf_puts (out, listed++ ? ", " : "");
@@ -342,7 +349,7 @@ s_keys (const ff_walk_t *walk, ff_buf_t *out)
                       "    string $ffAngle = `currentUnit -query -angle`;\n"
                       "    currentUnit -linear \"m\";\n"
                       "    currentUnit -angle \"deg\";\n");
-    for (int n = 0; n <= walk->rig.foot_count && !out->failed; n++)
+    for (int n = 0; n < ff__walk_track_count (walk) && !out->failed; n++)
         if (s_node_track (walk, n)->count > 0)
             s_node (walk, n, out);
     ff_buf_puts (out, "    currentUnit -linear $ffLinear;\n"
@@ -362,9 +369,9 @@ ff_write_mel (const ff_walk_t *walk, ff_buf_t *out)
         s_string (out, walk->warnings[w]);
         ff_buf_puts (out, ";\n");
     }
-    int keys = walk->body.count;
-    for (int f = 0; f < walk->rig.foot_count; f++)
-        keys += walk->feet[f].count;
+    int keys = 0;
+    for (int n = 0; n < ff__walk_track_count (walk); n++)
+        keys += s_node_track (walk, n)->count;
     ff_buf_printf (out, "    print \"Footfall: keyed %d keys, frames ", keys);
     s_number (out, walk->start_frame);
     ff_buf_puts (out, " to ");

@@ -26,8 +26,12 @@
         }
 
     One root Xform named after the rig (the layer's defaultPrim, so the file
-    can be referenced as is), an Xform per foot and one for the body under
-    it, named from the rig and made valid, unique USD identifiers. Time codes
+    can be referenced as is), an Xform per foot, one for the body and one
+    per upper-body node (pelvis, chest, head, arms, knee pole targets: the
+    walk's nodes, in the rig's order) under it, named from the rig and made
+    valid, unique USD identifiers. Every one is a child of the root, beside
+    the others: their keys are world transforms, so none may inherit
+    another's (a pelvis under the body would be moved twice). Time codes
     are the walk's frames (timeCodesPerSecond = its fps). USD's rotateXYZ
     applies X first, then Y, then Z: the walk's Euler xyz order, in degrees,
     so the angles are written as the walk holds them. Numbers are the walk
@@ -108,10 +112,9 @@ ff_write_usda (const ff_walk_t *walk, const ff_terrain_t *terrain, ff_buf_t *out
     const ff_rig_t *rig = &walk->rig;
     char names[FF__EXPORT_NODES_MAX][FF__EXPORT_NAME_MAX];
     ff__export_names (walk, terrain != NULL, true, names);
-    for (int f = 0; f <= rig->foot_count; f++)
-        if (ff__export_check_track (f < rig->foot_count ? &walk->feet[f] : &walk->body, names[f],
-                                    err)
-            < 0)
+    int tracks = ff__walk_track_count (walk);
+    for (int t = 0; t < tracks; t++)
+        if (ff__export_check_track (ff__walk_track (walk, t), names[t], err) < 0)
             return -1;
     //  the root is alone at its level: its name cannot clash with the nodes'
     char root[FF__EXPORT_NAME_MAX];
@@ -129,9 +132,9 @@ ff_write_usda (const ff_walk_t *walk, const ff_terrain_t *terrain, ff_buf_t *out
     ff_buf_puts (out, "\n    timeCodesPerSecond = ");
     ff_buf_number (out, walk->fps);
     ff_buf_printf (out, "\n    upAxis = \"Y\"\n)\n\ndef Xform \"%s\"\n{", root);
-    for (int f = 0; f <= rig->foot_count; f++)
-        s_xform (out, names[f], f < rig->foot_count ? &walk->feet[f] : &walk->body);
-    if (terrain && s_points (out, names[rig->foot_count + 1], terrain))
+    for (int t = 0; t < tracks; t++)
+        s_xform (out, names[t], ff__walk_track (walk, t));
+    if (terrain && s_points (out, names[tracks], terrain))
         return -1;
     ff_buf_puts (out, "}\n");
     return out->failed ? -1 : 0;

@@ -1,19 +1,25 @@
 /*  ff_writers.h - a walk, written for the tools that will read it.
 
-    json  the contract (docs/walk-format.md): steps, per-foot and body keys,
-          warnings; what the farm returns byte for byte
-    mel   setKeyframe commands for each foot's IK handle and the body, in one
-          undo chunk, after checking every node exists (nothing is keyed
-          half-way)
-    anim  Maya's ASCII .anim format
+    json  the contract (docs/walk-format.md): steps, per-foot, body and
+          upper-body node keys, warnings; what the farm returns byte for byte
+    mel   setKeyframe commands for each foot's IK handle, the body and each
+          upper-body node, in one undo chunk, after checking every node
+          exists (nothing is keyed half-way)
+    anim  Maya's ASCII .anim format: a curve set per node
     csv   one row per key, for spreadsheets and game pipelines
     svg   the terrain samples and the footsteps from above and from the side,
-          coloured by foot, for a look without Maya
-    usda  a USD ASCII layer: an Xform per foot and the body under one root,
-          time-sampled translate and rotateXYZ (docs/output-formats.md)
+          coloured by foot, for a look without Maya (no upper-body nodes)
+    usda  a USD ASCII layer: an Xform per foot, the body and each node under
+          one root, time-sampled translate and rotateXYZ
+          (docs/output-formats.md)
     gltf  glTF 2.0 JSON with its buffer embedded as a base64 data: URI: a node
-          per foot and the body, one animation (translation, rotation)
+          per foot, the body and each upper-body node, one animation
+          (translation, rotation)
     glb   the same glTF 2.0 as one binary file (a JSON chunk, a BIN chunk)
+
+    The tracks go in one order in every format (ff__walk_track): the feet
+    in rig order, the body, then the upper body's nodes (walk->node_count
+    of them, in the rig's node order; none in a thesis walk).
 
     Every writer appends to an ff_buf_t and returns 0, or -1 (the buffer's
     limit reached, or for usda/gltf/glb a walk they cannot write: err says
@@ -87,17 +93,27 @@ int ff_write_gltf (const ff_walk_t *walk, const ff_terrain_t *terrain, bool bina
 int ff_write_base64 (ff_buf_t *out, const void *data, size_t size);
 
 //  -------------------------------------------------------------------------
-//  Shared by the usda and gltf writers (ff_write.c).
+//  Shared by the writers (ff_write.c).
 
-//  The nodes an export names: the feet in rig order, then the body, then
-//  the terrain when there is one.
-#define FF__EXPORT_NODES_MAX (FF_RIG_MAX_FEET + 2)
+//  A walk's tracks, in the order every writer writes them: 0 ..
+//  foot_count - 1 the feet, foot_count the body, then the upper body's
+//  nodes (walk->node_count, in walk->rig.nodes' order). The count, and
+//  track t's keys and node name.
+int ff__walk_track_count (const ff_walk_t *walk);
+const ff_track_t *ff__walk_track (const ff_walk_t *walk, int t);
+const char *ff__walk_track_name (const ff_walk_t *walk, int t);
+//  The rig's node of track t, or NULL for a foot or the body.
+const ff_rig_node_t *ff__walk_track_node (const ff_walk_t *walk, int t);
+
+//  The nodes an export names: the walk's tracks in that order, then the
+//  terrain when there is one.
+#define FF__EXPORT_NODES_MAX (FF_RIG_MAX_FEET + 1 + FF_RIG_MAX_NODES + 1)
 #define FF__EXPORT_NAME_MAX (FF_RIG_NAME_MAX + 8)
 
 //  The nodes' names, made unique (a name met before gets "_2", "_3", ...
 //  appended); with identifiers, each first made a valid USD identifier
 //  ([A-Za-z_][A-Za-z0-9_]*: ':' and '|' become '_', a leading digit gets
-//  '_' in front). Returns the count of names (feet + body + terrain).
+//  '_' in front). Returns the count of names (tracks + terrain).
 //  A name as a USD identifier (the same rule, without the uniqueness).
 void ff__export_identifier (const char *name, char id[FF__EXPORT_NAME_MAX]);
 

@@ -33,19 +33,25 @@ NODE = shutil.which("node") or "/usr/bin/node"
 VALIDATOR = REPO / "tests" / "browser" / "node_modules" / "gltf-validator"
 BLENDER_SECONDS = 120
 
-# The walks, natural (the default style): a biped over hills at 24 fps, and
-# a spider turning at 30 fps with odd frames per step (keys between frames).
+# The walks, natural (the default style): a biped over hills at 24 fps, a
+# spider turning at 30 fps with odd frames per step (keys between frames),
+# and a biped whose rig declares an upper body (tests/data/rigs/
+# upper_biped.json: pelvis, chest, head, arms, knee pole targets), whose
+# nodes every format carries beside the feet and the body.
 # The hills are sampled at 0.05 m, finer than the biped's sole is wide (at
 # 0.1 m no landing near its first step carries the whole sole: the natural
 # walk ended after 0 steps), and the biped starts where its 8 steps stay
 # on them, at 24 frames a step (so that its keys are fewer than its frames:
 # what readers play between keys is checked against the engine's path).
 TERRAIN_SAMPLES = 14400  # hills, 6 m at 0.05 m
+UPPER_RIG = REPO / "tests" / "data" / "rigs" / "upper_biped.json"
 WALKS = {
     "biped": ["--rig", "biped", "--steps", 8, "--turn", 5, "--at", "0,1,-2.5",
               "--frames-per-step", 24],
     "spider": ["--rig", "spider", "--steps", 6, "--turn", -6, "--fps", 30,
                "--frames-per-step", 9],
+    "upper": ["--rig", UPPER_RIG, "--steps", 6, "--turn", 4, "--at", "0,1,-2.5",
+              "--frames-per-step", 12],
 }
 
 
@@ -104,8 +110,19 @@ class Exports:
         return {key: path for key, path in self.files.items() if key[1] in formats}
 
 
+def tracks(walk):
+    """{node name: keys} of every track of a walk JSON, in the order every
+    writer writes them: the feet, the body, then the upper body's nodes
+    (docs/walk-format.md's "nodes", in the rig's order; none in most walks)."""
+    found = {foot["name"]: foot["keys"] for foot in walk["feet"]}
+    found[walk["body"]["name"]] = walk["body"]["keys"]
+    for node in walk.get("nodes", []):
+        found[node["name"]] = node["keys"]
+    return found
+
+
 def node_names(walk):
-    return [foot["name"] for foot in walk["feet"]] + [walk["body"]["name"]]
+    return list(tracks(walk))
 
 
 def whole_frames(walk):
@@ -121,7 +138,7 @@ def frames_to_check(walk):
     frame of the walk (where its playback is compared with the engine's
     path: test_natural_playback.py)."""
     frames = set(whole_frames(walk))
-    for track in [foot["keys"] for foot in walk["feet"]] + [walk["body"]["keys"]]:
+    for track in tracks(walk).values():
         times = [key["frame"] for key in track]
         frames.update(times)
         frames.update(a + 0.375 * (b - a) for a, b in zip(times, times[1:]) if b > a)

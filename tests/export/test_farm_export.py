@@ -7,20 +7,28 @@ import subprocess
 
 import pytest
 
-from conftest import BIN, TERRAIN_SAMPLES, footfall
+from conftest import BIN, TERRAIN_SAMPLES, UPPER_RIG, footfall
 
-OPTIONS = ["--rig", "hexapod", "--steps", 5, "--turn", 7]
+# a hexapod, and a biped with an upper body (its nodes travel in the rig the
+# farm is sent, and come back in every format)
+OPTIONS = {"hexapod": ["--rig", "hexapod", "--steps", 5, "--turn", 7],
+           "upper": ["--rig", UPPER_RIG, "--steps", 4, "--at", "0,1,-2.5"]}
+CASES = [("hexapod", False), ("hexapod", True), ("upper", False)]
 
 
-@pytest.mark.parametrize("with_terrain", [False, True], ids=["plain", "terrain"])
-def test_farm_writes_the_in_process_bytes(exports, farm, with_terrain):
+@pytest.mark.parametrize("rig, with_terrain", CASES,
+                         ids=[f"{r}-{'terrain' if t else 'plain'}" for r, t in CASES])
+def test_farm_writes_the_in_process_bytes(exports, farm, rig, with_terrain):
+    options = OPTIONS[rig]
     extra = ["--with-terrain"] if with_terrain else []
     for fmt in ("usda", "gltf", "glb"):
-        local = footfall("walk", "--terrain", exports.terrain, *OPTIONS, "--format", fmt, *extra)
+        local = footfall("walk", "--terrain", exports.terrain, *options, "--format", fmt, *extra)
         result = subprocess.run([str(BIN["footfall"]), "walk", "--terrain", str(exports.terrain),
-                                 *[str(o) for o in OPTIONS], "--format", fmt, *extra,
+                                 *[str(o) for o in options], "--format", fmt, *extra,
                                  "--server", farm.endpoint, "--timeout", "30"],
                                 capture_output=True, timeout=90)
         assert result.returncode == 0, result.stderr.decode()
         assert result.stdout == local, fmt
         assert len(local) > (TERRAIN_SAMPLES * 24 if with_terrain else 1000)
+        if rig == "upper":
+            assert b"L_pole" in local and b"pelvis" in local, fmt

@@ -1,6 +1,7 @@
 """glTF and glb exports read by Blender 3.4's own glTF importer (headless):
 every foot and the body is an object where the walk says, at every key frame
-and between keys (LINEAR), turned as the keys' Euler angles say, and the
+and between keys (LINEAR), turned as the keys' Euler angles say (and so
+is every upper-body node of the walk whose rig declares them), and the
 terrain (with --with-terrain) is a mesh whose vertices are the samples. One
 Blender run reads all the files (conftest.py's blender_poses)."""
 
@@ -9,7 +10,7 @@ import struct
 
 import pytest
 
-from conftest import TERRAIN_SAMPLES, WALKS
+from conftest import TERRAIN_SAMPLES, WALKS, node_names, tracks
 from walk_math import (Y_UP_TO_Z_UP, euler_xyz_matrix, from_blender, key_at, max_difference,
                        mul, position_at, transpose)
 
@@ -27,8 +28,7 @@ def record_for(exports, blender_poses, case):
 def test_blender_imports_the_nodes(exports, blender_poses, case):
     walk, record = record_for(exports, blender_poses, case)
     assert record["result"] == ["FINISHED"]
-    expected = {foot["name"]: "EMPTY" for foot in walk["feet"]}
-    expected[walk["body"]["name"]] = "EMPTY"
+    expected = {name: "EMPTY" for name in node_names(walk)}
     if case[2]:
         expected["terrain"] = "MESH"
     assert record["objects"] == expected
@@ -37,28 +37,26 @@ def test_blender_imports_the_nodes(exports, blender_poses, case):
 @pytest.mark.parametrize("case", CASES, ids=IDS)
 def test_feet_and_body_are_where_the_walk_says(exports, blender_poses, case):
     walk, record = record_for(exports, blender_poses, case)
-    tracks = {foot["name"]: foot["keys"] for foot in walk["feet"]}
-    tracks[walk["body"]["name"]] = walk["body"]["keys"]
+    keyed = tracks(walk)
     checked = 0
     for frame_text, poses in record["frames"].items():
         frame = float(frame_text)
-        for name, keys in tracks.items():
+        for name, keys in keyed.items():
             got = from_blender(poses[name]["pos"])
             want = position_at(keys, frame)
             assert max_difference(got, want) <= TOLERANCE, (name, frame, got, want)
             checked += 1
     # every key frame and one frame between each pair of keys, for each node
-    assert checked >= sum(2 * len(keys) - 1 for keys in tracks.values())
+    assert checked >= sum(2 * len(keys) - 1 for keys in keyed.values())
 
 
 @pytest.mark.parametrize("case", CASES, ids=IDS)
 def test_rotations_at_the_keys_are_the_walks(exports, blender_poses, case):
     walk, record = record_for(exports, blender_poses, case)
-    tracks = {foot["name"]: foot["keys"] for foot in walk["feet"]}
-    tracks[walk["body"]["name"]] = walk["body"]["keys"]
+    keyed = tracks(walk)
     checked = 0
     for frame_text, poses in record["frames"].items():
-        for name, keys in tracks.items():
+        for name, keys in keyed.items():
             key = key_at(keys, float(frame_text))
             if key is None:
                 continue
@@ -66,7 +64,7 @@ def test_rotations_at_the_keys_are_the_walks(exports, blender_poses, case):
             want = mul(Y_UP_TO_Z_UP, mul(euler_xyz_matrix(key["rot"]), transpose(Y_UP_TO_Z_UP)))
             assert max_difference(poses[name]["rot"], want) <= TOLERANCE, (name, key)
             checked += 1
-    assert checked == sum(len({k["frame"] for k in keys}) for keys in tracks.values())
+    assert checked == sum(len({k["frame"] for k in keys}) for keys in keyed.values())
 
 
 def terrain_samples(path):

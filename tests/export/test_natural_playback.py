@@ -1,5 +1,6 @@
 """A natural walk's USD and glTF play back as the engine made it: at every
-frame of the walk, each foot and the body as the reader plays the file is
+frame of the walk, each foot, the body and each upper-body node (the
+"upper" walk's) as the reader plays the file is
 within 2 mm and 0.5 degrees of the engine's path (the same walk made with
 --key-tolerance 0, every frame a key: conftest.py's engine_paths). Issue
 13, point 3's last sentence; tests/cli/test_format_playback.py does the same
@@ -18,7 +19,7 @@ import itertools
 
 import pytest
 
-from conftest import WALKS, whole_frames
+from conftest import WALKS, tracks, whole_frames
 from usda_reader import Layer, local_transform
 from walk_math import (Y_UP_TO_Z_UP, angle_between, euler_at, euler_xyz_matrix, from_blender,
                        mul, position_at, transpose)
@@ -28,9 +29,9 @@ DEGREES = 0.5
 
 
 def path_tracks(engine):
-    tracks = {foot["name"]: foot["keys"] for foot in engine["feet"]}
-    tracks[engine["body"]["name"]] = engine["body"]["keys"]
-    return tracks
+    """Every track of the engine's path: feet, body, and the upper body's
+    nodes when the rig declares them."""
+    return tracks(engine)
 
 
 def path_pose(keys, frame):

@@ -7,7 +7,8 @@ also read cut at each key frame t (every time sample before t left out,
 which is still a valid layer): the node's matrix must then be its first key
 at or after t, as the walk JSON has it. That checks, for every key of every
 foot and the body, that TinyUSDZ parses our syntax, finds the prims under the
-defaultPrim, and composes xformOp:translate and xformOp:rotateXYZ into the
+defaultPrim (the upper body's nodes too, for the walk whose rig declares
+them), and composes xformOp:translate and xformOp:rotateXYZ into the
 transform the walk means (R = Rz Ry Rx, degrees).
 
 And a natural walk's keys as TinyUSDZ read them, played back as USD plays
@@ -26,7 +27,7 @@ import subprocess
 
 import pytest
 
-from conftest import HERE, NODE, REPO, node_names, whole_frames
+from conftest import HERE, NODE, REPO, node_names, tracks, whole_frames
 from walk_math import (angle_between, euler_at, euler_xyz_matrix, max_difference, position_at,
                        transpose)
 
@@ -62,8 +63,7 @@ def cases(exports, tmp_path_factory):
             continue
         walk = exports.walks[name]
         text = path.read_text()
-        frames = sorted({key["frame"] for foot in walk["feet"] for key in foot["keys"]}
-                        | {key["frame"] for key in walk["body"]["keys"]})
+        frames = sorted({key["frame"] for keys in tracks(walk).values() for key in keys})
         for frame in frames:
             cut = directory / f"{name}_from_{frame:g}.usda"
             cut.write_text(cut_before(text, frame))
@@ -114,10 +114,10 @@ def test_every_key_is_the_transform_tinyusdz_composes(exports, cases, report):
     checked = 0
     for name, path, frame in cases:
         walk = exports.walks[name]
-        tracks = [foot["keys"] for foot in walk["feet"]] + [walk["body"]["keys"]]
+        keyed = list(tracks(walk).values())
         children = report[str(path)]["root"]["children"]
-        assert len(children) >= len(tracks)
-        for track, child in zip(tracks, children):
+        assert len(children) >= len(keyed)
+        for track, child in zip(keyed, children):
             key = first_key_from(track, walk["start_frame"] if frame is None else frame)
             if key is None:
                 continue
@@ -170,9 +170,10 @@ def test_the_keys_tinyusdz_reads_play_the_engines_path(exports, cases, report, e
         walk, engine = exports.walks[name], engine_paths[name]
         cuts = {frame: report[str(path)]["root"]["children"]
                 for walk_name, path, frame in cases if walk_name == name and frame is not None}
-        tracks = [foot["keys"] for foot in walk["feet"]] + [walk["body"]["keys"]]
-        paths = [foot["keys"] for foot in engine["feet"]] + [engine["body"]["keys"]]
-        for index, (keys, path) in enumerate(zip(tracks, paths)):
+        keyed = list(tracks(walk).values())
+        paths = list(tracks(engine).values())
+        assert len(keyed) == len(paths)
+        for index, (keys, path) in enumerate(zip(keyed, paths)):
             # each key as TinyUSDZ composed it: the cut at its frame
             read = []
             for key in keys:

@@ -1,7 +1,7 @@
 """USD exports read by the strict USDA reader (usda_reader.py: Debian's
 Blender is built without USD, see there): the layer's metadata, one root
-Xform (the defaultPrim) holding an Xform per foot and the body with the
-rig's names, each prim's transform at every key frame and between keys as
+Xform (the defaultPrim) holding an Xform per foot, the body and each
+upper-body node (beside the body, in the walk's order) with the rig's names, each prim's transform at every key frame and between keys as
 USD resolves time samples (linear), rotateXYZ angles as the walk's, and the
 terrain as a Points prim whose points and normals are the samples. The
 reader is shown to refuse what USD refuses, so these checks can fail."""
@@ -11,7 +11,7 @@ import math
 
 import pytest
 
-from conftest import TERRAIN_SAMPLES, WALKS, frames_to_check, node_names
+from conftest import TERRAIN_SAMPLES, WALKS, frames_to_check, node_names, tracks
 from test_gltf_blender import terrain_samples
 from usda_reader import Layer, UsdaError, local_transform, value_at
 from walk_math import euler_xyz_matrix, key_at, max_difference, position_at
@@ -51,9 +51,7 @@ def test_layer_metadata_and_prims(exports, case):
 def test_prims_move_as_the_walk(exports, case):
     walk, layer = layer_for(exports, case)
     root = layer.prims[walk["rig"]]
-    tracks = {foot["name"]: foot["keys"] for foot in walk["feet"]}
-    tracks[walk["body"]["name"]] = walk["body"]["keys"]
-    for name, keys in tracks.items():
+    for name, keys in tracks(walk).items():
         prim = root.children[name]
         # the time samples are the keys: the JSON's numbers exactly
         samples = prim.attributes["xformOp:translate"].samples

@@ -74,9 +74,15 @@ def walk_files(footfall, terrain, kind, stem, *options):
     return mel.read_text(), json.loads(out.read_text())
 
 
+def tracks(walk):
+    """Every track of a walk JSON: the feet, the body, the upper body's nodes
+    (a template may declare them)."""
+    return walk["feet"] + [walk["body"]] + walk.get("nodes", [])
+
+
 def source_walk(tool, mel, walk):
     """The walk's nodes made in the stand-in and its MEL sourced."""
-    for track in walk["feet"] + [walk["body"]]:
+    for track in tracks(walk):
         tool.maya.add_node(track["name"])
     tool.it.run_source(mel)
 
@@ -86,8 +92,8 @@ def assert_plays(maya, walk, reference):
     and 0.5 degrees of `reference` (a walk JSON) played linearly: the
     position, the rotation between, and each Euler angle."""
     frames = np.arange(walk["start_frame"], walk["end_frame"] + 1)
-    for track, other in zip(walk["feet"] + [walk["body"]],
-                            reference["feet"] + [reference["body"]]):
+    assert [t["name"] for t in tracks(walk)] == [t["name"] for t in tracks(reference)]
+    for track, other in zip(tracks(walk), tracks(reference)):
         got = np.array([maya.played(track["name"], c, frames) for c in CHANNELS]).T
         keys = other["keys"]
         played = (np.array([k["frame"] for k in keys], dtype=float),
@@ -120,7 +126,7 @@ def test_a_natural_walks_mel_keys_linear_and_plays_the_engines_path(kind, tool, 
     assert keyed and set(keyed) == {("linear", "linear")}
     assert "keyTangent" not in mel
     source_walk(tool, mel, walk)
-    assert tool.maya.key_count() == 6 * sum(len(t["keys"]) for t in walk["feet"] + [walk["body"]])
+    assert tool.maya.key_count() == 6 * sum(len(t["keys"]) for t in tracks(walk))
     assert {(t["in"], t["out"]) for t in tool.maya.tangents.values()} == {("linear", "linear")}
     assert_plays(tool.maya, walk, walk)
     assert_plays(tool.maya, walk, path)

@@ -9,7 +9,8 @@
     every animation input, translation and rotation is checked against the
     walk's keys (exact float32 positions, unit quaternions equal to the
     keys' Euler angles). Then the terrain's samples, the refusals (frames
-    going back, a full buffer) and a walk starting before frame 0.
+    going back, a full buffer), a walk starting before frame 0, and the
+    same walk with an upper body (its nodes beside the body).
 */
 #include "ff_test.h"
 #include "ff_terrain_gen.h"
@@ -72,9 +73,68 @@ s_walk_free (ff_walk_t **walk_p)
     for (int f = 0; f < FF_RIG_MAX_FEET; f++)
         free (walk->feet[f].keys);
     free (walk->body.keys);
+    for (int n = 0; n < FF_RIG_MAX_NODES; n++)
+        free (walk->nodes[n].keys);
     free (walk->steps);
     free (walk);
     *walk_p = NULL;
+}
+
+//  The walk's tracks in the exports' order: the feet, the body, then the
+//  upper body's nodes.
+static int
+s_tracks (const ff_walk_t *walk)
+{
+    return walk->rig.foot_count + 1 + walk->node_count;
+}
+
+static ff_track_t *
+s_track (ff_walk_t *walk, int t)
+{
+    int feet = walk->rig.foot_count;
+    return t < feet ? &walk->feet[t] : t == feet ? &walk->body : &walk->nodes[t - feet - 1];
+}
+
+static const char *
+s_track_name (const ff_walk_t *walk, int t)
+{
+    int feet = walk->rig.foot_count;
+    return t < feet    ? walk->rig.feet[t].name
+           : t == feet ? walk->rig.body_name
+                       : walk->rig.nodes[t - feet - 1].name;
+}
+
+//  An upper body for s_walk's: a pelvis named so that its identifier is the
+//  body's ("crowd|body"), a chest with no keys, a left arm, a head named
+//  "terrain" (the terrain's prim then gives way), a knee target of foot 0.
+static void
+s_add_upper_body (ff_walk_t *walk)
+{
+    static const struct
+    {
+        const char *name;
+        ff_node_role_t role;
+        int side, foot;
+    } parts[] = {{"crowd|body", FF_NODE_PELVIS, 0, -1},
+                 {"chest", FF_NODE_CHEST, 0, -1},
+                 {"terrain", FF_NODE_HEAD, 0, -1},
+                 {"L_arm", FF_NODE_ARM, 1, -1},
+                 {"a:knee", FF_NODE_KNEE, 0, 0}};
+    ff_rig_t *rig = &walk->rig;
+    rig->node_count = (int) (sizeof parts / sizeof parts[0]);
+    for (int n = 0; n < rig->node_count; n++) {
+        rig->nodes[n] =
+            (ff_rig_node_t){.role = parts[n].role, .side = parts[n].side, .foot = parts[n].foot};
+        snprintf (rig->nodes[n].name, FF_RIG_NAME_MAX, "%s", parts[n].name);
+        if (parts[n].role == FF_NODE_CHEST)
+            continue;
+        for (int k = 0; k < 5; k++) {
+            double frame = 1 + 6 * k;
+            s_key (&walk->nodes[n], frame, ff_v3 (0.1 * n, 1 + 0.05 * k, 0.2 * k + 0.01 * n),
+                   ff_v3 (5 * k - n, 20 * n, 3 * k));
+        }
+    }
+    walk->node_count = rig->node_count;
 }
 
 static ff_grid_t *
@@ -371,10 +431,10 @@ s_check_animation (const s_gltf_t *g, const ff_walk_t *walk, double time_zero)
     json_t *channels = json_object_get (animation, "channels");
     json_t *samplers = json_object_get (animation, "samplers");
     int animated = 0;
-    for (int n = 0; n <= walk->rig.foot_count; n++) {
-        const ff_track_t *track = n < walk->rig.foot_count ? &walk->feet[n] : &walk->body;
+    for (int n = 0; n < s_tracks (walk); n++) {
+        const ff_track_t *track = s_track ((ff_walk_t *) walk, n);
         json_t *node = s_at (g->root, "nodes", n);
-        const char *name = n < walk->rig.foot_count ? walk->rig.feet[n].name : walk->rig.body_name;
+        const char *name = s_track_name (walk, n);
         FF_CHECK (strcmp (json_string_value (json_object_get (node, "name")), name) == 0);
         int seen = 0;
         size_t c;
@@ -637,6 +697,105 @@ test_export_gltf_times_never_negative (void)
     s_check_animation (&g, walk, -10);
     s_gltf_free (&g);
     ff_buf_free (&out);
+    s_walk_free (&walk);
+}
+
+//  -------------------------------------------------------------------------
+//  The upper body's nodes
+
+//  A walk with an upper body: its nodes are prims beside the body in the
+//  usda (named, made identifiers and unique with the feet's and the body's,
+//  before the terrain's), and glTF nodes with their channels and extras.
+void
+test_export_upper_body_nodes (void)
+{
+    ff_walk_t *walk = s_walk ();
+    s_add_upper_body (walk);
+    ff_buf_t out = s_write (walk, FF_FORMAT_USDA, NULL);
+    const char *usda = out.data;
+    FF_CHECK (s_count (usda, "def Xform") == 1 + 4 + 5);
+    FF_CHECK (s_count (usda, "double3 xformOp:translate.timeSamples = {") == 3 + 4);
+    FF_CHECK (s_count (usda, "float3 xformOp:rotateXYZ.timeSamples = {") == 3 + 4);
+    //  after the body, in the rig's order, each a child of the root
+    const char *body = strstr (usda, "\n    def Xform \"crowd_body\"\n");
+    const char *pelvis = strstr (usda, "\n    def Xform \"crowd_body_2\"\n");
+    const char *chest = strstr (usda, "\n    def Xform \"chest\"\n    {\n    }\n");
+    const char *head = strstr (usda, "\n    def Xform \"terrain\"\n");
+    const char *arm = strstr (usda, "\n    def Xform \"L_arm\"\n");
+    const char *knee = strstr (usda, "\n    def Xform \"a_knee\"\n");
+    FF_CHECK (body && pelvis > body && chest > pelvis && head > chest && arm > head && knee > arm);
+    FF_CHECK (!strstr (usda, "\n        def "));
+    FF_CHECK_CONTAINS (knee, "            25: (0.4, 1.2, 0.84),\n");
+    FF_CHECK_CONTAINS (knee, "            25: (16, 80, 12),\n");
+    FF_CHECK (s_count (usda, "{") == s_count (usda, "}"));
+    ff_buf_free (&out);
+    //  with the terrain, its Points prim gives way to the head's name
+    ff_grid_t *grid = s_plane ();
+    out = s_write (walk, FF_FORMAT_USDA, grid);
+    FF_CHECK_CONTAINS (out.data, "\n    def Points \"terrain_2\"\n");
+    ff_buf_free (&out);
+
+    //  glTF and glb: a node per track (names as the rig has them), every
+    //  keyed one with its two channels, the nodes' extras
+    for (int binary = 0; binary < 2; binary++) {
+        out = s_write (walk, binary ? FF_FORMAT_GLB : FF_FORMAT_GLTF, NULL);
+        s_gltf_t g = binary ? s_read_glb (&out) : s_read_gltf (&out);
+        FF_CHECK (json_array_size (json_object_get (g.root, "nodes")) == 9);
+        s_check_animation (&g, walk, 0);
+        static const char *const extras[9] = {
+            NULL,
+            NULL,
+            NULL,
+            NULL,
+            "{\"footfall\": {\"role\": \"pelvis\"}}",
+            "{\"footfall\": {\"role\": \"chest\"}}",
+            "{\"footfall\": {\"role\": \"head\"}}",
+            "{\"footfall\": {\"role\": \"arm\", \"side\": \"left\"}}",
+            "{\"footfall\": {\"role\": \"knee\", \"foot\": \"a:foot\"}}"};
+        for (int n = 0; n < 9; n++) {
+            json_t *got = json_object_get (s_at (g.root, "nodes", n), "extras");
+            FF_CHECK_MSG ((got == NULL) == (extras[n] == NULL), "node %d's extras", n);
+            if (!got)
+                continue;
+            json_t *want = json_loads (extras[n], 0, NULL);
+            FF_CHECK_MSG (want && json_equal (got, want), "node %d's extras", n);
+            json_decref (want);
+        }
+        FF_CHECK (!json_object_get (g.root, "skins"));
+        s_gltf_free (&g);
+        ff_buf_free (&out);
+    }
+    out = s_write (walk, FF_FORMAT_GLTF, grid);
+    s_gltf_t g = s_read_gltf (&out);
+    FF_CHECK (strcmp (json_string_value (json_object_get (s_at (g.root, "nodes", 9), "name")),
+                      "terrain_2")
+              == 0);
+    s_gltf_free (&g);
+    ff_buf_free (&out);
+
+    //  a node's key before frame 0 moves time 0 to it
+    walk->nodes[3].keys[0].frame = -2;
+    out = s_write (walk, FF_FORMAT_GLTF, NULL);
+    g = s_read_gltf (&out);
+    json_t *footfall =
+        json_object_get (json_object_get (json_object_get (g.root, "asset"), "extras"), "footfall");
+    FF_CHECK (json_number_value (json_object_get (footfall, "time_zero_frame")) == -2);
+    s_check_animation (&g, walk, -2);
+    s_gltf_free (&g);
+    ff_buf_free (&out);
+
+    //  a node's keys going back in time: refused, the node named
+    walk->nodes[3].keys[2].frame = 3;
+    static const ff_walk_format_t formats[] = {FF_FORMAT_USDA, FF_FORMAT_GLTF, FF_FORMAT_GLB};
+    for (size_t f = 0; f < sizeof formats / sizeof formats[0]; f++) {
+        ff_buf_init (&out, 0);
+        ff_err_t err;
+        FF_CHECK (ff_walk_write (walk, formats[f], NULL, &out, &err) == -1);
+        FF_CHECK (err.code == FF_EINVAL);
+        FF_CHECK_CONTAINS (err.message, "L_arm: key 2's frame 3 is before the previous key's (7)");
+        ff_buf_free (&out);
+    }
+    ff_grid_destroy (&grid);
     s_walk_free (&walk);
 }
 

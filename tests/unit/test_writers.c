@@ -21,7 +21,9 @@
     has one row per key and reads back to the keys; SVG is well-formed, has
     one circle per landing in each panel, names every foot, caps its terrain
     dots and fills its panels at any scale; and every writer given too small
-    a buffer fails cleanly.
+    a buffer fails cleanly. A walk with an upper body carries its nodes'
+    tracks after the body's in every check above, and a thesis walk of a
+    rig that declares one writes the bytes of a rig without.
 */
 #include "ff_test.h"
 #include "ff_number.h"
@@ -76,9 +78,74 @@ s_walk_free (ff_walk_t **walk_p)
     for (int f = 0; f < FF_RIG_MAX_FEET; f++)
         free (walk->feet[f].keys);
     free (walk->body.keys);
+    for (int n = 0; n < FF_RIG_MAX_NODES; n++)
+        free (walk->nodes[n].keys);
     free (walk->steps);
     free (walk);
     *walk_p = NULL;
+}
+
+//  A walk's tracks as the writers order them (docs/output-formats.md): the
+//  feet, the body, the upper body's nodes. Written here, not taken from the
+//  writers, so the tests say the order themselves.
+static int
+s_tracks (const ff_walk_t *walk)
+{
+    return walk->rig.foot_count + 1 + walk->node_count;
+}
+
+static const ff_track_t *
+s_track (const ff_walk_t *walk, int t)
+{
+    int feet = walk->rig.foot_count;
+    return t < feet ? &walk->feet[t] : t == feet ? &walk->body : &walk->nodes[t - feet - 1];
+}
+
+static const char *
+s_track_name (const ff_walk_t *walk, int t)
+{
+    int feet = walk->rig.foot_count;
+    return t < feet    ? walk->rig.feet[t].name
+           : t == feet ? walk->rig.body_name
+                       : walk->rig.nodes[t - feet - 1].name;
+}
+
+//  Give a walk an upper body, as a natural walk of a rig declaring one has
+//  it: a pelvis riding on the body, a left arm swinging, a chest with no
+//  keys (written as a keyless foot is) and a knee target per foot, each
+//  keyed at every `every` frames of the body's range.
+static void
+s_add_upper_body (ff_walk_t *walk, int every)
+{
+    ff_rig_t *rig = &walk->rig;
+    static const struct
+    {
+        const char *name;
+        ff_node_role_t role;
+        int side;
+    } parts[] = {
+        {"pelvis", FF_NODE_PELVIS, 0}, {"rig:chest", FF_NODE_CHEST, 0}, {"L_arm", FF_NODE_ARM, 1}};
+    rig->node_count = 0;
+    for (size_t p = 0; p < sizeof parts / sizeof parts[0]; p++) {
+        ff_rig_node_t *node = &rig->nodes[rig->node_count++];
+        *node = (ff_rig_node_t){.role = parts[p].role, .side = parts[p].side, .foot = -1};
+        snprintf (node->name, sizeof node->name, "%s", parts[p].name);
+    }
+    for (int f = 0; f < rig->foot_count && f < 4; f++) {
+        ff_rig_node_t *node = &rig->nodes[rig->node_count++];
+        *node = (ff_rig_node_t){.role = FF_NODE_KNEE, .foot = f};
+        snprintf (node->name, sizeof node->name, "knee_%d", f);
+    }
+    walk->node_count = rig->node_count;
+    for (int n = 0; n < walk->node_count; n++) {
+        if (rig->nodes[n].role == FF_NODE_CHEST)
+            continue;
+        for (double frame = walk->start_frame; frame <= walk->end_frame; frame += every) {
+            double u = (frame - walk->start_frame) / (walk->end_frame - walk->start_frame);
+            ff_vec3 pos = ff_v3 (0.1 * n, 1 + 0.01 * n + 0.02 * sin (7 * u), u + 0.001 * n);
+            s_track_add (&walk->nodes[n], frame, pos, ff_v3 (3 * sin (5 * u) + n, 10 * u, -n));
+        }
+    }
 }
 
 static void
@@ -239,9 +306,9 @@ s_walk_synth (const s_synth_t *synth)
 static int
 s_total_keys (const ff_walk_t *walk)
 {
-    int keys = walk->body.count;
-    for (int f = 0; f < walk->rig.foot_count; f++)
-        keys += walk->feet[f].count;
+    int keys = 0;
+    for (int t = 0; t < s_tracks (walk); t++)
+        keys += s_track (walk, t)->count;
     return keys;
 }
 
@@ -465,15 +532,19 @@ s_check_mel_shape (const ff_walk_t *walk, const char *mel)
     FF_CHECK (s_first (mel, "currentUnit -linear $ffLinear") < close);
     FF_CHECK (mel[0] == '/' && strstr (mel, "\n{\n") && strstr (mel, "\n}\n"));
     FF_CHECK_INT (s_count (mel, "setKeyframe -time"), 6 * s_total_keys (walk));
-    //  Every node keyed is in the existence check.
-    for (int n = 0; n <= walk->rig.foot_count; n++) {
-        bool body = n == walk->rig.foot_count;
-        const ff_track_t *track = body ? &walk->body : &walk->feet[n];
+    //  Every node keyed is in the existence check, and keyed in the chunk
+    //  six times a key; a node without keys is neither checked nor keyed.
+    for (int n = 0; n < s_tracks (walk); n++) {
+        const ff_track_t *track = s_track (walk, n);
         char quoted[80];
-        snprintf (quoted, sizeof quoted, "\"%s\"",
-                  body ? walk->rig.body_name : walk->rig.feet[n].name);
+        snprintf (quoted, sizeof quoted, "\"%s\"", s_track_name (walk, n));
         long listed = s_first (mel, quoted);
         FF_CHECK (track->count == 0 || (listed >= 0 && listed < exists));
+        const char *tangent = walk->style == FF_STYLE_NATURAL ? "linear" : "spline";
+        char keyed[128];
+        snprintf (keyed, sizeof keyed, "-inTangentType %s -outTangentType %s \"%s\";\n", tangent,
+                  tangent, s_track_name (walk, n));
+        FF_CHECK_INT (s_count (mel, keyed), 6 * track->count);
     }
 }
 
@@ -649,11 +720,9 @@ s_check_anim (const ff_walk_t *walk, const char *anim)
         FF_CHECK_STR (leaf, leaves[index]);
         FF_CHECK (strstr (full, leaf) && strchr (full, '.'));
         const ff_track_t *track = NULL;
-        for (int n = 0; n <= walk->rig.foot_count && !track; n++) {
-            bool body = n == walk->rig.foot_count;
-            if (strcmp (node, body ? walk->rig.body_name : walk->rig.feet[n].name) == 0)
-                track = body ? &walk->body : &walk->feet[n];
-        }
+        for (int n = 0; n < s_tracks (walk) && !track; n++)
+            if (strcmp (node, s_track_name (walk, n)) == 0)
+                track = s_track (walk, n);
         FF_CHECK_MSG (track, "anim line for an unknown node %s", node);
         const char *block = strchr (p, '\n') + 1;
         FF_CHECK (strncmp (block, "animData {\n  input time;\n  output ", 34) == 0);
@@ -692,8 +761,8 @@ s_check_anim (const ff_walk_t *walk, const char *anim)
         curves++;
     }
     int expect = 0;
-    for (int n = 0; n <= walk->rig.foot_count; n++)
-        expect += 6 * ((n == walk->rig.foot_count ? walk->body.count : walk->feet[n].count) > 0);
+    for (int n = 0; n < s_tracks (walk); n++)
+        expect += 6 * (s_track (walk, n)->count > 0);
     FF_CHECK_INT (curves, expect);
 }
 
@@ -768,17 +837,21 @@ s_check_csv (const ff_walk_t *walk, char *csv)
     FF_CHECK_INT (s_count (csv, "\n"), s_total_keys (walk) + 1);
     FF_CHECK (csv[strlen (csv) - 1] == '\n');
     char *row = csv + strlen (header);
-    for (int n = 0; n <= walk->rig.foot_count; n++) {
+    for (int n = 0; n < s_tracks (walk); n++) {
         bool body = n == walk->rig.foot_count;
-        const ff_track_t *track = body ? &walk->body : &walk->feet[n];
+        const ff_track_t *track = s_track (walk, n);
+        const ff_rig_node_t *node =
+            n > walk->rig.foot_count ? &walk->rig.nodes[n - walk->rig.foot_count - 1] : NULL;
         for (int k = 0; k < track->count; k++) {
             char *end = strchr (row, '\n');
             FF_CHECK (end);
             *end = '\0';
             char *fields[16];
             FF_CHECK_INT (s_csv_fields (row, fields, 16), 9);
-            FF_CHECK_STR (fields[0], body ? "body" : "foot");
-            FF_CHECK_STR (fields[1], body ? walk->rig.body_name : walk->rig.feet[n].name);
+            FF_CHECK_STR (fields[0], node   ? ff_node_role_name (node->role)
+                                     : body ? "body"
+                                            : "foot");
+            FF_CHECK_STR (fields[1], s_track_name (walk, n));
             const ff_key_t *key = &track->keys[k];
             const double v[7] = {key->frame, key->pos.x, key->pos.y, key->pos.z,
                                  key->rot.x, key->rot.y, key->rot.z};
@@ -1182,6 +1255,105 @@ test_writers_svg_fills_the_panel_at_any_scale (void)
         s_walk_free (&walk);
     }
     ff_grid_destroy (&grid);
+}
+
+//  -------------------------------------------------------------------------
+//  The upper body's nodes
+
+//  A walk whose rig declares an upper body carries each node's track after
+//  the body's: in MEL checked and keyed in the one chunk, linear; in .anim a
+//  curve set per node (a keyless node listed, as a keyless foot is); in CSV
+//  rows whose kind is the node's role. The SVG draws no node. A thesis walk
+//  has no node tracks, whatever its rig declares: every writer writes what
+//  it writes for the rig without nodes.
+void
+test_writers_upper_body_nodes (void)
+{
+    static const s_kind_t kinds[4] = {S_MEL, S_ANIM, S_CSV, S_SVG};
+    ff_walk_t *walk = s_walk_small ();
+    walk->style = FF_STYLE_NATURAL;
+    char *plain[4], *upper[4];
+    for (int k = 0; k < 4; k++)
+        plain[k] = s_write (kinds[k], walk, NULL);
+    s_add_upper_body (walk, 2);
+    FF_CHECK_INT (walk->node_count, 5);
+    for (int k = 0; k < 4; k++)
+        upper[k] = s_write (kinds[k], walk, NULL);
+    const char *mel = upper[0], *anim = upper[1];
+    s_check_mel_shape (walk, mel);
+    s_check_anim (walk, anim);
+    char *rows = strdup (upper[2]); //  s_check_csv cuts its rows apart
+    FF_CHECK (rows);
+    s_check_csv (walk, rows);
+    free (rows);
+    //  MEL: the header names the nodes on the rig's line (the fourth line
+    //  stays the summary), the check lists every keyed node, the nodes are
+    //  keyed after the body, all in the chunk, and the count says them
+    FF_CHECK_CONTAINS (mel, "\n// rig biped_test: body hips, feet foot_l foot_r, nodes pelvis "
+                            "rig:chest L_arm knee_0 knee_1\n// 24 fps, frames 1 to 25, 2 steps\n");
+    FF_CHECK_CONTAINS (mel,
+                       "    string $ffNodes[] = {\"foot_l\", \"foot_r\", \"hips\", \"pelvis\", "
+                       "\"L_arm\", \"knee_0\", \"knee_1\"};\n");
+    FF_CHECK (!strstr (mel, "-value 0 -inTangentType linear -outTangentType linear \"rig:chest\""));
+    FF_CHECK (s_first (mel, "linear \"pelvis\";") > s_last (mel, "linear \"hips\";"));
+    FF_CHECK (s_first (mel, "linear \"knee_0\";") > s_last (mel, "linear \"L_arm\";"));
+    FF_CHECK (s_last (mel, "linear \"knee_1\";") < s_first (mel, "undoInfo -closeChunk"));
+    FF_CHECK (!strstr (mel, "keyTangent"));
+    char keyed[64];
+    snprintf (keyed, sizeof keyed, "print \"Footfall: keyed %d keys, frames 1 to 25",
+              s_total_keys (walk));
+    FF_CHECK_CONTAINS (mel, keyed);
+    //  .anim: after the body's curves, the nodes' in the rig's order
+    FF_CHECK_CONTAINS (anim, "\nanim rig:chest 0 0 0;\nanim translate.translateX translateX "
+                             "L_arm 0 0 0;\n");
+    FF_CHECK (s_first (anim, " pelvis 0 0 0;") > s_last (anim, " hips 0 0 5;"));
+    FF_CHECK (s_first (anim, " knee_1 0 0 0;") > s_last (anim, " knee_0 0 0 5;"));
+    //  CSV: the role is the kind
+    FF_CHECK_CONTAINS (upper[2], "\nbody,hips,25,");
+    FF_CHECK_CONTAINS (upper[2], "\npelvis,pelvis,1,");
+    FF_CHECK_CONTAINS (upper[2], "\narm,L_arm,25,");
+    FF_CHECK_CONTAINS (upper[2], "\nknee,knee_1,1,");
+    FF_CHECK (!strstr (upper[2], "rig:chest"));
+    //  SVG: no node drawn
+    FF_CHECK_STR (upper[3], plain[3]);
+    //  A thesis walk: no node tracks, the bytes of the rig without nodes
+    walk->style = FF_STYLE_THESIS;
+    walk->node_count = 0;
+    ff_walk_t *bare = s_walk_small ();
+    for (int k = 0; k < 4; k++) {
+        char *with = s_write (kinds[k], walk, NULL), *without = s_write (kinds[k], bare, NULL);
+        FF_CHECK_STR (with, without);
+        free (with);
+        free (without);
+        free (plain[k]);
+        free (upper[k]);
+    }
+    s_walk_free (&bare);
+    s_walk_free (&walk);
+
+    //  Walks of every size, with an upper body keyed every third frame
+    for (int feet = 1; feet <= 6; feet++) {
+        s_synth_t synth = {feet, 2 + feet, 1.0, 0.4, ff_v3 (0, 0, 0), NULL, 40 + (uint64_t) feet};
+        walk = s_walk_synth (&synth);
+        s_add_upper_body (walk, 3);
+        char *text = s_write (S_MEL, walk, NULL);
+        s_check_mel_shape (walk, text);
+        s_check_mel_holds (walk, text);
+        free (text);
+        text = s_write (S_ANIM, walk, NULL);
+        s_check_anim (walk, text);
+        free (text);
+        text = s_write (S_CSV, walk, NULL);
+        s_check_csv (walk, text);
+        //  too small a buffer for the nodes' rows fails cleanly
+        ff_buf_t out;
+        ff_buf_init (&out, strlen (text) - 1);
+        FF_CHECK_INT (ff_write_csv (walk, &out), -1);
+        FF_CHECK (out.failed);
+        ff_buf_free (&out);
+        free (text);
+        s_walk_free (&walk);
+    }
 }
 
 //  -------------------------------------------------------------------------
