@@ -68,7 +68,16 @@ CASES = {
 }
 
 
-def set_up_character(tool, case, rig_path):
+#: Character Setup's upper-body boxes, by part.
+UPPER_BOXES = {"pelvis": "footfallCharPelvisBox", "chest": "footfallCharChestBox",
+               "head": "footfallCharHeadBox", "arms": "footfallCharArmsBox",
+               "knees": "footfallCharKneesBox"}
+
+
+def set_up_character(tool, case, rig_path, upper=()):
+    """Build the case's character, fill in Character Setup (ticking the
+    upper-body boxes of `upper`, parts of UPPER_BOXES) and press Set Up
+    Character; the rig file's text."""
     maya = tool.maya
     maya.units["linear"] = case["units"]
     name, position = case["body"]
@@ -84,6 +93,8 @@ def set_up_character(tool, case, rig_path):
     tool.field("footfallCharStepField", "value2", case["step"][1])
     tool.field("footfallCharBodyModeMenu", "value", case["mode"])
     tool.field("footfallCharRigField", "text", str(rig_path))
+    for part in upper:
+        tool.field(UPPER_BOXES[part], "value1", 1)
     tool.call("footfallCharacterSetup")
     assert tool.dialogs() == []
     return rig_path.read_text()
@@ -125,8 +136,11 @@ def walk_json(tool, footfall, *options):
 
 
 def assert_keys_match(maya, walk):
+    """Every key of every track of the walk (feet, body, and the upper
+    body's nodes when it has them) is on the stand-in's node, and no other
+    key is; planted holds are linear."""
     channels = CHANNELS
-    tracks = walk["feet"] + [walk["body"]]
+    tracks = walk["feet"] + [walk["body"]] + walk.get("nodes", [])
     expected_count = 0
     for track in tracks:
         keys = track["keys"]
@@ -177,8 +191,10 @@ def assert_plays(maya, walk, reference):
     0.5 degrees of `reference` (a walk JSON with the same tracks) played
     linearly: the position, the rotation between, and each Euler angle."""
     frames = np.arange(walk["start_frame"], walk["end_frame"] + 1)
-    for track, other in zip(walk["feet"] + [walk["body"]],
-                            reference["feet"] + [reference["body"]]):
+    mine = walk["feet"] + [walk["body"]] + walk.get("nodes", [])
+    theirs = reference["feet"] + [reference["body"]] + reference.get("nodes", [])
+    assert [t["name"] for t in mine] == [t["name"] for t in theirs]
+    for track, other in zip(mine, theirs):
         got = np.array([maya.played(track["name"], c, frames) for c in CHANNELS]).T
         keys = other["keys"]
         played = (np.array([k["frame"] for k in keys], dtype=float),
