@@ -306,6 +306,8 @@ def test_csv_rows_are_the_json_keys(tmp_path, biped_plane):
     assert rows[0] == ["kind", "name", "frame", "tx", "ty", "tz", "rx", "ry", "rz"]
     expected = [("foot", f["name"], k) for f in walk["feet"] for k in f["keys"]]
     expected += [("body", walk["body"]["name"], k) for k in walk["body"]["keys"]]
+    # the upper body's nodes, their role as the kind (none for a template yet)
+    expected += [(n["role"], n["name"], k) for n in walk.get("nodes", []) for k in n["keys"]]
     assert len(rows) - 1 == len(expected)
     for row, (kind, name, key) in zip(rows[1:], expected):
         assert row[:2] == [kind, name]

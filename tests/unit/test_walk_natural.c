@@ -316,8 +316,9 @@ test_walk_natural_holds_planted_feet_and_keeps_to_the_path (void)
     FF_CHECK_MSG (path, "%s", err.message);
     FF_CHECK (keyed->style == FF_STYLE_NATURAL && keyed->key_tolerance == FF_WALK_KEY_TOLERANCE);
     FF_CHECK_INT (keyed->steps_done, 10);
-    //  the last feet flat, then the body at rest over them (ceil 1.25 steps)
-    FF_CHECK (keyed->end_frame == 1 + 10 * 30 + 6 + 38);
+    //  a lead-in of ceil (1.25 steps), the steps, the last feet flat, then the
+    //  body at rest over them (ceil 1.25 steps)
+    FF_CHECK (keyed->end_frame == 1 + 38 + 10 * 30 + 6 + 38);
     for (int f = 0; f < rig.foot_count; f++) {
         const ff_track_t *a = &keyed->feet[f], *b = &path->feet[f];
         FF_CHECK (a->count < b->count);
