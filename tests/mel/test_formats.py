@@ -183,7 +183,9 @@ def test_the_walk_starts_where_the_feet_stand(units, yaw, tool, footfall, terrai
     curve_x = maya.keys[("c1:body", "translateX")]
     curve_z = maya.keys[("c1:body", "translateZ")]
     travel = (curve_x[max(curve_x)] - curve_x[1.0], curve_z[max(curve_z)] - curve_z[1.0])
-    assert travel[0] * forward[0] + travel[1] * forward[2] > 1.0
+    # 4 steps of 0.6: the first (from standing) and a natural biped's last
+    # (closing its feet) are half steps, so the body travels 0.9 m
+    assert travel[0] * forward[0] + travel[1] * forward[2] > 0.8
 
 
 def press_set_up(tool, feet, body, rig, fields=()):

@@ -261,7 +261,8 @@ def test_the_walk_faces_where_the_body_faces(tool, terrains, tmp_path):
     body = tool.maya.keys[("hero:hips_ctrl", "translateX")]
     first, last = body[min(body)], body[max(body)]
     sideways = tool.maya.keys[("hero:hips_ctrl", "translateZ")]
-    assert last - first > 2.0
+    # (its first step from standing and its closing step are half ones: 1.9 m)
+    assert last - first > 1.7
     assert abs(sideways[max(sideways)] - sideways[min(sideways)]) < 0.3
 
 

@@ -191,11 +191,12 @@ def test_a_walk_is_one_undo_step(tool, terrains, tmp_path):
     assert maya.units["linear"] == "cm"
     tool.call("undo")
     assert maya.key_count() == 0 and maya.units["linear"] == "cm"
-    # the script's summary: 4 steps of 12 frames, and a natural walk's end
-    # once the last foot is flat, a fraction of a step later
+    # the script's summary: a natural biped's lead-in (ceil 1.25 steps), 4
+    # steps of 12 frames, the last foot flat (ceil 0.2 step), its body
+    # coming to rest (ceil 1.25 steps)
     label = tool.value("footfallWalkStatus", "label")
     summary = re.search(r"Keyed hips L R: 24 fps, frames 1 to (\d+), 4 steps\. Script: ", label)
-    assert summary and 1 + 4 * 12 <= int(summary.group(1)) < 1 + 5 * 12, label
+    assert summary and int(summary.group(1)) == 1 + 15 + 4 * 12 + 3 + 15, label
 
 
 def test_warnings_of_the_walk_are_shown_after_keying(tool, terrains, tmp_path):
