@@ -6,10 +6,11 @@
     planned heading and up). That track is the plan; this stage replaces it
     with a body that walks, frame by frame:
 
-    - carried along by the feet's centroid averaged over a gait cycle (twice:
-      its speed ramps up over the first cycle and down over the last, with
-      no lurch at each step), and turned by the plan's rotations
-      interpolated smoothly between steps;
+    - carried along by the feet's centroid averaged over a gait cycle (three
+      passes of a moving average, the path's ends reflected through
+      themselves so that it starts and ends on the feet: no lurch at each
+      step), and turned by the plan's rotations interpolated smoothly
+      between steps;
     - aligned bodies (multipeds) have their roll off the world's up drawn
       back by FF__BODY_ROLL_TO_UP, and pitch so that the fore and the hind
       legs each keep their reach: the spine follows the ground;
@@ -38,8 +39,10 @@
       that does it (not on walls and ceilings, where the feet hold on).
 
     The result is sampled at every frame and reduced to keys as the feet
-    are (ff_walk_keys.h), within a tenth of the walk's tolerance: the body's
-    curves are gentle, and its velocity under linear playback must not jump.
+    are (ff_walk_keys.h), within a tenth of the walk's tolerance and at most
+    0.01% of the mean leg: the body's curves are gentle, and its velocity
+    under linear playback must not jump (the legs are kept that much inside
+    their reach, so the keys' rounding cannot take them past it).
 
     Internal to the engine (ff__).
 */
@@ -52,9 +55,10 @@
 //  The most the body's height accelerates, per metre of mean leg length, in
 //  m/s^2 (3 m/s^2 for the biped template's 1 m legs).
 #define FF__BODY_ACCELERATION 3.0
-//  ... and at the walk's ends, over the first and the last step, fading to
-//  the above over the next: the body starts from rest and comes back to it
-//  without a jolt (0.5 m/s^2 is 0.02 m/s a frame at 24 fps).
+//  ... and at the walk's ends, while it sets off and comes to rest and a
+//  step beyond, fading to the above over the next two: the body starts
+//  from rest and comes back to it without a jolt (0.5 m/s^2 is 0.02 m/s a
+//  frame at 24 fps).
 #define FF__BODY_END_ACCELERATION 0.5
 //  How much of an aligned body's roll off the world's up is drawn back (0:
 //  the ground's roll, 1: none).
