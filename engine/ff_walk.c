@@ -135,21 +135,6 @@ s_warn_text (void *arg, const char *text)
 }
 
 static int
-s_push_key (ff_track_t *track, double frame, ff_vec3 pos, ff_vec3 rot)
-{
-    if (track->count == track->capacity) {
-        int capacity = track->capacity ? track->capacity * 2 : 64;
-        ff_key_t *keys = realloc (track->keys, (size_t) capacity * sizeof *keys);
-        if (!keys)
-            return -1;
-        track->keys = keys;
-        track->capacity = capacity;
-    }
-    track->keys[track->count++] = (ff_key_t){frame, pos, rot};
-    return 0;
-}
-
-static int
 s_push_step (ff_walk_t *walk, const ff_step_t *step)
 {
     if (walk->step_count == walk->step_capacity) {
@@ -230,7 +215,7 @@ s_key_body (s_walker_t *self, double frame)
     ff_frame_t body = s_body_frame (self);
     ff_vec3 pos = ff_v3_add (s_centroid (self), s_from_frame (&body, self->body_offset));
     ff_quat_t q = ff_frame_rotation (&self->rest_frame, &body);
-    return s_push_key (&self->walk->body, frame, pos, s_next_euler (q, &self->walk->body));
+    return ff__track_push (&self->walk->body, frame, pos, s_next_euler (q, &self->walk->body));
 }
 
 //  After feet moved: the body's up (upright keeps the world's; aligned takes
@@ -644,11 +629,11 @@ s_key_swing (s_walker_t *self, int step, const s_move_t *move, ff_vec3 heading, 
     ff_quat_t land = s_foot_orientation (self, move->landing.normal, heading);
 
     const ff_key_t *last = &track->keys[track->count - 1];
-    if (last->frame < f0 && s_push_key (track, f0, last->pos, last->rot))
+    if (last->frame < f0 && ff__track_push (track, f0, last->pos, last->rot))
         return -1; //  the lift: the same as the landing before it
     ff_quat_t apex = ff_quat_slerp (f->orient, land, 0.5);
-    if (s_push_key (track, (f0 + f1) / 2, mid, s_next_euler (apex, track))
-        || s_push_key (track, f1, move->landing.point, s_next_euler (land, track)))
+    if (ff__track_push (track, (f0 + f1) / 2, mid, s_next_euler (apex, track))
+        || ff__track_push (track, f1, move->landing.point, s_next_euler (land, track)))
         return -1;
     ff_step_t record = {move->foot,
                         self->rig->feet[move->foot].group,
@@ -1248,12 +1233,12 @@ s_set_out (s_walker_t *self, ff_err_t *err)
             f->orient = f->plant.q;
             f->landed = p->start_frame;
             f->struck = false;
-            if (s_push_key (track, p->start_frame, f->plant.point, s_next_euler (f->orient, track)))
+            if (ff__track_push (track, p->start_frame, f->plant.point, s_next_euler (f->orient, track)))
                 return ff_err_set (err, FF_ENOMEM, "out of memory");
             continue;
         }
         f->orient = s_foot_orientation (self, f->hit.normal, self->heading);
-        if (s_push_key (track, p->start_frame, f->hit.point, s_next_euler (f->orient, track)))
+        if (ff__track_push (track, p->start_frame, f->hit.point, s_next_euler (f->orient, track)))
             return ff_err_set (err, FF_ENOMEM, "out of memory");
     }
     if (s_key_body (self, p->start_frame))
@@ -1270,7 +1255,7 @@ s_hold_to_end (s_walker_t *self)
     ff_walk_t *walk = self->walk;
     const ff_key_t *body = &walk->body.keys[walk->body.count - 1];
     if (body->frame < walk->end_frame
-        && s_push_key (&walk->body, walk->end_frame, body->pos, body->rot))
+        && ff__track_push (&walk->body, walk->end_frame, body->pos, body->rot))
         return -1;
     for (int i = 0; i < self->rig->foot_count; i++) {
         ff_track_t *track = &walk->feet[i];
@@ -1285,7 +1270,7 @@ s_hold_to_end (s_walker_t *self)
         }
         const ff_key_t *last = &track->keys[track->count - 1];
         if (last->frame < walk->end_frame
-            && s_push_key (track, walk->end_frame, last->pos, last->rot))
+            && ff__track_push (track, walk->end_frame, last->pos, last->rot))
             return -1;
     }
     return 0;

@@ -58,16 +58,7 @@ s_frame_at (const s_solve_t *self, int k)
 static ff_vec3
 s_foot (s_solve_t *self, int i, int k)
 {
-    const ff_track_t *track = &self->walk->feet[i];
-    double frame = s_frame_at (self, k);
-    int c = self->cursor[i];
-    while (c + 1 < track->count && track->keys[c + 1].frame <= frame)
-        c++;
-    self->cursor[i] = c;
-    if (c + 1 >= track->count || frame <= track->keys[c].frame)
-        return track->keys[c].pos;
-    const ff_key_t *a = &track->keys[c], *b = &track->keys[c + 1];
-    return ff_v3_lerp (a->pos, b->pos, (frame - a->frame) / (b->frame - a->frame));
+    return ff__track_at (&self->walk->feet[i], s_frame_at (self, k), &self->cursor[i], NULL);
 }
 
 static void

@@ -19,6 +19,26 @@ ff__track_push (ff_track_t *track, double frame, ff_vec3 pos, ff_vec3 rot)
     return 0;
 }
 
+ff_vec3
+ff__track_at (const ff_track_t *track, double frame, int *cursor, ff_vec3 *rot)
+{
+    int c = *cursor;
+    while (c + 1 < track->count && track->keys[c + 1].frame <= frame)
+        c++;
+    *cursor = c;
+    const ff_key_t *a = &track->keys[c];
+    if (c + 1 >= track->count || frame <= a->frame) {
+        if (rot)
+            *rot = a->rot;
+        return a->pos;
+    }
+    const ff_key_t *b = &track->keys[c + 1];
+    double t = (frame - a->frame) / (b->frame - a->frame);
+    if (rot)
+        *rot = ff_v3_lerp (a->rot, b->rot, t);
+    return ff_v3_lerp (a->pos, b->pos, t);
+}
+
 static double
 s_alpha (double a, double b, double frame)
 {

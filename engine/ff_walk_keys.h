@@ -58,6 +58,12 @@ void ff__play_error (const ff_key_t *a, const ff_key_t *b, const ff__sample_t *s
 int ff__keys_reduce (const ff__sample_t *samples, int count, ff__tolerance_t tolerance,
                      ff_track_t *track);
 
+//  A track played linearly at `frame` (held before its first key and after
+//  its last): its position, and its Euler angles lerped into *rot unless
+//  rot is NULL. *cursor is a key index to start from, kept for the next
+//  call: frames asked in increasing order cost one pass over the keys.
+ff_vec3 ff__track_at (const ff_track_t *track, double frame, int *cursor, ff_vec3 *rot);
+
 //  Append one key to a track (growing it). 0, or -1 when out of memory.
 int ff__track_push (ff_track_t *track, double frame, ff_vec3 pos, ff_vec3 rot);
 

@@ -20,26 +20,6 @@ typedef struct
 #define S_STRIDE (sizeof (s_gait_t) / sizeof (double))
 _Static_assert (sizeof (s_gait_t) % sizeof (double) == 0, "s_gait_t is a row of doubles");
 
-static ff_vec3
-s_play (const ff_track_t *track, double frame, int *cursor, ff_vec3 *rot)
-{
-    int c = *cursor;
-    while (c + 1 < track->count && track->keys[c + 1].frame <= frame)
-        c++;
-    *cursor = c;
-    const ff_key_t *a = &track->keys[c];
-    if (c + 1 >= track->count || frame <= a->frame) {
-        if (rot)
-            *rot = a->rot;
-        return a->pos;
-    }
-    const ff_key_t *b = &track->keys[c + 1];
-    double t = (frame - a->frame) / (b->frame - a->frame);
-    if (rot)
-        *rot = ff_v3_lerp (a->rot, b->rot, t);
-    return ff_v3_lerp (a->pos, b->pos, t);
-}
-
 //  A moving average over 2 half + 1 frames, the ends held.
 static void
 s_average (double *values, int count, size_t stride, int half, double *work)
@@ -83,14 +63,14 @@ s_signals (const ff_walk_t *walk, const ff_frame_t *rest, s_gait_t *g, int count
         double frame = walk->start_frame + k < walk->end_frame ? walk->start_frame + k
                                                                 : walk->end_frame;
         ff_vec3 rot;
-        g[k].pos = s_play (&walk->body, frame, &body_cursor, &rot);
+        g[k].pos = ff__track_at (&walk->body, frame, &body_cursor, &rot);
         g[k].q = ff_euler_xyz_to_quat (rot);
         ff_vec3 forward = ff_quat_apply (g[k].q, rest->forward);
         double ahead[2] = {0, 0}, stand[2] = {0, 0}, feet[2] = {0, 0};
         double lead[2][2] = {{0, 0}, {0, 0}}; //  [fore][left?]: summed forward position
         int counts[2][2] = {{0, 0}, {0, 0}};
         for (int i = 0; i < rig->foot_count; i++) {
-            ff_vec3 p = s_play (&walk->feet[i], frame, &cursor[i], NULL);
+            ff_vec3 p = ff__track_at (&walk->feet[i], frame, &cursor[i], NULL);
             bool swinging = false;
             for (int s = 0; s < walk->step_count && !swinging; s++)
                 swinging = walk->steps[s].foot == i && walk->steps[s].start_frame < frame
@@ -241,7 +221,7 @@ ff__upper_solve (ff_walk_t *walk, ff_vec3 gravity_up, ff__tolerance_t tolerance)
             double frame = walk->start_frame + k < walk->end_frame ? walk->start_frame + k
                                                                     : walk->end_frame;
             ff_vec3 foot = node->role == FF_NODE_KNEE
-                               ? s_play (&walk->feet[node->foot], frame, &cursor, NULL)
+                               ? ff__track_at (&walk->feet[node->foot], frame, &cursor, NULL)
                                : ff_v3 (0, 0, 0);
             samples[k].frame = frame;
             s_pose (walk, node, &rest, &g[k], gravity_up, foot, &samples[k].pos, &samples[k].q);
