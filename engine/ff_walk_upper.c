@@ -47,7 +47,7 @@ static void
 s_signals (const ff_walk_t *walk, const ff_frame_t *rest, s_gait_t *g, int count, double *work)
 {
     const ff_rig_t *rig = &walk->rig;
-    int body_cursor = 0, cursor[FF_RIG_MAX_FEET] = {0};
+    int body_cursor = 0, cursor[FF_RIG_MAX_FEET] = {0}, next[FF_RIG_MAX_FEET] = {0};
     double half_step = rig->step_length / 2;
     //  which feet are fore (their hips ahead of the pivot) and left
     int fore[FF_RIG_MAX_FEET], left[FF_RIG_MAX_FEET];
@@ -71,10 +71,13 @@ s_signals (const ff_walk_t *walk, const ff_frame_t *rest, s_gait_t *g, int count
         int counts[2][2] = {{0, 0}, {0, 0}};
         for (int i = 0; i < rig->foot_count; i++) {
             ff_vec3 p = ff__track_at (&walk->feet[i], frame, &cursor[i], NULL);
-            bool swinging = false;
-            for (int s = 0; s < walk->step_count && !swinging; s++)
-                swinging = walk->steps[s].foot == i && walk->steps[s].start_frame < frame
-                           && frame < walk->steps[s].end_frame;
+            //  its first step not yet landed (steps are recorded as they
+            //  lift, a foot's swings one after another: one pass in all)
+            int *n = &next[i];
+            while (*n < walk->step_count
+                   && (walk->steps[*n].foot != i || walk->steps[*n].end_frame <= frame))
+                (*n)++;
+            bool swinging = *n < walk->step_count && walk->steps[*n].start_frame < frame;
             if (!left[i])
                 continue;
             int end = fore[i] ? 1 : 0, l = left[i] > 0;
