@@ -510,12 +510,12 @@ test_zap_handler_answers_every_request (void)
     zsys_shutdown ();
 }
 
-//  A CURVE client of server_key with a new key pair, connected to
-//  endpoint; its public key in key.
+//  A CURVE client of server_key with the key pair cert (destroyed),
+//  connected to endpoint; its public key in key.
 static zsock_t *
-s_curve_client (const char *endpoint, const char *server_key, uint8_t key[32], char z85[41])
+s_curve_client_with (zcert_t *cert, const char *endpoint, const char *server_key,
+                     uint8_t key[32])
 {
-    zcert_t *cert = zcert_new ();
     zsock_t *dealer = zsock_new (ZMQ_DEALER);
     FF_CHECK (cert && dealer);
     zsock_set_linger (dealer, 0);
@@ -523,10 +523,19 @@ s_curve_client (const char *endpoint, const char *server_key, uint8_t key[32], c
     zcert_apply (cert, dealer);
     zsock_set_curve_serverkey (dealer, server_key);
     memcpy (key, zcert_public_key (cert), 32);
-    snprintf (z85, 41, "%s", zcert_public_txt (cert));
     zcert_destroy (&cert);
     FF_CHECK (zsock_connect (dealer, "%s", endpoint) == 0);
     return dealer;
+}
+
+//  The same with a new key pair, its public key's text in z85.
+static zsock_t *
+s_curve_client (const char *endpoint, const char *server_key, uint8_t key[32], char z85[41])
+{
+    zcert_t *cert = zcert_new ();
+    FF_CHECK (cert);
+    snprintf (z85, 41, "%s", zcert_public_txt (cert));
+    return s_curve_client_with (cert, endpoint, server_key, key);
 }
 
 void
@@ -554,13 +563,19 @@ test_zap_handler_lets_in_only_allowed_curve_clients (void)
     //  anna's certificate in the directory, the stranger's not.
     uint8_t anna_k[32], stranger_k[32];
     char anna[41], stranger[41];
-    zsock_t *anna_s = s_curve_client (endpoint, server_key, anna_k, anna);
+    //  (anna connects once her certificate is read: a handshake refused
+    //  before it is retried by ZeroMQ, but on its own clock, which a
+    //  loaded machine stretches past any deadline)
+    zcert_t *anna_cert = zcert_new ();
+    FF_CHECK (anna_cert);
+    snprintf (anna, sizeof anna, "%s", zcert_public_txt (anna_cert));
     s_cert_text (text, sizeof text, anna);
     s_write_text (dir, "anna", text);
     zstr_send (zap, "KEYS"); //  read now, not within the second
     char *keys = zstr_recv (zap);
     FF_CHECK_STR (keys, "1");
     zstr_free (&keys);
+    zsock_t *anna_s = s_curve_client_with (anna_cert, endpoint, server_key, anna_k);
     zsock_t *stranger_s = s_curve_client (endpoint, server_key, stranger_k, stranger);
     FF_CHECK (zmq_socket_monitor (zsock_resolve (stranger_s), "inproc://test-zap-stranger",
                                   ZMQ_EVENT_HANDSHAKE_FAILED_AUTH)
@@ -569,9 +584,8 @@ test_zap_handler_lets_in_only_allowed_curve_clients (void)
     FF_CHECK (events);
     zsock_set_rcvtimeo (events, S_DEADLINE_MS);
 
-    //  anna's message arrives (ZeroMQ retries a refused handshake: anna
-    //  connected before her certificate was read); the stranger's never
-    //  does, and its handshake is refused with ZAP's 400.
+    //  anna's message arrives; the stranger's never does, and its
+    //  handshake is refused with ZAP's 400.
     zsock_set_rcvtimeo (router, 200);
     int64_t deadline = zclock_mono () + S_DEADLINE_MS;
     bool anna_in = false;
