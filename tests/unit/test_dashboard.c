@@ -210,7 +210,7 @@ typedef struct
 {
     broker_http_t *http;
     atomic_int stop;
-    int published;
+    atomic_int published;
 } s_publisher_t;
 
 //  Publish snapshot after snapshot until told to stop, as the broker's
@@ -225,8 +225,9 @@ s_publisher (void *arg)
         ff_buf_init (&status, 0);
         ff_mp_write_map (&status, 1);
         ff_mp_write_str (&status, "round");
-        ff_mp_write_int (&status, ++self->published);
+        ff_mp_write_int (&status, atomic_load (&self->published) + 1);
         FF_CHECK (broker_http_publish (self->http, status.data, status.length) == 0);
+        atomic_fetch_add (&self->published, 1);
         ff_buf_free (&status);
         //  leave the server its turns (valgrind runs one thread at a time)
         sched_yield ();
@@ -250,8 +251,13 @@ s_check_snapshots_under_publication (broker_http_t *http, uint16_t port)
     ff_buf_free (&first);
     pthread_t thread;
     FF_CHECK (pthread_create (&thread, NULL, s_publisher, &publisher) == 0);
+    //  50 requests at least, and on until the publisher has replaced the
+    //  snapshot a few times beneath them (a loaded machine may not run
+    //  its thread at all during the first 50): within a deadline
     int last = 0;
-    for (int i = 0; i < 50; i++) {
+    int64_t deadline = zclock_mono () + 10000;
+    for (int i = 0; i < 50 || (atomic_load (&publisher.published) < 10 && zclock_mono () < deadline);
+         i++) {
         s_reply_t reply;
         s_get (port, "/status", &reply);
         FF_CHECK_INT (reply.status, 200);
@@ -264,7 +270,7 @@ s_check_snapshots_under_publication (broker_http_t *http, uint16_t port)
     }
     atomic_store (&publisher.stop, 1);
     FF_CHECK (pthread_join (thread, NULL) == 0);
-    FF_CHECK (publisher.published > 0);
+    FF_CHECK (atomic_load (&publisher.published) >= 10);
 }
 
 void
