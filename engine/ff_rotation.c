@@ -102,19 +102,13 @@ ff_quat_slerp (ff_quat_t a, ff_quat_t b, double t)
     return q;
 }
 
-ff_vec3
-ff_quat_apply (ff_quat_t q, ff_vec3 v)
-{
-    ff_vec3 u = ff_v3 (q.x, q.y, q.z);
-    ff_vec3 t = ff_v3_scale (ff_v3_cross (u, v), 2);
-    return ff_v3_add (ff_v3_madd (v, t, q.w), ff_v3_cross (u, t));
-}
-
 //  The angle equal to a modulo 360 nearest to reference.
 static double
 s_nearest_turn (double a, double reference)
 {
-    return a + 360.0 * round ((reference - a) / 360.0);
+    //  (within 179 degrees the turn is none: the division and rounding,
+    //  run for every key of every track, would give a + 0)
+    return fabs (reference - a) < 179 ? a : a + 360.0 * round ((reference - a) / 360.0);
 }
 
 //  An unwrapped angle kept within FF_EULER_LIMIT, so that every walk can be

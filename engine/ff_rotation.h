@@ -31,8 +31,14 @@ ff_quat_t ff_frame_rotation (const ff_frame_t *from, const ff_frame_t *to);
 //  Spherical interpolation, shortest way round.
 ff_quat_t ff_quat_slerp (ff_quat_t a, ff_quat_t b, double t);
 
-//  Rotate v by q.
-ff_vec3 ff_quat_apply (ff_quat_t q, ff_vec3 v);
+//  Rotate v by q. (Inline: the walk's every frame rotates dozens of vectors.)
+static inline ff_vec3
+ff_quat_apply (ff_quat_t q, ff_vec3 v)
+{
+    ff_vec3 u = ff_v3 (q.x, q.y, q.z);
+    ff_vec3 t = ff_v3_scale (ff_v3_cross (u, v), 2);
+    return ff_v3_add (ff_v3_madd (v, t, q.w), ff_v3_cross (u, t));
+}
 
 //  The largest Euler angle ff_quat_to_euler_xyz returns, in degrees, and so
 //  the largest in any walk: readers of walks accept every angle within it

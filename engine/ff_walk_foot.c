@@ -778,10 +778,12 @@ ff__foot_swing (ff__foot_work_t *work, const ff__foot_context_t *ctx, const ff__
             return -1;
         //  Every sample a key (a swing of few frames): the keys play the
         //  samples themselves at every frame, so judging them exactly is
-        //  judging the playback, under either interpolation.
-        if (track->count - first == work->sample_count)
-            verdict = s_judge_samples (&self, work, &rest, 0);
-        else
+        //  judging the playback, under either interpolation; when the
+        //  stricter judgement above passed, so does this one.
+        if (track->count - first == work->sample_count) {
+            if (round > 0 || verdict.deficit > 0)
+                verdict = s_judge_samples (&self, work, &rest, 0);
+        } else
             verdict = s_judge_played (&self, work, &rest, track, first);
         if (verdict.deficit <= 0 || round == 3 || !(verdict.more > 0) || self.height >= cap)
             break;

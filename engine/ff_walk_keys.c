@@ -2,7 +2,6 @@
 #include "ff_walk_keys.h"
 
 #include <stdlib.h>
-#include <string.h>
 
 int
 ff__track_push (ff_track_t *track, double frame, ff_vec3 pos, ff_vec3 rot)
@@ -70,10 +69,15 @@ ff__play_error (const ff_key_t *a, const ff_key_t *b, const ff__sample_t *s, dou
 }
 
 //  -------------------------------------------------------------------------
-//  The reduction: Douglas-Peucker over time. A stretch [i, j] of samples
-//  played back from keys at i and j is good when every sample between is
-//  within tolerance; the worst one otherwise becomes a key and each half is
-//  judged again. O(n log n) judgements for smooth paths.
+//  The reduction: greedy over time. From each key, the stretch to the next
+//  is made as long as it can be while playback from its two ends keeps
+//  every sample between within tolerance: found by doubling the stretch
+//  until it fails, then halving the gap between the longest that held and
+//  the shortest that failed. A dense path (a body keyed every frame) costs
+//  one sample's judgement a key, a hold or a line a few passes over it:
+//  O(n log n) at worst, where Douglas-Peucker's top-down splits judged
+//  every sample at every level of the split for the dense paths a swing
+//  or a bobbing body gives.
 //
 //  How far a sample strays in rotation is bounded cheaply and from above:
 //  under Euler interpolation, by the sum of the three angles' differences
@@ -88,24 +92,20 @@ typedef struct
     double cos_half; //  cos (tolerance / 2): |q . r| at least this, within tolerance
 } s_reducer_t;
 
-//  How badly sample k strays when i and j are keys: the larger of position
-//  error over its tolerance and rotation error over its (1 or less: fine).
-static double
-s_badness (const s_reducer_t *self, int i, int j, int k, double theta, double sin_theta,
-           ff_quat_t qj)
+//  True when sample k is within tolerance with i and j keys.
+static bool
+s_within (const s_reducer_t *self, int i, int j, int k, double theta, double sin_theta,
+          ff_quat_t qj)
 {
     const ff__sample_t *a = &self->s[i], *b = &self->s[j], *c = &self->s[k];
     double t = s_alpha (a->frame, b->frame, c->frame);
-    double worst = 0;
-    if (self->tolerance.position > 0) {
-        ff_vec3 p = ff_v3_lerp (a->pos, b->pos, t);
-        worst = ff_v3_len (ff_v3_sub (p, c->pos)) / self->tolerance.position;
-    } else if (ff_v3_dist2 (ff_v3_lerp (a->pos, b->pos, t), c->pos) > 0)
-        return INFINITY;
+    double d2 = ff_v3_dist2 (ff_v3_lerp (a->pos, b->pos, t), c->pos);
+    if (d2 > self->tolerance.position * self->tolerance.position)
+        return false; //  (a zero tolerance: any move at all)
     ff_vec3 e = ff_v3_lerp (a->euler, b->euler, t);
     double euler = fabs (e.x - c->euler.x) + fabs (e.y - c->euler.y) + fabs (e.z - c->euler.z);
-    double degrees = self->tolerance.degrees;
-    worst = fmax (worst, degrees > 0 ? euler / degrees : (euler > 0 ? INFINITY : 0));
+    if (euler > self->tolerance.degrees)
+        return false;
     //  the spherical interpolation of a->q and qj (qj on a's side of the sphere)
     double wa, wb;
     if (sin_theta < 1e-9)
@@ -116,18 +116,16 @@ s_badness (const s_reducer_t *self, int i, int j, int k, double theta, double si
                    wa * a->q.z + wb * qj.z};
     double n = sqrt (q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
     double dot = fabs (q.w * c->q.w + q.x * c->q.x + q.y * c->q.y + q.z * c->q.z) / n;
-    if (dot < self->cos_half) {
-        double off = 2 * acos (fmin (1, dot)) / FF_DEG;
-        worst = fmax (worst, degrees > 0 ? off / degrees : INFINITY);
-    }
-    return worst;
+    return dot >= self->cos_half;
 }
 
-//  The sample between i and j that strays most, or -1 when none strays
-//  beyond tolerance.
-static int
-s_worst (const s_reducer_t *self, int i, int j)
+//  True when samples i and j as keys play back every sample between within
+//  tolerance.
+static bool
+s_stretch_holds (const s_reducer_t *self, int i, int j)
 {
+    if (j - i < 2)
+        return true;
     ff_quat_t qa = self->s[i].q, qj = self->s[j].q;
     double dot = qa.w * qj.w + qa.x * qj.x + qa.y * qj.y + qa.z * qj.z;
     if (dot < 0) {
@@ -136,16 +134,33 @@ s_worst (const s_reducer_t *self, int i, int j)
     }
     double theta = acos (fmin (1, dot));
     double sin_theta = sin (theta);
-    int worst = -1;
-    double most = 1;
-    for (int k = i + 1; k < j; k++) {
-        double bad = s_badness (self, i, j, k, theta, sin_theta, qj);
-        if (bad > most) {
-            most = bad;
-            worst = k;
+    for (int k = i + 1; k < j; k++)
+        if (!s_within (self, i, j, k, theta, sin_theta, qj))
+            return false;
+    return true;
+}
+
+//  The farthest sample after i that can be the next key.
+static int
+s_next_key (const s_reducer_t *self, int i, int count)
+{
+    int held = i + 1, failed = count; //  a stretch known to hold, one known to fail
+    for (int step = 2; held < count - 1; step *= 2) {
+        int probe = step < count - 1 - i ? i + step : count - 1;
+        if (!s_stretch_holds (self, i, probe)) {
+            failed = probe;
+            break;
         }
+        held = probe;
     }
-    return worst;
+    while (failed - held > 1) {
+        int mid = held + (failed - held) / 2;
+        if (s_stretch_holds (self, i, mid))
+            held = mid;
+        else
+            failed = mid;
+    }
+    return held;
 }
 
 int
@@ -154,52 +169,12 @@ ff__keys_reduce (const ff__sample_t *samples, int count, ff__tolerance_t toleran
 {
     if (count <= 0)
         return 0;
-    bool small_keep[256];
-    int small_stack[2 * 256];
-    bool *keep = count <= 256 ? small_keep : calloc ((size_t) count, sizeof *keep);
-    int *stack = count <= 256 ? small_stack : malloc (2 * (size_t) count * sizeof *stack);
-    if (!keep || !stack) {
-        if (keep != small_keep)
-            free (keep);
-        if (stack != small_stack)
-            free (stack);
-        return -1;
-    }
-    memset (keep, 0, (size_t) count * sizeof *keep);
     s_reducer_t self = {samples, tolerance, cos (tolerance.degrees * FF_DEG / 2)};
-    keep[0] = keep[count - 1] = true;
-    int top = 0;
-    if (count > 2) {
-        stack[top++] = 0;
-        stack[top++] = count - 1;
-    }
-    while (top > 0) {
-        int j = stack[--top], i = stack[--top];
-        int k = s_worst (&self, i, j);
-        if (k < 0)
-            continue;
-        keep[k] = true;
-        //  each split adds at most two stretches; there are fewer than count
-        if (k - i > 1) {
-            stack[top++] = i;
-            stack[top++] = k;
-        }
-        if (j - k > 1) {
-            stack[top++] = k;
-            stack[top++] = j;
-        }
-    }
     int rc = 0;
-    for (int k = 0; k < count && rc == 0; k++) {
-        if (!keep[k])
-            continue;
+    for (int k = 0; k < count && rc == 0; k = k == count - 1 ? count : s_next_key (&self, k, count)) {
         if (k == 0 && track->count && track->keys[track->count - 1].frame == samples[0].frame)
             continue; //  the stretch before ended on this very key
         rc = ff__track_push (track, samples[k].frame, samples[k].pos, samples[k].euler);
     }
-    if (keep != small_keep)
-        free (keep);
-    if (stack != small_stack)
-        free (stack);
     return rc;
 }

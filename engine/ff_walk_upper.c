@@ -9,6 +9,7 @@ typedef struct
 {
     ff_vec3 pos;       //  the body's pose
     ff_quat_t q;
+    ff_vec3 euler;     //  ... q as the body's keys give it (a knee's rotation)
     double stride;     //  hind (or all) feet: +1 left ahead .. -1 right ahead
     double stride_fore; //  fore feet, the same
     double stance;     //  hind (or all) feet standing: +1 left only .. -1 right only
@@ -62,9 +63,8 @@ s_signals (const ff_walk_t *walk, const ff_frame_t *rest, s_gait_t *g, int count
     for (int k = 0; k < count; k++) {
         double frame = walk->start_frame + k < walk->end_frame ? walk->start_frame + k
                                                                 : walk->end_frame;
-        ff_vec3 rot;
-        g[k].pos = ff__track_at (&walk->body, frame, &body_cursor, &rot);
-        g[k].q = ff_euler_xyz_to_quat (rot);
+        g[k].pos = ff__track_at (&walk->body, frame, &body_cursor, &g[k].euler);
+        g[k].q = ff_euler_xyz_to_quat (g[k].euler);
         ff_vec3 forward = ff_quat_apply (g[k].q, rest->forward);
         double ahead[2] = {0, 0}, stand[2] = {0, 0}, feet[2] = {0, 0};
         double lead[2][2] = {{0, 0}, {0, 0}}; //  [fore][left?]: summed forward position
@@ -213,10 +213,6 @@ ff__upper_solve (ff_walk_t *walk, ff_vec3 gravity_up, ff__tolerance_t tolerance)
     if (!g || !work || !samples)
         goto done;
     s_signals (walk, &rest, g, count, work);
-    double leg = 0;
-    for (int i = 0; i < rig->foot_count; i++)
-        leg += rig->feet[i].leg_length / rig->foot_count;
-    ff__tolerance_t fine = {fmin (tolerance.position / 10, 1e-4 * leg), tolerance.degrees / 2};
     for (int n = 0; n < rig->node_count; n++) {
         const ff_rig_node_t *node = &rig->nodes[n];
         int cursor = 0;
@@ -229,10 +225,17 @@ ff__upper_solve (ff_walk_t *walk, ff_vec3 gravity_up, ff__tolerance_t tolerance)
             samples[k].frame = frame;
             s_pose (walk, node, &rest, &g[k], gravity_up, foot, &samples[k].pos, &samples[k].q);
         }
+        //  (a knee turns with the body: its angles are the body's keys')
         for (int k = 0; k < count; k++)
-            samples[k].euler = ff_quat_to_euler_xyz (samples[k].q, k ? &samples[k - 1].euler : NULL);
+            samples[k].euler = node->role == FF_NODE_KNEE
+                                   ? g[k].euler
+                                   : ff_quat_to_euler_xyz (samples[k].q,
+                                                           k ? &samples[k - 1].euler : NULL);
+        //  The walk's own tolerance: unlike the body's, whose keys are held
+        //  far finer for its acceleration bound, a node's keys only need
+        //  to look as the feet's do.
         walk->nodes[n].count = 0;
-        if (ff__keys_reduce (samples, count, fine, &walk->nodes[n]))
+        if (ff__keys_reduce (samples, count, tolerance, &walk->nodes[n]))
             goto done;
         walk->node_count = n + 1;
     }
