@@ -67,7 +67,7 @@ typedef struct
     int capped_steps[8];                   //  ...the first of them
     double capped_most;                    //  ...by this much at most (degrees)
     int settle; //  (natural) frames the body takes to come to rest after the closing step
-    int lead_in; //  (natural biped) frames the body takes to set off before the first lift
+    int lead_in; //  (natural) frames the body takes to set off before the first lift
     ff__sole_work_t *sole_work;
     ff__foot_work_t *foot_work;
     ff__foot_context_t foot;
@@ -931,13 +931,13 @@ s_note_capped (s_walker_t *self, int step, double asked, double taken)
 //  biped at 1.2 m/s and 12 frames a step slows by 0.04 m/s a frame.
 #define S_SETTLE_FRAMES(frames_per_step) ((int) ceil (1.25 * (frames_per_step)))
 
-//  Whether a walk sets off with a lead-in: a natural biped's, in which its
+//  Whether a walk sets off with a lead-in: a natural walk's, in which its
 //  body starts from rest over its feet and gathers speed before the first
 //  foot lifts (S_SETTLE_FRAMES of them).
 static bool
 s_leads_in (const s_walker_t *self)
 {
-    return self->natural && self->rig->group_count == 2 && self->rig->foot_count == 2;
+    return self->natural;
 }
 
 //  Whether step `step` is a natural walk's closing step: a biped's last,
@@ -948,6 +948,16 @@ s_closing (const s_walker_t *self, int step)
 {
     return self->natural && self->rig->group_count == 2 && self->rig->foot_count == 2
            && !self->params.path && step == self->params.steps - 1 && step >= 2;
+}
+
+//  Whether step `step` is a natural multiped walk's last, after which its
+//  body settles over its feet as a biped's does after its closing step.
+static bool
+s_multiped_ends (const s_walker_t *self, int step)
+{
+    return self->natural && !(self->rig->group_count == 2 && self->rig->foot_count == 2)
+           && !self->params.path && step == self->params.steps - 1
+           && step >= 2 * self->rig->group_count - 1;
 }
 
 //  Step `step`: move one gait group. Returns 0, 1 when the walk ends here
@@ -1056,7 +1066,10 @@ s_take_step (s_walker_t *self, int step)
     self->drift = fmax (-limit, fmin (limit, self->drift - ff_v3_dot (actual, across)));
     s_update_body (self, heading_end);
     self->walk->steps_done = step + 1;
-    if (s_closing (self, step))
+    //  the body comes to rest after the last step: a biped's closing one,
+    //  a multiped's last (its feet stay staggered: multipeds' closing
+    //  steps are not made yet)
+    if (s_closing (self, step) || s_multiped_ends (self, step))
         self->settle = S_SETTLE_FRAMES (self->params.frames_per_step);
     double end = self->params.start_frame + self->lead_in
                  + (double) (step + 1) * self->params.frames_per_step;

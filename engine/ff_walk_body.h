@@ -53,8 +53,10 @@
 #include "ff_walk_keys.h"
 
 //  The most the body's height accelerates, per metre of mean leg length, in
-//  m/s^2 (3 m/s^2 for the biped template's 1 m legs).
-#define FF__BODY_ACCELERATION 3.0
+//  m/s^2 (4 m/s^2 for the biped template's 1 m legs). A person walking at two
+//  steps a second bobs 4 to 5 cm, which is 3.2 to 4 m/s^2 at the bottom of
+//  each dip: a bound of 3 would flatten a walker's bob to under 3 cm.
+#define FF__BODY_ACCELERATION 4.0
 //  ... and at the walk's ends, while it sets off and comes to rest and a
 //  step beyond, fading to the above over the next two: the body starts
 //  from rest and comes back to it without a jolt (0.5 m/s^2 is 0.02 m/s a

@@ -11,12 +11,12 @@ The bounds (docs/how-walks-are-made.md, "The body that walks"):
   every frame (terrain sampled finely enough for the rig's steps: on
   coarser samples the landings are rounded and a spider's legs can be
   asked for more than they have; the walk warns);
-- the body's vertical acceleration at most FF__BODY_ACCELERATION (3 m/s^2)
+- the body's vertical acceleration at most FF__BODY_ACCELERATION (4 m/s^2)
   x the mean leg length;
 - a biped on a level floor stands on both feet 20% of the time (its duty
-  factor 0.6), sways 2 to 4 cm and bobs 2.5 to 5 cm: at the
-  default 12 frames a step the acceleration bound allows 2.9 cm (the issue
-  asks 3 to 5; a slower cadence bobs more);
+  factor 0.6), sways 2 to 4 cm and bobs 3 to 5 cm;
+- every template sets off from rest and comes back to it, its speed
+  changing by at most 0.05 m/s a frame at both ends;
 - a multiped's centre of mass over its standing feet in 95% of frames on
   floors and hills, 90% on a 30 degree ramp.
 """
@@ -33,7 +33,7 @@ sys.path.insert(0, str(REPO / "clients" / "python"))
 import bodyfigures  # noqa: E402
 from footfall import Walk  # noqa: E402
 
-ACCELERATION = 3.0  # FF__BODY_ACCELERATION, per metre of leg
+ACCELERATION = 4.0  # FF__BODY_ACCELERATION, per metre of leg
 TEMPLATES = ("biped", "quadruped", "hexapod", "spider")
 RIGS = {}
 
@@ -82,7 +82,7 @@ def test_level_floor(terrain, kind):
              f"{-size(kind) / 4}")
     f = check_body(w, kind)
     if kind == "biped":
-        assert 0.025 <= f["bob"] <= 0.05, f"bob {f['bob']:.3f}"
+        assert 0.03 <= f["bob"] <= 0.05, f"bob {f['bob']:.3f}"
         assert 0.02 <= f["sway"] <= 0.04, f"sway {f['sway']:.3f}"
         # duty factor 0.6: both feet down a tenth of the cycle either side of
         # each swing, 20% of the time (the first lift comes early: 19%)
@@ -183,6 +183,35 @@ def test_the_biped_sets_off_from_rest(terrain):
     assert np.linalg.norm(velocity[0]) <= 0.05, velocity[0]
     change = np.linalg.norm(np.diff(velocity, axis=0), axis=1)
     assert change.max() <= 0.05, change.max()
+    feet = [walkfigures.play(walkfigures.keys_of(t), w.start_frame)[0] for t in w.feet]
+    centre = sum(feet) / len(feet)
+    assert abs(pos[0][0] - centre[0]) <= 0.01 and abs(pos[0][2] - centre[2]) <= 0.01, \
+        (pos[0], centre)
+
+
+@pytest.mark.parametrize("kind", ["quadruped", "hexapod", "spider"])
+def test_a_multiped_sets_off_and_comes_to_rest(terrain, kind):
+    """A multiped's feet stand while its body sets off from rest over them,
+    and after its last step the body eases to rest over its feet: at both
+    ends its speed changes by at most 0.05 m/s a frame, and it starts and
+    ends still (within 0.05 m/s)."""
+    import numpy as np
+    import walkfigures
+    floor = terrain("plane", size(kind), separation(kind))
+    w = walk(floor, kind, "--steps", 4 * len(rig(kind)["gait"]), "--key-tolerance", 0,
+             "--at", f"0,{rig(kind)['body']['pivot'][1]},{-size(kind) / 4}")
+    assert w.steps_done == 4 * len(rig(kind)["gait"])
+    first = min(s.start_frame for s in w.steps)
+    assert first > w.start_frame + 12, first  # the lead-in: 15 frames
+    body = walkfigures.keys_of(w.body)
+    frames = np.arange(w.start_frame, w.end_frame + 1, dtype=float)
+    pos = np.array([walkfigures.play(body, f)[0] for f in frames])
+    velocity = np.diff(pos, axis=0) * w.fps
+    change = np.linalg.norm(np.diff(velocity, axis=0), axis=1)
+    ends = np.concatenate([change[:24], change[-24:]])
+    assert ends.max() <= 0.05, ends.max()
+    assert np.linalg.norm(velocity[0]) <= 0.05, velocity[0]
+    assert np.linalg.norm(velocity[-1]) <= 0.05, velocity[-1]
     feet = [walkfigures.play(walkfigures.keys_of(t), w.start_frame)[0] for t in w.feet]
     centre = sum(feet) / len(feet)
     assert abs(pos[0][0] - centre[0]) <= 0.01 and abs(pos[0][2] - centre[2]) <= 0.01, \
