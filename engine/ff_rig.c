@@ -3,6 +3,7 @@
 #include "ff_json_fields.h"
 #include "ff_terrain.h"
 
+#include <assert.h>
 #include <errno.h>
 #include <jansson.h>
 #include <stdio.h>
@@ -870,6 +871,53 @@ s_add_foot (ff_rig_t *rig, const char *name, ff_vec3 rest, const char *group)
     foot->group = g;
 }
 
+//  One of a template's upper-body nodes, named as the MEL tool's Character
+//  Setup names its locators (ffUpperNodeNames in
+//  clients/mel/footfallCharacter.mel): the body's name and `suffix`
+//  ("_ffPelvis", "_ffL_arm", ...), a knee pole target its foot's name and
+//  "_ffPole"; so a scene set up with the template's names has exactly the
+//  nodes its walk keys. `foot` is a knee's foot (-1 for the others, as
+//  parsed); the rest is the default (ff_rig_validate's) unless given.
+static void
+s_add_node (ff_rig_t *rig, ff_node_role_t role, const char *suffix, int side, int foot,
+            ff_vec3 rest)
+{
+    ff_rig_node_t *node = &rig->nodes[rig->node_count++];
+    *node = (ff_rig_node_t){.role = role, .side = side, .foot = foot, .rest = rest};
+    const char *stem = role == FF_NODE_KNEE ? rig->feet[foot].name : rig->body_name;
+    int length = snprintf (node->name, sizeof node->name, "%s%s", stem, suffix);
+    assert (length > 0 && length < (int) sizeof node->name); //  a template's names are short
+}
+
+//  The upper body each template declares: the biped's pelvis, chest, head,
+//  arms; the quadruped's pelvis (at its hind hips, where a four-legged
+//  character's pelvis is: the default, the pivot, is the middle of its
+//  back), head, shoulders and tail; the hexapod's and the spider's head
+//  (their legs hang from one rigid body, the body node itself: a pelvis
+//  would be that node again); and every template a knee pole target a foot.
+static void
+s_template_nodes (ff_rig_t *rig, ff_rig_template_t kind, double scale)
+{
+    ff_vec3 unset = ff_v3 (NAN, NAN, NAN);
+    rig->node_count = 0;
+    if (kind == FF_RIG_BIPED) {
+        s_add_node (rig, FF_NODE_PELVIS, "_ffPelvis", 0, -1, unset);
+        s_add_node (rig, FF_NODE_CHEST, "_ffChest", 0, -1, unset);
+        s_add_node (rig, FF_NODE_HEAD, "_ffHead", 0, -1, unset);
+        s_add_node (rig, FF_NODE_ARM, "_ffL_arm", 1, -1, unset);
+        s_add_node (rig, FF_NODE_ARM, "_ffR_arm", -1, -1, unset);
+    } else if (kind == FF_RIG_QUADRUPED) {
+        s_add_node (rig, FF_NODE_PELVIS, "_ffPelvis", 0, -1,
+                    ff_v3_scale (ff_v3 (0, 0.6, -0.4), scale));
+        s_add_node (rig, FF_NODE_HEAD, "_ffHead", 0, -1, unset);
+        s_add_node (rig, FF_NODE_SHOULDERS, "_ffShoulders", 0, -1, unset);
+        s_add_node (rig, FF_NODE_TAIL, "_ffTail", 0, -1, unset);
+    } else
+        s_add_node (rig, FF_NODE_HEAD, "_ffHead", 0, -1, unset);
+    for (int i = 0; i < rig->foot_count; i++)
+        s_add_node (rig, FF_NODE_KNEE, "_ffPole", 0, i, unset);
+}
+
 int
 ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *err)
 {
@@ -972,6 +1020,7 @@ ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *
     }
     rig->step_length *= scale;
     rig->step_height *= scale;
+    s_template_nodes (rig, kind, scale);
     return ff_rig_validate (rig, rig->name, err);
 }
 

@@ -145,7 +145,12 @@ int ff_rig_load (ff_rig_t *rig, const char *path, ff_err_t *err);
 //  One of the templates, sized in metres and multiplied by scale: a biped with
 //  hips about 1 m up, a quadruped about 1 m long, a hexapod and a spider about
 //  0.3 m across, each with a sole of its feet' size (the biped's 0.26 x 0.10 m,
-//  heel 0.06, ball 0.14). -1 when scale is not positive and finite.
+//  heel 0.06, ball 0.14) and an upper body, named as the MEL tool's Character
+//  Setup names its locators: the biped's pelvis, chest, head and two arms
+//  (biped_body_ffPelvis, ..., biped_body_ffL_arm), the quadruped's pelvis,
+//  head, shoulders and tail, the hexapod's and the spider's head, and a knee
+//  pole target on every foot (L_foot_ffPole, ...). -1 when scale is not
+//  positive and finite.
 int ff_rig_template (ff_rig_t *rig, ff_rig_template_t kind, double scale, ff_err_t *err);
 
 //  "natural" or "thesis" (the style's name in rig and walk files), and back:

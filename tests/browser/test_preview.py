@@ -24,7 +24,8 @@ each page showed:
   joins the hips; the "legs" check box hides and shows them; without the
   rig no legs are drawn;
 - a walk with upper-body nodes (the HERO biped and the DOG quadruped of
-  tests/cli/test_natural_upper.py) draws them as sticks: each node where
+  tests/cli/test_natural_upper.py, and every natural walk of a template:
+  each template declares an upper body) draws them as sticks: each node where
   its track puts it, the spine from the body's pivot through them, each arm
   hanging along its node's down 0.6 of the mean leg, the head's line along
   its forward (level, facing the heading), each knee target a cross with a
@@ -32,7 +33,8 @@ each page showed:
   side of the hip-foot line where the target is, one target moved behind
   and to the side by hand); without the rig the upper body is drawn all
   the same, Y up; the "upper body" check box hides and shows it; a walk
-  without nodes draws none and hides the box;
+  without nodes (a thesis walk, a template's rig file with its node fields
+  deleted) draws none and hides the box;
 - a terrain above the sample bound is decimated and the page says so;
 - text from the walk cannot end the page's <script> elements;
 - a screenshot is kept in build/test-artifacts/preview.png.
@@ -262,6 +264,17 @@ def pages(tmp_path_factory):
     ff("terrain", "gen", "plane", "--size", 2, "--separation", 0.05, "-o", plane)
     page("still", plane, ["--rig", "spider", "--steps", 0], frames=1, play=False, from_file=True,
          rig="spider")
+    # a natural walk of a rig without nodes: the quadruped template, its
+    # node fields deleted
+    bare = json.loads(ff("rig", "template", "quadruped").stdout)
+    for role in ("pelvis", "head", "shoulders", "tail"):
+        del bare[role]
+    for foot in bare["feet"]:
+        del foot["knee"]
+    bare_rig = directory / "bare.rig.json"
+    bare_rig.write_text(json.dumps(bare))
+    page("bare", hills, ["--rig", bare_rig, "--steps", 2], frames=4, play=False,
+         rig_file=bare_rig)
 
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     spec = {"pages": [{"html": str(html), "frames": frames_to_check(walk, frames),
@@ -296,7 +309,7 @@ def rig_from_meta(meta):
             "feet": meta["legs"]["feet"]}
 
 
-NAMES = ["biped", "stairs", "hexapod", "big", "still", "reach", "hero", "hero_bare", "dog"]
+NAMES = ["biped", "stairs", "hexapod", "big", "still", "reach", "hero", "hero_bare", "dog", "bare"]
 PLAYING = ["biped", "stairs", "hexapod", "big"]
 SOLES = ["stairs", "hexapod", "big", "still"]   # natural walks of a template: their soles
 
@@ -641,8 +654,15 @@ def test_without_the_rig_no_legs_are_drawn(pages):
     assert "legs run" not in page["how"]
 
 
-UPPER = ["hero", "hero_bare", "dog"]   # walks with upper-body nodes
-NO_UPPER = ["biped", "stairs", "hexapod", "big", "still", "reach"]
+# walks with upper-body nodes: the HERO's and the DOG's, and every natural
+# walk of a template (each declares an upper body); with the spine's
+# segments each draws (a biped's pivot, pelvis, chest, head and two arms; a
+# quadruped's pelvis and tail, shoulders and head; a hexapod's or a
+# spider's head)
+SPINES = {"hero": 5, "hero_bare": 5, "dog": 4, "stairs": 5, "reach": 5, "big": 4, "hexapod": 1,
+          "still": 1}
+UPPER = list(SPINES)
+NO_UPPER = ["biped", "bare"]   # a thesis walk; a rig without nodes
 
 
 def mean_leg(walk, rig):
@@ -688,7 +708,7 @@ def test_the_nodes_are_drawn_where_their_tracks_put_them(pages, name):
     tracks = {n["name"]: n for n in walk["nodes"]}
     want = spine_for(walk)
     roles = {n["role"] for n in walk["nodes"]}
-    assert len(want) == (5 if name.startswith("hero") else 4)
+    assert len(want) == SPINES[name]
     for shown in page["frames"]:
         frame, upper = shown["asked"], shown["upper"]
         assert upper != "missing" and upper is not None and upper["shown"], frame
@@ -704,9 +724,12 @@ def test_the_nodes_are_drawn_where_their_tracks_put_them(pages, name):
         for (a, b), (got_a, got_b) in zip(want, upper["spine"]):
             assert got_a == pytest.approx(at[a], abs=1e-5), (a, b, frame)
             assert got_b == pytest.approx(at[b], abs=1e-5), (a, b, frame)
+    names = {n["role"]: n["name"] for n in walk["nodes"]}
     if "tail" in roles:   # a quadruped: pelvis, tail behind the pivot; shoulders, head in front
         from_pivot = [pair for pair in want if None in pair]
-        assert from_pivot == [(None, "dog_pelvis"), (None, "dog_shoulders")]
+        assert from_pivot == [(None, names["pelvis"]), (None, names["shoulders"])]
+    if len(walk["feet"]) > 4:   # a hexapod's, a spider's: the pivot to the head
+        assert want == [(None, names["head"])]
     assert page["upperControl"] == {"checked": True, "hidden": False, "disabled": False}
     assert "the upper body is sticks" in page["how"]
 
@@ -717,7 +740,7 @@ def test_the_arms_hang_along_their_nodes_down(pages, name):
     _, up, _ = upper_axes(rig)
     length = ARM_FRACTION * mean_leg(walk, rig)
     arms = [n for n in walk["nodes"] if n["role"] == "arm"]
-    assert len(arms) == (0 if name == "dog" else 2)
+    assert len(arms) == (2 if len(walk["feet"]) <= 2 else 0)   # a biped's
     swung = 0
     for shown in page["frames"]:
         frame, upper = shown["asked"], shown["upper"]
@@ -732,7 +755,7 @@ def test_the_arms_hang_along_their_nodes_down(pages, name):
             assert got["hand"] == pytest.approx(hand, abs=1e-5), (arm["name"], frame)
             # the swing shows: the hand is off the plumb line by the arm's turn
             swung += abs(rot[0]) > 3
-    assert swung or name == "dog" or len(page["frames"]) < 4
+    assert swung or not arms or len(page["frames"]) < 4
 
 
 @pytest.mark.parametrize("name", UPPER)

@@ -159,12 +159,13 @@ def csv_curves(text):
 
 
 def json_curves(text):
-    """The walk JSON's keys as curves, played as its "interpolation" says
-    (a walk that says none is refused)."""
+    """The walk JSON's keys as curves (the feet's, the body's and the upper
+    body's nodes'), played as its "interpolation" says (a walk that says
+    none is refused)."""
     walk = json.loads(text)
     assert walk.get("interpolation") == "linear", "the walk does not say it plays linearly"
     curves = {}
-    for track in walk["feet"] + [walk["body"]]:
+    for track in walk["feet"] + [walk["body"]] + walk.get("nodes", []):
         for key in track["keys"]:
             for c, channel in enumerate(CHANNELS):
                 value = (key["pos"] + key["rot"])[c]

@@ -202,16 +202,26 @@ def test_rig_names_become_usd_identifiers_and_stay_gltf_names(hills, tmp_path):
     rig["body"]["name"] = "crowd:hips"
     rig["feet"][0]["name"] = "crowd:L_foot"
     rig["feet"][1]["name"] = "crowd_L_foot"  # the same identifier once ':' is '_'
+    # the template's upper body in the namespace too, a knee clashing likewise
+    upper = [rig[role] for role in ("pelvis", "chest", "head")] + rig["arms"]
+    for node in upper:
+        node["name"] = "crowd:" + node["name"]
+    rig["feet"][0]["knee"]["name"] = "crowd:L_pole"
+    rig["feet"][1]["knee"]["name"] = "crowd_L_pole"
     path = tmp_path / "rig.json"
     path.write_text(json.dumps(rig))
     code, out, err = run(["walk", "--terrain", hills, "--rig", path, "--steps", 2,
                           "--format", "usda"])
     assert code == EXIT_OK, err
     assert 'defaultPrim = "crowd_biped"' in out and '\ndef Xform "crowd_biped"\n' in out
-    for name in ("crowd_L_foot", "crowd_L_foot_2", "crowd_hips"):
+    for name in ("crowd_L_foot", "crowd_L_foot_2", "crowd_hips", "crowd_biped_body_ffPelvis",
+                 "crowd_biped_body_ffChest", "crowd_biped_body_ffHead",
+                 "crowd_biped_body_ffL_arm", "crowd_biped_body_ffR_arm", "crowd_L_pole",
+                 "crowd_L_pole_2"):
         assert f'    def Xform "{name}"\n' in out
     code, out, err = run(["walk", "--terrain", hills, "--rig", path, "--steps", 2,
                           "--format", "gltf"])
     assert code == EXIT_OK, err
     nodes = [node["name"] for node in json.loads(out)["nodes"]]
-    assert nodes == ["crowd:L_foot", "crowd_L_foot", "crowd:hips"]
+    assert nodes == ["crowd:L_foot", "crowd_L_foot", "crowd:hips"] + [
+        node["name"] for node in upper] + ["crowd:L_pole", "crowd_L_pole"]

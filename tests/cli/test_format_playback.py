@@ -8,7 +8,8 @@ The engine's path is the same walk made with `--key-tolerance 0`: every
 frame a key (the clearance search does not depend on the tolerance, so it
 is the very path the default keys approximate). At every frame of the walk,
 each foot and the body as the format plays it must be within 2 mm and 0.5
-degrees of that path. USD (our reader and TinyUSDZ) and glTF (Blender)
+degrees of that path; so must every upper-body node (each template declares
+some). USD (our reader and TinyUSDZ) and glTF (Blender)
 have the same check in tests/export/test_natural_playback.py.
 """
 
@@ -72,12 +73,18 @@ def frames_of(walk):
     return frames + ([last] if frames[-1] != last else [])
 
 
+def tracks_of(walk):
+    """Every track of a walk: the feet, the body, the upper body's nodes
+    (every template declares some)."""
+    return walk["feet"] + [walk["body"]] + walk.get("nodes", [])
+
+
 def worst_miss(curves, engine):
     """The largest position and rotation difference, over every node and
     every frame, between the curves as played and the engine's path; with
     where each was."""
     worst = {"position": (0.0, None), "degrees": (0.0, None)}
-    for track in engine["feet"] + [engine["body"]]:
+    for track in tracks_of(engine):
         keys = played(track)
         for frame in frames_of(engine):
             pos, rot = pose(curves, track["name"], frame)
@@ -97,10 +104,13 @@ def test_each_format_plays_the_engines_path(walks, name, fmt):
     walk, engine, texts = walks[name]
     assert walk["style"] == "natural" and walk["steps_done"] > 3, walk["warnings"]
     curves = DECODERS[fmt](texts[fmt])
-    nodes = [foot["name"] for foot in walk["feet"]] + [walk["body"]["name"]]
+    # the feet, the body and the template's upper body (a knee a foot)
+    nodes = [track["name"] for track in tracks_of(walk)]
+    assert len(walk["nodes"]) > len(walk["feet"])
+    assert [n["name"] for n in engine["nodes"]] == [n["name"] for n in walk["nodes"]]
     assert {node for node, _ in curves} == set(nodes)
     # every key of the JSON, no more: the format carries the walk's keys
-    for track in walk["feet"] + [walk["body"]]:
+    for track in tracks_of(walk):
         times = sorted({float(k["frame"]) for k in track["keys"]})
         for channel in maya_curves.CHANNELS:
             assert curves[(track["name"], channel)].times == times, (track["name"], channel)

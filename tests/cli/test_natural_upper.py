@@ -4,8 +4,9 @@ body and feet and locked to the gait (docs/how-walks-are-made.md, "The
 upper body"). Measured from the walk JSON alone: the pelvis yaws with the
 stride and the chest against it, the arms swing opposite their side's
 legs, the head stays level facing the heading, the knee targets lie in
-front of the knees; the thesis style keys none; the file round-trips
-through the C reader; bad node fields are refused by name.
+front of the knees; every template declares an upper body and walks it;
+the thesis style keys none; the file round-trips through the C reader; bad
+node fields are refused by name.
 """
 
 import json
@@ -158,6 +159,55 @@ def test_a_quadrupeds_shoulders_tail_and_knees(terrain, tmp_path):
     tail, _ = played(tracks["dog_tail"], frames)
     assert all((head[k] - body[k]) @ rots[k][:, 2] > 0.4 for k in range(len(frames)))
     assert all((tail[k] - body[k]) @ rots[k][:, 2] < -0.4 for k in range(len(frames)))
+
+
+# Each template's upper body (docs/rig-format.md, "The templates"): the body's
+# name and the role's suffix, a knee pole target per foot after its foot
+TEMPLATE_UPPER = {
+    "biped": [("pelvis", "_ffPelvis"), ("chest", "_ffChest"), ("head", "_ffHead"),
+              ("arm", "_ffL_arm"), ("arm", "_ffR_arm")],
+    "quadruped": [("pelvis", "_ffPelvis"), ("head", "_ffHead"), ("shoulders", "_ffShoulders"),
+                  ("tail", "_ffTail")],
+    "hexapod": [("head", "_ffHead")],
+    "spider": [("head", "_ffHead")],
+}
+
+
+@pytest.mark.parametrize("kind", sorted(TEMPLATE_UPPER))
+def test_a_template_walk_keys_every_node_it_declares(terrain, tmp_path, kind):
+    """A template walks (natural, the default) with a track for each node
+    the template declares, in its order, each spanning the walk; the rest
+    of the walk is the walk of the template without them. With --style
+    thesis it keys none: no "nodes" key, the bytes of the template without
+    them."""
+    small = kind in ("hexapod", "spider")
+    ground = terrain("plane", 6, 0.02) if small else terrain("hills", 12, 0.05)
+    rig = json.loads(run_ok(["rig", "template", kind]))
+    body = rig["body"]["name"]
+    declared = [(body + suffix, role) for role, suffix in TEMPLATE_UPPER[kind]]
+    declared += [(foot["name"] + "_ffPole", "knee") for foot in rig["feet"]]
+    assert [foot["knee"]["name"] for foot in rig["feet"]] == [n for n, r in declared
+                                                                 if r == "knee"]
+    w, _ = walk(ground, kind, "--steps", 6)
+    assert w["steps_done"] == 6, w["warnings"]
+    assert [(n["name"], n["role"]) for n in w["nodes"]] == declared
+    assert [n["foot"] for n in w["nodes"] if n["role"] == "knee"] == \
+        [f["name"] for f in w["feet"]]
+    for n in w["nodes"]:
+        assert len(n["keys"]) >= 2, n["name"]
+        assert n["keys"][0]["frame"] == w["start_frame"] and n["keys"][-1]["frame"] == w["end_frame"]
+    bare = json.loads(json.dumps(rig))
+    for role in ("pelvis", "chest", "head", "shoulders", "tail", "arms"):
+        bare.pop(role, None)
+    for foot in bare["feet"]:
+        del foot["knee"]
+    bare_path = rig_file(tmp_path, bare)
+    without, _ = walk(ground, bare_path, "--steps", 6)
+    assert "nodes" not in without and dict(w, nodes=None) == dict(without, nodes=None)
+    thesis, text = walk(ground, kind, "--steps", 6, "--style", "thesis")
+    assert "nodes" not in thesis and '"nodes"' not in text
+    assert list(thesis)[list(thesis).index("body") + 1] == "warnings"
+    assert text == walk(ground, bare_path, "--steps", 6, "--style", "thesis")[1]
 
 
 @pytest.mark.parametrize("change, message", [

@@ -26,8 +26,10 @@ FEET_PER_GROUP = {"biped": 1, "quadruped": 1, "hexapod": 3, "spider": 4}
 GROUPS = {"biped": 2, "quadruped": 4, "hexapod": 2, "spider": 2}
 TOP_KEYS = ["format", "version", "terrain", "rig", "fps", "start_frame", "end_frame",
             "steps_done", "rotation_order", "steps", "feet", "body", "warnings"]
-# a natural walk (the default) also says how it plays back
-NATURAL_KEYS = TOP_KEYS[:9] + ["style", "interpolation", "key_tolerance"] + TOP_KEYS[9:]
+# a natural walk (the default) also says how it plays back, and of a rig
+# declaring an upper body (every template does) has its nodes after the body
+NATURAL_KEYS = TOP_KEYS[:9] + ["style", "interpolation", "key_tolerance"] + TOP_KEYS[9:12] \
+    + ["nodes"] + TOP_KEYS[12:]
 STEP_KEYS = ["foot", "group", "start", "mid", "end", "normal_start", "normal_end",
              "start_frame", "end_frame"]
 
@@ -81,6 +83,14 @@ def test_default_output_is_the_walk_json_with_every_field_in_order(biped_plane, 
     assert all(list(step) == STEP_KEYS for step in walk["steps"])
     if style == "natural":
         assert walk["style"] == "natural" and walk["interpolation"] == "linear"
+        assert [(n["name"], n["role"]) for n in walk["nodes"]] == [
+            ("biped_body_ffPelvis", "pelvis"), ("biped_body_ffChest", "chest"),
+            ("biped_body_ffHead", "head"), ("biped_body_ffL_arm", "arm"),
+            ("biped_body_ffR_arm", "arm"), ("L_foot_ffPole", "knee"), ("R_foot_ffPole", "knee")]
+        assert all(list(n) == ["name", "role"] + (["side"] if n["role"] == "arm" else [])
+                   + (["foot"] if n["role"] == "knee" else []) + ["keys"] for n in walk["nodes"])
+    else:
+        assert "nodes" not in walk   # a thesis walk keys no upper body
 
 
 def test_walk_names_the_terrain_by_its_content_id(biped_plane, biped_walk):

@@ -117,9 +117,62 @@ def test_the_specs_layout_and_defaults():
         DeclaredNode("L_pole", "knee", foot="L_foot")]
     assert [n.role for n in made.nodes()] == ["pelvis", "chest", "head", "arm", "arm", "knee"]
     assert Rig.from_json(text) == made and Rig.from_json(text).to_json() == text
-    # without nodes, nothing is written and nothing is listed: a template's bytes
-    assert rig.nodes() == [] and rig.arms == [] and rig.pelvis is None
-    assert '"arms"' not in rig.to_json() and '"knee"' not in rig.to_json()
+    # without nodes, nothing is written and nothing is listed
+    plain = Rig(name="biped", body=rig.body, feet=[RigFoot(f.name, f.rest, f.group)
+                                                    for f in rig.feet],
+                step_length=rig.step_length)
+    assert plain.nodes() == [] and plain.arms == [] and plain.pelvis is None
+    assert '"arms"' not in plain.to_json() and '"knee"' not in plain.to_json()
+    assert '"pelvis"' not in plain.to_json()
+
+
+# Each template's upper body (ff_rig.c's s_template_nodes): named as the MEL
+# tool's Character Setup names its locators for a body and feet of the
+# template's names, the body's name then "_ffPelvis", ...; a foot's name
+# then "_ffPole"
+TEMPLATE_NODES = {
+    "biped": [("pelvis", "_ffPelvis"), ("chest", "_ffChest"), ("head", "_ffHead"),
+              ("arm", "_ffL_arm", "left"), ("arm", "_ffR_arm", "right")],
+    "quadruped": [("pelvis", "_ffPelvis"), ("head", "_ffHead"),
+                  ("shoulders", "_ffShoulders"), ("tail", "_ffTail")],
+    "hexapod": [("head", "_ffHead")],
+    "spider": [("head", "_ffHead")],
+}
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_every_template_declares_its_upper_body(kind):
+    """The template's nodes, in the engine's order, a knee pole target for
+    every foot; their rests the engine's defaults but the quadruped's pelvis,
+    at its hind hips (its pivot is the middle of its back), at every scale;
+    the bytes the command writes."""
+    for scale in (1.0, 0.5, 3.7):
+        rig = Rig.template(kind, scale)
+        body = f"{kind}_body"
+        want = [DeclaredNode(body + suffix, role, *side) for role, suffix, *side in
+                TEMPLATE_NODES[kind]]
+        want += [DeclaredNode(f.name + "_ffPole", "knee", foot=f.name) for f in rig.feet]
+        assert [n._replace(rest=None) for n in rig.nodes()] == want
+        assert all(n.rest is not None for n in rig.nodes() if n.role != "knee")
+        text = footfall(["rig", "template", kind, "--scale", repr(scale)]).stdout.decode()
+        assert rig.to_json() == text
+        assert text.count('"knee": {"name": ') == len(rig.feet)
+        # the rests a rig leaving them out gets (from the written hips, at
+        # float32: to their precision)
+        raw = json.loads(text)
+        for role in SINGLE:
+            if role in raw and not (kind == "quadruped" and role == "pelvis"):
+                del raw[role]["rest"]
+        for arm in raw.get("arms", []):
+            del arm["rest"]
+        defaulted = Rig.from_json(json.dumps(raw)).nodes()
+        assert [n._replace(rest=None) for n in defaulted] == want
+        for got, node in zip(defaulted, rig.nodes()):
+            assert got.rest == pytest.approx(node.rest, rel=1e-6, abs=1e-9), got
+        if kind == "quadruped":
+            assert rig.pelvis.rest == (0.0, f32(0.6 * scale), f32(-0.4 * scale))
+            hind = [f.hip for f in rig.feet if f.hip[2] < 0]
+            assert rig.pelvis.rest == pytest.approx(tuple(sum(v) / 2 for v in zip(*hind)))
 
 
 def test_a_quadrupeds_defaults():

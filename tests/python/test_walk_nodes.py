@@ -95,11 +95,19 @@ def test_the_nodes_are_the_rigs_in_its_order(hero_text, rigs, terrains):
         ("knee", "LF"), ("knee", "RH")]
 
 
-def test_walks_without_nodes_have_no_nodes_key(terrains, rigs):
-    """A thesis walk keys no upper body, and a rig without nodes keys none:
+def test_walks_without_nodes_have_no_nodes_key(terrains, rigs, tmp_path):
+    """A thesis walk keys no upper body (the templates' nodes neither), and a
+    rig without nodes (the biped template with its nodes deleted) keys none:
     no "nodes" in the file, an empty list in the model, the bytes as
     before."""
-    for rig, options in ((rigs["hero"], ("--style", "thesis")), ("biped", ())):
+    bare = json.loads(Rig.template("biped").to_json())
+    for key in ("pelvis", "chest", "head", "arms"):
+        del bare[key]
+    for foot in bare["feet"]:
+        del foot["knee"]
+    (tmp_path / "bare.json").write_text(json.dumps(bare))
+    for rig, options in ((rigs["hero"], ("--style", "thesis")), ("biped", ("--style", "thesis")),
+                         ("quadruped", ("--style", "thesis")), (tmp_path / "bare.json", ())):
         text = walk_text(terrains["hills"], rig, "--steps", 3, *options)
         assert b'"nodes"' not in text
         walk = Walk.from_json(text)
@@ -107,6 +115,22 @@ def test_walks_without_nodes_have_no_nodes_key(terrains, rigs):
         assert len(walk.tracks()) == len(walk.feet) + 1
         with pytest.raises(KeyError):
             walk.node("pelvis")
+
+
+@pytest.mark.parametrize("kind", ["biped", "quadruped", "hexapod", "spider"])
+def test_a_template_walk_keys_every_node_the_template_declares(terrains, kind):
+    """The template walks (natural, the default) with a track for each of
+    its nodes, in the rig's order, each with keys, read and written back
+    byte for byte."""
+    terrain = terrains["hills"] if kind in ("biped", "quadruped") else terrains["fine"]
+    text = walk_text(terrain, kind, "--steps", 6)
+    walk = Walk.from_json(text)
+    assert walk.to_json().encode() == text
+    declared = Rig.template(kind).nodes()
+    assert sum(n.role == "knee" for n in declared) == len(walk.feet)
+    assert [(n.name, n.role, n.side, n.foot) for n in walk.nodes] == \
+        [(n.name, n.role, n.side, n.foot) for n in declared]
+    assert all(n.keys for n in walk.nodes) and walk.steps_done == 6, walk.warnings
 
 
 SPEC = """\

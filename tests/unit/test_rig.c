@@ -33,6 +33,33 @@ test_rig_templates_are_sized_and_round_trip (void)
         FF_CHECK_MSG (ff_rig_parse (&back, out.data, out.length, names[k], &err) == 0, "%s",
                       err.message);
         FF_CHECK (memcmp (&rig, &back, sizeof rig) == 0);
+        //  the upper body each declares (the MEL tool's names): the single
+        //  roles and arms, then a knee pole target a foot
+        static const char *const upper[FF_RIG_TEMPLATE_COUNT] = {
+            "pelvis:_ffPelvis chest:_ffChest head:_ffHead arm:_ffL_arm arm:_ffR_arm",
+            "pelvis:_ffPelvis head:_ffHead shoulders:_ffShoulders tail:_ffTail",
+            "head:_ffHead", "head:_ffHead"};
+        char listed[512] = "";
+        int singles = rig.node_count - rig.foot_count;
+        for (int n = 0; n < singles; n++) {
+            const ff_rig_node_t *node = &rig.nodes[n];
+            const char *suffix = node->name + strlen (rig.body_name);
+            FF_CHECK (strncmp (node->name, rig.body_name, strlen (rig.body_name)) == 0);
+            snprintf (listed + strlen (listed), sizeof listed - strlen (listed), "%s%s:%s",
+                      n ? " " : "", ff_node_role_name (node->role), suffix);
+            FF_CHECK (node->role == FF_NODE_ARM ? node->side == (suffix[3] == 'L' ? 1 : -1)
+                                                : node->side == 0);
+        }
+        FF_CHECK_MSG (strcmp (listed, upper[k]) == 0, "%s: %s", names[k], listed);
+        for (int i = 0; i < rig.foot_count; i++) {
+            const ff_rig_node_t *knee = &rig.nodes[singles + i];
+            char want[FF_RIG_NAME_MAX];
+            snprintf (want, sizeof want, "%s_ffPole", rig.feet[i].name);
+            FF_CHECK (knee->role == FF_NODE_KNEE && knee->foot == i);
+            FF_CHECK_MSG (strcmp (knee->name, want) == 0, "%s", knee->name);
+        }
+        if (kind == FF_RIG_QUADRUPED) //  its pelvis at its hind hips
+            FF_CHECK (rig.nodes[0].rest.y == rig.pivot.y && rig.nodes[0].rest.z == (float) -0.4);
         //  scaled: every length scales
         ff_rig_t big;
         FF_CHECK (ff_rig_template (&big, kind, 3, &err) == 0);

@@ -308,7 +308,9 @@ class Rig:
     of the mean leg for two feet or fewer and 1% for more, ``sway`` 3% and
     none, ``duty_factor`` the larger of 0.6 and 1 - 1/groups, at most 0.95);
     the upper body's nodes, each a ``RigNode`` (or a dict of its fields) and
-    none unless given: ``pelvis`` (at rest, by default, at the body's
+    none unless given (a template declares its own, named as the MEL tool's
+    Character Setup names them: ``Rig.template("biped").nodes()``):
+    ``pelvis`` (at rest, by default, at the body's
     pivot), ``chest`` (0.35 of the mean leg above it), ``head`` (a biped's
     0.7 of the leg above it; with more feet a quarter leg in front of the
     fore hips and 0.2 of the leg up), ``shoulders`` (the mean of the fore
@@ -753,8 +755,8 @@ class Rig:
     @classmethod
     def template(cls, kind, scale=1.0):
         """One of the templates (biped, quadruped, hexapod, spider), every
-        length multiplied by ``scale``: the rig ``footfall rig template KIND
-        --scale S`` prints."""
+        length multiplied by ``scale``, with its upper body (``nodes()``): the
+        rig ``footfall rig template KIND --scale S`` prints."""
         if kind not in TEMPLATES:
             raise FootfallError("bad_input", f"'{kind}' is not a template (biped, quadruped, "
                                 "hexapod, spider)")
@@ -900,6 +902,35 @@ def _template(cls, kind, scale):
     rig.sole = RigSole(*(x * scale for x in sole))
     rig.reach = rig.com = None
     rig.bob, rig.sway, rig.duty_factor = bob * scale, sway * scale, duty_factor
-    rig.pelvis = rig.chest = rig.head = rig.shoulders = rig.tail = rig.arms = None
+    _template_nodes(rig, kind, scale)
     rig._check(kind)
     return rig
+
+
+def _template_nodes(rig, kind, scale):
+    """ff_rig.c's s_template_nodes: the upper body a template declares,
+    named as the MEL tool's Character Setup names its locators (the body's
+    name and "_ffPelvis", "_ffChest", "_ffHead", "_ffShoulders", "_ffTail",
+    "_ffL_arm", "_ffR_arm"; a knee pole target its foot's name and
+    "_ffPole"): the biped's pelvis, chest, head and arms; the quadruped's
+    pelvis (at its hind hips), head, shoulders and tail; the hexapod's and
+    the spider's head; every template's knees. The rests are the
+    defaults, but for the quadruped's pelvis."""
+    body = rig.body.name
+    rig.pelvis = rig.chest = rig.head = rig.shoulders = rig.tail = None
+    rig.arms = None
+    if kind == "biped":
+        rig.pelvis = RigNode(body + "_ffPelvis")
+        rig.chest = RigNode(body + "_ffChest")
+        rig.head = RigNode(body + "_ffHead")
+        rig.arms = [RigNode(body + "_ffL_arm", side="left"),
+                    RigNode(body + "_ffR_arm", side="right")]
+    elif kind == "quadruped":
+        rig.pelvis = RigNode(body + "_ffPelvis", (0.0 * scale, 0.6 * scale, -0.4 * scale))
+        rig.head = RigNode(body + "_ffHead")
+        rig.shoulders = RigNode(body + "_ffShoulders")
+        rig.tail = RigNode(body + "_ffTail")
+    else:
+        rig.head = RigNode(body + "_ffHead")
+    for foot in rig.feet:
+        foot.knee = RigNode(foot.name + "_ffPole")
