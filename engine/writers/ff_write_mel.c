@@ -211,8 +211,81 @@ s_header (const ff_walk_t *walk, ff_buf_t *out)
                  "// xyz, Maya's default). Source this file in Maya (File > Source Script).\n");
 }
 
+//  The rig fields that declare the walk's upper-body nodes, for the hint
+//  below: "pelvis, head and arms fields and each foot's knee".
+static void
+s_node_fields (const ff_walk_t *walk, ff_buf_t *out)
+{
+    const ff_rig_t *rig = &walk->rig;
+    const char *fields[FF_NODE_ROLE_COUNT];
+    int count = 0;
+    bool knees = false;
+    for (int n = 0; n < walk->node_count && n < rig->node_count; n++) {
+        ff_node_role_t role = rig->nodes[n].role;
+        const char *field = role == FF_NODE_ARM ? "arms" : ff_node_role_name (role);
+        if (role == FF_NODE_KNEE)
+            knees = true;
+        else if (count == 0 || strcmp (fields[count - 1], field) != 0)
+            fields[count++] = field;
+    }
+    for (int f = 0; f < count; f++)
+        ff_buf_printf (out, "%s%s", f == 0 ? "" : f + 1 < count ? ", " : " and ", fields[f]);
+    ff_buf_puts (out, count == 0 ? "" : count == 1 ? " field" : " fields");
+    ff_buf_puts (out, !knees ? "" : count ? " and each foot's knee" : "each foot's knee");
+}
+
+//  A walk that keys upper-body nodes: when one of them is not in the scene,
+//  the error says how to have them, or how to do without them (a template
+//  walk keys its template's nodes, which a scene set up before them lacks).
+//  The nodes come from the MEL tool's Character Setup (its Upper body boxes,
+//  for a body and feet of the rig's names); a rig without its node fields,
+//  or the thesis style, keys the feet and the body only.
+static void
+s_upper_hint (const ff_walk_t *walk, ff_buf_t *out)
+{
+    const ff_rig_t *rig = &walk->rig;
+    int listed = 0;
+    for (int n = rig->foot_count + 1; n < ff__walk_track_count (walk); n++) {
+        if (s_node_track (walk, n)->count == 0)
+            continue;
+        ff_buf_puts (out, listed++ ? ", " : "    string $ffUpper[] = {");
+        s_string (out, s_node_name (walk, n));
+    }
+    if (listed == 0)
+        return;
+    ff_rig_template_t kind;
+    bool from_template = ff_rig_template_from_name (rig->name, &kind) == 0;
+    ff_buf_puts (out, "};\n"
+                      "    int $ffUpperMissing = 0;\n"
+                      "    for ($ffNode in $ffUpper)\n"
+                      "        if (!`objExists $ffNode`)\n"
+                      "            $ffUpperMissing = 1;\n"
+                      "    if ($ffUpperMissing)\n"
+                      "        $ffProblems += ");
+    ff_buf_t hint;
+    ff_buf_init (&hint, 0);
+    ff_buf_puts (&hint, "\nThe rig's upper-body nodes are missing (a natural walk keys them too)."
+                        " Make them with the Footfall tool's Character Setup: its Upper body "
+                        "boxes build a locator for each, named after the body or its foot as "
+                        "the rig names them. Or walk a rig without them: ");
+    if (from_template)
+        ff_buf_printf (&hint, "footfall rig template %s -o rig.json, delete its ", rig->name);
+    else
+        ff_buf_puts (&hint, "delete the rig file's ");
+    s_node_fields (walk, &hint);
+    ff_buf_puts (&hint, from_template ? ", and walk with --rig rig.json" : ", and walk again");
+    ff_buf_puts (&hint, " (or with --style thesis, which keys the feet and the body only).");
+    if (hint.failed)
+        out->failed = true;
+    else
+        s_string (out, hint.data);
+    ff_buf_free (&hint);
+    ff_buf_puts (out, ";\n");
+}
+
 //  The checks that run before anything is keyed: every node exists and is
-//  unique, every channel exists and is unlocked. One error lists them all.
+//  unique, every channel exists and is unlocked. One error lists them all,
+//  and when an upper-body node is missing, how to have it or do without.
 static void
 s_checks (const ff_walk_t *walk, ff_buf_t *out)
 {
@@ -249,7 +322,9 @@ s_checks (const ff_walk_t *walk, ff_buf_t *out)
                  "            else if (`getAttr -lock $ffPlug`)\n"
                  "                $ffProblems += \"\\n  \" + $ffPlug + \" is locked\";\n"
                  "        }\n"
-                 "    }\n"
+                 "    }\n");
+    s_upper_hint (walk, out);
+    ff_buf_puts (out,
                  "    if ($ffProblems != \"\")\n"
                  "        error (\"Footfall: nothing was keyed:\" + $ffProblems);\n"
                  "    for ($ffNode in $ffNodes)\n"

@@ -23,8 +23,8 @@ import pytest
 import melcheck
 from conftest import compare_golden, run
 from melrun import MelArray
-from test_golden_walks import (CASES, assert_keys_match, assert_plays, set_up_character, walk,
-                               walk_json)
+from test_golden_walks import (CASES, FACING_PLUS_Z, assert_keys_match, assert_plays,
+                               set_up_character, walk, walk_json)
 
 ALL_PARTS = ("pelvis", "chest", "head", "arms", "knees")
 UPPER = ["hero:hips_ctrl_ffPelvis", "hero:hips_ctrl_ffChest", "hero:hips_ctrl_ffHead",
@@ -174,6 +174,11 @@ def test_missing_upper_body_nodes_are_reported_before_anything_is_keyed(tool, te
     [message] = tool.dialogs()
     assert "nothing was keyed" in message
     assert f"{UPPER[2]} does not exist" in message and f"{POLES[1]} does not exist" in message
+    # and how to have them, or do without
+    assert "the rig's upper-body nodes are missing" in message
+    assert "make them with Character Setup (tick its Upper body boxes" in message
+    assert "or delete their fields from the rig file" in message
+    assert "or walk with Style thesis" in message
     assert tool.footfall_argv("walk") is None
     assert tool.maya.key_count() == 0
 
@@ -199,6 +204,11 @@ def test_the_walk_script_reports_missing_nodes_before_keying(tool, footfall, ter
     for node in (UPPER[0], UPPER[4], POLES[0]):
         assert f"{node} does not exist" in message
     assert f"{UPPER[1]}.rotateY is locked" in message
+    # how to have them (the rig is not a template's: its own file, edited)
+    assert ("The rig's upper-body nodes are missing (a natural walk keys them too). Make them "
+            "with the Footfall tool's Character Setup") in message
+    assert ("Or walk a rig without them: delete the rig file's pelvis, chest, head and arms "
+            "fields and each foot's knee, and walk again (or with --style thesis") in message
     assert tool.maya.key_count() == 0 and tool.maya.chunks == []
     # through the panel's runner: the same, said in a dialog
     assert "found the rig's nodes unfit" in tool.call("ffSourceWalk", str(out))
@@ -296,3 +306,94 @@ def test_the_rig_written_with_nodes_is_footfalls_layout(tool, footfall, terrains
                       MelArray("string", ["L", "R"]), MelArray("string", ["L", "R"]), 1.0, 0.1,
                       "upright")
     assert plain.endswith('  "body_mode": "upright"\n}\n') and "knee" not in plain
+
+
+# ---------------------------------------------------------------------------
+# The templates' upper body (ff_rig.c's s_template_nodes): every template
+# declares nodes, which its walk MEL checks before keying
+
+TEMPLATES = ("biped", "quadruped", "hexapod", "spider")
+
+
+def template_scene(tool, footfall, kind):
+    """A scene of the template's own names, in metres, facing +Z: its body
+    at its pivot, its feet at their rest places. The template's rig file."""
+    rig = json.loads(run(footfall, "rig", "template", kind).stdout)
+    maya = tool.maya
+    maya.units["linear"] = "m"
+    maya.add_node(rig["body"]["name"], "transform", rig["body"]["pivot"],
+                  matrix=FACING_PLUS_Z + [0, 0, 0, 1])
+    for foot in rig["feet"]:
+        maya.add_node(foot["name"], "ikHandle", foot["rest"])
+    return rig
+
+
+def declared_nodes(rig):
+    """A rig file's upper-body nodes, in a walk's order: the single roles,
+    the arms, then the feet's knees."""
+    names = [rig[role]["name"] for role in ("pelvis", "chest", "head", "shoulders", "tail")
+             if role in rig]
+    names += [arm["name"] for arm in rig.get("arms", [])]
+    return names + [foot["knee"]["name"] for foot in rig["feet"] if "knee" in foot]
+
+
+def template_walk(footfall, terrains, kind, tmp_path, fmt, *options, rig=None):
+    """The walk of a template (or of the rig file `rig`, one of its kind) as
+    footfall writes it, in `fmt`: 4 steps from where it stands, on a
+    terrain fine enough for it."""
+    small = kind in ("hexapod", "spider")
+    out = tmp_path / f"walk_{len(list(tmp_path.iterdir()))}.{fmt}"
+    run(footfall, "walk", "--terrain", terrains["fine" if small else "hills"], "--rig",
+        rig or kind, "--steps", 4, "--format", fmt, "-o", out, *options)
+    return out
+
+
+@pytest.mark.parametrize("kind", TEMPLATES)
+def test_a_template_walk_refuses_a_scene_without_its_nodes_and_says_how(kind, tool, footfall,
+                                                                        terrains, tmp_path):
+    """The template's walk MEL sourced into a scene with its feet and body
+    but not its upper body (set up before templates had one): one error
+    names every missing node and says how to fix it, nothing is keyed; and
+    the fix it gives works: the template written out, its node fields
+    deleted, walks in the same scene, keying the feet and the body."""
+    rig = template_scene(tool, footfall, kind)
+    maya = tool.maya
+    script = template_walk(footfall, terrains, kind, tmp_path, "mel")
+    with pytest.raises(Exception) as raised:
+        tool.it.run_source(script.read_text())
+    message = str(raised.value)
+    assert "Footfall: nothing was keyed:" in message
+    for name in declared_nodes(rig):
+        assert f"{name} does not exist" in message
+    for name in [rig["body"]["name"]] + [f["name"] for f in rig["feet"]]:
+        assert f"{name} does not exist" not in message
+    fields = {"biped": "pelvis, chest, head and arms fields",
+              "quadruped": "pelvis, head, shoulders and tail fields",
+              "hexapod": "head field", "spider": "head field"}[kind]
+    assert ("The rig's upper-body nodes are missing (a natural walk keys them too). Make them "
+            "with the Footfall tool's Character Setup: its Upper body boxes build a locator "
+            "for each") in message
+    assert (f"Or walk a rig without them: footfall rig template {kind} -o rig.json, delete its "
+            f"{fields} and each foot's knee, and walk with --rig rig.json (or with --style "
+            "thesis, which keys the feet and the body only).") in message
+    assert maya.key_count() == 0 and maya.chunks == []
+    # the fix, as it says
+    run(footfall, "rig", "template", kind, "-o", tmp_path / "rig.json")
+    bare = json.loads((tmp_path / "rig.json").read_text())
+    for role in ("pelvis", "chest", "head", "shoulders", "tail", "arms"):
+        bare.pop(role, None)
+    for foot in bare["feet"]:
+        del foot["knee"]
+    (tmp_path / "rig.json").write_text(json.dumps(bare))
+    script = template_walk(footfall, terrains, kind, tmp_path, "mel", rig=tmp_path / "rig.json")
+    tool.it.run_source(script.read_text())
+    assert maya.key_count() > 0
+    assert {node for node, _ in maya.keys} == {rig["body"]["name"]} | {
+        f["name"] for f in rig["feet"]}
+    # and a thesis walk of the template keys no upper body, so needs none
+    for key in list(maya.keys):
+        del maya.keys[key]
+    script = template_walk(footfall, terrains, kind, tmp_path, "mel", "--style", "thesis")
+    tool.it.run_source(script.read_text())
+    assert {node for node, _ in maya.keys} == {rig["body"]["name"]} | {
+        f["name"] for f in rig["feet"]}
