@@ -189,9 +189,14 @@ def test_the_session_number_is_mayas_process_id(tool):
 
 
 def test_setting_up_again_replaces_every_locator(tool, tmp_path):
+    """The target and central locators, and the upper body's the panel
+    ticks by default (the biped template's: pelvis, chest, head, arms, knee
+    pole targets): a second setup makes them again, no more."""
     maya = biped(tool, tmp_path)
     first = sorted(n for n in maya.nodes if "_ff" in n)
-    assert first == ["L_ffTarget", "R_ffTarget", "hips_ffCentre1"]
+    assert first == ["L_ffPole", "L_ffTarget", "R_ffPole", "R_ffTarget", "hips_ffCentre1",
+                     "hips_ffChest", "hips_ffHead", "hips_ffL_arm", "hips_ffPelvis",
+                     "hips_ffR_arm"]
     tool.call("footfallCharacterSetup")
     assert sorted(n for n in maya.nodes if "_ff" in n) == first
 

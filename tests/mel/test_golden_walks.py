@@ -70,13 +70,15 @@ CASES = {
 
 #: Character Setup's upper-body boxes, by part.
 UPPER_BOXES = {"pelvis": "footfallCharPelvisBox", "chest": "footfallCharChestBox",
-               "head": "footfallCharHeadBox", "arms": "footfallCharArmsBox",
+               "head": "footfallCharHeadBox", "shoulders": "footfallCharShouldersBox",
+               "tail": "footfallCharTailBox", "arms": "footfallCharArmsBox",
                "knees": "footfallCharKneesBox"}
 
 
 def set_up_character(tool, case, rig_path, upper=()):
     """Build the case's character, fill in Character Setup (ticking the
-    upper-body boxes of `upper`, parts of UPPER_BOXES) and press Set Up
+    upper-body boxes of `upper`, parts of UPPER_BOXES, and unticking the
+    others; None leaves them as Load Selection set them) and press Set Up
     Character; the rig file's text."""
     maya = tool.maya
     maya.units["linear"] = case["units"]
@@ -93,8 +95,9 @@ def set_up_character(tool, case, rig_path, upper=()):
     tool.field("footfallCharStepField", "value2", case["step"][1])
     tool.field("footfallCharBodyModeMenu", "value", case["mode"])
     tool.field("footfallCharRigField", "text", str(rig_path))
-    for part in upper:
-        tool.field(UPPER_BOXES[part], "value1", 1)
+    if upper is not None:
+        for part, box in UPPER_BOXES.items():
+            tool.field(box, "value1", int(part in upper))
     tool.call("footfallCharacterSetup")
     assert tool.dialogs() == []
     return rig_path.read_text()

@@ -194,8 +194,12 @@ def test_a_walk_is_one_undo_step(tool, terrains, tmp_path):
     # the script's summary: a natural biped's lead-in (ceil 1.25 steps), 4
     # steps of 12 frames, the last foot flat (ceil 0.2 step), its body
     # coming to rest (ceil 1.25 steps)
+    # (the nodes: the feet, the body, then the upper body Character Setup
+    # ticks by default, the biped template's)
     label = tool.value("footfallWalkStatus", "label")
-    summary = re.search(r"Keyed hips L R: 24 fps, frames 1 to (\d+), 4 steps\. Script: ", label)
+    summary = re.search(r"Keyed hips L R L_ffPole R_ffPole hips_ffPelvis hips_ffChest "
+                        r"hips_ffHead hips_ffL_arm hips_ffR_arm: 24 fps, frames 1 to (\d+), "
+                        r"4 steps\. Script: ", label)
     assert summary and int(summary.group(1)) == 1 + 15 + 4 * 12 + 3 + 15, label
 
 

@@ -310,7 +310,7 @@ def test_the_rig_written_with_nodes_is_footfalls_layout(tool, footfall, terrains
 
 # ---------------------------------------------------------------------------
 # The templates' upper body (ff_rig.c's s_template_nodes): every template
-# declares nodes, which its walk MEL checks before keying
+# declares nodes, named as Character Setup names its locators
 
 TEMPLATES = ("biped", "quadruped", "hexapod", "spider")
 
@@ -346,6 +346,49 @@ def template_walk(footfall, terrains, kind, tmp_path, fmt, *options, rig=None):
     run(footfall, "walk", "--terrain", terrains["fine" if small else "hills"], "--rig",
         rig or kind, "--steps", 4, "--format", fmt, "-o", out, *options)
     return out
+
+
+@pytest.mark.parametrize("kind", TEMPLATES)
+def test_character_setup_builds_the_nodes_a_template_walk_keys(kind, tool, footfall, terrains,
+                                                               tmp_path):
+    """A scene of a template's names, set up with Character Setup's boxes as
+    Load Selection leaves them for that many feet: the rig file declares the
+    template's upper body by the template's names, a locator for each is at
+    the top of the scene, and the template's own walk MEL keys every node
+    of it (the same keys as its JSON) with nothing refused."""
+    rig = template_scene(tool, footfall, kind)
+    maya = tool.maya
+    tool.open_window()
+    maya.selection = [f["name"] for f in rig["feet"]] + [rig["body"]["name"]]
+    tool.call("footfallCharacterLoadSelection")
+    tool.field("footfallCharGroupsField", "text", " ".join(f["group"] for f in rig["feet"]))
+    tool.field("footfallCharGaitField", "text", " ".join(rig["gait"]))
+    tool.field("footfallCharStepField", "value1", rig["step_length"])
+    tool.field("footfallCharStepField", "value2", rig["step_height"])
+    tool.field("footfallCharBodyModeMenu", "value", rig["body_mode"])
+    tool.field("footfallCharRigField", "text", str(tmp_path / "set_up.json"))
+    tool.call("footfallCharacterSetup")
+    assert tool.dialogs() == []
+    set_up = json.loads((tmp_path / "set_up.json").read_text())
+    wanted = declared_nodes(rig)
+    assert len(wanted) > len(rig["feet"])
+    assert declared_nodes(set_up) == wanted
+    for name in wanted:
+        assert name in maya.nodes and maya.nodes[name].parent is None, name
+    if kind in ("biped", "quadruped"):
+        # hips over the feet, as the template's: the same rests (the
+        # quadruped's pelvis at its hind hips), relative to the pivot
+        pivot = rig["body"]["pivot"]
+        for role in ("pelvis", "chest", "head", "shoulders", "tail"):
+            assert (role in set_up) == (role in rig), role
+            if role in rig:
+                want = [a - b for a, b in zip(rig[role]["rest"], pivot)]
+                assert set_up[role]["rest"] == pytest.approx(want, abs=1e-6), role
+    script = template_walk(footfall, terrains, kind, tmp_path, "mel")
+    tool.it.run_source(script.read_text())
+    walked = json.loads(template_walk(footfall, terrains, kind, tmp_path, "json").read_text())
+    assert [n["name"] for n in walked["nodes"]] == wanted
+    assert_keys_match(maya, walked)
 
 
 @pytest.mark.parametrize("kind", TEMPLATES)
