@@ -270,6 +270,12 @@ Kinds, sized in metres (Y up, facing +Z):
   spider      about 0.3 m across, eight legs in alternating tetrapods,
               aligned body (walls and ceilings)
 
+Each declares an upper body its natural walks key: the biped's pelvis, chest,
+head and arms, the quadruped's pelvis, head, shoulders and tail, the hexapod's
+and the spider's head, and a knee pole target per foot, named as the Maya
+tool's Character Setup names its locators (biped_body_ffPelvis, L_foot_ffPole;
+docs/rig-format.md, "The templates").
+
 The same bytes as the C command's `footfall rig template`.
 
 Options:
