@@ -284,9 +284,11 @@ def turn(args):
     forward = heading - UP * (heading @ UP)
     forward /= np.linalg.norm(forward)
     origin = np.asarray(first.pos, dtype=float)
-    # both walks' extent, so the two panels share a scale
+    # both walks' extent, so the two panels share a scale: of what is drawn,
+    # the feet and the body (not the upper body's nodes a template's walk has)
     view0 = TopView(forward, origin, 1.0, 0, 0)
-    pts = [view0.coords(k.pos) for w in (natural, thesis) for t in w.tracks() for k in t.keys]
+    pts = [view0.coords(k.pos) for w in (natural, thesis) for t in list(w.feet) + [w.body]
+           for k in t.keys]
     a_lo, a_hi = min(p[0] for p in pts) - 0.3, max(p[0] for p in pts) + 0.3
     c_lo, c_hi = min(p[1] for p in pts) - 0.3, max(p[1] for p in pts) + 0.3
     panel_w = 440
