@@ -37,8 +37,8 @@ test_rig_templates_are_sized_and_round_trip (void)
         //  roles and arms, then a knee pole target a foot
         static const char *const upper[FF_RIG_TEMPLATE_COUNT] = {
             "pelvis:_ffPelvis chest:_ffChest head:_ffHead arm:_ffL_arm arm:_ffR_arm",
-            "pelvis:_ffPelvis head:_ffHead shoulders:_ffShoulders tail:_ffTail",
-            "head:_ffHead", "head:_ffHead"};
+            "pelvis:_ffPelvis head:_ffHead shoulders:_ffShoulders tail:_ffTail", "head:_ffHead",
+            "head:_ffHead"};
         char listed[512] = "";
         int singles = rig.node_count - rig.foot_count;
         for (int n = 0; n < singles; n++) {
