@@ -481,6 +481,52 @@ s_turn_for_step (s_walker_t *self, int step)
     return fmax (-p->max_turn, fmin (p->max_turn, angle));
 }
 
+//  A natural biped's step is shortened where landing its full length would
+//  put the foot higher or lower than the standing one by more than its
+//  legs can span: S_REACH_RISE of the range between reach.min and
+//  reach.max, in leg lengths. Up or down a steep slope a walker shortens
+//  its steps so, and its standing legs then stay within their reach both
+//  ways (the body's solve keeps them there; it cannot when the feet stand
+//  too far apart in height).
+#define S_REACH_RISE 0.6
+
+static bool
+s_keeps_reach (const s_walker_t *self)
+{
+    return self->natural && self->rig->foot_count == 2 && self->rig->group_count == 2;
+}
+
+//  The landing shortened as above, in up to three rounds (the rise falls
+//  as the foot lands nearer the standing one: in proportion, on an even
+//  slope). *wanted and *shortened say what it was shortened to.
+static int
+s_within_reach (s_walker_t *self, int foot, const s_foot_t *f, ff_vec3 dir, double length,
+                const ff_next_options_t *options, ff_hit_t *landing, double *wanted,
+                double *shortened, ff_err_t *err)
+{
+    const ff_rig_t *rig = self->rig;
+    const s_foot_t *other = &self->feet[1 - foot];
+    double allowed = S_REACH_RISE * (rig->reach_max - rig->reach_min) * rig->feet[foot].leg_length;
+    ff_vec3 heading = ff_v3_normalize (dir);
+    for (int round = 0; round < 3; round++) {
+        ff_vec3 from_other = ff_v3_sub (landing->point, other->hit.point);
+        double rise = fabs (ff_v3_dot (from_other, self->world_up));
+        double ahead = ff_v3_dot (from_other, heading);
+        if (rise <= allowed || ahead <= 0)
+            return 0;
+        double less = fmax (0.5 * length, *wanted - ahead * (1 - allowed / rise));
+        if (less >= *wanted - 1e-9 * length)
+            return 0;
+        ff_hit_t nearer;
+        if (ff_grid_next_from (self->grid, &f->hit, dir, less, options, &nearer, err) != 0)
+            return 0; //  (keep the full step)
+        *landing = nearer;
+        *wanted = less;
+        *shortened = fmin (*shortened, less / length);
+    }
+    return 0;
+}
+
 //  Where one foot lands this step, for a stride of `stride`. 0 with *landing
 //  filled, -1 when there is no foothold (a warning is left): none within
 //  reach, or only ones as far from where the step should land as the step
@@ -534,6 +580,9 @@ s_place_foot (s_walker_t *self, int step, int foot, ff_vec3 target, s_move_t *mo
             }
         }
     }
+    if (rc == 0 && s_keeps_reach (self))
+        rc = s_within_reach (self, foot, f, dir, length, &options, landing, &wanted, shortened,
+                             &err);
     //  Over a crest or into a hollow, the sample nearest the ideal point lies
     //  short of it or beyond it along the ground. Aim again, further or
     //  nearer in proportion, so the step keeps the length it was asked for.

@@ -20,6 +20,9 @@ typedef struct
     double dip;       //  the gait's rhythm: 1 as a foot lands, 0 half a step away
     double target;    //  the highest the pivot may be (along the plan's up, from nominal)
     double height;    //  ... and where it is
+    double top;       //  the highest the standing legs allow it, and never above the rest
+    double low;       //  the lowest they allow it (-INFINITY: any), so as not to bend
+                      //  below reach.min
     double ease;      //  how much rhythm the body has: 0 while it sets off or comes to rest
                       //  and a step beyond, rising to 1 over the next two
     double base;      //  the pivot's height along gravity's up, its own height 0
@@ -161,6 +164,18 @@ s_reach (ff_vec3 d, ff_vec3 up, double most, bool *over)
         return -along;
     }
     return -along + sqrt (most * most - across2);
+}
+
+//  How far along `up` a hip must move for its leg to be at least `least`
+//  long (d as above): -INFINITY when the foot lies that far across already.
+static double
+s_least (ff_vec3 d, ff_vec3 up, double least)
+{
+    double along = ff_v3_dot (d, up);
+    double across2 = ff_v3_len2 (d) - along * along;
+    if (across2 >= least * least)
+        return -INFINITY;
+    return -along + sqrt (least * least - across2);
 }
 
 //  -------------------------------------------------------------------------
@@ -391,7 +406,7 @@ s_lean (s_solve_t *self, ff_vec3 gravity_up)
 //  pivot and behind it alone (INFINITY when none stands). Counts the legs
 //  that cannot reach at all in *over.
 static double
-s_top (s_solve_t *self, int k, double *fore, double *hind, int *over)
+s_top (s_solve_t *self, int k, double *fore, double *hind, int *over, double *low)
 {
     const ff_rig_t *rig = self->rig;
     s_frame_t *f = &self->f[k];
@@ -404,6 +419,8 @@ s_top (s_solve_t *self, int k, double *fore, double *hind, int *over)
     ff_vec3 up = ff_quat_apply (f->plan, self->rest.up);
     double top = INFINITY;
     *fore = *hind = INFINITY;
+    if (low)
+        *low = -INFINITY;
     for (int i = 0; i < rig->foot_count; i++) {
         ff_vec3 foot = s_foot (self, i, k);
         if (!(f->standing >> i & 1))
@@ -415,6 +432,9 @@ s_top (s_solve_t *self, int k, double *fore, double *hind, int *over)
                                rig->reach_max * rig->feet[i].leg_length - self->slack, &cannot);
         *over += cannot;
         top = fmin (top, most);
+        if (low)
+            *low = fmax (*low, s_least (ff_v3_sub (hip, foot), up,
+                                        rig->reach_min * rig->feet[i].leg_length + self->slack));
         double z = ff_v3_dot (local, self->rest.forward);
         if (z > 0)
             *fore = fmin (*fore, most);
@@ -447,7 +467,7 @@ s_pitch (s_solve_t *self)
     double last = 0;
     for (int k = 0; k < self->count; k++) {
         double tf, th;
-        s_top (self, k, &tf, &th, &unused);
+        s_top (self, k, &tf, &th, &unused, NULL);
         if (isfinite (tf) && isfinite (th))
             last = fmax (-FF__BODY_MAX_PITCH, fmin (FF__BODY_MAX_PITCH, atan ((tf - th) / span)));
         self->f[k].pitch = last;
@@ -636,9 +656,14 @@ s_regularise (double *values, int count, size_t stride, double limit, double *sc
 static void
 s_regularise_blend (s_solve_t *self, double limit, double gentle, double bound)
 {
+    //  (the gentle one regularises the height off the path, not the path's
+    //  own climb: the path sets off and comes to rest by its own warps,
+    //  and on a slope it accelerates upward as it gathers speed, which a
+    //  bound gentler than that would answer by sinking ever lower under it)
     for (int k = 0; k < self->count; k++) {
         s_frame_t *f = &self->f[k];
-        f->height = self->gentle[k] = f->base + f->lean * f->target;
+        self->gentle[k] = f->lean * f->target;
+        f->height = f->base + self->gentle[k];
     }
     s_regularise (S_FIELD (self, 0, height), self->count, S_STRIDE, limit, self->work);
     s_regularise (self->gentle, self->count, 1, gentle, self->work);
@@ -646,7 +671,7 @@ s_regularise_blend (s_solve_t *self, double limit, double gentle, double bound)
     //  (where the ease turns) may pass it
     for (int k = 0; k < self->count; k++) {
         s_frame_t *f = &self->f[k];
-        f->height = f->ease * f->height + (1 - f->ease) * self->gentle[k];
+        f->height = f->ease * f->height + (1 - f->ease) * (f->base + self->gentle[k]);
     }
     s_regularise (S_FIELD (self, 0, height), self->count, S_STRIDE, bound, self->work);
     for (int k = 0; k < self->count; k++) {
@@ -656,7 +681,7 @@ s_regularise_blend (s_solve_t *self, double limit, double gentle, double bound)
 }
 
 static int
-s_heights (s_solve_t *self)
+s_heights (s_solve_t *self, int *bent)
 {
     const ff_rig_t *rig = self->rig;
     ff_walk_t *walk = self->walk;
@@ -676,7 +701,7 @@ s_heights (s_solve_t *self)
         s_pose (self, k, &pos, &q);
         f->base = ff_v3_dot (pos, self->gravity_up);
         f->lean = fmax (0.5, ff_v3_dot (ff_quat_apply (f->plan, self->rest.up), self->gravity_up));
-        f->height = fmin (0, s_top (self, k, &fore, &hind, &over));
+        f->top = f->height = fmin (0, s_top (self, k, &fore, &hind, &over, &f->low));
     }
     //  the rhythm: a dip by bob below the best the legs allow within half a
     //  step either side
@@ -693,23 +718,44 @@ s_heights (s_solve_t *self)
         while (queue[head] < k - half)
             head++;
         double best = self->f[queue[head]].height;
-        self->f[k].target = fmin (self->f[k].height, best - rig->bob * self->f[k].dip);
+        s_frame_t *f = &self->f[k];
+        f->target = fmin (f->height, best - rig->bob * f->dip * f->ease);
+        //  the dip never bends a standing leg below its reach's minimum
+        //  (where both can be kept: else the longest wins)
+        if (f->low <= f->top)
+            f->target = fmax (f->target, f->low);
     }
     s_regularise_blend (self, limit, gentle, bound);
-    for (int round = 0; round < 6; round++) {
-        bool lowered = false;
+    //  Every standing leg checked at the solved pose: where one overreaches
+    //  the target is lowered, where one bends below its minimum (the
+    //  regularisation pulled the body down there for a neighbour's sake)
+    //  raised, if the other legs let it; and the height solved again.
+    for (int round = 0; round < 8; round++) {
+        bool moved = false;
         s_rewind (self);
         for (int k = 0; k < self->count; k++) {
             s_frame_t *f = &self->f[k];
-            double top = s_top (self, k, &fore, &hind, &(int){0});
+            double low;
+            double top = s_top (self, k, &fore, &hind, &(int){0}, &low);
             if (f->height > top) {
                 f->target = fmin (f->target, f->height - (f->height - top) * 1.5 - 1e-6);
-                lowered = true;
+                moved = true;
+            } else if (f->height < low && low <= fmin (top, f->top)) {
+                f->target = fmin (fmin (top, f->top),
+                                  f->target + (low - f->height) * 1.5 + 1e-6);
+                moved = true;
             }
         }
-        if (!lowered)
+        if (!moved)
             break;
         s_regularise_blend (self, limit, gentle, bound);
+    }
+    //  what is left bent: legs the others would not let straighten
+    s_rewind (self);
+    for (int k = 0; k < self->count; k++) {
+        double low;
+        s_top (self, k, &fore, &hind, &(int){0}, &low);
+        *bent += self->f[k].height < low - self->slack;
     }
     return over;
 }
@@ -760,13 +806,23 @@ ff__body_solve (ff_walk_t *walk, ff_vec3 gravity_up, int lead_in, int settle,
         s_orient (&self);
     }
     s_balance (&self, gravity_up);
-    int over = s_heights (&self);
+    int bent = 0;
+    int over = s_heights (&self, &bent);
     if (over && warn) {
         char text[200];
         snprintf (text, sizeof text,
                   "a standing leg could not keep within its reach (the foot too far across for "
                   "the leg's length) %d times: the body was held as low as it goes",
                   over);
+        warn (arg, text);
+    }
+    if (bent && warn) {
+        char text[240];
+        snprintf (text, sizeof text,
+                  "a standing leg bent below reach.min (%g of its length) in %d frames: its foot "
+                  "stands too high beside the others' for the body to rise off it (shorter steps "
+                  "there would keep it)",
+                  rig->reach_min, bent);
         warn (arg, text);
     }
     for (int k = 0; k < self.count; k++) {

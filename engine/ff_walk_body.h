@@ -59,9 +59,10 @@
 #define FF__BODY_ACCELERATION 4.0
 //  ... and at the walk's ends, while it sets off and comes to rest and a
 //  step beyond, fading to the above over the next two: the body starts
-//  from rest and comes back to it without a jolt (0.5 m/s^2 is 0.02 m/s a
-//  frame at 24 fps).
-#define FF__BODY_END_ACCELERATION 0.5
+//  from rest and comes back to it without a jolt (0.35 m/s^2 is 0.015 m/s
+//  a frame at 24 fps; the path's own warps at the ends add their 0.04). It
+//  bounds the height off the path, not the path's climb on a slope.
+#define FF__BODY_END_ACCELERATION 0.35
 //  How much of an aligned body's roll off the world's up is drawn back (0:
 //  the ground's roll, 1: none).
 #define FF__BODY_ROLL_TO_UP 0.5

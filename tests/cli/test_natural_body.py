@@ -55,12 +55,17 @@ def walk(terrain, kind, *args):
     return Walk.from_json(out, "walk")
 
 
-def check_body(w, kind, **options):
+def check_body(w, kind, least=None, **options):
     f = bodyfigures.figures(w, rig(kind), **options)
     reach = rig(kind)["reach"]["max"]
     assert f["reach_over"] == 0, (
         f"{f['reach_over']:.1%} of standing legs beyond {reach}: the longest {f['reach_max']:.4f}")
     assert f["reach_max"] <= reach + 1e-4, f
+    # and none bent below reach.min (`least`: where the walk warns that it could not)
+    if least is None:
+        least = rig(kind)["reach"]["min"]
+        assert not any("below reach.min" in x for x in w.warnings), w.warnings
+    assert f["reach_min"] >= least - 1e-4, f"a standing leg at {f['reach_min']:.4f} of its length"
     bound = ACCELERATION * mean_leg(kind)
     assert f["acceleration"] <= bound, f"vertical acceleration {f['acceleration']:.2f} > {bound}"
     return f
@@ -95,7 +100,15 @@ def test_level_floor(terrain, kind):
 def test_hills(terrain, kind):
     hills = terrain("hills", size(kind), separation(kind))
     w = walk(hills, kind, "--steps", 12)
-    f = check_body(w, kind)
+    if kind == "spider":
+        # The documented limitation: a spider's 12 cm legs over hills whose
+        # bumps are of their size bend below reach.min in 6 frames (to 0.577),
+        # where straightening them would take more than the acceleration bound
+        # allows between its neighbours' lower limits; the walk says so.
+        assert any("below reach.min" in x for x in w.warnings), w.warnings
+        f = check_body(w, kind, least=0.57)
+    else:
+        f = check_body(w, kind)
     if kind != "biped":
         assert f["support"] >= 0.95, f"centre of mass over the feet in {f['support']:.0%}"
 

@@ -137,7 +137,9 @@ def test_biped_on_hills(hills, style):
     w = walk(hills, "biped", style, "--steps", 12, "--at", "0,1,-6")
     check_walk(w, hills, rig_values("biped"), style)
     assert w["steps_done"] == 12
-    assert w["steps"][-1]["end"][2] > 0  # it went forward, along +Z
+    # it went forward, along +Z: from z = -6, most of its 12 half-strides of
+    # 0.6 m (the natural biped shortens its steps up and down steep slopes)
+    assert w["steps"][-1]["end"][2] > -6 + 0.75 * 12 * 0.6
 
 
 @pytest.mark.parametrize("style", STYLES)

@@ -80,6 +80,19 @@ def double_support(walk, rig):
     return down / (end - start) if end > start else 1.0
 
 
+def _rhythm(h, cycle):
+    """The bob: the height's rise and fall within a gait cycle, the median
+    over the cycles of the walk's middle (the slow settling as it sets off
+    and comes to rest is not the gait's)."""
+    if len(h) == 0:
+        return 0.0
+    if cycle < 2 or len(h) < 2 * cycle:
+        return float(h.max() - h.min())
+    ranges = [h[k:k + cycle].max() - h[k:k + cycle].min()
+              for k in range(0, len(h) - cycle + 1, cycle)]
+    return float(np.median(ranges))
+
+
 def figures(walk, rig, frames_per_step=12, gravity_up=(0, 1, 0), walk_axis=None):
     """Per-walk figures: reach (max, fraction of standing-leg frames over
     reach.max, min), the body height's acceleration (m/s^2, the largest),
@@ -156,7 +169,7 @@ def figures(walk, rig, frames_per_step=12, gravity_up=(0, 1, 0), walk_axis=None)
         "reach_min": min(ratios) if ratios else 0.0,
         "reach_over": over / len(ratios) if ratios else 0.0,
         "acceleration": float(np.abs(accel).max()),
-        "bob": float(h.max() - h.min()) if len(h) else 0.0,
+        "bob": _rhythm(h, cycle),
         "sway": float(lateral.max() - lateral.min()) if len(lateral) else 0.0,
         "double_support": double_support(walk, rig),
         "support": supported / polygons if polygons else 1.0,
