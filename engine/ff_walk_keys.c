@@ -92,10 +92,34 @@ typedef struct
     double cos_half; //  cos (tolerance / 2): |q . r| at least this, within tolerance
 } s_reducer_t;
 
-//  True when sample k is within tolerance with i and j keys.
+//  The spherical interpolation's angle between two keys' rotations, found
+//  once a stretch needs it: qj is turned onto qa's side of the sphere.
+typedef struct
+{
+    ff_quat_t qj;
+    double theta, sin_theta;
+    bool known;
+} s_arc_t;
+
+static void
+s_arc (s_arc_t *arc, ff_quat_t qa, ff_quat_t qj)
+{
+    double dot = qa.w * qj.w + qa.x * qj.x + qa.y * qj.y + qa.z * qj.z;
+    if (dot < 0) {
+        qj.w = -qj.w, qj.x = -qj.x, qj.y = -qj.y, qj.z = -qj.z;
+        dot = -dot;
+    }
+    arc->qj = qj;
+    arc->theta = acos (fmin (1, dot));
+    arc->sin_theta = sin (arc->theta);
+    arc->known = true;
+}
+
+//  True when sample k is within tolerance with i and j keys. The position
+//  and the Euler angles first, cheap and what fails most; the spherical
+//  interpolation (its arc found on first need) only for what passes them.
 static bool
-s_within (const s_reducer_t *self, int i, int j, int k, double theta, double sin_theta,
-          ff_quat_t qj)
+s_within (const s_reducer_t *self, int i, int j, int k, s_arc_t *arc)
 {
     const ff__sample_t *a = &self->s[i], *b = &self->s[j], *c = &self->s[k];
     double t = s_alpha (a->frame, b->frame, c->frame);
@@ -106,12 +130,15 @@ s_within (const s_reducer_t *self, int i, int j, int k, double theta, double sin
     double euler = fabs (e.x - c->euler.x) + fabs (e.y - c->euler.y) + fabs (e.z - c->euler.z);
     if (euler > self->tolerance.degrees)
         return false;
-    //  the spherical interpolation of a->q and qj (qj on a's side of the sphere)
+    if (!arc->known)
+        s_arc (arc, a->q, b->q);
     double wa, wb;
-    if (sin_theta < 1e-9)
+    if (arc->sin_theta < 1e-9)
         wa = 1 - t, wb = t;
     else
-        wa = sin ((1 - t) * theta) / sin_theta, wb = sin (t * theta) / sin_theta;
+        wa = sin ((1 - t) * arc->theta) / arc->sin_theta,
+        wb = sin (t * arc->theta) / arc->sin_theta;
+    ff_quat_t qj = arc->qj;
     ff_quat_t q = {wa * a->q.w + wb * qj.w, wa * a->q.x + wb * qj.x, wa * a->q.y + wb * qj.y,
                    wa * a->q.z + wb * qj.z};
     double n = sqrt (q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
@@ -124,18 +151,9 @@ s_within (const s_reducer_t *self, int i, int j, int k, double theta, double sin
 static bool
 s_stretch_holds (const s_reducer_t *self, int i, int j)
 {
-    if (j - i < 2)
-        return true;
-    ff_quat_t qa = self->s[i].q, qj = self->s[j].q;
-    double dot = qa.w * qj.w + qa.x * qj.x + qa.y * qj.y + qa.z * qj.z;
-    if (dot < 0) {
-        qj.w = -qj.w, qj.x = -qj.x, qj.y = -qj.y, qj.z = -qj.z;
-        dot = -dot;
-    }
-    double theta = acos (fmin (1, dot));
-    double sin_theta = sin (theta);
+    s_arc_t arc = {.known = false};
     for (int k = i + 1; k < j; k++)
-        if (!s_within (self, i, j, k, theta, sin_theta, qj))
+        if (!s_within (self, i, j, k, &arc))
             return false;
     return true;
 }

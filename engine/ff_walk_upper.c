@@ -130,9 +130,15 @@ s_signals (const ff_walk_t *walk, const ff_frame_t *rest, s_gait_t *g, int count
 static ff_quat_t
 s_turn (const ff_frame_t *rest, double yaw, double roll, double pitch)
 {
-    ff_quat_t q = ff_quat_axis_angle (rest->up, yaw * FF_DEG);
-    q = ff_quat_multiply (q, ff_quat_axis_angle (rest->forward, roll * FF_DEG));
-    return ff_quat_multiply (q, ff_quat_axis_angle (rest->side, pitch * FF_DEG));
+    //  (a turn of none is skipped: an arm only pitches, a chest does not)
+    ff_quat_t q = {1, 0, 0, 0};
+    if (yaw != 0)
+        q = ff_quat_axis_angle (rest->up, yaw * FF_DEG);
+    if (roll != 0)
+        q = ff_quat_multiply (q, ff_quat_axis_angle (rest->forward, roll * FF_DEG));
+    if (pitch != 0)
+        q = ff_quat_multiply (q, ff_quat_axis_angle (rest->side, pitch * FF_DEG));
+    return q;
 }
 
 //  One node's pose at frame k.
