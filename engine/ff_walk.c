@@ -989,14 +989,51 @@ s_leads_in (const s_walker_t *self)
     return self->natural;
 }
 
-//  Whether step `step` is a natural walk's closing step: a biped's last,
-//  after at least a cycle (a path's walk ends where its waypoints do, which
-//  no step knows before). Multipeds' closing steps are not made yet.
+static bool
+s_is_biped (const s_walker_t *self)
+{
+    return self->rig->group_count == 2 && self->rig->foot_count == 2;
+}
+
+//  Whether step `step` is one of a natural walk's closing steps (a path's
+//  walk ends where its waypoints do, which no step knows before): a
+//  biped's last, after at least a cycle; a multiped's last G - 1, for its G
+//  gait groups, after at least two cycles: each brings the group furthest
+//  behind level with the group ahead, so that the feet stop in their rest
+//  places about one centre.
 static bool
 s_closing (const s_walker_t *self, int step)
 {
-    return self->natural && self->rig->group_count == 2 && self->rig->foot_count == 2
-           && !self->params.path && step == self->params.steps - 1 && step >= 2;
+    if (!self->natural || self->params.path)
+        return false;
+    int steps = self->params.steps, groups = self->rig->group_count;
+    if (s_is_biped (self))
+        return step == steps - 1 && step >= 2;
+    return groups >= 2 && steps >= 3 * groups && step >= steps - (groups - 1) && step < steps;
+}
+
+//  A multiped's closing step for `group`: how far along the heading its
+//  feet lie behind the group furthest ahead (each foot measured from its
+//  rest place about the feet's centroid, by the plan): the stride, and
+//  where that group stands (*front).
+static double
+s_closing_stride (const s_walker_t *self, int group, double *front)
+{
+    ff_vec3 centre = s_centroid (self);
+    double own = 0, ahead = -INFINITY;
+    int n = 0;
+    for (int i = 0; i < self->rig->foot_count; i++) {
+        double a = ff_v3_dot (ff_v3_sub (self->feet[i].planned, centre), self->heading)
+                   - self->feet[i].rest.z;
+        if (self->rig->feet[i].group == group)
+            own += a, n++;
+        else
+            ahead = fmax (ahead, a);
+    }
+    if (!n || !isfinite (ahead))
+        return *front = 0;
+    *front = ahead;
+    return fmax (0, ahead - own / n);
 }
 
 //  Whether step `step` is a natural multiped walk's last, after which its
@@ -1028,11 +1065,19 @@ s_take_step (s_walker_t *self, int step)
     //  the group beside the other (it lands half a stride past the centroid
     //  of feet half a stride apart: its rest place about the final centre)
     //  rather than a stride ahead of it, and the walk stops standing
+    //  Multipeds: each closing step lands the group level with the group
+    //  ahead (lead: from the centroid, less the half advance the aim adds)
+    double front = NAN;
     if (s_closing (self, step)) {
-        stride = self->length / 2;
-        lead = stride / 4;
+        if (s_is_biped (self)) {
+            stride = self->length / 2;
+            lead = stride / 4;
+        } else
+            stride = s_closing_stride (self, group, &front);
     }
     double body_advance = stride * self->group_size[group] / rig->foot_count;
+    if (!isnan (front))
+        lead = front - body_advance / 2;
 
     ff_vec3 ground_up = s_mean_normal (self, self->up);
     //  Steer across the ground by the planned track, not by where the feet
@@ -1118,7 +1163,7 @@ s_take_step (s_walker_t *self, int step)
     //  the body comes to rest after the last step: a biped's closing one,
     //  a multiped's last (its feet stay staggered: multipeds' closing
     //  steps are not made yet)
-    if (s_closing (self, step) || s_multiped_ends (self, step))
+    if (step == self->params.steps - 1 && (s_closing (self, step) || s_multiped_ends (self, step)))
         self->settle = S_SETTLE_FRAMES (self->params.frames_per_step);
     double end = self->params.start_frame + self->lead_in
                  + (double) (step + 1) * self->params.frames_per_step;

@@ -231,6 +231,36 @@ def test_a_multiped_sets_off_and_comes_to_rest(terrain, kind):
         (pos[0], centre)
 
 
+@pytest.mark.parametrize("kind", ["quadruped", "hexapod", "spider"])
+def test_a_multiped_closes_its_feet(terrain, kind):
+    """A multiped's last steps bring each group level with the group ahead:
+    every foot ends in its rest place about one centre (within the
+    terrain's sample spacing, to which landings are rounded, along the walk
+    and across it), the closing strides falling by a group's share of a
+    stride each."""
+    import numpy as np
+    floor = terrain("plane", size(kind), separation(kind))
+    groups = len(rig(kind)["gait"])
+    steps = 4 * groups
+    w = walk(floor, kind, "--steps", steps,
+             "--at", f"0,{rig(kind)['body']['pivot'][1]},{-size(kind) / 4}")
+    assert w.steps_done == steps
+    rest = {f["name"]: np.array(f["rest"]) for f in rig(kind)["feet"]}
+    last = {}
+    for s in w.steps:
+        last[s.foot] = np.array(s.end)
+    offsets = np.array([last[name] - rest[name] for name in rest])
+    spacing = separation(kind) + 1e-3
+    assert np.ptp(offsets[:, 0]) <= spacing and np.ptp(offsets[:, 2]) <= spacing, offsets
+    length = rig(kind)["step_length"]
+    starts = sorted({s.start_frame for s in w.steps})
+    for k, frame in enumerate(starts[-(groups - 1):]):
+        strides = [np.linalg.norm(np.array(s.end) - np.array(s.start))
+                   for s in w.steps if s.start_frame == frame]
+        want = length * (groups - 1 - k) / groups
+        assert all(abs(x - want) <= max(0.1 * length, spacing) for x in strides), (k, strides, want)
+
+
 @pytest.mark.parametrize("facing, sign", [("0,0,1", 1), ("0,0,-1", -1), ("1,0,0", 0)])
 def test_an_upright_body_leans_into_a_climb(terrain, facing, sign):
     """Up a 30 degree ramp the biped's body leans forward (a third of the

@@ -113,12 +113,17 @@ def check_walk(w, terrain_path, rig, style):
             assert height > 0 and gap > 0.5 * clearance, (
                 f"mid {s['mid']} is only {gap:.4f} from the ground ({height:.4f} along its normal)")
         # strides as asked after the first cycle, or a warning says why (but
-        # a natural biped's closing step: half a stride, to beside the other
-        # foot, docs/how-walks-are-made.md)
-        closing = (style == "natural" and len(rig["feet"]) == 2 and len(groups) == 2
-                   and move == len(frames) - 1 and move >= 2)
+        # a natural walk's closing steps, docs/how-walks-are-made.md: a
+        # biped's last, half a stride, to beside the other foot; a
+        # multiped's last G - 1 of G groups, (G - 1)/G, ..., 1/G of a stride)
+        moves, g = len(frames), len(groups)
+        biped = len(rig["feet"]) == 2 and g == 2
+        closing = style == "natural" and (
+            (biped and move == moves - 1 and move >= 2)
+            or (not biped and g >= 2 and moves >= 3 * g and move >= moves - (g - 1)))
         if closing:
-            assert abs(math.dist(s["start"], s["end"]) - length / 2) <= max(0.25 * length, 0.1)
+            part = 0.5 if biped else (moves - move) / g
+            assert abs(math.dist(s["start"], s["end"]) - length * part) <= max(0.25 * length, 0.1)
         elif move >= len(groups):
             stride = math.dist(s["start"], s["end"])
             if abs(stride - length) > max(0.25 * length, 0.1):
