@@ -1000,7 +1000,9 @@ s_is_biped (const s_walker_t *self)
 //  biped's last, after at least a cycle; a multiped's last G - 1, for its G
 //  gait groups, after at least two cycles: each brings the group furthest
 //  behind level with the group ahead, so that the feet stop in their rest
-//  places about one centre.
+//  places about one centre. Not on terrain coarse for the steps (the
+//  walk warns): there the groups' places are rounded to samples, and a
+//  closing stride of a fraction of a step would be one of millimetres.
 static bool
 s_closing (const s_walker_t *self, int step)
 {
@@ -1009,7 +1011,8 @@ s_closing (const s_walker_t *self, int step)
     int steps = self->params.steps, groups = self->rig->group_count;
     if (s_is_biped (self))
         return step == steps - 1 && step >= 2;
-    return groups >= 2 && steps >= 3 * groups && step >= steps - (groups - 1) && step < steps;
+    return groups >= 2 && steps >= 3 * groups && step >= steps - (groups - 1) && step < steps
+           && ff_grid_separation (self->grid) <= self->length / 3;
 }
 
 //  A multiped's closing step for `group`: how far along the heading its

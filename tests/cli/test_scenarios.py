@@ -115,15 +115,19 @@ def check_walk(w, terrain_path, rig, style):
         # strides as asked after the first cycle, or a warning says why (but
         # a natural walk's closing steps, docs/how-walks-are-made.md: a
         # biped's last, half a stride, to beside the other foot; a
-        # multiped's last G - 1 of G groups, (G - 1)/G, ..., 1/G of a stride)
+        # multiped's last G - 1 of G groups on terrain fine for its steps,
+        # each as far as its group lies behind the one ahead: (G - 1)/G,
+        # ..., 1/G of a stride in a steady walk, and never more than one)
         moves, g = len(frames), len(groups)
         biped = len(rig["feet"]) == 2 and g == 2
+        fine = not any("coarse for steps" in x for x in w["warnings"])  # the engine's own test
         closing = style == "natural" and (
             (biped and move == moves - 1 and move >= 2)
-            or (not biped and g >= 2 and moves >= 3 * g and move >= moves - (g - 1)))
-        if closing:
-            part = 0.5 if biped else (moves - move) / g
-            assert abs(math.dist(s["start"], s["end"]) - length * part) <= max(0.25 * length, 0.1)
+            or (not biped and fine and g >= 2 and moves >= 3 * g and move >= moves - (g - 1)))
+        if closing and biped:
+            assert abs(math.dist(s["start"], s["end"]) - length / 2) <= max(0.25 * length, 0.1)
+        elif closing:
+            assert math.dist(s["start"], s["end"]) <= length + max(0.25 * length, 0.1)
         elif move >= len(groups):
             stride = math.dist(s["start"], s["end"])
             if abs(stride - length) > max(0.25 * length, 0.1):
