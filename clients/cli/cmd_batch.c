@@ -2,20 +2,28 @@
 
     One walk job a line:
       {"terrain": "hills.ffb", "rig": "biped", "out": "a.mel", "steps": 12, "turn": 3}
-    keys: terrain (a file), rig (a file or a template name), out (the output's
+    keys: terrain (a file), rig (a file or a template name; relative paths
+    are the jobs file's directory's), out (the output's
     name in DIR; default JOB.FORMAT), format (default: from out, else json),
     job (an id; default: one derived from the line), and the walk's
     parameters as in the protocol (steps, step_length, step_height,
     frames_per_step, start_frame, fps, turn, max_turn, slope_adapt, at,
     facing, up, path, style, key_tolerance).
 
-    Many jobs are in flight at once; replies are matched by job id; a job
-    that gets no reply in time is sent again with the same id; `busy` puts
-    it back in the queue. Outputs are written whole (beside, then renamed),
-    so one that exists is complete, and a run again skips it.
+    A line that cannot be run (bad JSON or keys, a terrain or rig that does
+    not read) fails alone. Many jobs are in flight at once; replies are
+    matched by job id; a job that gets no reply in time is sent again with
+    the same id; `busy` puts it back in the queue. The jobs in flight share
+    one clock: a broker silent for timeout x attempts ends the batch (69).
+    Outputs are written whole (beside, then renamed) and recorded in the
+    directory's manifest (batch_manifest.h): a run again skips only a job
+    whose output was made from that very job. ^C ends it with the summary
+    (130).
 */
+#include "batch_manifest.h"
 #include "cli.h"
 #include "cli_remote.h"
+#include "ff_mp.h"
 #include "ff_rig.h"
 #include "ff_terrain_io.h"
 
@@ -24,6 +32,7 @@
 #include <getopt.h>
 #include <jansson.h>
 #include <limits.h>
+#include <signal.h>
 #include <sodium.h>
 #include <stdlib.h>
 #include <string.h>
@@ -32,6 +41,18 @@
 #define S_COMMAND "batch"
 #define S_MAX_JOBS 1000000
 #define S_BUSY_DELAY_MS 500
+#define S_INTERRUPTED 130 //  128 + SIGINT, as a shell reports a ^C
+
+//  Set by SIGINT (^C): the batch stops sending, fails what is not done,
+//  and ends with its summary.
+static volatile sig_atomic_t s_interrupted;
+
+static void
+s_on_interrupt (int signal_number)
+{
+    (void) signal_number;
+    s_interrupted = 1;
+}
 
 typedef enum
 {
@@ -47,6 +68,9 @@ typedef struct
     size_t line;
     char job[FF_JOB_ID_MAX];
     char *out_path;
+    const char *out_name; //  out_path's file name, in DIR
+    char *request;        //  the canonical request (batch_manifest.h)
+    char terrain[FF_TERRAIN_ID_HEX];
     ff_buf_t body;      //  the encoded request
     int attempts;       //  sends so far that counted (see s_run)
     int64_t sent_at;    //  the last send
@@ -62,6 +86,7 @@ typedef struct
 {
     char path[PATH_MAX];
     char id[FF_TERRAIN_ID_HEX];
+    char error[FF_ERR_MESSAGE_MAX]; //  why it cannot be read ("" when it was)
 } s_terrain_t;
 
 typedef struct
@@ -74,7 +99,9 @@ typedef struct
 typedef struct
 {
     ff_client_t *client;
+    const char *endpoint;
     const char *directory;
+    char base[PATH_MAX]; //  the jobs file's directory, "" for stdin
     s_job_t *jobs;
     size_t count;
     s_terrain_t *terrains;
@@ -84,7 +111,22 @@ typedef struct
     int attempts;
     int timeout_ms;
     int64_t last_reply; //  when the farm last answered any job
+    int64_t last_life;  //  the broker's last sign of life: any reply, or the run's start
+    cli_manifest_t *manifest;
+    char engine[64]; //  the farm's version, as its broker reports it ("" until asked)
 } s_batch_t;
+
+//  A path from a jobs file: relative ones are the jobs file's directory's,
+//  so a jobs file and its terrains move together. Truncated paths are
+//  refused by the reader they go to (no such file).
+static void
+s_resolve (const s_batch_t *self, const char *path, char out[PATH_MAX])
+{
+    if (path[0] == '/' || !self->base[0])
+        snprintf (out, PATH_MAX, "%s", path);
+    else
+        snprintf (out, PATH_MAX, "%s/%s", self->base, path);
+}
 
 //  -------------------------------------------------------------------------
 //  Reading the jobs
@@ -109,26 +151,107 @@ s_vector (json_t *value, const char *key, ff_vec3 *v, char *error)
     return 0;
 }
 
-//  The terrain's id, reading and uploading the file the first time a line
-//  names it. A CLI exit code.
-static int
-s_terrain (s_batch_t *self, const char *path, char id[FF_TERRAIN_ID_HEX])
+static void
+s_upload_progress (void *arg, double fraction)
 {
+    cli_progress_update ((cli_progress_t *) arg, fraction);
+}
+
+//  The terrain's id, reading and uploading the file the first time a line
+//  names it (path as the line gives it, resolved here). A file that cannot
+//  be read fails the lines that name it (-1, error naming the file and
+//  why), not the batch; only a farm that cannot take the upload stops the
+//  batch (its CLI exit code in *rc, after printing why).
+static int
+s_terrain (s_batch_t *self, const char *given, char id[FF_TERRAIN_ID_HEX], char *error, int *rc)
+{
+    char path[PATH_MAX];
+    s_resolve (self, given, path);
     for (size_t i = 0; i < self->terrain_count; i++)
         if (strcmp (self->terrains[i].path, path) == 0) {
+            if (self->terrains[i].error[0]) {
+                snprintf (error, FF_ERR_MESSAGE_MAX, "%s", self->terrains[i].error);
+                return -1;
+            }
             memcpy (id, self->terrains[i].id, FF_TERRAIN_ID_HEX);
-            return CLI_OK;
+            return 0;
         }
     s_terrain_t *grown = realloc (self->terrains, (self->terrain_count + 1) * sizeof *grown);
-    if (!grown)
-        return cli_fail (CLI_INTERNAL, "out of memory");
-    self->terrains = grown;
-    int rc = cli_remote_terrain (self->client, path, 0, id);
-    if (rc == CLI_OK) {
-        s_terrain_t *t = &self->terrains[self->terrain_count++];
-        snprintf (t->path, sizeof t->path, "%s", path);
-        memcpy (t->id, id, FF_TERRAIN_ID_HEX);
+    if (!grown) {
+        snprintf (error, FF_ERR_MESSAGE_MAX, "out of memory");
+        return -1;
     }
+    self->terrains = grown;
+    s_terrain_t *t = &self->terrains[self->terrain_count++];
+    memset (t, 0, sizeof *t);
+    snprintf (t->path, sizeof t->path, "%s", path);
+    ff_err_t err;
+    ff_terrain_t *terrain = ff_terrain_read (path, 0, &err);
+    if (!terrain) {
+        //  the reader's message names the file when it got as far as its
+        //  contents; an open failure may name only the errno
+        if (strstr (err.message, path))
+            snprintf (t->error, sizeof t->error, "terrain: %.480s", err.message);
+        else
+            snprintf (t->error, sizeof t->error, "terrain %.200s: %.280s", path, err.message);
+        snprintf (error, FF_ERR_MESSAGE_MAX, "%s", t->error);
+        return -1;
+    }
+    ff_terrain_id_hex (terrain, t->id);
+    cli_progress_t progress;
+    cli_progress_init (&progress, "uploading");
+    bool uploaded;
+    int failed = ff_client_ensure_terrain (self->client, terrain, t->id, &uploaded,
+                                           s_upload_progress, &progress, &err);
+    cli_progress_done (&progress);
+    ff_terrain_destroy (&terrain);
+    if (failed) {
+        self->terrain_count--;
+        *rc = cli_farm_fail (&err);
+        snprintf (error, FF_ERR_MESSAGE_MAX, "not run: the terrain could not be uploaded");
+        return -1;
+    }
+    self->last_life = zclock_mono ();
+    memcpy (id, t->id, FF_TERRAIN_ID_HEX);
+    return 0;
+}
+
+//  The farm's version (its broker's, in footfall.status), asked once: what
+//  the manifest records as the engine that made an output. A CLI exit code.
+static int
+s_engine (s_batch_t *self)
+{
+    if (self->engine[0])
+        return CLI_OK;
+    ff_buf_t body, reply, text;
+    ff_buf_init (&body, 0);
+    ff_buf_init (&reply, 0);
+    ff_buf_init (&text, 0);
+    ff_err_t err;
+    bool ok = false;
+    ff_proto_failure_t failure;
+    int rc = CLI_OK;
+    if (ff_proto_status_request_encode (&body)
+        || ff_client_call (self->client, FF_SERVICE_STATUS, NULL, &body, &reply, &err))
+        rc = cli_farm_fail (&err);
+    else if (ff_client_reply_status (&reply, &ok, &failure, &err)
+             || ff_mp_to_json (reply.data, reply.length, &text, &err))
+        rc = cli_fail (CLI_INTERNAL, "the farm's status is malformed: %s", err.message);
+    else if (!ok)
+        rc = cli_farm_refused (&failure);
+    else {
+        json_t *status = json_loadb (text.data, text.length, 0, NULL);
+        json_t *version = json_object_get (json_object_get (status, "broker"), "version");
+        snprintf (self->engine, sizeof self->engine, "%s",
+                  json_is_string (version) && *json_string_value (version)
+                      ? json_string_value (version)
+                      : "?");
+        json_decref (status);
+    }
+    ff_buf_free (&body);
+    ff_buf_free (&reply);
+    ff_buf_free (&text);
+    self->last_life = zclock_mono ();
     return rc;
 }
 
@@ -150,9 +273,11 @@ s_rig (s_batch_t *self, const char *spec, char *error)
     ff_err_t err;
     struct stat info;
     ff_rig_template_t kind;
-    int rc = stat (spec, &info) != 0 && ff_rig_template_from_name (spec, &kind) == 0
+    char path[PATH_MAX];
+    s_resolve (self, spec, path);
+    int rc = stat (path, &info) != 0 && ff_rig_template_from_name (spec, &kind) == 0
                  ? ff_rig_template (rig, kind, 1.0, &err)
-                 : ff_rig_load (rig, spec, &err);
+                 : ff_rig_load (rig, path, &err);
     if (rc) {
         snprintf (error, FF_ERR_MESSAGE_MAX, "%s", err.message);
         free (rig);
@@ -287,9 +412,13 @@ s_read_job (s_batch_t *self, s_job_t *job, const char *text, size_t length)
         snprintf (job->error, sizeof job->error, "\"out\": '%.60s': %s", out, CLI_USD_AS_TEXT);
     else if (out && (strchr (out, '/') || !strcmp (out, "..") || !*out))
         snprintf (job->error, sizeof job->error, "\"out\": '%.60s' must be a plain file name", out);
+    else if (out && !strcmp (out, CLI_MANIFEST_NAME))
+        snprintf (job->error, sizeof job->error, "\"out\": '%s' is the batch's manifest",
+                  CLI_MANIFEST_NAME);
     else if (s_params (line, &request, &path, job->error) == 0
              && (rig = s_rig (self, rig_spec, job->error))
-             && (rc = s_terrain (self, terrain, request.terrain)) == CLI_OK) {
+             && s_terrain (self, terrain, request.terrain, job->error, &rc) == 0
+             && (rc = s_engine (self)) == CLI_OK) {
         if (!format_name && out && cli_format_of_output (out, &request.format) == 0)
             request.format = FF_FORMAT_JSON;
         //  the id: given, or the hash of what the job is, so a run again
@@ -313,6 +442,10 @@ s_read_job (s_batch_t *self, s_job_t *job, const char *text, size_t length)
             snprintf (name, sizeof name, "%s/%s.%s", self->directory, job->job,
                       ff_walk_format_name (request.format));
         job->out_path = strdup (name);
+        job->out_name = job->out_path ? job->out_path + strlen (self->directory) + 1 : NULL;
+        job->request = cli_manifest_request (line, ff_walk_format_name (request.format),
+                                             request.terrain, rig->json, rig->length);
+        memcpy (job->terrain, request.terrain, FF_TERRAIN_ID_HEX);
         memcpy (request.job, job->job, FF_JOB_ID_MAX);
         snprintf (request.client, sizeof request.client, "%s", ff_client_name (self->client));
         request.rig = rig->json;
@@ -320,10 +453,12 @@ s_read_job (s_batch_t *self, s_job_t *job, const char *text, size_t length)
         request.path = path;
         ff_buf_init (&job->body, 0);
         struct stat info;
-        if (!job->out_path)
+        if (!job->out_path || !job->request)
             snprintf (job->error, sizeof job->error, "out of memory");
-        else if (stat (job->out_path, &info) == 0)
-            job->state = S_SKIPPED;
+        else if (stat (job->out_path, &info) == 0
+                 && cli_manifest_matches (self->manifest, job->out_name, job->request, job->terrain,
+                                          self->engine))
+            job->state = S_SKIPPED; //  made from this very job: nothing to do
         else if (ff_proto_walk_request_encode (&request, &job->body))
             snprintf (job->error, sizeof job->error, "the job is too large to send");
         else
@@ -344,7 +479,7 @@ s_read_jobs (s_batch_t *self, const char *path)
     size_t capacity = 0, number = 0;
     ssize_t length;
     int rc = CLI_OK;
-    while (rc == CLI_OK && (length = getline (&line, &capacity, file)) >= 0) {
+    while (rc == CLI_OK && !s_interrupted && (length = getline (&line, &capacity, file)) >= 0) {
         number++;
         if (strspn (line, " \t\r\n") == (size_t) length)
             continue;
@@ -401,12 +536,14 @@ s_settle (s_batch_t *self, const ff_buf_t *reply)
     self->last_reply = now;
     if (job && answer.ok) {
         ff_buf_t output = {.data = answer.output, .length = answer.output_length};
-        if (cli_write_output (job->out_path, &output) == CLI_OK)
-            job->state = S_DONE;
-        else {
+        if (cli_write_output (job->out_path, &output) != CLI_OK) {
             job->state = S_FAILED;
             snprintf (job->error, sizeof job->error, "%s: cannot write", job->out_path);
-        }
+        } else if (cli_manifest_record (self->manifest, job->out_name, job->request, job->terrain,
+                                        self->engine, job->error))
+            job->state = S_FAILED; //  written, but a run again could not trust it
+        else
+            job->state = S_DONE;
     } else if (job
                && (answer.failure.code == FF_PROTO_BUSY
                    || answer.failure.code == FF_PROTO_SHUTTING_DOWN)) {
@@ -441,6 +578,37 @@ s_count (const s_batch_t *self, s_state_t state)
     return n;
 }
 
+//  Fail every job not settled yet with why, and count them.
+static size_t
+s_fail_unsettled (s_batch_t *self, const char *why)
+{
+    size_t left = 0;
+    for (size_t i = 0; i < self->count; i++) {
+        s_job_t *job = &self->jobs[i];
+        if (job->state != S_IN_FLIGHT && job->state != S_PENDING)
+            continue;
+        job->state = S_FAILED;
+        snprintf (job->error, sizeof job->error, "%s", why);
+        left++;
+    }
+    return left;
+}
+
+//  The broker has answered nothing for a whole timeout x attempts: every
+//  job not yet settled fails, the batch says why once, and it ends (69).
+//  The in-flight jobs share this one clock, so a gone broker costs one
+//  timeout x attempts, not that for each job or each window of jobs.
+static int
+s_give_up (s_batch_t *self, int64_t silence_ms)
+{
+    size_t left = s_fail_unsettled (self, "not done: the broker is silent");
+    return cli_fail (CLI_UNAVAILABLE,
+                     "batch: the broker at %s has answered nothing for %.1f s (--timeout %.3g s "
+                     "x %d attempts); giving up on the %zu job%s not done",
+                     self->endpoint, silence_ms / 1000.0, self->timeout_ms / 1000.0, self->attempts,
+                     left, left == 1 ? "" : "s");
+}
+
 //  Send what may be sent, take the replies that come, resend what timed
 //  out, until every job is done, skipped or failed. A job late while the
 //  farm has answered others since it was sent is queued behind them on a
@@ -457,9 +625,17 @@ s_run (s_batch_t *self, size_t in_flight)
     ff_buf_init (&reply, 0);
     int rc = CLI_OK;
     size_t total = self->count;
+    self->last_life = zclock_mono ();
     for (;;) {
         int64_t now = zclock_mono ();
         size_t flying = s_count (self, S_IN_FLIGHT), pending = 0;
+        int64_t silence = now - self->last_life;
+        if (flying && silence >= (int64_t) self->timeout_ms * self->attempts) {
+            rc = s_give_up (self, silence);
+            break;
+        }
+        if (s_interrupted)
+            break;
         bool silent = flying > 0;
         for (size_t i = 0; i < self->count; i++) {
             s_job_t *job = &self->jobs[i];
@@ -502,6 +678,8 @@ s_run (s_batch_t *self, size_t in_flight)
         ff_err_t err;
         int got =
             ff_client_recv (self->client, flying ? 100 : S_BUSY_DELAY_MS, &reply, service, &err);
+        if (got == 0)
+            self->last_life = zclock_mono (); //  any reply: the broker is there
         if (got == 0 && strcmp (service, FF_SERVICE_WALK) == 0)
             s_settle (self, &reply);
     }
@@ -565,13 +743,38 @@ cli_cmd_batch (int argc, char **argv)
         return cli_fail (CLI_CANTCREAT, "%s: %s", directory, strerror (errno));
     int rc = CLI_OK;
     s_batch_t batch = {.directory = directory,
+                       .endpoint = server.endpoint,
                        .attempts = server.attempts,
                        .timeout_ms = cli_timeout_ms (&server)};
-    batch.client = cli_connect (&server, &rc);
+    const char *jobs_path = argv[optind];
+    const char *slash = strrchr (jobs_path, '/');
+    if (strcmp (jobs_path, "-") == 0)
+        batch.base[0] = 0;
+    else if (!slash)
+        snprintf (batch.base, sizeof batch.base, ".");
+    else if (slash == jobs_path)
+        snprintf (batch.base, sizeof batch.base, "/");
+    else
+        snprintf (batch.base, sizeof batch.base, "%.*s", (int) (slash - jobs_path), jobs_path);
+    //  ^C ends the batch with its summary (after cli_connect, which puts
+    //  the default action back)
+    struct sigaction on_interrupt = {.sa_handler = s_on_interrupt}, before;
+    sigemptyset (&on_interrupt.sa_mask);
+    batch.manifest = cli_manifest_new (directory, &rc);
+    if (batch.manifest)
+        batch.client = cli_connect (&server, &rc);
+    s_interrupted = 0;
+    sigaction (SIGINT, &on_interrupt, &before);
     if (batch.client)
         rc = s_read_jobs (&batch, argv[optind]);
     if (batch.client && rc == CLI_OK)
         rc = s_run (&batch, (size_t) in_flight);
+    if (s_interrupted) {
+        size_t left = s_fail_unsettled (&batch, "not done: interrupted");
+        rc = cli_fail (S_INTERRUPTED, "batch: interrupted; %zu job%s not done", left,
+                       left == 1 ? "" : "s");
+    }
+    sigaction (SIGINT, &before, NULL);
     size_t done = s_count (&batch, S_DONE), skipped = s_count (&batch, S_SKIPPED);
     size_t failed = s_count (&batch, S_FAILED);
     if (batch.client)
@@ -585,6 +788,7 @@ cli_cmd_batch (int argc, char **argv)
                      batch.jobs[i].job[0] ? " job " : "", batch.jobs[i].job, batch.jobs[i].error);
     for (size_t i = 0; i < batch.count; i++) {
         free (batch.jobs[i].out_path);
+        free (batch.jobs[i].request);
         ff_buf_free (&batch.jobs[i].body);
     }
     for (size_t i = 0; i < batch.rig_count; i++)
@@ -593,6 +797,7 @@ cli_cmd_batch (int argc, char **argv)
     free (batch.rigs);
     free (batch.terrains);
     ff_client_destroy (&batch.client);
+    cli_manifest_destroy (&batch.manifest);
     if (rc == CLI_OK && failed)
         rc = CLI_DATA;
     return rc;

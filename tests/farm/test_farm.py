@@ -192,12 +192,13 @@ def test_batch_writes_every_job_and_skips_them_on_a_second_run(running, terrains
 
 def test_a_batch_queued_longer_than_its_timeouts_completes_on_a_live_farm(farm, terrains,
                                                                           tmp_path):
-    # One worker thread, 24 long walks, and attempts of 0.3 s: the last jobs
+    # One worker thread, 24 long walks, and attempts of 1 s: the last jobs
     # wait in the broker's queue far longer than all their attempts put
     # together. The farm answers other jobs all the while, so their resends
     # use up no attempt, and every job completes, once. The thesis style:
-    # the first walk must come back within its attempts (0.9 s), and a
-    # natural walk of 6000 steps takes the sanitizer build longer than that.
+    # each walk must come back within the attempts' 3 s (the batch's one
+    # clock: a broker silent that long is taken as gone), and a natural walk
+    # of 6000 steps takes the sanitizer build longer than that.
     farm.start_broker()
     farm.start_worker(threads=1)
     farm.wait_for_workers(1)
@@ -209,7 +210,7 @@ def test_a_batch_queued_longer_than_its_timeouts_completes_on_a_live_farm(farm, 
                                         "style": "thesis"})
                             + "\n" for i in range(count)))
     result = run(["batch", jobs, "--server", farm.endpoint, "-o", out, "--in-flight", count,
-                  "--timeout", 0.3, "--retries", 2], check=False)
+                  "--timeout", 1, "--retries", 2], check=False)
     assert result.returncode == 0, result.stderr.decode()
     assert f"{count} written, 0 skipped".encode() in result.stderr
     for i in (0, count - 1):
@@ -221,8 +222,11 @@ def test_a_batch_queued_longer_than_its_timeouts_completes_on_a_live_farm(farm, 
 
 def test_a_batch_on_a_farm_that_stays_busy_ends(farm, terrains, tmp_path):
     # No worker and a queue of one: the first job waits in the queue, the
-    # second is answered busy again and again. The batch gives each up after
-    # its attempts' time and ends, saying why; it does not retry forever.
+    # second is answered busy again and again. The busy one is given up after
+    # its attempts' time. The queued one fails alone when its attempts hear
+    # nothing (exit 65); or, when the busy answers kept it alive until the
+    # broker fell silent, the batch gives up on it a timeout x attempts after
+    # the last answer, saying so once (exit 69). It does not retry forever.
     farm.start_broker("--max-queue", 1)
     jobs = tmp_path / "jobs.jsonl"
     jobs.write_text("".join(json.dumps({"terrain": str(terrains["plane"]), "rig": "biped",
@@ -230,10 +234,15 @@ def test_a_batch_on_a_farm_that_stays_busy_ends(farm, terrains, tmp_path):
                             for i in range(2)))
     result = run(["batch", jobs, "--server", farm.endpoint, "-o", tmp_path / "out",
                   "--timeout", 0.3, "--retries", 1], check=False, timeout=60)
-    assert result.returncode != 0
     stderr = result.stderr.decode()
     assert "0 written" in stderr and "2 failed" in stderr, stderr
-    assert "busy for" in stderr and "no reply after 2 attempts" in stderr, stderr
+    assert "busy for" in stderr, stderr
+    silent = stderr.count(f"the broker at {farm.endpoint} has answered nothing for")
+    if result.returncode == 69:
+        assert silent == 1 and "not done: the broker is silent" in stderr, stderr
+    else:
+        assert result.returncode == 65 and silent == 0, stderr
+        assert "no reply after 2 attempts" in stderr, stderr
 
 
 def test_batch_reports_bad_lines_and_goes_on(running, terrains, tmp_path):

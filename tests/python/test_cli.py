@@ -2,6 +2,8 @@
 messages and exit codes, on the same farm."""
 
 import json
+import os
+import sys
 
 import pytest
 
@@ -176,8 +178,9 @@ def test_batch_writes_the_same_outputs_and_summary(farm, terrains, tmp_path):
     c = footfall(["batch", jobs, "--server", farm.endpoint, "-o", tmp_path / "c"], check=False)
     py = pyfootfall(["batch", jobs, "--server", farm.endpoint, "-o", tmp_path / "py"])
     assert py.returncode == c.returncode == 65
-    written = sorted(p.name for p in (tmp_path / "c").iterdir())
-    assert sorted(p.name for p in (tmp_path / "py").iterdir()) == written and len(written) == 6
+    written = sorted(p.name for p in (tmp_path / "c").iterdir() if p.name[0] != ".")
+    assert sorted(p.name for p in (tmp_path / "py").iterdir() if p.name[0] != ".") == written
+    assert len(written) == 6
     for name in written:
         assert (tmp_path / "py" / name).read_bytes() == (tmp_path / "c" / name).read_bytes()
     summary = py.stderr.decode().splitlines()
@@ -208,7 +211,8 @@ def test_batch_reads_usd_names_as_the_walk_command_does(farm, terrains, tmp_path
     py = pyfootfall(["batch", jobs, "--server", farm.endpoint, "-o", tmp_path / "py"])
     assert py.returncode == c.returncode == 65
     for directory in ("c", "py"):
-        assert sorted(p.name for p in (tmp_path / directory).iterdir()) == ["w.usd"]
+        names = sorted(p.name for p in (tmp_path / directory).iterdir())
+        assert names == [".footfall-batch.jsonl", "w.usd"]
     usd = (tmp_path / "c" / "w.usd").read_bytes()
     assert usd.startswith(b"#usda 1.0\n") and (tmp_path / "py" / "w.usd").read_bytes() == usd
     for run in (c, py):
@@ -332,3 +336,211 @@ def free_endpoint():
 def test_commands_it_lacks_go_to_the_c_command(terrains):
     code, out, err = same(["terrain", "info", terrains["small"]])
     assert code == 0 and json.loads(out)["points"] == 1600
+
+
+# ---------------------------------------------------------------------------
+# The batch keeps its promises (issue 15), the C and the Python command alike
+
+@pytest.mark.parametrize("command", ["c", "python"])
+def test_a_broker_gone_mid_batch_ends_the_batch_within_its_attempts(make_farm, terrains,
+                                                                    tmp_path, command):
+    """The broker SIGTERMed with jobs in flight and more waiting: the batch
+    gives up one timeout x attempts after the broker's last reply (not that
+    for each job or each window of jobs), says why once, and exits 69 with
+    the summary."""
+    import signal
+    import subprocess
+    import time
+    from conftest import BIN, PACKAGE, until
+    import re
+    farm = make_farm()
+    farm.start_worker(1)
+    farm.wait_for_workers(1)
+    # 50 windows of 4 jobs: a batch that let each window wait out its 4 s
+    # of attempts would take 200 s
+    count = 200
+    jobs = tmp_path / "jobs.jsonl"
+    jobs.write_text("".join(json.dumps({"terrain": str(terrains["hills"]), "rig": "biped",
+                                        "out": f"w{i}.csv", "steps": 100 + i % 50}) + "\n"
+                            for i in range(count)))
+    out = tmp_path / "out"
+    program = [str(BIN["footfall"])] if command == "c" else [sys.executable, "-m", "footfall"]
+    batch = subprocess.Popen(program + ["batch", str(jobs), "--server", farm.endpoint, "-o",
+                                        str(out), "--in-flight", "4", "--timeout", "2",
+                                        "--retries", "1"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             env=dict(os.environ, PYTHONPATH=str(PACKAGE)))
+    try:
+        until(lambda: out.exists() and len(list(out.glob("*.csv"))) >= 1, 60,
+              "the first output")
+        farm.broker.send_signal(signal.SIGTERM)
+        gone = time.monotonic()
+        stdout, stderr = batch.communicate(timeout=60)
+        took = time.monotonic() - gone
+    finally:
+        if batch.poll() is None:
+            batch.kill()
+            batch.wait()
+    err = stderr.decode()
+    assert batch.returncode == 69, err
+    assert err.count("has answered nothing for") == 1, err
+    why = [row for row in err.splitlines() if "has answered nothing for" in row][0]
+    assert farm.endpoint in why and "giving up" in why, why
+    # the batch's own measure of the silence: 2 s x 2 attempts, give or take
+    # a wait's granularity (at most a second); and the whole ending far from
+    # the 200 s of windows waiting in turn, even on a loaded machine
+    silence = float(re.search(r"has answered nothing for ([0-9.]+) s", why).group(1))
+    assert 4.0 <= silence < 5.5, why
+    assert took < 30, (took, err)
+    summary = [row for row in err.splitlines() if row.startswith("footfall batch: ")]
+    assert len(summary) == 1 and summary[0].startswith(f"footfall batch: {count} jobs: "), err
+    written = len(list(out.glob("*.csv")))
+    assert f"{written} written, 0 skipped (already there), {count - written} failed" \
+        in summary[0], err
+    assert 0 < written < count
+
+
+def test_a_missing_or_unreadable_terrain_fails_its_lines_alone(farm, terrains, tmp_path):
+    """Relative paths are the jobs file's directory's; a terrain that is not
+    there, or not a terrain, fails the lines naming it, with the file and the
+    reason, and the other lines run: the same in C and Python."""
+    import shutil
+    here = tmp_path / "jobs"
+    here.mkdir()
+    shutil.copy(terrains["hills"], here / "hills.ffb")
+    (here / "bad.ffb").write_text("garbage\n")
+    jobs = here / "jobs.jsonl"
+    jobs.write_text("".join(json.dumps(line) + "\n" for line in [
+        {"terrain": "nosuch.ffb", "rig": "biped", "out": "a.json"},
+        {"terrain": "hills.ffb", "rig": "biped", "out": "b.json", "steps": 3},
+        {"terrain": "bad.ffb", "rig": "biped", "out": "c.json"},
+        {"terrain": "nosuch.ffb", "rig": "biped", "out": "d.json"},
+        {"terrain": str(here / "hills.ffb"), "rig": "quadruped", "out": "e.mel", "steps": 2},
+    ]))
+    runs = {}
+    for name in ("c", "py"):
+        run = footfall if name == "c" else pyfootfall
+        result = run(["batch", "jobs/jobs.jsonl", "--server", farm.endpoint, "-o",
+                      tmp_path / name], cwd=tmp_path, **({"check": False} if name == "c" else {}))
+        runs[name] = (result.returncode, result.stderr.decode().splitlines())
+        assert sorted(p.name for p in (tmp_path / name).iterdir()) == [
+            ".footfall-batch.jsonl", "b.json", "e.mel"]
+    assert runs["c"] == runs["py"]
+    code, err = runs["c"]
+    assert code == 65
+    assert err[0] == "footfall batch: 5 jobs: 2 written, 0 skipped (already there), 3 failed"
+    assert err[1] == "  line 1: terrain: jobs/nosuch.ffb: No such file or directory"
+    assert err[2].startswith("  line 3: terrain: jobs/bad.ffb:1: ")
+    assert err[3] == "  line 4: terrain: jobs/nosuch.ffb: No such file or directory"
+    for name in ("b.json", "e.mel"):
+        assert (tmp_path / "c" / name).read_bytes() == (tmp_path / "py" / name).read_bytes()
+
+
+def test_a_changed_job_is_made_again_and_an_unchanged_one_skipped(farm, terrains, tmp_path):
+    """The manifest beside the outputs (DIR/.footfall-batch.jsonl) records
+    what made each: a line changed ("steps": 12 -> 4) is made again, the
+    others skipped; an output there without its entry is made again. The C
+    and the Python command read and write the same manifest."""
+    hills = str(terrains["hills"])
+    jobs = tmp_path / "jobs.jsonl"
+
+    def write(steps):
+        jobs.write_text("".join(json.dumps(line) + "\n" for line in [
+            {"terrain": hills, "rig": "biped", "out": "a.json", "steps": steps},
+            {"terrain": hills, "rig": "biped", "out": "b.mel", "steps": 3, "turn": 2.5},
+            {"terrain": hills, "rig": "quadruped", "steps": 2, "at": [0, 0.1, 0]}]))
+
+    def summary(result):
+        rows = [r for r in result.stderr.decode().splitlines() if r.startswith("footfall batch: ")]
+        assert len(rows) == 1, result.stderr.decode()
+        return rows[0]
+
+    for first, second in (("c", "py"), ("py", "c")):
+        out = tmp_path / first
+        run = {"c": lambda args: footfall(args, check=False), "py": pyfootfall}
+        args = ["batch", jobs, "--server", farm.endpoint, "-o", out]
+        write(12)
+        made = run[first](args)
+        assert made.returncode == 0, made.stderr.decode()
+        assert summary(made) == "footfall batch: 3 jobs: 3 written, 0 skipped (already there), " \
+                                "0 failed"
+        manifest = [json.loads(row) for row in (out / ".footfall-batch.jsonl").read_text()
+                    .splitlines()]
+        assert {"a.json", "b.mel"} <= {e["out"] for e in manifest} and len(manifest) == 3
+        assert all(set(e) == {"out", "request", "terrain", "engine"} for e in manifest)
+        a = [e for e in manifest if e["out"] == "a.json"][0]
+        assert json.loads(a["request"])["steps"] == 12 and a["terrain"] in a["request"]
+        assert a["engine"] == farm.status()["broker"]["version"]
+        # the other command, the same jobs: nothing to do
+        same = run[second](args)
+        assert same.returncode == 0 and summary(same).endswith(
+            ": 0 written, 3 skipped (already there), 0 failed"), same.stderr.decode()
+        # a changed line is made again, and its output is the new job's
+        write(4)
+        changed = run[second](args)
+        assert summary(changed).endswith(": 1 written, 2 skipped (already there), 0 failed")
+        expected = footfall(["walk", "--terrain", hills, "--rig", "biped", "--steps", 4]).stdout
+        assert (out / "a.json").read_bytes() == expected
+        # an output whose entry is not there (made by hand, or by an older
+        # batch) is not trusted
+        (out / ".footfall-batch.jsonl").write_text("not an entry\n")
+        again = run[first](args)
+        assert summary(again).endswith(": 3 written, 0 skipped (already there), 0 failed")
+        assert "line 1 is not an entry" in again.stderr.decode()
+        assert run[second](args).returncode == 0
+
+
+def test_a_job_cannot_write_over_the_manifest(farm, terrains, tmp_path):
+    jobs = tmp_path / "jobs.jsonl"
+    jobs.write_text(json.dumps({"terrain": str(terrains["hills"]), "rig": "biped",
+                                "out": ".footfall-batch.jsonl"}) + "\n")
+    for run, name in ((lambda a: footfall(a, check=False), "c"), (pyfootfall, "py")):
+        result = run(["batch", jobs, "--server", farm.endpoint, "-o", tmp_path / name])
+        assert result.returncode == 65
+        assert result.stderr.decode().splitlines()[1] == \
+            "  line 1: \"out\": '.footfall-batch.jsonl' is the batch's manifest"
+
+
+@pytest.mark.parametrize("command", ["c", "python"])
+def test_an_interrupted_batch_ends_with_its_summary(make_farm, terrains, tmp_path, command):
+    """^C (SIGINT) mid-batch: what is written stays written (and recorded),
+    what is not done fails as not done, the summary is printed and the exit
+    code is 130."""
+    import signal
+    import subprocess
+    from conftest import BIN, PACKAGE, until
+    farm = make_farm()
+    farm.start_worker(1)
+    farm.wait_for_workers(1)
+    count = 40
+    jobs = tmp_path / "jobs.jsonl"
+    jobs.write_text("".join(json.dumps({"terrain": str(terrains["hills"]), "rig": "biped",
+                                        "out": f"w{i}.csv", "steps": 400 + i}) + "\n"
+                            for i in range(count)))
+    out = tmp_path / "out"
+    program = [str(BIN["footfall"])] if command == "c" else [sys.executable, "-m", "footfall"]
+    batch = subprocess.Popen(program + ["batch", str(jobs), "--server", farm.endpoint, "-o",
+                                        str(out), "--in-flight", "2"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             env=dict(os.environ, PYTHONPATH=str(PACKAGE)))
+    try:
+        until(lambda: out.exists() and len(list(out.glob("*.csv"))) >= 1, 60,
+              "the first output")
+        batch.send_signal(signal.SIGINT)
+        stdout, stderr = batch.communicate(timeout=30)
+    finally:
+        if batch.poll() is None:
+            batch.kill()
+            batch.wait()
+    err = stderr.decode()
+    assert batch.returncode == 130, err
+    rows = err.splitlines()
+    why = [row for row in rows if "interrupted;" in row]
+    written = len(list(out.glob("*.csv")))
+    assert why == [f"footfall: batch: interrupted; {count - written} jobs not done"], err
+    summary = [row for row in rows if row.startswith("footfall batch: ")]
+    assert summary == [f"footfall batch: {count} jobs: {written} written, 0 skipped (already "
+                       f"there), {count - written} failed"], err
+    assert sum(row.endswith(": not done: interrupted") for row in rows) == count - written
+    recorded = (out / ".footfall-batch.jsonl").read_text().splitlines()
+    assert len(recorded) == written

@@ -7,12 +7,15 @@ same exit codes.
 
 import base64
 import hashlib
+import json
 import os
+import signal
 import sys
+import time
 
 from . import jsontext
-from .cli import (CANTCREAT, DATA, NOINPUT, OK, Failed, Progress, Usage, farm_failure,
-                  farm_options, parse_int, write_output)
+from .cli import (CANTCREAT, DATA, NOINPUT, OK, UNAVAILABLE, Failed, Progress, Usage,
+                  farm_failure, farm_options, parse_int, write_output)
 from .errors import FootfallError, FootfallTimeout
 from .number import format_number
 from .params import rig_named, walk_params
@@ -165,13 +168,104 @@ _FLOATS = ("step_length", "step_height", "start_frame", "fps", "turn", "max_turn
 
 class _Job:
     """A line of the jobs file: its number, job id and output file, the
-    walk to ask for (a Client.batch job) while it is pending, and how it
-    ended."""
-    __slots__ = ("line", "job", "out", "walk", "state", "error")
+    walk to ask for (a Client.batch job) while it is pending, how it ended,
+    and its manifest entry's fields (the canonical request, the terrain)."""
+    __slots__ = ("line", "job", "out", "walk", "state", "error", "request", "terrain")
 
     def __init__(self, line):
         self.line, self.job, self.out, self.walk = line, "", None, None
         self.state, self.error = "failed", ""
+        self.request = self.terrain = None
+
+
+MANIFEST = ".footfall-batch.jsonl"
+INTERRUPTED = 130  # 128 + SIGINT, as a shell reports a ^C, and as the C command exits
+
+
+class _Manifest:
+    """What made each output of a batch directory: DIR/.footfall-batch.jsonl,
+    one {"out", "request", "terrain", "engine"} object a line, appended as
+    each output is written, the last line naming an output counting. The C
+    command's (clients/cli/batch_manifest.h), read and written alike."""
+
+    def __init__(self, directory):
+        self.path = os.path.join(directory, MANIFEST)
+        self.entries, self.file = {}, None
+        try:
+            with open(self.path, "rb") as stream:
+                warned = False
+                for number, raw in enumerate(stream, 1):
+                    if not raw.strip(b" \t\r\n") or self._read(raw) or warned:
+                        continue
+                    sys.stderr.write(f"footfall: warning: {self.path}: line {number} is not an "
+                                     "entry (out, request, terrain, engine); its output, if any, "
+                                     "is made again\n")
+                    warned = True
+        except FileNotFoundError:
+            pass
+        except IsADirectoryError:
+            raise Failed(NOINPUT, f"{self.path}: read error") from None
+        except OSError as e:
+            raise Failed(NOINPUT, f"{self.path}: {e.strerror}") from None
+
+    def _read(self, raw):
+        try:
+            entry = json.loads(raw)
+        except ValueError:
+            return False
+        fields = [entry.get(k) for k in ("out", "request", "terrain", "engine")] \
+            if isinstance(entry, dict) else []
+        if len(fields) != 4 or not all(isinstance(f, str) for f in fields) \
+                or "\n" in fields[1] or "\n" in fields[2]:
+            return False
+        self.entries[fields[0]] = tuple(fields[1:])
+        return True
+
+    def matches(self, out, request, terrain, engine):
+        return self.entries.get(out) == (request, terrain, engine)
+
+    def record(self, out, request, terrain, engine):
+        """Append out's entry; ValueError naming the file when it cannot."""
+        line = json.dumps({"out": out, "request": request, "terrain": terrain, "engine": engine},
+                          separators=(",", ":"), ensure_ascii=False) + "\n"
+        try:
+            if self.file is None:
+                self.file = open(self.path, "ab")
+            self.file.write(line.encode("utf-8"))
+            self.file.flush()
+        except OSError as e:
+            raise ValueError(f"{self.path[:400]}: cannot record the output: {e.strerror}") \
+                from None
+        self.entries[out] = (request, terrain, engine)
+
+    def close(self):
+        if self.file is not None:
+            self.file.close()
+            self.file = None
+
+
+def _canonical_value(value):
+    if isinstance(value, bool) or value is None:
+        return json.dumps(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return format_number(value)
+    if isinstance(value, list):
+        return "[" + ",".join(_canonical_value(v) for v in value) + "]"
+    return json.dumps(value, ensure_ascii=False, separators=(",", ":"))
+
+
+def canonical_request(line, fmt, terrain_id, rig_json):
+    """A job line's canonical request, as batch_manifest.h's
+    cli_manifest_request writes it: the line's keys but out, job, terrain,
+    rig and format, with format, rig (BLAKE2b-128 of its canonical JSON)
+    and terrain (its id), sorted, integers as written and other numbers as
+    the engine writes them."""
+    fields = {k: v for k, v in line.items() if k not in _JOB_KEYS}
+    fields.update(format=fmt, rig=hashlib.blake2b(rig_json.encode(), digest_size=16).hexdigest(),
+                  terrain=terrain_id)
+    return "{" + ",".join(f'"{k}":{_canonical_value(fields[k])}' for k in sorted(fields)) + "}"
 
 
 def _vector(value, key):
@@ -212,15 +306,22 @@ def _job_params(line):
 
 
 class _Batch:
-    def __init__(self, client, directory):
-        self.client, self.directory = client, directory
+    def __init__(self, client, directory, jobs_path="-", manifest=None):
+        self.client, self.directory, self.manifest = client, directory, manifest
+        self.engine = None  # the farm's version, asked once
+        # relative paths in a jobs file are its directory's (stdin: the cwd's)
+        self.base = "" if jobs_path == "-" else (os.path.dirname(jobs_path) or ".")
         self.terrains, self.rigs = {}, {}
         self.jobs = []  # as read, kept when a terrain stops the batch part-way
 
+    def resolve(self, path):
+        return path if os.path.isabs(path) or not self.base else os.path.join(self.base, path)
+
     def rig_json(self, spec):
         if spec not in self.rigs:
+            path = self.resolve(spec)
             try:
-                self.rigs[spec] = rig_named(spec).to_json()
+                self.rigs[spec] = rig_named(path if os.path.exists(path) else spec).to_json()
             except FootfallError as e:
                 self.rigs[spec] = e
         if isinstance(self.rigs[spec], FootfallError):
@@ -228,13 +329,31 @@ class _Batch:
         return self.rigs[spec]
 
     def terrain_id(self, path):
-        """Read and upload the first time a line names the file; a failure
-        here stops the batch, as in the C command."""
+        """Read and upload the first time a line names the file. A file
+        that cannot be read fails the lines naming it (ValueError); only the
+        farm failing the upload stops the batch, as in the C command."""
+        path = self.resolve(path)
         if path not in self.terrains:
             from .terrain import Terrain
-            terrain = Terrain.load(path)
-            self.terrains[path] = self.client.upload_terrain(terrain)
+            try:
+                terrain = Terrain.load(path)
+            except FootfallError as e:
+                self.terrains[path] = ValueError(
+                    "terrain: " + e.message if path in e.message else
+                    f"terrain {path[:200]}: {e.message}")
+            else:
+                self.terrains[path] = self.client.upload_terrain(terrain)
+        if isinstance(self.terrains[path], ValueError):
+            raise self.terrains[path]
         return self.terrains[path]
+
+    def engine_version(self):
+        """The farm's version, as its broker reports it: the engine the
+        manifest records as having made an output."""
+        if self.engine is None:
+            version = self.client.status().get("broker", {}).get("version")
+            self.engine = version if isinstance(version, str) and version else "?"
+        return self.engine
 
     def read(self, job, raw):
         try:
@@ -256,9 +375,12 @@ class _Batch:
         out = out if isinstance(out, str) else None
         if out is not None and ("/" in out or out in ("..", "")):
             raise ValueError(f"\"out\": '{out[:60]}' must be a plain file name")
+        if out == MANIFEST:
+            raise ValueError(f"\"out\": '{MANIFEST}' is the batch's manifest")
         params = _job_params(line)
         rig_json = self.rig_json(rig)
         terrain_id = self.terrain_id(terrain)
+        engine = self.engine_version()
         if fmt is None:
             try:
                 fmt = format_of_output(out) or "json"
@@ -268,9 +390,12 @@ class _Batch:
         # for the same job and finds the broker's recent result
         job.job = given or hashlib.blake2b(raw + terrain_id.encode() + rig_json.encode(),
                                            digest_size=16).hexdigest()
-        job.out = os.path.join(self.directory, out or f"{job.job}.{fmt}")
-        if os.path.exists(job.out):
-            job.state = "skipped"
+        name = out or f"{job.job}.{fmt}"
+        job.out = os.path.join(self.directory, name)
+        job.request, job.terrain = canonical_request(line, fmt, terrain_id, rig_json), terrain_id
+        if os.path.exists(job.out) and self.manifest.matches(name, job.request, terrain_id,
+                                                             engine):
+            job.state = "skipped"  # made from this very job: nothing to do
             return
         try:
             walk_params(params)
@@ -290,6 +415,8 @@ def _read_jobs(batch, path):
         raise Failed(NOINPUT, f"{path}: {e.strerror}") from None
     try:
         for number, raw in enumerate(stream, 1):
+            if _interrupted[0]:
+                break
             if not raw.strip(b" \t\r\n"):
                 continue
             if len(jobs) == 1000000:
@@ -308,38 +435,116 @@ def _read_jobs(batch, path):
     return jobs
 
 
-def _run(client, jobs, in_flight):
+class _Silent(Exception):
+    """The broker answered nothing for the batch's timeout x attempts."""
+
+
+class _Interrupted(Exception):
+    """^C, taken where the batch can stop cleanly (between replies)."""
+
+
+_interrupted = [False]  # set by the batch's SIGINT handler
+
+
+def _on_interrupt(signal_number, frame):
+    _interrupted[0] = True
+
+
+class _Watch:
+    """The batch's one clock: the broker's last sign of life is any reply
+    the transport receives, and when none has come for timeout x attempts
+    the batch stops (``_Silent`` out of the receive), whatever each job's
+    own attempts say. Client.batch alone gives up only after a job first
+    sent since the last reply has used up its attempts: seconds more on a
+    farm that went away with jobs queued.
+
+    Until the transport offers this (an on-reply hook, or the clock itself),
+    it wraps that one Transport's ``_receive`` for the batch's duration."""
+
+    def __init__(self, client):
+        self.transport = client._farm()
+        self.limit = client.timeout * (client.retries + 1)
+        self.life = time.monotonic()
+        self.receive = self.transport._receive
+
+    def _receive(self, wait):
+        if _interrupted[0]:
+            raise _Interrupted()
+        got = self.receive(wait)
+        now = time.monotonic()
+        if got:
+            self.life = now
+        elif now - self.life >= self.limit:
+            raise _Silent()
+        return got
+
+    def __enter__(self):
+        self.life = time.monotonic()
+        self.transport._receive = self._receive
+        return self
+
+    def __exit__(self, *_):
+        self.transport._receive = self.receive
+
+
+def _run(client, jobs, in_flight, endpoint, batch):
     """Every pending job on the farm (Client.batch), each output written as
-    its reply comes."""
+    its reply comes. Returns OK, or UNAVAILABLE after saying once that the
+    broker fell silent (Client.batch then fails every job left at once)."""
     pending = [j for j in jobs if j.state == "pending"]
     progress = Progress("batch")
     total, before = len(jobs), len(jobs) - len(pending)
+    silent = False
 
     def write(index, result):
         job = pending[index]
         job.state = "failed"
         if isinstance(result, FootfallTimeout):
-            job.error = "no reply after %d attempts of %.3g s" % (client.retries + 1,
-                                                                   client.timeout)
+            job.error = "not done: the broker is silent"
         elif isinstance(result, FootfallError):
             job.error = "%.40s: %.400s" % (result.code, result.message)
         else:
             try:
                 write_output(job.out, result)
-                job.state = "done"
             except Failed:
                 job.error = f"{job.out}: cannot write"
+                return
+            try:
+                batch.manifest.record(os.path.basename(job.out), job.request, job.terrain,
+                                      batch.engine)
+                job.state = "done"
+            except ValueError as e:  # written, but a run again could not trust it
+                job.error = str(e)
 
     def walks():
         for job in pending:
             walk, job.walk = job.walk, None  # held by the batch from here
             yield walk
 
+    watch = _Watch(client)
     try:
-        client.batch(walks(), in_flight=in_flight, raise_errors=False, on_result=write, raw=True,
-                     on_progress=lambda done, _: progress.update((before + done) / total))
+        with watch:
+            client.batch(walks(), in_flight=in_flight, raise_errors=False, on_result=write,
+                         raw=True,
+                         on_progress=lambda done, _: progress.update((before + done) / total))
+    except _Silent:
+        silent = True
+    except _Interrupted:
+        return INTERRUPTED
     finally:
         progress.done()
+    left = 0
+    for job in pending:
+        if job.state == "pending" or job.error == "not done: the broker is silent":
+            job.state, job.error = "failed", "not done: the broker is silent"
+            left += 1
+    if not left and not silent:
+        return OK
+    sys.stderr.write("footfall: batch: the broker at %s has answered nothing for %.1f s "
+                     "(--timeout %.3g s x %d attempts); giving up on the %d job%s not done\n"
+                     % (endpoint, time.monotonic() - watch.life, client.timeout,
+                        client.retries + 1, left, "" if left == 1 else "s"))
+    return UNAVAILABLE
 
 
 def cmd_batch(argv):
@@ -362,10 +567,14 @@ def cmd_batch(argv):
         os.makedirs(directory, exist_ok=True)
     except OSError as e:
         raise Failed(CANTCREAT, f"{directory}: {e.strerror}") from None
+    manifest = _Manifest(directory)
     client = server.connect(in_flight)
-    batch, code = _Batch(client, directory), OK
+    batch, code = _Batch(client, directory, args[0], manifest), OK
+    # ^C ends the batch where it can stop cleanly, with its summary
+    _interrupted[0] = False
+    before = signal.signal(signal.SIGINT, _on_interrupt)
     try:
-        _run(client, _read_jobs(batch, args[0]), in_flight)
+        code = _run(client, _read_jobs(batch, args[0]), in_flight, server.endpoint, batch)
     except FootfallError as e:
         failure = farm_failure(e)
         sys.stderr.write(f"footfall: {failure.message}\n")
@@ -374,7 +583,18 @@ def cmd_batch(argv):
         sys.stderr.write(f"footfall: {e.message}\n")
         code = e.code
     finally:
+        signal.signal(signal.SIGINT, before)
         client.close()
+        manifest.close()
+    if _interrupted[0]:  # what is not done fails as not done
+        left = 0
+        for job in batch.jobs:
+            if job.state == "pending":
+                job.state, job.error = "failed", "not done: interrupted"
+                left += 1
+        sys.stderr.write(f"footfall: batch: interrupted; {left} job{'' if left == 1 else 's'} "
+                         "not done\n")
+        code = INTERRUPTED
     jobs = batch.jobs
     counts = {s: sum(1 for j in jobs if j.state == s) for s in ("done", "skipped", "failed")}
     sys.stderr.write("footfall batch: %d job%s: %d written, %d skipped (already there), "

@@ -222,6 +222,8 @@ One walk job a line, a JSON object:
   {"terrain": "hills.ffb", "rig": "biped", "out": "a.mel", "steps": 12}
   terrain    a terrain file (uploaded once if the farm lacks it)
   rig        a rig file, or a template name (biped, quadruped, ...)
+             (relative paths are the jobs file's directory's; from
+             stdin, the current directory's)
   out        the output's file name in DIR (default JOB.FORMAT)
   format     json, mel, anim, csv, svg, usda, gltf, glb (default: from
              out's extension, .usd giving usda; else json)
@@ -237,9 +239,21 @@ Up to --in-flight jobs (default 16) are on the farm at once; a progress
 bar is drawn on stderr when it is a terminal. A job with no reply in
 --timeout seconds (default 10) is sent again with the same id, at most
 --retries more times (default 2); one the farm is too busy for waits and
-goes again. Outputs are written whole (beside, then renamed): running the
-batch again skips every output already there. A summary ends the run;
-the exit code is 65 when any job failed.
+goes again. The jobs in flight share one clock: when the broker has
+answered nothing at all for --timeout x attempts, the batch says so once,
+fails every job not done and exits 69 after the summary.
+
+A line that cannot be run (not JSON, a bad key, a terrain or rig file
+missing or unreadable) fails alone, its reason in the summary; the other
+lines run. Outputs are written whole (beside, then renamed), and each
+one's making is recorded in DIR/.footfall-batch.jsonl, a line a written
+output: {"out", "request" (the job's canonical form: its keys sorted, the
+rig as a hash), "terrain" (its id), "engine" (the farm's version)}.
+Running the batch again skips a job only when its output is there and its
+record is this job, terrain and engine; a changed line is made again.
+A summary ends the run, ^C (SIGINT) too: then the jobs not done fail as
+such and the exit code is 130; else it is 69 when the broker fell silent,
+65 when any job failed.
 
 A farm run with CURVE (footfall-broker --curve) takes --curve --cert FILE
 --server-key FILE: this client's certificate (with its secret key) and the
