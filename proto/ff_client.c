@@ -27,6 +27,12 @@ struct ff_client
     char endpoint[1024];
     char name[FF_JOB_ID_MAX];
     zsock_t *socket;
+    zsock_t *monitor;    //  the socket's monitor (NULL when it could not be made)
+    unsigned sockets;    //  opened so far: names each monitor's endpoint
+    bool connected;      //  the socket's connection is up
+    bool ever_connected; //  it was, at some time since the socket opened
+    bool refused;        //  its last connection attempt was refused
+    int refusals;        //  connection attempts refused since the socket opened
     bool curve;
     ff_curve_cert_t cert;
     char server_key[FF_CURVE_KEY_TXT];
@@ -54,6 +60,88 @@ s_default_name (char name[FF_JOB_ID_MAX])
             *c = '_';
 }
 
+//  Watch the socket's connection: its monitor's events say whether a TCP
+//  connection is up, or its attempts are refused (libzmq reports a failed
+//  connect as ZMQ_EVENT_CONNECT_RETRIED, before the next try). Without a
+//  monitor the client still works; it only cannot tell refused from silent.
+static void
+s_monitor_open (ff_client_t *self)
+{
+    char endpoint[96];
+    snprintf (endpoint, sizeof endpoint, "inproc://ff-client-monitor-%p-%u", (void *) self,
+              ++self->sockets);
+    self->connected = self->ever_connected = self->refused = false;
+    self->refusals = 0;
+    int events = ZMQ_EVENT_CONNECTED | ZMQ_EVENT_CONNECT_RETRIED | ZMQ_EVENT_DISCONNECTED;
+    if (zmq_socket_monitor (zsock_resolve (self->socket), endpoint, events) != 0)
+        return;
+    self->monitor = zsock_new (ZMQ_PAIR);
+    if (self->monitor && zsock_connect (self->monitor, "%s", endpoint) != 0)
+        zsock_destroy (&self->monitor);
+    if (self->monitor)
+        zsock_set_linger (self->monitor, 0);
+    else
+        zmq_socket_monitor (zsock_resolve (self->socket), NULL, 0);
+}
+
+//  Read the monitor's events so far. Each is two frames: 6 bytes (the
+//  event, 16 bits, and a value, 32 bits, in host order) and the endpoint.
+static void
+s_monitor_read (ff_client_t *self)
+{
+    if (!self->monitor)
+        return;
+    void *handle = zsock_resolve (self->monitor);
+    for (;;) {
+        zmq_msg_t frame;
+        zmq_msg_init (&frame);
+        if (zmq_msg_recv (&frame, handle, ZMQ_DONTWAIT) < 0) {
+            zmq_msg_close (&frame);
+            return;
+        }
+        uint16_t event = 0;
+        if (zmq_msg_size (&frame) == 6)
+            memcpy (&event, zmq_msg_data (&frame), sizeof event);
+        bool more = zmq_msg_more (&frame);
+        zmq_msg_close (&frame);
+        while (more) { //  the endpoint frame, not needed
+            zmq_msg_init (&frame);
+            more = zmq_msg_recv (&frame, handle, ZMQ_DONTWAIT) >= 0 && zmq_msg_more (&frame);
+            zmq_msg_close (&frame);
+        }
+        if (event == ZMQ_EVENT_CONNECT_RETRIED) {
+            self->refused = !self->connected;
+            self->refusals++;
+        } else if (event == ZMQ_EVENT_CONNECTED) {
+            self->connected = self->ever_connected = true;
+            self->refused = false;
+        } else if (event == ZMQ_EVENT_DISCONNECTED)
+            self->connected = false;
+    }
+}
+
+static void
+s_close (ff_client_t *self)
+{
+    if (self->socket && self->monitor)
+        zmq_socket_monitor (zsock_resolve (self->socket), NULL, 0);
+    zsock_destroy (&self->monitor);
+    zsock_destroy (&self->socket);
+}
+
+//  An endpoint with no scheme ("localhost:5555") is most likely a TCP one.
+static int
+s_bad_endpoint (ff_client_t *self, ff_err_t *err)
+{
+    if (!strstr (self->endpoint, "://"))
+        return ff_err_set (err, FF_EINVAL,
+                           "cannot connect to '%s': not a ZeroMQ endpoint (no scheme): did you "
+                           "mean tcp://%s?",
+                           self->endpoint, self->endpoint);
+    return ff_err_set (err, FF_EINVAL, "cannot connect to '%s': not a ZeroMQ endpoint",
+                       self->endpoint);
+}
+
 static int
 s_open (ff_client_t *self, ff_err_t *err)
 {
@@ -69,10 +157,10 @@ s_open (ff_client_t *self, ff_err_t *err)
     zsock_set_sndtimeo (self->socket, 0);
     if (self->curve)
         ff_curve_client_apply (self->socket, &self->cert, self->server_key);
+    s_monitor_open (self);
     if (zsock_connect (self->socket, "%s", self->endpoint) != 0) {
-        zsock_destroy (&self->socket);
-        return ff_err_set (err, FF_EINVAL, "cannot connect to '%s': not a ZeroMQ endpoint",
-                           self->endpoint);
+        s_close (self);
+        return s_bad_endpoint (self, err);
     }
     return 0;
 }
@@ -136,7 +224,7 @@ ff_client_destroy (ff_client_t **self_p)
 {
     if (self_p && *self_p) {
         ff_client_t *self = *self_p;
-        zsock_destroy (&self->socket);
+        s_close (self);
         ff_curve_cert_wipe (&self->cert);
         free (self);
         *self_p = NULL;
@@ -162,7 +250,7 @@ ff_client_new_job (char job[FF_JOB_ID_MAX])
 void
 ff_client_reconnect (ff_client_t *self)
 {
-    zsock_destroy (&self->socket);
+    s_close (self);
     s_open (self, NULL);
 }
 
@@ -264,34 +352,92 @@ s_reply_job (const ff_buf_t *reply, char job[FF_JOB_ID_MAX])
     }
 }
 
+//  How often a waiting call reads its monitor and tells its wait callback.
+#define S_WAIT_SLICE_MS 250
+
+//  What the socket's connection is doing now.
+static ff_client_state_t
+s_state (const ff_client_t *self)
+{
+    return self->connected ? FF_CLIENT_CONNECTED
+           : self->refused ? FF_CLIENT_REFUSED
+                           : FF_CLIENT_CONNECTING;
+}
+
+//  Wait for the FINAL that answers service (and job), in slices, reading the
+//  monitor and telling the wait callback between them: 0 with the reply, 1
+//  after timeout_ms of silence, -1 when out of memory.
+static int
+s_wait_reply (ff_client_t *self, const char *service, const char *job, ff_client_wait_t *wait,
+              ff_buf_t *reply, ff_err_t *err)
+{
+    int64_t start = zclock_mono (), deadline = start + self->options.timeout_ms;
+    for (;;) {
+        int64_t now = zclock_mono (), left = deadline - now;
+        s_monitor_read (self);
+        wait->waited_ms = now - start;
+        wait->state = s_state (self);
+        if (self->options.on_wait && wait->waited_ms >= S_WAIT_SLICE_MS)
+            self->options.on_wait (self->options.wait_arg, wait);
+        if (left <= 0)
+            return 1;
+        char answered[64];
+        int rc = ff_client_recv (self, (int) (left < S_WAIT_SLICE_MS ? left : S_WAIT_SLICE_MS),
+                                 reply, answered, err);
+        if (rc < 0)
+            return -1;
+        if (rc == 1 || strcmp (answered, service) != 0)
+            continue; //  a slice of silence, or an old reply to something else
+        if (job) {
+            char replied[FF_JOB_ID_MAX];
+            s_reply_job (reply, replied);
+            if (strcmp (replied, job) != 0 && replied[0])
+                continue;
+        }
+        return 0;
+    }
+}
+
 int
 ff_client_call (ff_client_t *self, const char *service, const char *job, const ff_buf_t *body,
                 ff_buf_t *reply, ff_err_t *err)
 {
-    for (int attempt = 1; attempt <= self->options.attempts; attempt++) {
-        if (ff_client_send (self, service, body, err))
-            return -1;
-        int64_t deadline = zclock_mono () + self->options.timeout_ms;
-        for (;;) {
-            int64_t left = deadline - zclock_mono ();
-            char answered[64];
-            int rc = left > 0 ? ff_client_recv (self, (int) left, reply, answered, err) : 1;
-            if (rc < 0)
-                return ff_err_set (err, FF_ENOMEM, "out of memory for a reply");
-            if (rc == 1)
-                break; //  silence: try again on a new socket
-            if (strcmp (answered, service) != 0)
-                continue; //  an old reply to something else
-            if (job) {
-                char replied[FF_JOB_ID_MAX];
-                s_reply_job (reply, replied);
-                if (strcmp (replied, job) != 0 && replied[0])
-                    continue;
-            }
-            return 0;
+    ff_client_wait_t wait = {.endpoint = self->endpoint,
+                             .service = service,
+                             .attempts = self->options.attempts,
+                             .timeout_ms = self->options.timeout_ms};
+    int refusals = 0, rc = 1;
+    bool refused_only = false;
+    for (int attempt = 1; attempt <= self->options.attempts && rc == 1; attempt++) {
+        if (ff_client_send (self, service, body, err)) {
+            rc = -2;
+            break;
         }
-        ff_client_reconnect (self);
+        wait.attempt = attempt;
+        rc = s_wait_reply (self, service, job, &wait, reply, err);
+        refusals += self->refusals;
+        wait.refusals = refusals;
+        //  Refused all along: nothing listens there, and more attempts will
+        //  not change that (the broker, once started, is heard at once).
+        refused_only = rc == 1 && !self->ever_connected && self->refusals > 0;
+        if (rc == 1)
+            ff_client_reconnect (self);
+        if (refused_only)
+            break;
     }
+    if (self->options.on_wait)
+        self->options.on_wait (self->options.wait_arg, NULL);
+    if (rc == 0)
+        return 0;
+    if (rc == -2)
+        return -1;
+    if (rc < 0)
+        return ff_err_set (err, FF_ENOMEM, "out of memory for a reply");
+    if (refused_only)
+        return ff_err_set (err, FF_EUNAVAILABLE,
+                           "%s refused the connection (attempt %d of %d): nothing listens "
+                           "there; is footfall-broker running, bound to that address and port?",
+                           self->endpoint, wait.attempt, self->options.attempts);
     return ff_err_set (err, FF_EUNAVAILABLE,
                        "no reply from %s to %s after %d attempt%s of %.3g s each: is the broker "
                        "running%s",

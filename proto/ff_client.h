@@ -22,6 +22,30 @@
 
 typedef struct ff_client ff_client_t;
 
+//  What a call is waiting for, as ff_client_call sees it: told to a wait
+//  callback (below) so that a user at a terminal is not left in silence.
+typedef enum
+{
+    FF_CLIENT_CONNECTING, //  no TCP connection yet, none refused
+    FF_CLIENT_REFUSED,    //  the last connection attempt was refused (or failed)
+    FF_CLIENT_CONNECTED   //  connected: the broker has the request, no reply yet
+} ff_client_state_t;
+
+typedef struct
+{
+    const char *endpoint, *service;
+    int attempt, attempts; //  this attempt (from 1) of how many
+    int64_t waited_ms;     //  in this attempt
+    int timeout_ms;        //  an attempt's whole wait
+    ff_client_state_t state;
+    int refusals; //  connection attempts refused in this call
+} ff_client_wait_t;
+
+//  Called about every 250 ms while ff_client_call waits (first after 250 ms,
+//  and at once when the state changes), and once with wait NULL when the
+//  wait is over (to clear a status line).
+typedef void (ff_client_wait_fn) (void *arg, const ff_client_wait_t *wait);
+
 typedef struct
 {
     const char *endpoint; //  the broker, e.g. tcp://127.0.0.1:5555
@@ -35,12 +59,17 @@ typedef struct
     const char *curve_public_key; //  this client's certificate
     const char *curve_secret_key;
     const char *curve_server_key; //  the broker's public key
+    ff_client_wait_fn *on_wait;   //  NULL: wait in silence
+    void *wait_arg;
 } ff_client_options_t;
 
 ff_client_options_t ff_client_options_default (void);
 
 //  A client connected (lazily: ZeroMQ connects in the background) to the
-//  broker. NULL with err filled when the endpoint is malformed.
+//  broker. NULL with err filled when the endpoint is malformed (an endpoint
+//  without a scheme, "localhost:5555", is told to try "tcp://localhost:5555").
+//  A socket monitor watches each socket's connection, so that a refused
+//  connection is told as refused.
 ff_client_t *ff_client_new (const ff_client_options_t *options, ff_err_t *err);
 
 void ff_client_destroy (ff_client_t **self_p);
@@ -56,7 +85,9 @@ void ff_client_new_job (char job[FF_JOB_ID_MAX]);
 //  (footfall.terrain, footfall.status, mmi.service): a FINAL for another job
 //  is an old reply and is skipped. On success *reply holds the FINAL's body
 //  (which may itself be an error body: read it with the codec). -1 with
-//  FF_EUNAVAILABLE when no reply came in any attempt.
+//  FF_EUNAVAILABLE when no reply came in any attempt, or at once after the
+//  first attempt when every connection in it was refused (nothing listens
+//  at the endpoint: the message says so; waiting longer would not help).
 int ff_client_call (ff_client_t *self, const char *service, const char *job, const ff_buf_t *body,
                     ff_buf_t *reply, ff_err_t *err);
 

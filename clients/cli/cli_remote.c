@@ -7,6 +7,7 @@
 #include <limits.h>
 #include <math.h>
 #include <string.h>
+#include <unistd.h>
 
 int
 cli_server_timeout (const char *command, const char *value, cli_server_t *server)
@@ -78,9 +79,38 @@ cli_server_curve (const cli_server_t *server, ff_curve_cert_t *cert,
     return 0;
 }
 
+//  A waiting call's status line on a terminal: one line, rewritten in place
+//  every quarter second, cleared when the wait ends.
+typedef struct
+{
+    bool shown;
+} s_wait_line_t;
+
+static void
+s_wait_line (void *arg, const ff_client_wait_t *wait)
+{
+    s_wait_line_t *line = arg;
+    if (!wait) {
+        if (line->shown)
+            fprintf (stderr, "\r\033[K");
+        line->shown = false;
+        return;
+    }
+    const char *state = wait->state == FF_CLIENT_REFUSED     ? "connection refused"
+                        : wait->state == FF_CLIENT_CONNECTED ? "connected, no reply yet"
+                                                             : "connecting";
+    fprintf (stderr,
+             "\rfootfall: waiting for %.200s (%s): attempt %d of %d, %.1f of %.3g s: %s\033[K",
+             wait->endpoint, wait->service, wait->attempt, wait->attempts, wait->waited_ms / 1000.0,
+             wait->timeout_ms / 1000.0, state);
+    fflush (stderr);
+    line->shown = true;
+}
+
 ff_client_t *
 cli_connect (const cli_server_t *server, int *rc)
 {
+    static s_wait_line_t line;
     //  A command-line client must stay killable with ^C: czmq's default
     //  handler would only set a flag.
     zsys_handler_set (NULL);
@@ -88,6 +118,10 @@ cli_connect (const cli_server_t *server, int *rc)
     options.endpoint = server->endpoint;
     options.timeout_ms = cli_timeout_ms (server);
     options.attempts = server->attempts;
+    if (isatty (STDERR_FILENO)) {
+        options.on_wait = s_wait_line;
+        options.wait_arg = &line;
+    }
     ff_curve_cert_t cert;
     char server_key[FF_CURVE_KEY_TXT];
     if ((*rc = cli_server_curve (server, &cert, server_key, &options)))

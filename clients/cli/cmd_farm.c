@@ -208,6 +208,9 @@ int
 cli_cmd_status (int argc, char **argv)
 {
     s_farm_options_t o = {.command = "status", .server = CLI_SERVER_DEFAULTS};
+    //  A look at the farm, not work to get done: one timeout and it says so
+    //  (--retries asks for more).
+    o.server.attempts = 1;
     int rc = s_parse (argc, argv, &o, "j");
     if (rc)
         return rc < 0 ? CLI_OK : rc;

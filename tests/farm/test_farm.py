@@ -355,7 +355,7 @@ def test_a_broker_that_is_gone_is_a_clear_error_after_the_timeout(terrains, tmp_
                                                  "--retries", 1], check=False)
     took = time.monotonic() - started
     assert result.returncode == 69
-    assert b"no reply from" in result.stderr and endpoint.encode() in result.stderr
+    assert b"refused the connection" in result.stderr and endpoint.encode() in result.stderr
     assert took < 10
 
 

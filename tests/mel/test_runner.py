@@ -68,7 +68,7 @@ def test_a_lost_farm_is_status_69_within_the_timeout(tool, terrains, tmp_path):
     elapsed = time.monotonic() - started
     assert status == 69
     assert elapsed < 0.5 * 2 + 3, elapsed
-    assert endpoint in report.items[0] and "is the broker running?" in report.items[0]
+    assert endpoint in report.items[0] and "is footfall-broker running" in report.items[0]
     assert "--timeout' '0.5' '--retries' '1'" in report.items[1]
     assert not (tmp_path / "w.mel").exists()
     message = tool.call("ffFailureMessage", "The walk", status, report)
@@ -127,7 +127,7 @@ def test_lost_farm_shows_the_error_and_keys_nothing(tool, terrains, tmp_path):
     assert time.monotonic() - started < 0.5 * 2 + 5
     [message] = tool.dialogs()
     assert message.startswith("The walk failed: the farm could not be reached")
-    assert f"no reply from {endpoint}" in message
+    assert f"{endpoint} refused the connection" in message
     assert maya.key_count() == 0 and len(maya.undo_queue) == queue
     assert maya.units["linear"] == "cm"
     assert tool.it.option_vars["footfallEndpoint"] == endpoint
