@@ -324,7 +324,7 @@ def test_farm_errors_are_the_c_commands(farm, terrains, tmp_path, free_endpoint)
         assert py == c, args
         assert py[0] in (66, 73) and py[2].startswith("footfall: ")
     py, c = outcomes[-1]
-    assert py == c and py[0] == 69 and "no reply from" in py[2]
+    assert py == c and py[0] == 69 and "refused the connection (attempt 1 of 2)" in py[2]
 
 
 @pytest.fixture

@@ -428,9 +428,11 @@ def test_bad_arguments_are_refused_here_naming_them(client, terrains, tmp_path):
 
 
 def test_no_broker_raises_after_timeout_times_attempts(free_endpoint, terrains):
-    gives_up = 0.2 * 3  # timeout x attempts
+    # A single call refused all along gives up after one timeout, saying so
+    # (as ff_client_call does); a batch keeps to timeout x attempts.
+    one, every = 0.2, 0.2 * 3
 
-    def timed(call):
+    def timed(call, gives_up):
         started = time.monotonic()
         call()
         elapsed = time.monotonic() - started
@@ -439,7 +441,8 @@ def test_no_broker_raises_after_timeout_times_attempts(free_endpoint, terrains):
     def status():
         with pytest.raises(FootfallTimeout) as e:
             c.status()
-        assert e.value.code == "timeout" and "3 attempts of 0.2 s" in e.value.message
+        assert e.value.code == "timeout"
+        assert "refused the connection (attempt 1 of 3)" in e.value.message, e.value.message
 
     def walk():
         with pytest.raises(FootfallTimeout):
@@ -451,8 +454,8 @@ def test_no_broker_raises_after_timeout_times_attempts(free_endpoint, terrains):
         assert len(e.value.failures) == 20
         assert all(isinstance(err, FootfallTimeout) for _, err in e.value.failures)
     with Client(free_endpoint, timeout=0.2, retries=2) as c:
-        for call in (status, walk, batch):
-            timed(call)
+        for call, gives_up in ((status, one), (walk, one), (batch, every)):
+            timed(call, gives_up)
 
 
 @pytest.fixture

@@ -146,6 +146,8 @@ def cmd_status(argv):
     _require_server("status", server)
     if args:
         raise Usage("status", f"unexpected argument '{args[0]}'")
+    if not any(a == "--retries" or a.startswith("--retries=") for a in argv):
+        server.retries = 0  # a look at the farm: one timeout, as in C (--retries asks for more)
     client = server.connect()
     try:
         reply = client._status_reply()  # the whole reply: --json prints it as the C command does

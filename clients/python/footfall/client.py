@@ -305,7 +305,7 @@ class Client:
         for again in (False, True):
             terrain_id = self._terrain_id(terrain)
             call = self._walk_call(terrain_id, rig_json, format, sent)
-            self._farm().exchange([call])
+            self._farm().exchange([call], refused_ends=True)
             if again or not self._lost_terrain(call, terrain, terrain_id):
                 break
         if call.error is not None:

@@ -16,6 +16,10 @@ MDP/0.2 (proto/PROTOCOL.md §1), with deadlines, retries and backoff.
   ``retries + 1`` attempts that heard nothing, the call fails with
   ``FootfallTimeout``; and when nothing at all came back since its first
   send, the farm is gone and every call left fails at once.
+- In a single call (``refused_ends``), an attempt that heard nothing while
+  every connection to the endpoint was refused (a socket monitor sees it)
+  is the last, and its error says so: nothing listens there (as
+  proto/ff_client.c's ff_client_call does).
 - When every late attempt heard nothing, the socket may be dead (a broker
   restarted, a network gone): a new one is opened and every call in flight
   is sent again on it.
@@ -158,6 +162,15 @@ def load_curve_keys(curve_cert, server_key, names=("curve_cert", "server_key")):
     return public, secret, server
 
 
+def _bad_endpoint(endpoint):
+    """Why an endpoint cannot be connected to, with the likely fix when it
+    has no scheme (as proto/ff_client.c says it)."""
+    if isinstance(endpoint, str) and "://" not in endpoint:
+        return (f"cannot connect to '{endpoint}': not a ZeroMQ endpoint (no scheme): did you "
+                f"mean tcp://{endpoint}?")
+    return f"cannot connect to '{endpoint}': not a ZeroMQ endpoint"
+
+
 class Transport:
     """The socket and the exchange loop (see the module's notes). ``curve``:
     ``(public, secret, server)`` Z85 keys (``load_curve_keys``), or None:
@@ -172,6 +185,10 @@ class Transport:
         self._curve = curve
         self._context = context or zmq.Context.instance()
         self._socket = None
+        self._monitor = None
+        self._refusals = 0          # connection attempts refused on the open socket
+        self._connected = False     # whether it has ever connected
+        self.refused_only = False   # the last socket closed saw refusals and never a connection
         self.closed = False
         self.socket()  # a malformed endpoint fails here, not at the first call
 
@@ -193,19 +210,60 @@ class Transport:
                 s.setsockopt(zmq.CURVE_SERVERKEY, server)
                 s.setsockopt(zmq.CURVE_PUBLICKEY, public)
                 s.setsockopt(zmq.CURVE_SECRETKEY, secret)
+            self._refusals, self._connected = 0, False
+            try:
+                self._monitor = s.get_monitor_socket(
+                    zmq.EVENT_CONNECTED | zmq.EVENT_CONNECT_RETRIED)
+            except zmq.ZMQError:
+                self._monitor = None  # no monitor: refused is then told as silent
             try:
                 s.connect(self.endpoint)
             except (zmq.ZMQError, TypeError):
+                self._close_monitor(s)
                 s.close(0)
-                raise FootfallError("bad_request", f"cannot connect to '{self.endpoint}': not a "
-                                    "ZeroMQ endpoint") from None
+                raise FootfallError("bad_request", _bad_endpoint(self.endpoint)) from None
             self._socket = s
         return self._socket
+
+    def _read_monitor(self):
+        """Take the monitor's events so far: libzmq reports a failed (mostly
+        refused) TCP connect as EVENT_CONNECT_RETRIED, before it tries again."""
+        while self._monitor is not None:
+            try:
+                frames = self._monitor.recv_multipart(flags=zmq.NOBLOCK)
+            except zmq.ZMQError:
+                return
+            if not frames or len(frames[0]) != 6:
+                continue
+            event = int.from_bytes(frames[0][:2], "little")
+            if event == zmq.EVENT_CONNECT_RETRIED and not self._connected:
+                self._refusals += 1
+            elif event == zmq.EVENT_CONNECTED:
+                self._connected = True
+
+    def refused(self):
+        """True when every connection attempt so far on the open socket (or,
+        with none open, the last one closed) was refused."""
+        if self._socket is None:
+            return self.refused_only
+        self._read_monitor()
+        return self._refusals > 0 and not self._connected
+
+    def _close_monitor(self, s):
+        if self._monitor is not None:
+            try:
+                s.disable_monitor()
+            except zmq.ZMQError:
+                pass
+            self._monitor.close(0)
+            self._monitor = None
 
     def drop(self):
         """Close the socket (what it has queued is lost); the next call
         opens another."""
         if self._socket is not None:
+            self.refused_only = self.refused()
+            self._close_monitor(self._socket)
             self._socket.close(0)
             self._socket = None
 
@@ -251,10 +309,15 @@ class Transport:
                 got.append((frames[2].decode("utf-8", "replace"), reply))
         return got
 
-    def timeout_error(self, call):
+    def timeout_error(self, call, refused=False):
         """The C client's words (proto/ff_client.c), the CURVE hint too: a
         broker that refuses this client's key answers nothing at all."""
         attempts = self.retries + 1
+        if refused:
+            return FootfallTimeout(
+                f"{self.endpoint} refused the connection (attempt {call.attempts} of {attempts}): "
+                "nothing listens there; is footfall-broker running, bound to that address and "
+                "port?")
         hint = (", and with CURVE, does it allow this client (its public certificate in the "
                 "broker's --allow directory, and --server-key the broker's public "
                 "certificate)?" if self._curve is not None else
@@ -266,14 +329,17 @@ class Transport:
 
     # -- the exchange ----------------------------------------------------------
 
-    def exchange(self, calls, window=1, on_done=None):
+    def exchange(self, calls, window=1, on_done=None, refused_ends=False):
         """Carry the calls to their replies or errors (see the module's
         notes); ``on_done(call)`` is called, on this thread, as each call
         settles. ``calls`` may be any iterable: a call is taken from it only
         when there is room in flight, so a generator keeps a long batch's
-        waiting jobs out of memory."""
+        waiting jobs out of memory. ``refused_ends``: an attempt that heard
+        nothing while every connection was refused is the last (as
+        ff_client_call does; a batch, which outlives a broker's restart,
+        keeps to its attempts)."""
         try:
-            flight = _Flight(self, calls, window, on_done)
+            flight = _Flight(self, calls, window, on_done, refused_ends)
             flight.run()
         except BaseException:
             self.drop()  # what is in flight is abandoned: its replies must not be read
@@ -284,7 +350,7 @@ class Transport:
     def call(self, service, body, expect=()):
         """One job-less request and its reply (a dict); raises its error."""
         call = Call(service, body, expect=expect)
-        self.exchange([call])
+        self.exchange([call], refused_ends=True)
         if call.error is not None:
             raise call.error
         return call.reply
@@ -294,8 +360,9 @@ class _Flight:
     """The state of one exchange: calls waiting their turn, resting after a
     `busy`, and in flight."""
 
-    def __init__(self, transport, calls, window, on_done):
+    def __init__(self, transport, calls, window, on_done, refused_ends=False):
         self.transport = transport
+        self.refused_ends = refused_ends
         self.window = window
         self.on_done = on_done
         self.fresh = iter(calls)   # calls not yet taken
@@ -344,9 +411,11 @@ class _Flight:
             return False
         silent = [c for c in late if c.sent_at >= self.heard]
         gone = False
+        refused = self.refused_ends and bool(silent) and self.transport.refused()
         for c in silent:
-            if c.attempts >= self.transport.retries + 1:
-                self._settle(c, error=self.transport.timeout_error(c))
+            # refused all along: nothing listens there, more attempts would not help
+            if c.attempts >= self.transport.retries + 1 or refused:
+                self._settle(c, error=self.transport.timeout_error(c, refused))
                 gone = gone or c.first_sent >= self.heard
         if gone:
             left = list(self.flying.values()) + list(self.waiting) + \
@@ -354,7 +423,7 @@ class _Flight:
             self.waiting.clear()
             self.resting.clear()
             for c in itertools.chain(left, self.fresh):
-                self._settle(c, error=self.transport.timeout_error(c))
+                self._settle(c, error=self.transport.timeout_error(c, refused))
             return True
         if len(silent) == len(late) and self.flying:
             self.transport.drop()
