@@ -1459,6 +1459,21 @@ ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_para
                 "the terrain's samples are %.3g apart, coarse for steps of %.3g: landings are "
                 "rounded to the nearest sample (sample the terrain at %.3g or finer)",
                 separation, self->length, self->length / 4);
+    //  ... and against the stance: a landing rounded to a sample moves by up
+    //  to half the separation, so past half the feet's spacing across the
+    //  body the feet land in line, or cross (a biped turning 7 degrees a
+    //  step at 0.2 m)
+    double across = INFINITY;
+    for (int i = 0; i < self->rig->foot_count; i++)
+        for (int j = 0; j < self->rig->foot_count; j++)
+            if (self->feet[i].rest.x * self->feet[j].rest.x < 0)
+                across = fmin (across, fabs (self->feet[i].rest.x - self->feet[j].rest.x));
+    if (rc == 0 && p.steps > 0 && separation > across / 2)
+        s_warn (self,
+                "the terrain's samples are %.3g apart, coarse for feet %.3g apart across the "
+                "body: landings are rounded to the nearest sample, and the feet may land in line "
+                "or cross (sample the terrain at %.3g or finer: half the feet's spacing)",
+                separation, across, across / 2);
     for (int step = 0; rc == 0 && step < p.steps; step++) {
         int taken = s_take_step (self, step);
         if (taken < 0)
