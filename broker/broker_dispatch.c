@@ -16,16 +16,16 @@
 //  above libzmq's 8 KiB read buffer, a received frame has bytes of its own.
 #define S_SHARE_MIN (16 * 1024)
 
-void
+bool
 broker_requeue (broker_t *self, broker_job_t *job)
 {
     if (!job)
-        return;
+        return false;
     if (self->draining) {
         broker_fail_waiters (self, job, FF_PROTO_SHUTTING_DOWN,
                              "the broker stopped before the job could run again: retry");
         broker_jobs_abandon (self->jobs, &job);
-        return;
+        return false;
     }
     if (broker_job_requeues (job) + 1 >= BROKER_MAX_RUNS) {
         //  A job that every worker dies on must not take the farm down one
@@ -37,11 +37,12 @@ broker_requeue (broker_t *self, broker_job_t *job)
         broker_log ("job %s: %s", broker_job_id (job), message);
         broker_fail_waiters (self, job, FF_PROTO_INTERNAL, message);
         broker_jobs_abandon (self->jobs, &job);
-        return;
+        return false;
     }
     if (self->config.verbose)
         broker_log ("job %s requeued", broker_job_id (job));
     broker_jobs_requeue (self->jobs, job);
+    return true;
 }
 
 //  Forget a worker that spoke nonsense or left: DISCONNECT it (when it is
@@ -336,34 +337,104 @@ broker_worker_message (broker_t *self, zframe_t *from, broker_msg_t *msg)
 
 //  -------------------------------------------------------------------------
 //  Liveness
+//
+//  A worker process that dies loses all its connections at one tick (their
+//  sockets close, or they all go silent), so the losses are summed per
+//  process and why, and each sum is one log line: who it was, and what
+//  became of its jobs. Always logged, not only with --verbose: an operator
+//  must see a worker die.
+
+typedef struct
+{
+    char who[BROKER_WORKER_DESCRIPTION_MAX];
+    const char *why;
+    size_t connections, requeued, ended;
+} s_loss_t;
+
+typedef struct
+{
+    broker_t *self;
+    zlistx_t *losses; //  s_loss_t, in the order first seen
+} s_losses_t;
+
+//  Forget a lost connection (its routing id from the table's record) and
+//  count it, with its job, under its process.
+static void
+s_lose (s_losses_t *losses, broker_worker_t *worker, const char *why)
+{
+    char who[BROKER_WORKER_DESCRIPTION_MAX];
+    broker_worker_describe (worker, who, sizeof who);
+    s_loss_t *loss = NULL;
+    for (s_loss_t *l = zlistx_first (losses->losses); l; l = zlistx_next (losses->losses))
+        if (l->why == why && streq (l->who, who))
+            loss = l;
+    if (!loss && (loss = calloc (1, sizeof *loss))) {
+        snprintf (loss->who, sizeof loss->who, "%s", who);
+        loss->why = why;
+        if (!zlistx_add_end (losses->losses, loss)) {
+            free (loss);
+            loss = NULL;
+        }
+    }
+    broker_job_t *job = broker_workers_remove (losses->self->workers, &worker);
+    bool had_job = job != NULL;
+    bool requeued = broker_requeue (losses->self, job);
+    if (loss) {
+        loss->connections++;
+        loss->requeued += requeued ? 1 : 0;
+        loss->ended += had_job && !requeued ? 1 : 0;
+    }
+}
 
 static void
-s_purged (void *arg, zframe_t *routing_id, broker_job_t *job)
+s_losses_log (s_losses_t *losses)
 {
-    broker_t *self = arg;
-    broker_note (self, routing_id, "worker silent too long%s", job ? ": its job is requeued" : "");
-    //  It may only be stalled: if it comes back it must register again.
-    broker_send_worker (self, routing_id, FF_MDPW_DISCONNECT);
-    broker_requeue (self, job);
+    for (s_loss_t *l = zlistx_first (losses->losses); l; l = zlistx_next (losses->losses)) {
+        char ended[64] = "";
+        if (l->ended)
+            snprintf (ended, sizeof ended, ", %zu ended (not run again)", l->ended);
+        broker_log ("worker %s lost: %s: %zu connection%s, %zu job%s requeued%s", l->who, l->why,
+                    l->connections, l->connections == 1 ? "" : "s", l->requeued,
+                    l->requeued == 1 ? "" : "s", ended);
+        free (l);
+    }
+    zlistx_purge (losses->losses);
 }
 
 void
 broker_tick_workers (broker_t *self, int64_t now)
 {
-    broker_workers_purge (self->workers, now, s_purged, self);
-    //  Heartbeat the living; a send the socket refuses means the peer has
-    //  gone (its connection closed), so its job need not wait for expiry.
+    s_losses_t losses = {self, zlistx_new ()};
     zlistx_t *gone = zlistx_new ();
-    if (!gone)
+    if (!losses.losses || !gone) {
+        zlistx_destroy (&losses.losses);
+        zlistx_destroy (&gone);
         return;
+    }
+    //  The silent ones first: past their expiry (heartbeat x liveness). One
+    //  may only be stalled: if it comes back it must register again.
+    for (broker_worker_t *w = broker_workers_first (self->workers); w;
+         w = broker_workers_next (self->workers))
+        if (broker_worker_expiry (w) < now)
+            zlistx_add_end (gone, w);
+    for (broker_worker_t *w = zlistx_first (gone); w; w = zlistx_next (gone)) {
+        broker_send_worker (self, broker_worker_routing_id (w), FF_MDPW_DISCONNECT);
+        s_lose (&losses, w, "silent too long (expired)");
+    }
+    zlistx_purge (gone);
+    //  Heartbeat the living; a send the socket refuses means the peer has
+    //  gone (its connection closed: the process died or was killed), so its
+    //  job need not wait for expiry.
     for (broker_worker_t *w = broker_workers_first (self->workers); w;
          w = broker_workers_next (self->workers))
         if (broker_send_worker (self, broker_worker_routing_id (w), FF_MDPW_HEARTBEAT) != 0
             && errno == EHOSTUNREACH)
             zlistx_add_end (gone, w);
     for (broker_worker_t *w = zlistx_first (gone); w; w = zlistx_next (gone))
-        s_forget (self, w, false, "its connection has closed");
+        s_lose (&losses, w, "its connection closed (the process died, or its host is gone)");
     zlistx_destroy (&gone);
+    s_losses_log (&losses);
+    zlistx_destroy (&losses.losses);
     broker_dispatch (self);
 }
 

@@ -159,7 +159,9 @@ void broker_dispatch (broker_t *self);
 //  draining, answered shutting_down and dropped. A job whose workers died
 //  under it BROKER_MAX_RUNS times is answered `internal` and dropped.
 #define BROKER_MAX_RUNS 5
-void broker_requeue (broker_t *self, broker_job_t *job);
+//  true when the job was queued again (false: none, or it was ended: the
+//  broker is stopping, or its workers died on it too often).
+bool broker_requeue (broker_t *self, broker_job_t *job);
 
 //  The heartbeat tick: purge every expired worker (their jobs requeued),
 //  heartbeat the rest (forgetting those the socket says are gone).

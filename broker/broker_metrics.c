@@ -153,11 +153,29 @@ s_farm_metrics (json_t *status, ff_buf_t *out, ff_err_t *err)
     return 0;
 }
 
+//  The labels a worker's samples carry beside its id: who it is, "" for
+//  what an older worker does not report (so every sample has the same set).
+static const char *const s_worker_labels[] = {"name", "host", "pid", NULL};
+
+static void
+s_extra_labels (ff_buf_t *out, json_t *item, const char *const *extra)
+{
+    for (size_t k = 0; extra && extra[k]; k++) {
+        json_t *value = json_object_get (item, extra[k]);
+        ff_buf_printf (out, ",%s=\"", extra[k]);
+        if (json_is_string (value))
+            s_label_value (out, json_string_value (value));
+        else if (json_is_integer (value))
+            ff_buf_printf (out, "%lld", (long long) json_integer_value (value));
+        ff_buf_puts (out, "\"");
+    }
+}
+
 //  One family for every item of an array of objects (workers or clients),
-//  each sample labelled with the item's `label` field.
+//  each sample labelled with the item's `label` field, and `extra` ones.
 static int
-s_labelled_metrics (json_t *items, const char *what, const char *label, const s_metric_t *metrics,
-                    size_t count, ff_buf_t *out, ff_err_t *err)
+s_labelled_metrics (json_t *items, const char *what, const char *label, const char *const *extra,
+                    const s_metric_t *metrics, size_t count, ff_buf_t *out, ff_err_t *err)
 {
     size_t i;
     json_t *item;
@@ -173,7 +191,9 @@ s_labelled_metrics (json_t *items, const char *what, const char *label, const s_
         {
             ff_buf_printf (out, "%s{%s=\"", metrics[m].name, label);
             s_label_value (out, json_string_value (json_object_get (item, label)));
-            ff_buf_puts (out, "\"} ");
+            ff_buf_puts (out, "\"");
+            s_extra_labels (out, item, extra);
+            ff_buf_puts (out, "} ");
             char where[64];
             snprintf (where, sizeof where, "%s[%zu]", what, i);
             if (s_value (out, item, where, metrics[m].field, err))
@@ -197,11 +217,11 @@ broker_metrics_render (const char *json, size_t size, double age_s, ff_buf_t *ou
     if (!json_is_array (workers) || !json_is_array (clients))
         ff_err_set (err, FF_EINVAL, "the status's workers and clients: not arrays");
     else if (s_farm_metrics (status, out, err) == 0
-             && s_labelled_metrics (workers, "workers", "worker", s_worker, S_COUNT (s_worker), out,
-                                    err)
+             && s_labelled_metrics (workers, "workers", "worker", s_worker_labels, s_worker,
+                                    S_COUNT (s_worker), out, err)
                     == 0
-             && s_labelled_metrics (clients, "clients", "client", s_client, S_COUNT (s_client), out,
-                                    err)
+             && s_labelled_metrics (clients, "clients", "client", NULL, s_client,
+                                    S_COUNT (s_client), out, err)
                     == 0) {
         s_header (out, "footfall_workers", "gauge",
                   "Worker processes (connections not yet reported count as one).");

@@ -63,9 +63,21 @@ static void
 s_write_process (const broker_process_info_t *info, void *arg)
 {
     ff_buf_t *out = arg;
-    ff_mp_write_map (out, 8);
+    ff_mp_write_map (out, 8 + (info->host[0] != '\0') + (info->name[0] != '\0') + (info->pid > 0));
     ff_mp_write_str (out, "worker");
     ff_mp_write_str (out, info->worker);
+    if (info->host[0]) {
+        ff_mp_write_str (out, "host");
+        ff_mp_write_str (out, info->host);
+    }
+    if (info->name[0]) {
+        ff_mp_write_str (out, "name");
+        ff_mp_write_str (out, info->name);
+    }
+    if (info->pid > 0) {
+        ff_mp_write_str (out, "pid");
+        ff_mp_write_int (out, info->pid);
+    }
     ff_mp_write_str (out, "threads");
     ff_mp_write_int (out, info->threads);
     s_key_uint (out, "connections", info->connections);

@@ -7,6 +7,8 @@
 typedef struct
 {
     char id[FF_JOB_ID_MAX];
+    char host[FF_JOB_ID_MAX], name[FF_JOB_ID_MAX]; //  "" when not reported
+    int pid;                                       //  0 when not reported
     int threads;
     uint64_t cache_bytes, cache_limit, jobs_done;
     size_t connections, busy;
@@ -289,6 +291,9 @@ s_process_update (s_process_t *process, const ff_proto_worker_report_t *report)
     zhashx_purge (process->holds);
     for (size_t i = 0; i < process->cached_count; i++)
         zhashx_update (process->holds, process->cached[i], process->cached[i]);
+    snprintf (process->host, sizeof process->host, "%s", report->host);
+    snprintf (process->name, sizeof process->name, "%s", report->name);
+    process->pid = report->pid;
     process->threads = report->threads;
     process->cache_bytes = report->cache_bytes;
     process->cache_limit = report->cache_limit;
@@ -313,10 +318,32 @@ broker_workers_report (broker_workers_t *self, broker_worker_t *worker,
     return s_process_update (process, report);
 }
 
+void
+broker_worker_describe (const broker_worker_t *worker, char *out, size_t size)
+{
+    const s_process_t *p = worker->process;
+    if (!p) {
+        snprintf (out, size, "connection %.40s (not reported yet: an older worker, or new)",
+                  worker->key);
+        return;
+    }
+    char pid[24] = "?";
+    if (p->pid > 0)
+        snprintf (pid, sizeof pid, "%d", p->pid);
+    snprintf (out, size, "%s (name %s, host %s, pid %s)", p->id, p->name[0] ? p->name : "-",
+              p->host[0] ? p->host : "?", pid);
+}
+
 zframe_t *
 broker_worker_routing_id (const broker_worker_t *worker)
 {
     return worker->routing_id;
+}
+
+int64_t
+broker_worker_expiry (const broker_worker_t *worker)
+{
+    return worker->expiry;
 }
 
 broker_job_t *
@@ -356,6 +383,9 @@ broker_workers_each_process (broker_workers_t *self, broker_workers_process_fn *
     for (s_process_t *p = zhashx_first (self->processes); p; p = zhashx_next (self->processes)) {
         broker_process_info_t info = {
             .worker = p->id,
+            .host = p->host,
+            .name = p->name,
+            .pid = p->pid,
             .threads = p->threads,
             .connections = p->connections,
             .busy = p->busy,
@@ -373,6 +403,8 @@ broker_workers_each_process (broker_workers_t *self, broker_workers_process_fn *
         //  §1), so until they report, each connection stands for a thread.
         broker_process_info_t info = {
             .worker = "",
+            .host = "",
+            .name = "",
             .threads = (int) self->unreported,
             .connections = self->unreported,
             .busy = self->unreported_busy,

@@ -79,8 +79,16 @@ void broker_workers_release (broker_workers_t *self, broker_worker_t *worker);
 int broker_workers_report (broker_workers_t *self, broker_worker_t *worker,
                            const ff_proto_worker_report_t *report);
 
+//  Who a connection belongs to, for a log line: "ID (name N, host H, pid
+//  P)" from its process's last report ("-" and "?" for what an older worker
+//  does not report), or "connection HEX (not reported yet ...)".
+#define BROKER_WORKER_DESCRIPTION_MAX 256
+void broker_worker_describe (const broker_worker_t *worker, char *out, size_t size);
+
 //  A connection's routing id and job (NULL when idle).
 zframe_t *broker_worker_routing_id (const broker_worker_t *worker);
+//  When the connection expires unless it is heard from (zclock_mono ms).
+int64_t broker_worker_expiry (const broker_worker_t *worker);
 broker_job_t *broker_worker_job (const broker_worker_t *worker);
 
 //  Connections in all, and those running a job.
@@ -97,6 +105,8 @@ broker_worker_t *broker_workers_next (broker_workers_t *self);
 typedef struct
 {
     const char *worker;
+    const char *host, *name; //  "" when not reported
+    int pid;                 //  0 when not reported
     int threads;
     size_t connections, busy;
     uint64_t jobs_done, cache_bytes, cache_limit;

@@ -71,7 +71,9 @@ static const char *s_help =
     "\n"
     "BYTES may end in K, M, G or T (powers of 1024). Binding to anything but\n"
     "loopback without --curve prints a warning, and so does --http beyond\n"
-    "loopback. Logs go to stderr. SIGTERM or SIGINT: new jobs are refused\n"
+    "loopback. Logs go to stderr; every worker lost (its connection closed, or\n"
+    "silent past --liveness) is logged with its id, name, host and pid and the\n"
+    "jobs requeued. SIGTERM or SIGINT: new jobs are refused\n"
     "(shutting_down), running jobs may finish, workers are sent DISCONNECT, and\n"
     "the broker exits 0.\n";
 

@@ -1896,11 +1896,23 @@ ff_proto_worker_report_encode (const ff_proto_worker_report_t *self, ff_buf_t *o
 {
     if (!self->cached && self->cached_count)
         return -1;
-    ff_mp_write_map (out, 6);
+    ff_mp_write_map (out, 6 + (self->host[0] != '\0') + (self->name[0] != '\0') + (self->pid > 0));
     s_write_key (out, "v");
     ff_mp_write_int (out, FF_PROTO_VERSION);
     s_write_key (out, "worker");
     ff_mp_write_str (out, self->worker);
+    if (self->host[0]) {
+        s_write_key (out, "host");
+        ff_mp_write_str (out, self->host);
+    }
+    if (self->name[0]) {
+        s_write_key (out, "name");
+        ff_mp_write_str (out, self->name);
+    }
+    if (self->pid > 0) {
+        s_write_key (out, "pid");
+        ff_mp_write_int (out, self->pid);
+    }
     s_write_key (out, "threads");
     ff_mp_write_int (out, self->threads);
     s_write_key (out, "cache_bytes");
@@ -1940,8 +1952,8 @@ static int
 s_worker_report (ff_proto_worker_report_t *self, const void *data, size_t size,
                  const ff_proto_limits_t *limits, ff_err_t *err)
 {
-    static const char *const keys[] = {"v",           "worker", "threads", "cache_bytes",
-                                       "cache_limit", "cached", NULL};
+    static const char *const keys[] = {"v",      "worker", "threads", "cache_bytes", "cache_limit",
+                                       "cached", "host",   "name",    "pid",         NULL};
     enum
     {
         K_V,
@@ -1949,7 +1961,10 @@ s_worker_report (ff_proto_worker_report_t *self, const void *data, size_t size,
         K_THREADS,
         K_CACHE_BYTES,
         K_CACHE_LIMIT,
-        K_CACHED
+        K_CACHED,
+        K_HOST, //  the three optional keys
+        K_NAME,
+        K_PID
     };
     ff_mp_reader_t r;
     size_t count;
@@ -1977,6 +1992,15 @@ s_worker_report (ff_proto_worker_report_t *self, const void *data, size_t size,
             case K_CACHED:
                 rc = s_read_cached (&r, self, limits, err);
                 break;
+            case K_HOST:
+                rc = s_id (&r, "host", self->host, limits, err);
+                break;
+            case K_NAME:
+                rc = s_id (&r, "name", self->name, limits, err);
+                break;
+            case K_PID:
+                rc = s_int (&r, "pid", 1, INT32_MAX, &self->pid, err);
+                break;
             default:
                 break;
         }
@@ -1999,6 +2023,15 @@ ff_proto_worker_report_decode (ff_proto_worker_report_t *self, const void *data,
     ff_proto_worker_report_free (self);
     s_rescue (data, size, err, NULL);
     return -1;
+}
+
+void
+ff_proto_safe_id (const char *text, char out[FF_JOB_ID_MAX])
+{
+    size_t i = 0;
+    for (; text && text[i] && i < FF_JOB_ID_MAX - 1; i++)
+        out[i] = s_id_char (text[i]) ? text[i] : '_';
+    out[i] = '\0';
 }
 
 void

@@ -338,6 +338,10 @@ int ff_proto_terrain_reply_decode (ff_proto_terrain_reply_t *self, const void *d
 typedef struct
 {
     char worker[FF_JOB_ID_MAX]; //  the worker process's id (shared by its threads)
+    //  Who it is, for people: optional (older workers send none of them).
+    char host[FF_JOB_ID_MAX]; //  its host name, "" when not sent
+    char name[FF_JOB_ID_MAX]; //  footfall-worker --name, "" when not sent
+    int pid;                  //  its process id, 0 when not sent
     int threads;
     uint64_t cache_bytes, cache_limit;
     size_t cached_count;
@@ -346,12 +350,19 @@ typedef struct
 
 //  The decoder takes a worker id in the job id alphabet (1 to 64 of
 //  [A-Za-z0-9_.-]), threads in [1, FF_PROTO_MAX_THREADS], and at most
-//  max_cached terrain ids, each a valid id.
+//  max_cached terrain ids, each a valid id; host and name, when present, in
+//  the same alphabet and bound, pid in [1, 2^31 - 1]. The encoder writes
+//  host, name and pid only when set ("" and 0 are not sent). A host name
+//  made safe for the alphabet: ff_proto_safe_id.
 #define FF_PROTO_MAX_THREADS 1024
 int ff_proto_worker_report_encode (const ff_proto_worker_report_t *self, ff_buf_t *out);
 int ff_proto_worker_report_decode (ff_proto_worker_report_t *self, const void *data, size_t size,
                                    const ff_proto_limits_t *limits, ff_err_t *err);
 void ff_proto_worker_report_free (ff_proto_worker_report_t *self);
+
+//  Copy text into out (FF_JOB_ID_MAX bytes) as an id: at most 64 characters,
+//  each outside [A-Za-z0-9_.-] as '_'. "" stays "".
+void ff_proto_safe_id (const char *text, char out[FF_JOB_ID_MAX]);
 
 //  -------------------------------------------------------------------------
 //  Errors and status

@@ -90,7 +90,7 @@ s_parse (int argc, char **argv, worker_config_t *config)
                            || streq (option, "--cache-mb") || streq (option, "--heartbeat")
                            || streq (option, "--liveness") || streq (option, "--max-steps")
                            || streq (option, "--max-queries") || streq (option, "--cert")
-                           || streq (option, "--server-key");
+                           || streq (option, "--server-key") || streq (option, "--name");
         if (!takes_value)
             return s_usage ("unknown option '%s'", option);
         if (i + 1 >= argc)
@@ -102,6 +102,8 @@ s_parse (int argc, char **argv, worker_config_t *config)
             config->cert = text;
         else if (streq (option, "--server-key"))
             config->server_key = text;
+        else if (streq (option, "--name"))
+            config->name = text;
         else if (s_integer_option (option, text, config))
             return s_usage ("%s: out of range or not a whole number (see --help)", option);
     }

@@ -51,6 +51,9 @@ static const char s_help[] =
     "                         (footfall keygen NAME writes NAME and NAME_secret;\n"
     "                         the broker's --allow directory holds NAME)\n"
     "  --server-key FILE      the broker's public certificate\n"
+    "  --name NAME            what the broker, footfall status, the dashboard\n"
+    "                         and /metrics call this worker, beside its host\n"
+    "                         and pid: 1 to 64 of [A-Za-z0-9_.-] (default none)\n"
     "  --verbose              log every job, not only connections and builds\n"
     "  --help                 this page\n"
     "\n"
@@ -122,6 +125,11 @@ s_check (const worker_config_t *config, ff_err_t *err)
         return ff_err_set (err, FF_EINVAL, "--max-steps: 1 to %d", FF_WALK_MAX_STEPS);
     if (config->max_queries > WORKER_MAX_QUERIES)
         return ff_err_set (err, FF_EINVAL, "--max-queries: 1 to %d", WORKER_MAX_QUERIES);
+    if (config->name && !ff_proto_job_id_is_valid (config->name))
+        return ff_err_set (err, FF_EINVAL,
+                           "--name: '%.80s' is not 1 to 64 characters of "
+                           "[A-Za-z0-9_.-]",
+                           config->name);
     if (!config->curve && (config->cert || config->server_key))
         return ff_err_set (err, FF_EINVAL, "%s: only with --curve",
                            config->cert ? "--cert" : "--server-key");
@@ -197,6 +205,15 @@ s_context_init (worker_context_t *ctx, const worker_config_t *config)
     atomic_init (&ctx->stopping, false);
     if (pipe (ctx->stop_signal) || s_make_id (ctx->id))
         return -1;
+    //  Who this is, for the people reading the broker's log and status.
+    char host[256] = "";
+    if (gethostname (host, sizeof host - 1) != 0)
+        host[0] = '\0';
+    host[sizeof host - 1] = '\0';
+    ff_proto_safe_id (host, ctx->host);
+    ff_proto_safe_id (config->name, ctx->name);
+    ctx->config.name = ctx->name;
+    ctx->pid = (int) getpid ();
     worker_cache_hooks_t hooks = {.load = worker_terrain_load, .evicted = s_evicted, .arg = ctx};
     ctx->cache = worker_cache_new (config->cache_limit, &hooks);
     return ctx->cache ? 0 : -1;

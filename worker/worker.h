@@ -47,6 +47,7 @@ typedef struct
     bool curve;             //  CURVE on every connection to the broker (docs/security.md)
     const char *cert;       //  with curve: this worker's certificate (with its secret key)
     const char *server_key; //  with curve: the broker's public certificate
+    const char *name;       //  --name: reported beside host and pid; NULL: none (copied)
     worker_log_level_t log_level;
 } worker_config_t;
 

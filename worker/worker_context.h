@@ -23,6 +23,9 @@ typedef struct
     worker_config_t config; //  config.endpoint points at `endpoint`
     char endpoint[WORKER_ENDPOINT_MAX];
     char id[WORKER_ID_HEX];
+    char host[FF_JOB_ID_MAX]; //  the host name, made an id (reported)
+    char name[FF_JOB_ID_MAX]; //  --name, or "" (config.name points here)
+    int pid;
     ff_proto_limits_t limits;
     bool curve; //  every socket to the broker is a CURVE client with these keys
     ff_curve_cert_t cert;

@@ -224,6 +224,9 @@ worker_job_report (worker_context_t *ctx, ff_buf_t *report)
     ff_proto_worker_report_t self = {.threads = ctx->config.threads,
                                      .cache_limit = worker_cache_limit (ctx->cache)};
     snprintf (self.worker, sizeof self.worker, "%s", ctx->id);
+    snprintf (self.host, sizeof self.host, "%s", ctx->host);
+    snprintf (self.name, sizeof self.name, "%s", ctx->name);
+    self.pid = ctx->pid;
     size_t most = ctx->limits.max_cached ? ctx->limits.max_cached : SIZE_MAX;
     if (worker_cache_held (ctx->cache, most, &self.cached, &self.cached_count, &self.cache_bytes))
         self.cached_count = 0; //  out of memory: the report says less, the job still answers

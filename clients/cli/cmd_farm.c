@@ -161,8 +161,8 @@ s_print_status (json_t *status)
             (long long) s_int (cache, "hits"), (long long) s_int (cache, "misses"),
             json_is_number (rate) ? 100 * json_number_value (rate) : 0.0);
     json_t *workers = json_object_get (status, "workers");
-    printf ("\n%-34s %7s %5s %5s %9s %15s  %s\n", "worker", "threads", "conns", "busy", "jobs",
-            "cache MB", "cached terrains");
+    printf ("\n%-34s %-16s %-20s %7s %7s %5s %5s %9s %15s  %s\n", "worker", "name", "host", "pid",
+            "threads", "conns", "busy", "jobs", "cache MB", "cached terrains");
     size_t i;
     json_t *w;
     json_array_foreach (workers, i, w)
@@ -173,7 +173,15 @@ s_print_status (json_t *status)
         snprintf (mb, sizeof mb, "%.1f/%.1f", s_int (w, "cache_bytes") / 1048576.0,
                   s_int (w, "cache_limit") / 1048576.0);
         const char *name = json_is_string (id) ? json_string_value (id) : "";
-        printf ("%-34.34s %7lld %5lld %5lld %9lld %15s  ", *name ? name : "(not reported yet)",
+        //  Who it is: older workers report none of these ("-").
+        json_t *label = json_object_get (w, "name"), *host = json_object_get (w, "host");
+        char pid[24] = "-";
+        if (s_int (w, "pid") > 0)
+            snprintf (pid, sizeof pid, "%lld", (long long) s_int (w, "pid"));
+        printf ("%-34.34s %-16.16s %-20.20s %7s %7lld %5lld %5lld %9lld %15s  ",
+                *name ? name : "(not reported yet)",
+                json_is_string (label) ? json_string_value (label) : "-",
+                json_is_string (host) ? json_string_value (host) : "-", pid,
                 (long long) s_int (w, "threads"), (long long) s_int (w, "connections"),
                 (long long) s_int (w, "busy"), (long long) s_int (w, "jobs_done"), mb);
         size_t k;

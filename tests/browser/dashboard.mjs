@@ -9,6 +9,8 @@
 //   expect ID T   waits until the element ID's text is T (DEADLINE_MS at most), then prints
 //                 "shown" as above, or {"event": "timeout", ...} with what it shows
 //   expect-not ID T   the same, until its text is anything but T
+//   expect-row ID W...   waits until a row of the table body ID has a cell reading each W
+//                 (in any order), then prints "shown", or "timeout" as above
 //   done          saves the screenshot and prints {"event": "end", "refused": [...],
 //                 "console": [...], "errors": [...]} and exits
 // Every request to another origin than the dashboard's is refused and listed, so a page that
@@ -37,6 +39,20 @@ async function shown(page) {
             live: document.body.dataset.live === "true",
         };
     });
+}
+
+async function expectRow(page, id, words) {
+    try {
+        await page.waitForFunction(
+            ([id, words]) => [...document.getElementById(id).rows].some(row => {
+                const cells = [...row.cells].map(c => c.textContent);
+                return words.every(w => cells.includes(w));
+            }),
+            [id, words], { timeout: DEADLINE_MS, polling: 50 });
+        say({ event: "shown", ...(await shown(page)) });
+    } catch (error) {
+        say({ event: "timeout", id, words, ...(await shown(page)), why: String(error) });
+    }
 }
 
 async function expectText(page, id, text, equal) {
@@ -72,6 +88,8 @@ try {
         const [order, id, ...text] = line.trim().split(/\s+/);
         if (order === "expect" || order === "expect-not") {
             await expectText(page, id, text.join(" "), order === "expect");
+        } else if (order === "expect-row") {
+            await expectRow(page, id, text);
         } else if (order === "done") {
             await page.screenshot({ path: screenshot, fullPage: true });
             break;

@@ -3,7 +3,7 @@ driven by playwright-core: tests/browser/dashboard.mjs).
 
 A broker with the dashboard and no worker: the page shows 0 workers; a
 worker starts and the page, refreshing by itself, shows 1 (waited for with
-a deadline, no reload); a second worker, 2; four walks through the farm,
+a deadline, no reload) with its --name, host and pid; a second worker, 2; four walks through the farm,
 and the page counts 4 jobs done at a rate above 0. Meanwhile the page logs no
 console error and asks nothing of any origin but its broker's. A
 screenshot is kept in build/test-artifacts/dashboard.png.
@@ -13,6 +13,7 @@ import json
 import os
 import re
 import select
+import socket
 import subprocess
 import sys
 import urllib.request
@@ -77,7 +78,7 @@ def footfall(args):
 
 def start_worker(processes, endpoint, name):
     return processes.spawn([BIN / "footfall-worker", "--connect", endpoint, "--threads", 2,
-                            "--heartbeat", 250, "--liveness", 4], name)
+                            "--heartbeat", 250, "--liveness", 4, "--name", name], name)
 
 
 def test_the_page_shows_the_live_worker_count(processes):
@@ -105,12 +106,18 @@ def test_the_page_shows_the_live_worker_count(processes):
     assert first["event"] == "shown" and first["live"], first
     assert first["workers"] == "0" and first["connections"] == "0", first
 
-    start_worker(processes, endpoint, "worker0")
+    worker0 = start_worker(processes, endpoint, "worker0")
     tell(browser, "expect worker-count 1")
     one = read_event(browser)
     assert one["event"] == "shown", one
     assert one["updates"] > first["updates"]  # the page refreshed itself, no reload
     assert len(status()["workers"]) == 1
+    # who it is: its --name, host and pid, as the worker reports them
+    [reported] = status()["workers"]
+    assert reported["name"] == "worker0" and reported["pid"] == worker0.pid
+    assert reported["host"] == re.sub(r"[^A-Za-z0-9_.-]", "_", socket.gethostname())[:64]
+    tell(browser, f"expect-row workers worker0 {reported['host']} {reported['pid']}")
+    assert read_event(browser)["event"] == "shown"
 
     start_worker(processes, endpoint, "worker1")
     until(lambda: len(status()["workers"]) == 2, 20, "the second worker in /status")

@@ -153,7 +153,9 @@ def metrics(address):
 
 def value(families, family, **labels):
     for sample in families[family].samples:
-        if sample.labels == labels and not sample.name.endswith("_created"):
+        # the labels asked for; a worker's samples carry name, host and pid too
+        if all(sample.labels.get(k) == v for k, v in labels.items()) \
+                and not sample.name.endswith("_created"):
             return sample.value
     raise AssertionError(f"no sample of {family} with {labels}")
 
@@ -167,6 +169,12 @@ def test_metrics_parse_as_prometheus_text_and_match_the_status(served):
                 value(families, "footfall_worker_cached_terrains",
                       worker=status["workers"][0]["worker"]) == len(status["workers"][0]["cached"]):
             break
+    w = status["workers"][0]
+    [sample] = [x for x in families["footfall_worker_threads"].samples
+                if x.labels["worker"] == w["worker"]]
+    assert sample.labels == {"worker": w["worker"], "name": w.get("name", ""),
+                             "host": w.get("host", ""), "pid": str(w.get("pid", ""))}, sample
+    assert sample.labels["host"] and sample.labels["pid"]  # footfall-worker reports them
     for family in families.values():  # every family announced with HELP and TYPE
         assert f"# HELP {family.name}" in text or f"# HELP {family.name}_total" in text
         assert family.type in ("counter", "gauge"), family

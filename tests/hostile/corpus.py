@@ -714,7 +714,7 @@ def build(tid, rig, terrain_bytes):
             ("ready_twice_while_running", "ready", "READY twice" + forgotten),
             ("unknown_command_while_running", "command_07", "an unknown command" + forgotten),
             ("disconnect_while_running", "disconnect", None),
-            ("silent_while_running", "silent", "worker silent too long: its job is requeued")]:
+            ("silent_while_running", "silent", "lost: silent too long (expired): 1 connection, 1 job requeued")]:
         add(f"lying_worker/{variant}", "liar", [], ("requeued", text), lie=lie)
     for variant, lie in [("query_final_walk_shaped", "walk_shaped"),
                          ("query_final_ok_without_answers", "ok_no_answers"),

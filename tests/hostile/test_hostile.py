@@ -652,7 +652,9 @@ def run_liar(suite, case):
             got = _worker_wait(s, REPLY_S)
             assert got == [corpus.MDPW, b"\x06"], (case["name"], "no DISCONNECT", got)
         if text:
-            line = log.wait(f"{hexid}: ", REPLY_S, start)
+            # a lost worker's line names it by its reported id, not a routing id
+            key = " lost: " if text.startswith("lost:") else f"{hexid}: "
+            line = log.wait(key, REPLY_S, start)
             assert text in line, (case["name"], text, line)
         assert _recv(client, QUIET_MS / 1000) is None, (case["name"], "a second FINAL")
         return "answered", "requeued; the client got the in-process bytes" + (

@@ -2012,7 +2012,13 @@ test_broker_workers_prefer_holders_then_the_least_loaded (void)
     terrain[64] = 0;
     char ids[1][FF_TERRAIN_ID_HEX];
     memcpy (ids[0], terrain, sizeof ids[0]);
-    ff_proto_worker_report_t a = {"A", 2, 10, 100, 1, ids}, b = {"B", 1, 0, 100, 0, NULL};
+    ff_proto_worker_report_t a = {.worker = "A",
+                                  .threads = 2,
+                                  .cache_bytes = 10,
+                                  .cache_limit = 100,
+                                  .cached_count = 1,
+                                  .cached = ids};
+    ff_proto_worker_report_t b = {.worker = "B", .threads = 1, .cache_limit = 100};
     broker_workers_report (workers, w[0], &a);
     broker_workers_report (workers, w[1], &a);
     broker_workers_report (workers, w[2], &b);

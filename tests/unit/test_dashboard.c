@@ -130,7 +130,8 @@ static const char *s_status_json =
     "\"endpoint\":\"tcp://127.0.0.1:5555\",\"store_terrains\":2,\"store_bytes\":4096,"
     "\"shutting_down\":false,\"unsent_bytes\":0},\"jobs\":{\"queued\":3,\"running\":1,"
     "\"done\":40,\"failed\":2,\"requeued\":1,\"rejected_busy\":5},\"cache\":{\"hits\":30,"
-    "\"misses\":10,\"hit_rate\":0.75},\"workers\":[{\"worker\":\"host/1\",\"threads\":2,"
+    "\"misses\":10,\"hit_rate\":0.75},\"workers\":[{\"worker\":\"host/1\",\"host\":\"farm-3\","
+    "\"name\":\"render\\\"7\",\"pid\":4711,\"threads\":2,"
     "\"connections\":2,\"busy\":1,\"jobs_done\":40,\"cache_bytes\":100,\"cache_limit\":1000,"
     "\"cached\":[\"aa\",\"bb\"]}],\"clients\":[{\"client\":\"q\\\"b\\\\s\\nn\",\"queued\":3,"
     "\"running\":1}]}";
@@ -153,9 +154,12 @@ test_dashboard_metrics_are_the_status_in_prometheus_text (void)
         "footfall_broker_shutting_down 0\n",
         "footfall_cache_hit_ratio 0.75\n",
         "footfall_cache_misses_total 10\n",
-        "footfall_worker_jobs_done_total{worker=\"host/1\"} 40\n",
-        "footfall_worker_cached_terrains{worker=\"host/1\"} 2\n",
-        "footfall_worker_cache_limit_bytes{worker=\"host/1\"} 1000\n",
+        "footfall_worker_jobs_done_total{worker=\"host/1\","
+        "name=\"render\\\"7\",host=\"farm-3\",pid=\"4711\"} 40\n",
+        "footfall_worker_cached_terrains{worker=\"host/1\","
+        "name=\"render\\\"7\",host=\"farm-3\",pid=\"4711\"} 2\n",
+        "footfall_worker_cache_limit_bytes{worker=\"host/1\","
+        "name=\"render\\\"7\",host=\"farm-3\",pid=\"4711\"} 1000\n",
         //  the client's name is q"b\s<line feed>n: each escaped as the format says
         "footfall_client_jobs_queued{client=\"q\\\"b\\\\s\\nn\"} 3\n",
         "footfall_workers 1\n",
@@ -186,6 +190,20 @@ test_dashboard_metrics_are_the_status_in_prometheus_text (void)
         FF_CHECK_CONTAINS (err.message, bad[i][1]);
         ff_buf_free (&out);
     }
+    //  An older worker, which reports no name, host or pid: empty labels.
+    const char *older = "{\"broker\":{\"version\":\"1\",\"uptime_s\":1,\"shutting_down\":false,"
+                        "\"unsent_bytes\":0,\"store_terrains\":0,\"store_bytes\":0},"
+                        "\"jobs\":{\"queued\":0,\"running\":0,\"done\":0,\"failed\":0,"
+                        "\"requeued\":0,\"rejected_busy\":0},\"cache\":{\"hits\":0,"
+                        "\"misses\":0,\"hit_rate\":0},\"workers\":[{\"worker\":\"w\",\"threads\":1,"
+                        "\"connections\":1,\"busy\":0,\"jobs_done\":0,\"cache_bytes\":0,"
+                        "\"cache_limit\":1,\"cached\":[]}],\"clients\":[]}";
+    ff_buf_init (&out, 0);
+    FF_CHECK_MSG (broker_metrics_render (older, strlen (older), 0, &out, &err) == 0, "%s",
+                  err.message);
+    FF_CHECK_CONTAINS (out.data,
+                       "footfall_worker_threads{worker=\"w\",name=\"\",host=\"\",pid=\"\"} 1\n");
+    ff_buf_free (&out);
     //  A worker without its name, and a bound the output may not pass.
     const char *nameless = "{\"broker\":{\"version\":\"1\",\"uptime_s\":1,\"shutting_down\":true,"
                            "\"unsent_bytes\":0,\"store_terrains\":0,\"store_bytes\":0},"

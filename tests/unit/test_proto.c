@@ -780,6 +780,115 @@ test_proto_worker_report_and_status_round_trip (void)
     ff_proto_walk_request_free (NULL);
 }
 
+//  A worker report with the identity keys: host, name, pid as given (NULL
+//  or a negative pid: the key left out).
+static void
+s_identity_report (ff_buf_t *out, const char *host, const char *name, int64_t pid)
+{
+    ff_mp_write_map (out, 6 + (host != NULL) + (name != NULL) + (pid >= 0));
+    ff_mp_write_str (out, "v");
+    ff_mp_write_int (out, 1);
+    ff_mp_write_str (out, "worker");
+    ff_mp_write_str (out, "w1");
+    ff_mp_write_str (out, "threads");
+    ff_mp_write_int (out, 2);
+    ff_mp_write_str (out, "cache_bytes");
+    ff_mp_write_int (out, 0);
+    ff_mp_write_str (out, "cache_limit");
+    ff_mp_write_int (out, 100);
+    ff_mp_write_str (out, "cached");
+    ff_mp_write_array (out, 0);
+    if (host) {
+        ff_mp_write_str (out, "host");
+        ff_mp_write_str (out, host);
+    }
+    if (name) {
+        ff_mp_write_str (out, "name");
+        ff_mp_write_str (out, name);
+    }
+    if (pid >= 0) {
+        ff_mp_write_str (out, "pid");
+        ff_mp_write_int (out, pid);
+    }
+}
+
+void
+test_proto_worker_report_identity (void)
+{
+    ff_err_t err;
+    ff_proto_worker_report_t m;
+    ff_buf_t out;
+    //  the encoder sends them, and they come back
+    ff_proto_worker_report_t a = s_worker_report (true);
+    snprintf (a.host, sizeof a.host, "render-07.farm");
+    snprintf (a.name, sizeof a.name, "gpu_box-3");
+    a.pid = 4711;
+    ff_buf_init (&out, 0);
+    FF_CHECK (ff_proto_worker_report_encode (&a, &out) == 0);
+    FF_CHECK_MSG (ff_proto_worker_report_decode (&m, out.data, out.length, NULL, &err) == 0, "%s",
+                  err.message);
+    FF_CHECK_STR (m.host, "render-07.farm");
+    FF_CHECK_STR (m.name, "gpu_box-3");
+    FF_CHECK_INT (m.pid, 4711);
+    ff_proto_worker_report_free (&m);
+    ff_buf_free (&out);
+
+    //  an older worker's report, without them: "" and 0
+    ff_buf_init (&out, 0);
+    s_identity_report (&out, NULL, NULL, -1);
+    FF_CHECK (ff_proto_worker_report_decode (&m, out.data, out.length, NULL, &err) == 0);
+    FF_CHECK_STR (m.host, "");
+    FF_CHECK_STR (m.name, "");
+    FF_CHECK_INT (m.pid, 0);
+    ff_proto_worker_report_free (&m);
+    ff_buf_free (&out);
+
+    //  each bounded: the alphabet, 1 to 64 characters, pid in [1, 2^31 - 1]
+    char long_host[80];
+    memset (long_host, 'h', 65);
+    long_host[65] = '\0';
+    struct
+    {
+        const char *host, *name;
+        int64_t pid;
+        const char *said;
+    } bad[] = {
+        {long_host, NULL, -1, "host: "},
+        {"a b", NULL, -1, "host: "},
+        {"", NULL, -1, "host: "},
+        {NULL, "x\ny", -1, "name: "},
+        {NULL, "", -1, "name: "},
+        {NULL, NULL, 0, "pid"},
+        {NULL, NULL, INT64_C (2147483648), "pid"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        ff_buf_init (&out, 0);
+        s_identity_report (&out, bad[i].host, bad[i].name, bad[i].pid);
+        FF_CHECK_MSG (ff_proto_worker_report_decode (&m, out.data, out.length, NULL, &err) == -1,
+                      "case %zu", i);
+        FF_CHECK_MSG (strstr (err.message, bad[i].said) != NULL, "case %zu: %s", i, err.message);
+        ff_buf_free (&out);
+    }
+    ff_buf_init (&out, 0);
+    s_identity_report (&out, "h", "n", INT64_C (2147483647));
+    FF_CHECK (ff_proto_worker_report_decode (&m, out.data, out.length, NULL, &err) == 0);
+    FF_CHECK_INT (m.pid, 2147483647);
+    ff_proto_worker_report_free (&m);
+    ff_buf_free (&out);
+
+    //  a host name made an id
+    char id[FF_JOB_ID_MAX];
+    ff_proto_safe_id ("my host:1", id);
+    FF_CHECK_STR (id, "my_host_1");
+    ff_proto_safe_id (NULL, id);
+    FF_CHECK_STR (id, "");
+    char longer[100];
+    memset (longer, 'a', 99);
+    longer[99] = '\0';
+    ff_proto_safe_id (longer, id);
+    FF_CHECK_INT (strlen (id), 64);
+}
+
 //  -------------------------------------------------------------------------
 //  Errors: the codes, the error reply, the peek
 

@@ -108,8 +108,9 @@ def status_table(status):
     lines.append("cache     %d hits, %d misses (hit rate %.1f%%)" % (
         _int(cache, "hits"), _int(cache, "misses"), rate))
     lines.append("")
-    lines.append("%-34s %7s %5s %5s %9s %15s  %s" % ("worker", "threads", "conns", "busy", "jobs",
-                                                    "cache MB", "cached terrains"))
+    lines.append("%-34s %-16s %-20s %7s %7s %5s %5s %9s %15s  %s" % (
+        "worker", "name", "host", "pid", "threads", "conns", "busy", "jobs", "cache MB",
+        "cached terrains"))
     workers = status.get("workers") if isinstance(status.get("workers"), list) else []
     for w in workers:
         w = w if isinstance(w, dict) else {}
@@ -122,8 +123,12 @@ def status_table(status):
                 shown.append("+%d more" % (len(cached) - 3))
                 break
             shown.append(("" if k == 0 else " ") + (t[:12] if isinstance(t, str) else "?"))
-        lines.append("%-34.34s %7d %5d %5d %9d %15s  %s" % (
-            name or "(not reported yet)", _int(w, "threads"), _int(w, "connections"),
+        # who it is: older workers report none of these ("-")
+        label = w.get("name") if isinstance(w.get("name"), str) else "-"
+        host = w.get("host") if isinstance(w.get("host"), str) else "-"
+        pid = str(_int(w, "pid")) if _int(w, "pid") > 0 else "-"
+        lines.append("%-34.34s %-16.16s %-20.20s %7s %7d %5d %5d %9d %15s  %s" % (
+            name or "(not reported yet)", label, host, pid, _int(w, "threads"), _int(w, "connections"),
             _int(w, "busy"), _int(w, "jobs_done"), mb, "".join(shown)))
     if not workers:
         lines.append("(no workers)")
