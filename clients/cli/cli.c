@@ -78,6 +78,58 @@ cli_usage (const char *command, const char *format, ...)
     return CLI_USAGE;
 }
 
+size_t
+cli_edit_distance (const char *a, size_t a_length, const char *b)
+{
+    //  Damerau-Levenshtein's (optimal string alignment: a swap of two
+    //  neighbours is one edit, as "wlak" is one from "walk"), three rows at
+    //  a time; names past 63 characters are far from anything meant
+    size_t b_length = strlen (b);
+    if (a_length > 63 || b_length > 63)
+        return SIZE_MAX;
+    size_t rows[3][64];
+    size_t *before = rows[0], *last = rows[1], *row = rows[2];
+    for (size_t j = 0; j <= b_length; j++)
+        last[j] = j;
+    for (size_t i = 1; i <= a_length; i++) {
+        row[0] = i;
+        for (size_t j = 1; j <= b_length; j++) {
+            size_t best = last[j - 1] + (a[i - 1] != b[j - 1]);
+            if (last[j] + 1 < best)
+                best = last[j] + 1;
+            if (row[j - 1] + 1 < best)
+                best = row[j - 1] + 1;
+            if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]
+                && before[j - 2] + 1 < best)
+                best = before[j - 2] + 1;
+            row[j] = best;
+        }
+        size_t *spare = before;
+        before = last;
+        last = row;
+        row = spare;
+    }
+    return last[b_length];
+}
+
+const char *
+cli_nearest (const char *word, size_t length, const char *const *names, size_t count)
+{
+    //  a third of the word's letters, at least one and at most three, may
+    //  be wrong: "wlak" is walk, "stpes" steps, but "x" is nothing
+    size_t limit = length / 3 < 1 ? 1 : length / 3 > 3 ? 3 : length / 3;
+    const char *best = NULL;
+    size_t best_distance = limit + 1;
+    for (size_t i = 0; i < count; i++) {
+        size_t d = cli_edit_distance (word, length, names[i]);
+        if (d < best_distance) {
+            best = names[i];
+            best_distance = d;
+        }
+    }
+    return best;
+}
+
 int
 cli_unknown_option (const char *command, const struct option *table, const char *arg)
 {
@@ -99,6 +151,13 @@ cli_unknown_option (const char *command, const struct option *table, const char 
     if (count > 1)
         return cli_usage (command, "ambiguous option '%.*s': %s? (write the whole name)",
                           (int) (length + 2), arg, matches);
+    const char *names[128];
+    size_t count_names = 0;
+    for (int i = 0; table[i].name && count_names < 128; i++)
+        names[count_names++] = table[i].name;
+    const char *nearest = length ? cli_nearest (name, length, names, count_names) : NULL;
+    if (nearest)
+        return cli_usage (command, "unknown option '%s': did you mean --%s?", arg, nearest);
     return cli_usage (command, "unknown option '%s'", arg ? arg : "");
 }
 
@@ -198,6 +257,14 @@ cli_output_format (const char *command, const ff_walk_format_t *given, const cha
         *format = named;
         return 0;
     }
+    //  walk.ma once got JSON, exit 0: a name promising a format Footfall
+    //  does not write is refused rather than filled with another
+    if (extension)
+        return cli_usage (
+            command,
+            "-o %s: the extension '.%s' names no format Footfall writes (" CLI_EXTENSIONS
+            "): give --format F, or an -o ending in one of them",
+            output, extension);
     if (fallback < 0)
         return 1;
     *format = (ff_walk_format_t) fallback;
@@ -287,7 +354,29 @@ cli_load_rig (const char *spec, ff_rig_t *rig, ff_err_t *err)
 {
     struct stat info;
     ff_rig_template_t kind;
-    if (stat (spec, &info) != 0 && ff_rig_template_from_name (spec, &kind) == 0)
-        return ff_rig_template (rig, kind, 1.0, err);
+    bool is_template = ff_rig_template_from_name (spec, &kind) == 0;
+    if (stat (spec, &info) != 0) {
+        if (is_template)
+            return ff_rig_template (rig, kind, 1.0, err);
+        return ff_rig_load (rig, spec, err);
+    }
+    //  a path that is also a template's name: a rig file there is what was
+    //  meant (said, in case it was not); anything else there is refused by
+    //  name rather than read as a file and failed ("spider: read error")
+    const char *what = S_ISDIR (info.st_mode)    ? "a directory"
+                       : !S_ISREG (info.st_mode) ? "not a regular file"
+                       : access (spec, R_OK)     ? "a file that cannot be read"
+                                                 : NULL;
+    if (what && is_template)
+        return ff_err_set (err, FF_EIO,
+                           "--rig %s: %s here is %s, and shadows the template %s: rename it, or "
+                           "run from another directory, to walk the template",
+                           spec, spec, what, spec);
+    if (what && S_ISDIR (info.st_mode))
+        return ff_err_set (err, FF_EIO, "--rig %s: is a directory, not a rig file", spec);
+    if (is_template)
+        cli_warn ("--rig %s: reading the rig file %s here, not the template %s (give ./%s to "
+                  "say so, or rename the file to walk the template)",
+                  spec, spec, spec, spec);
     return ff_rig_load (rig, spec, err);
 }

@@ -51,9 +51,18 @@ int cli_usage (const char *command, const char *format, ...)
 
 //  The usage error for an option getopt_long did not take (argument arg,
 //  e.g. "--serv"): "ambiguous" naming the options it begins (getopt_long
-//  takes a prefix of exactly one), else "unknown". Returns CLI_USAGE.
+//  takes a prefix of exactly one), else "unknown", with "did you mean"
+//  the nearest option when one is near (cli_nearest). Returns CLI_USAGE.
 struct option;
 int cli_unknown_option (const char *command, const struct option *table, const char *arg);
+
+//  The edit distance (Damerau-Levenshtein) between a's first a_length characters and b
+//  (SIZE_MAX for names past 63 characters), and the name of names nearest
+//  word's first length characters when it is near enough to be what was
+//  meant (at most a third of its letters wrong, 1 to 3), else NULL: the
+//  "did you mean" of a misspelt command or option.
+size_t cli_edit_distance (const char *a, size_t a_length, const char *b);
+const char *cli_nearest (const char *word, size_t length, const char *const *names, size_t count);
 
 //  Parse option values; each prints a usage error naming the option and
 //  returns -1 when the text is not what it should be.
@@ -64,8 +73,11 @@ int cli_parse_vector (const char *command, const char *option, const char *text,
 
 //  The output's format: --format when given (`given`, the format the caller
 //  parsed from it, or NULL), else OUT's extension (`.usd` is USD's text form too: USD reads
-//  either from it), else `fallback`. Refused as usage: `.usdc` and `.usdz`
-//  (USD's binary and zip forms, which Footfall does not write). A --format
+//  either from it), else, when OUT has no extension (stdout, "walk"),
+//  `fallback`. Refused as usage: without --format, an extension that names
+//  no format (walk.ma, walk.txt: the message lists CLI_EXTENSIONS), and
+//  always `.usdc` and `.usdz` (USD's binary and zip forms, which Footfall
+//  does not write). A --format
 //  that disagrees with an extension naming another format is obeyed, with a
 //  warning. Returns 0, 1 when neither --format nor the extension gave a
 //  format and fallback is -1 (the caller says what it wants), or CLI_USAGE.
@@ -76,13 +88,19 @@ int cli_output_format (const char *command, const ff_walk_format_t *given, const
 //  it: 1 (and format) when it names one (.usd: usda), 0 when it names none,
 //  -1 for .usdc and .usdz (say CLI_USD_AS_TEXT).
 int cli_format_of_output (const char *output, ff_walk_format_t *format);
+//  The extensions cli_output_format reads a format from, as its messages
+//  list them.
+#define CLI_EXTENSIONS ".json, .mel, .anim, .csv, .svg, .usda, .usd, .gltf, .glb"
 #define CLI_USD_AS_TEXT                                                                            \
     "Footfall writes USD as text, in a .usda or .usd file (usdcat converts it to .usdc; "          \
     "usdzip packs a .usdz)"
 
-//  A rig from --rig: the file at spec, or the template spec names when no
-//  such file exists (at scale 1). 0, or -1 with err filled (the engine's
-//  rig errors: cli_fail_err gives 65 or 66).
+//  A rig from --rig: the file at spec, or the template spec names when
+//  nothing is there (at scale 1). A regular file named as a template is
+//  read, with a warning saying the template was not; a directory, a
+//  device or an unreadable file there is refused by name (FF_EIO, naming
+//  the template it shadows). 0, or -1 with err filled (the engine's rig
+//  errors: cli_fail_err gives 65 or 66).
 int cli_load_rig (const char *spec, ff_rig_t *rig, ff_err_t *err);
 
 //  Write the buffer to path ("-" or NULL: stdout), atomically for files

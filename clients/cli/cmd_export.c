@@ -1,9 +1,11 @@
 /*  cmd_export.c - footfall export WALK.json: a walk made once (in-process or
-    on the farm) and kept as its JSON, written again as USD or glTF, with the
-    terrain's samples when asked (from the terrain file the walk was made on:
-    its content id must be the walk's).
+    on the farm) and kept as its JSON, written again in any format walk
+    writes (a farm's JSON becomes MEL later), with the terrain's samples
+    when asked (from the terrain file the walk was made on: its content id
+    must be the walk's).
 */
 #include "cli.h"
+#include "cli_terrain_load.h"
 #include "ff_terrain_io.h"
 #include "ff_walk_read.h"
 #include "ff_writers.h"
@@ -20,16 +22,17 @@ typedef struct
     const char *terrain;
     const char *output;
     const char *format;
+    const char *rig;
     long max_points;
     bool with_terrain;
 } s_options_t;
 
-//  The formats export writes: the three for other tools, and json (the
-//  walk as the reader understood it, for a check).
+//  The formats that can show the terrain: usda, gltf and glb carry its
+//  samples, svg draws them (as walk --format svg does).
 static bool
-s_exported (ff_walk_format_t format)
+s_shows_terrain (ff_walk_format_t format)
 {
-    return ff_walk_format_takes_terrain (format) || format == FF_FORMAT_JSON;
+    return ff_walk_format_takes_terrain (format) || format == FF_FORMAT_SVG;
 }
 
 //  --format, else OUT's extension. Returns 0 or CLI_USAGE.
@@ -37,16 +40,16 @@ static int
 s_format_for (const s_options_t *o, ff_walk_format_t *format)
 {
     ff_walk_format_t given;
-    if (o->format && (ff_walk_format_from_name (o->format, &given) || !s_exported (given)))
-        return cli_usage (S_COMMAND, "--format: '%s' is not one of usda, gltf, glb, json",
+    if (o->format && ff_walk_format_from_name (o->format, &given))
+        return cli_usage (S_COMMAND,
+                          "--format: '%s' is not one of json, mel, anim, csv, svg, usda, "
+                          "gltf, glb",
                           o->format);
     int rc = cli_output_format (S_COMMAND, o->format ? &given : NULL, o->output, -1, format);
-    if (rc == CLI_USAGE)
+    if (rc != 1)
         return rc;
-    if (rc == 0 && s_exported (*format))
-        return 0;
-    return cli_usage (S_COMMAND, "give --format usda|gltf|glb, or an -o ending in .usda, .usd, "
-                                 ".gltf or .glb");
+    return cli_usage (S_COMMAND, "give --format F (json, mel, anim, csv, svg, usda, gltf, glb), or "
+                                 "an -o ending in one of " CLI_EXTENSIONS);
 }
 
 static int
@@ -58,6 +61,7 @@ s_parse (int argc, char **argv, s_options_t *o)
         O_FORMAT,
         O_WITH_TERRAIN,
         O_MAX_POINTS,
+        O_RIG,
         O_HELP
     };
     static const struct option options[] = {{"terrain", required_argument, 0, O_TERRAIN},
@@ -65,6 +69,7 @@ s_parse (int argc, char **argv, s_options_t *o)
                                             {"output", required_argument, 0, 'o'},
                                             {"with-terrain", no_argument, 0, O_WITH_TERRAIN},
                                             {"max-points", required_argument, 0, O_MAX_POINTS},
+                                            {"rig", required_argument, 0, O_RIG},
                                             {"help", no_argument, 0, O_HELP},
                                             {0, 0, 0, 0}};
     long value;
@@ -79,6 +84,9 @@ s_parse (int argc, char **argv, s_options_t *o)
                 break;
             case O_FORMAT:
                 o->format = optarg;
+                break;
+            case O_RIG:
+                o->rig = optarg;
                 break;
             case 'o':
                 o->output = optarg;
@@ -138,6 +146,65 @@ s_load_terrain (const s_options_t *o, const ff_walk_t *walk, int *rc)
     return terrain;
 }
 
+//  The walk in its format, with the terrain when there is one: usda, gltf
+//  and glb take its samples, svg draws them from a grid built here (the
+//  svg writer visits a grid, as in footfall walk), which consumes
+//  *terrain_p. 0, or -1 with err.
+static int
+s_write (const ff_walk_t *walk, ff_walk_format_t format, ff_terrain_t **terrain_p, ff_buf_t *out,
+         ff_err_t *err)
+{
+    if (format != FF_FORMAT_SVG || !*terrain_p)
+        return ff_walk_write_with_terrain (walk, format, *terrain_p, out, err);
+    ff_grid_t *grid = ff_grid_new (terrain_p, walk->terrain, err);
+    int rc = grid ? ff_walk_write (walk, format, grid, out, err) : -1;
+    ff_grid_destroy (&grid);
+    return rc;
+}
+
+//  The svg draws a natural walk's soles, turned by the rig's up and
+//  forward and scaled by its step, which the walk's JSON does not carry:
+//  they come from --rig, else from the template the walk's "rig" names,
+//  when its feet are the walk's (then the svg is the bytes walk --format
+//  svg wrote). Without one, the feet are drawn as points, said once.
+//  Returns 0, or an exit code after saying why (--rig unreadable, or not
+//  the walk's feet).
+static int
+s_svg_rig (const s_options_t *o, ff_walk_t *walk)
+{
+    ff_rig_t *rig = calloc (1, sizeof *rig);
+    if (!rig)
+        return cli_fail (CLI_INTERNAL, "out of memory");
+    ff_err_t err;
+    ff_rig_template_t kind;
+    int rc = CLI_OK;
+    bool loaded = o->rig ? cli_load_rig (o->rig, rig, &err) == 0
+                         : ff_rig_template_from_name (walk->rig.name, &kind) == 0
+                               && ff_rig_template (rig, kind, 1.0, &err) == 0;
+    bool match = loaded && rig->foot_count == walk->rig.foot_count;
+    for (int f = 0; match && f < rig->foot_count; f++)
+        match = strcmp (rig->feet[f].name, walk->rig.feet[f].name) == 0;
+    if (o->rig && !loaded)
+        rc = cli_fail_err (&err);
+    else if (o->rig && !match)
+        rc = cli_fail (CLI_DATA,
+                       "--rig %s: its feet are not the walk's (%s has %d, named from %s): "
+                       "give the rig the walk was made with",
+                       o->rig, o->walk, walk->rig.foot_count,
+                       walk->rig.foot_count ? walk->rig.feet[0].name : "none");
+    else if (match) {
+        walk->rig.up = rig->up;
+        walk->rig.forward = rig->forward;
+        walk->rig.step_length = rig->step_length;
+        walk->rig.sole = rig->sole;
+    } else if (walk->style == FF_STYLE_NATURAL)
+        cli_warn ("%s: the walk's rig \"%s\" is not a template with its feet: the svg draws "
+                  "them as points (--rig RIG draws its soles)",
+                  o->walk, walk->rig.name);
+    free (rig);
+    return rc;
+}
+
 int
 cli_cmd_export (int argc, char **argv)
 {
@@ -148,8 +215,11 @@ cli_cmd_export (int argc, char **argv)
     ff_walk_format_t format;
     if ((rc = s_format_for (&o, &format)))
         return rc;
-    if (o.with_terrain && !ff_walk_format_takes_terrain (format))
-        return cli_usage (S_COMMAND, "--with-terrain: json does not carry the terrain");
+    if (o.with_terrain && !s_shows_terrain (format))
+        return cli_usage (S_COMMAND,
+                          "--with-terrain: only usda, gltf, glb (the samples) and svg (drawn) "
+                          "show the terrain (the output is %s)",
+                          ff_walk_format_name (format));
 
     ff_err_t err;
     ff_terrain_t *terrain = NULL;
@@ -160,9 +230,15 @@ cli_cmd_export (int argc, char **argv)
         rc = cli_fail_err (&err);
         goto done;
     }
+    if (format == FF_FORMAT_SVG && (rc = s_svg_rig (&o, walk)))
+        goto done;
+    if (o.rig && format != FF_FORMAT_SVG) {
+        rc = cli_usage (S_COMMAND, "--rig is read only for svg (the other formats need no rig)");
+        goto done;
+    }
     if (o.with_terrain && !(terrain = s_load_terrain (&o, walk, &rc)))
         goto done;
-    if (ff_walk_write_with_terrain (walk, format, terrain, &out, &err)) {
+    if (s_write (walk, format, &terrain, &out, &err)) {
         rc = cli_fail_err (&err);
         goto done;
     }

@@ -56,6 +56,12 @@ s_run (int argc, char **argv)
             }
             if (cli_help (page, stdout) == 0)
                 return CLI_OK;
+            //  "help terrain-gen" is the page "terrain gen", as the help
+            //  files are named
+            for (char *dash = strchr (page, '-'); dash; dash = strchr (dash, '-'))
+                *dash = ' ';
+            if (cli_help (page, stdout) == 0)
+                return CLI_OK;
             return cli_fail (CLI_USAGE, "no help page for '%s'", page);
         }
         cli_help ("footfall", stdout);
@@ -68,7 +74,19 @@ s_run (int argc, char **argv)
     for (size_t i = 0; i < sizeof s_commands / sizeof s_commands[0]; i++)
         if (strcmp (name, s_commands[i].name) == 0)
             return s_commands[i].run (argc - 1, argv + 1);
-    fprintf (stderr, "footfall: '%s' is not a command. Run 'footfall --help' for the list.\n",
-             name);
+    const char *names[sizeof s_commands / sizeof s_commands[0] + 1];
+    size_t count = 0;
+    for (; count < sizeof s_commands / sizeof s_commands[0]; count++)
+        names[count] = s_commands[count].name;
+    names[count++] = "help";
+    const char *nearest = cli_nearest (name, strlen (name), names, count);
+    if (nearest)
+        fprintf (stderr,
+                 "footfall: '%s' is not a command: did you mean '%s'? Run 'footfall --help' for "
+                 "the list.\n",
+                 name, nearest);
+    else
+        fprintf (stderr, "footfall: '%s' is not a command. Run 'footfall --help' for the list.\n",
+                 name);
     return CLI_USAGE;
 }

@@ -142,13 +142,15 @@ def test_export_unwritable_output_leaves_nothing(walk_file, tmp_path):
 
 @pytest.mark.parametrize("args, message", [
     ([], "expected the walk's JSON file"),
-    (["WALK", "--format", "mel"], "not one of usda, gltf, glb, json"),
-    (["WALK", "--format", "fbx"], "not one of usda, gltf, glb, json"),
-    (["WALK"], "give --format usda|gltf|glb"),
-    (["WALK", "-o", "walk.mel"], "give --format usda|gltf|glb"),
+    (["WALK", "--format", "fbx"], "not one of json, mel, anim, csv, svg, usda, gltf, glb"),
+    (["WALK"], "give --format F (json, mel, anim, csv, svg, usda, gltf, glb)"),
+    (["WALK", "-o", "walk.ma"], "-o walk.ma: the extension '.ma' names no format"),
     (["WALK", "--format", "usda", "--with-terrain"], "--with-terrain needs --terrain"),
     (["WALK", "--format", "usda", "--terrain", "T"], "--terrain is read only with --with-terrain"),
-    (["WALK", "--format", "json", "--with-terrain", "--terrain", "T"], "json does not carry"),
+    (["WALK", "--format", "json", "--with-terrain", "--terrain", "T"],
+     "--with-terrain: only usda, gltf, glb (the samples) and svg (drawn) show the terrain "
+     "(the output is json)"),
+    (["WALK", "--format", "mel", "--rig", "biped"], "--rig is read only for svg"),
     (["WALK", "WALK", "--format", "usda"], "unexpected argument"),
     (["WALK", "--format"], "--format needs a value"),
     (["WALK", "--frobnicate"], "unknown"),
@@ -225,3 +227,41 @@ def test_rig_names_become_usd_identifiers_and_stay_gltf_names(hills, tmp_path):
     nodes = [node["name"] for node in json.loads(out)["nodes"]]
     assert nodes == ["crowd:L_foot", "crowd_L_foot", "crowd:hips"] + [
         node["name"] for node in upper] + ["crowd:L_pole", "crowd_L_pole"]
+
+
+ALL_FORMATS = ["json", "mel", "anim", "csv", "svg", "usda", "gltf", "glb"]
+
+
+@pytest.mark.parametrize("fmt", ALL_FORMATS)
+def test_export_writes_every_format_walk_writes(hills, walk_file, tmp_path, fmt):
+    # A farm's JSON becomes MEL (or any other) later: the bytes walk wrote.
+    # The svg draws the terrain, as walk's does, when given it.
+    terrain = ["--with-terrain", "--terrain", hills] if fmt == "svg" else []
+    direct = walk_bytes(hills, "--format", fmt)
+    code, out, err = run_bytes(["export", walk_file, "--format", fmt, *terrain])
+    assert code == EXIT_OK and err == "", err
+    assert out == direct
+    path = tmp_path / f"again.{fmt}"
+    run_ok(["export", walk_file, "-o", path, *terrain])
+    assert path.read_bytes() == direct
+
+
+def test_export_svg_of_a_rig_that_is_no_template_needs_its_rig(hills, tmp_path):
+    rig = json.loads(run_ok(["rig", "template", "biped"]))
+    rig["name"] = "hero"
+    rig_file = tmp_path / "hero.json"
+    rig_file.write_text(json.dumps(rig))
+    walk = tmp_path / "hero-walk.json"
+    run_ok(["walk", "--terrain", hills, "--rig", rig_file, "--steps", 4, "-o", walk])
+    direct = run_bytes(["walk", "--terrain", hills, "--rig", rig_file, "--steps", 4,
+                        "--format", "svg"])[1]
+    code, out, err = run_bytes(["export", walk, "--format", "svg", "--with-terrain",
+                                "--terrain", hills])
+    assert code == EXIT_OK and out != direct
+    assert f'the walk\'s rig "hero" is not a template with its feet' in err, err
+    code, out, err = run_bytes(["export", walk, "--format", "svg", "--with-terrain",
+                                "--terrain", hills, "--rig", rig_file])
+    assert code == EXIT_OK and err == "" and out == direct, err
+    code, _, err = run_bytes(["export", walk, "--format", "svg", "--rig", "quadruped"])
+    assert code == EXIT_DATA
+    assert "--rig quadruped: its feet are not the walk's" in err, err

@@ -16,7 +16,7 @@ def _read_fifo(path, into):
 
 
 def _write_through_fifo(tmp_path, args):
-    fifo = tmp_path / "out.fifo"
+    fifo = tmp_path / "out"  # no extension: .fifo would name no format
     os.mkfifo(fifo)
     got = []
     reader = threading.Thread(target=_read_fifo, args=(fifo, got), daemon=True)

@@ -303,9 +303,11 @@ def test_format_option_overrides_the_extension(tmp_path, biped_plane, fmt):
                                       "--steps", 3, "--format", fmt])
 
 
-def test_unknown_extension_writes_json(tmp_path, biped_plane):
+def test_unknown_extension_writes_json_only_when_asked(tmp_path, biped_plane):
+    # walk.data names no format: refused without --format (tests/cli/test_refusals.py)
     out = tmp_path / "walk.data"
-    run_ok(["walk", "--terrain", biped_plane, "--rig", "biped", "--steps", 2, "-o", out])
+    run_ok(["walk", "--terrain", biped_plane, "--rig", "biped", "--steps", 2, "-o", out,
+            "--format", "json"])
     assert SIGNATURES["json"](out.read_text())
 
 

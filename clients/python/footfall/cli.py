@@ -57,6 +57,50 @@ def show_help(command, out=None):
 
 
 # ---------------------------------------------------------------------------
+# "Did you mean": the C command's cli_edit_distance and cli_nearest.
+
+#: The C command's commands, in its order (clients/cli/main.c), and help.
+COMMAND_NAMES = ("walk", "query", "terrain", "rig", "upload", "status", "batch", "serve",
+                 "keygen", "export", "preview", "help")
+
+
+def edit_distance(a, b):
+    """Damerau-Levenshtein's distance (optimal string alignment: a swap of
+    two neighbours is one edit); None past 63 characters, as in C."""
+    if len(a) > 63 or len(b) > 63:
+        return None
+    before, last = None, list(range(len(b) + 1))
+    for i in range(1, len(a) + 1):
+        row = [i] + [0] * len(b)
+        for j in range(1, len(b) + 1):
+            best = min(last[j - 1] + (a[i - 1] != b[j - 1]), last[j] + 1, row[j - 1] + 1)
+            if i > 1 and j > 1 and a[i - 1] == b[j - 2] and a[i - 2] == b[j - 1]:
+                best = min(best, before[j - 2] + 1)
+            row[j] = best
+        before, last = last, row
+    return last[len(b)]
+
+
+def nearest(word, names):
+    """The first of names nearest word when at most a third of its letters
+    (1 to 3) are wrong, else None."""
+    limit = min(max(len(word) // 3, 1), 3)
+    best, best_distance = None, limit + 1
+    for name in names:
+        d = edit_distance(word, name)
+        if d is not None and d < best_distance:
+            best, best_distance = name, d
+    return best
+
+
+def _unknown_option(command, token, long_options):
+    name = token[2:].partition("=")[0] if token.startswith("--") else ""
+    guess = nearest(name, long_options) if name else None
+    if guess:
+        raise Usage(command, f"unknown option '{token}': did you mean --{guess}?")
+    raise Usage(command, f"unknown option '{token}'")
+
+
 # Options, read as getopt_long reads them (permuted, --name=value, unique
 # prefixes, -oVALUE), with the C command's messages.
 
@@ -78,7 +122,7 @@ def parse_options(command, argv, long_options, short=None):
             matches = [n for n in long_options if n == name] or \
                 [n for n in long_options if n.startswith(name)] if name else []
             if len(matches) != 1:
-                raise Usage(command, f"unknown option '{token}'")
+                _unknown_option(command, token, long_options)
             name = matches[0]
             if long_options[name]:
                 if not eq:
@@ -87,7 +131,7 @@ def parse_options(command, argv, long_options, short=None):
                     value = argv[i]
                     i += 1
             elif eq:
-                raise Usage(command, f"unknown option '{token}'")
+                _unknown_option(command, token, long_options)
             else:
                 value = None
             found.append((name, value))
@@ -339,6 +383,8 @@ def run(argv):
     if name in ("--help", "-h", "help"):
         if name == "help" and len(argv) > 1:
             page = " ".join(argv[1:3])
+            if page not in PAGES:
+                page = page.replace("-", " ")  # help terrain-gen, as the C command
             if page in PAGES:
                 show_help(page)
                 return OK
@@ -358,8 +404,13 @@ def run(argv):
             say(f"'{name}' needs the C footfall command, and there is none here (set "
                 "$FOOTFALL_BIN or put footfall on PATH)")
             return UNAVAILABLE
-        sys.stderr.write(f"footfall: '{name}' is not a command. Run 'footfall --help' for the "
-                         "list.\n")
+        guess = nearest(name, COMMAND_NAMES)
+        if guess:
+            sys.stderr.write(f"footfall: '{name}' is not a command: did you mean '{guess}'? Run "
+                             "'footfall --help' for the list.\n")
+        else:
+            sys.stderr.write(f"footfall: '{name}' is not a command. Run 'footfall --help' for "
+                             "the list.\n")
         return USAGE
     try:
         return commands[name](argv[1:])

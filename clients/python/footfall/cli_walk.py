@@ -19,6 +19,10 @@ from .errors import FootfallError
 from .number import format_number
 from .params import rig_named
 from .protocol import FORMATS, format_of_output
+
+#: The extensions an output's format is read from, as the C command lists
+#: them (CLI_EXTENSIONS in clients/cli/cli.h).
+EXTENSIONS = ".json, .mel, .anim, .csv, .svg, .usda, .usd, .gltf, .glb"
 from .rig import STYLES
 
 __all__ = ["cmd_walk", "cmd_query"]
@@ -118,6 +122,12 @@ def cmd_walk(argv):
             format = format_of_output(output)
         except ValueError as e:
             raise Usage("walk", f"-o {output}: {e}") from None
+        base = output.rsplit("/", 1)[-1] if output else ""
+        if format is None and "." in base:
+            # as the C command refuses it: walk.ma once got JSON
+            raise Usage("walk", f"-o {output}: the extension '.{base.rsplit('.', 1)[1]}' names "
+                                f"no format Footfall writes ({EXTENSIONS}): give --format F, "
+                                f"or an -o ending in one of them")
     format = format or "json"
     if server.endpoint is None:
         code = forward(["walk"] + list(argv))
