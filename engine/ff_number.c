@@ -390,3 +390,11 @@ ff_parse_double (const char *text, size_t length, double *value)
     *value = v;
     return true;
 }
+
+double
+ff_number_snap (double v)
+{
+    //  judged on the float32 value every writer writes (what the JSON holds,
+    //  so a walk and its JSON read back snap alike)
+    return fabs ((double) (float) v) < FF_NUMBER_SNAP ? 0.0 : v;
+}

@@ -19,6 +19,16 @@
 //  written as null so JSON stays parseable. Returns the length written.
 int ff_format_number (char buf[FF_NUMBER_MAX], double v);
 
+//  The magnitude below which the walk writers write a value as 0: a
+//  computed angle or position of 4.97e-17 is a rounding's remainder, not a
+//  value (docs/walk-format.md, "Numbers"). In the walk's units (metres,
+//  degrees, frames), and for a quaternion's components.
+#define FF_NUMBER_SNAP 1e-12
+
+//  v, or 0 when its float32 value's magnitude is below FF_NUMBER_SNAP. The
+//  Python client's number.snap is the same rule.
+double ff_number_snap (double v);
+
 //  Parse a whole token as a finite or non-finite double. Returns false when
 //  the token is not entirely a number (trailing bytes, empty, hex is allowed
 //  as strtod allows it).

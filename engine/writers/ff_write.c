@@ -1,4 +1,5 @@
 /*  ff_write.c - choosing a writer by format, and what the exporters share. */
+#include "ff_number.h"
 #include "ff_writers.h"
 
 #include <stdint.h>
@@ -235,14 +236,20 @@ ff__export_names (const ff_walk_t *walk, bool with_terrain, bool identifiers,
 }
 
 void
+ff__write_number (ff_buf_t *out, double v)
+{
+    ff_buf_number (out, ff_number_snap (v));
+}
+
+void
 ff__write_vec3 (ff_buf_t *out, ff_vec3 v, const char *open, const char *close)
 {
     ff_buf_puts (out, open);
-    ff_buf_number (out, v.x);
+    ff__write_number (out, v.x);
     ff_buf_puts (out, ", ");
-    ff_buf_number (out, v.y);
+    ff__write_number (out, v.y);
     ff_buf_puts (out, ", ");
-    ff_buf_number (out, v.z);
+    ff__write_number (out, v.z);
     ff_buf_puts (out, close);
 }
 

@@ -37,6 +37,7 @@
     degrees (linearUnit m, angularUnit deg), numbers as ff_format_number
     writes them.
 */
+#include "ff_number.h"
 #include "ff_version.h"
 #include "ff_writers.h"
 
@@ -56,13 +57,14 @@ static const s_channel_t s_channels[6] = {{"translate.translateX", "translateX",
                                           {"rotate.rotateY", "rotateY", "angular"},
                                           {"rotate.rotateZ", "rotateZ", "angular"}};
 
-//  A key's value on one channel, in s_channels' order.
+//  A key's value on one channel, in s_channels' order, snapped as every
+//  writer snaps it (ff_number_snap).
 static double
 s_channel (const ff_key_t *key, int channel)
 {
     const ff_vec3 *v = channel < 3 ? &key->pos : &key->rot;
     int axis = channel % 3;
-    return axis == 0 ? v->x : axis == 1 ? v->y : v->z;
+    return ff_number_snap (axis == 0 ? v->x : axis == 1 ? v->y : v->z);
 }
 
 //  True when two keys are the same pose as written (float32 precision).
@@ -95,7 +97,7 @@ s_time_unit (ff_buf_t *out, double fps)
     if (fps == floor (fps) && fps >= 1 && fps <= 1e6)
         ff_buf_printf (out, "%.0ffps", fps);
     else {
-        ff_buf_number (out, fps);
+        ff__write_number (out, fps);
         ff_buf_puts (out, "fps");
     }
 }
@@ -117,9 +119,9 @@ s_header (const ff_walk_t *walk, ff_buf_t *out)
     ff_buf_puts (out, "animVersion 1.1;\nmayaVersion 2020;\ntimeUnit ");
     s_time_unit (out, walk->fps);
     ff_buf_puts (out, ";\nlinearUnit m;\nangularUnit deg;\nstartTime ");
-    ff_buf_number (out, walk->start_frame);
+    ff__write_number (out, walk->start_frame);
     ff_buf_puts (out, ";\nendTime ");
-    ff_buf_number (out, walk->end_frame);
+    ff__write_number (out, walk->end_frame);
     ff_buf_puts (out, ";\n// Footfall " FF_VERSION " walk: terrain ");
     s_comment_text (out, walk->terrain);
     ff_buf_puts (out, ", rig ");
@@ -157,9 +159,9 @@ s_curve (ff_buf_t *out, const ff_walk_t *walk, const char *node, const ff_track_
         const char *in = s_tangent (walk, track, k, -1);
         const char *outside = s_tangent (walk, track, k, +1);
         ff_buf_puts (out, "    ");
-        ff_buf_number (out, track->keys[k].frame);
+        ff__write_number (out, track->keys[k].frame);
         ff_buf_puts (out, " ");
-        ff_buf_number (out, s_channel (&track->keys[k], channel));
+        ff__write_number (out, s_channel (&track->keys[k], channel));
         ff_buf_puts (out, " ");
         ff_buf_puts (out, in);
         ff_buf_puts (out, " ");

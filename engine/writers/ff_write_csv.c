@@ -44,7 +44,7 @@ s_track (ff_buf_t *out, const char *kind, const char *name, const ff_track_t *tr
         s_field (out, name);
         for (int v = 0; v < 7; v++) {
             ff_buf_puts (out, ",");
-            ff_buf_number (out, values[v]);
+            ff__write_number (out, values[v]);
         }
         ff_buf_puts (out, "\n");
     }

@@ -30,6 +30,7 @@
     metres, as glTF is and the walk is.
 */
 #include "ff_bytes.h"
+#include "ff_number.h"
 #include "ff_version.h"
 #include "ff_writers.h"
 
@@ -108,12 +109,13 @@ s_accessor (s_gltf_t *self, size_t start, size_t count, const char *type, int co
     return index;
 }
 
-//  A value as the walk JSON holds it (float32), so that a walk written here
-//  and one read back from its JSON give the same bytes.
+//  A value as the walk JSON holds it (float32, snapped: ff_number_snap), so
+//  that a walk written here and one read back from its JSON give the same
+//  bytes.
 static double
 s_f (double v)
 {
-    return (double) (float) v;
+    return (double) (float) ff_number_snap (v);
 }
 
 //  The unit quaternion of a key's rotation (its angles as float32, as the
@@ -128,7 +130,7 @@ s_quat (ff_vec3 degrees, float prev[4], bool first, float q[4])
     for (int c = 0; c < 4; c++)
         dot += v[c] * prev[c];
     for (int c = 0; c < 4; c++)
-        q[c] = (float) (!first && dot < 0 ? -v[c] : v[c]);
+        q[c] = (float) ff_number_snap (!first && dot < 0 ? -v[c] : v[c]);
     memcpy (prev, q, sizeof (float) * 4);
 }
 
@@ -160,9 +162,9 @@ s_track_data (s_gltf_t *self, const ff_track_t *track, const char *name, int acc
     start = self->bin.length;
     for (int k = 0; k < track->count; k++)
         if (ff__export_key_kept (track, k)) {
-            s_f32 (&self->bin, (float) track->keys[k].pos.x);
-            s_f32 (&self->bin, (float) track->keys[k].pos.y);
-            s_f32 (&self->bin, (float) track->keys[k].pos.z);
+            s_f32 (&self->bin, (float) s_f (track->keys[k].pos.x));
+            s_f32 (&self->bin, (float) s_f (track->keys[k].pos.y));
+            s_f32 (&self->bin, (float) s_f (track->keys[k].pos.z));
         }
     acc[1] = s_accessor (self, start, count, "VEC3", 3, NULL, NULL, false);
     start = self->bin.length;
@@ -235,7 +237,7 @@ s_node (ff_buf_t *json, int index, const char *name, const ff_track_t *track, co
         ff_buf_puts (json, ", \"rotation\": [");
         for (int c = 0; c < 4; c++) {
             ff_buf_puts (json, c ? ", " : "");
-            ff_buf_number (json, q[c]);
+            ff__write_number (json, q[c]);
         }
         ff_buf_puts (json, "]");
     }
@@ -264,13 +266,13 @@ s_document (s_gltf_t *self, const ff_terrain_t *terrain, const int (*acc)[3],
     ff_buf_puts (json, ", \"rig\": ");
     ff_buf_json_string (json, rig->name);
     ff_buf_puts (json, ", \"fps\": ");
-    ff_buf_number (json, walk->fps);
+    ff__write_number (json, walk->fps);
     ff_buf_puts (json, ", \"start_frame\": ");
-    ff_buf_number (json, walk->start_frame);
+    ff__write_number (json, walk->start_frame);
     ff_buf_puts (json, ", \"end_frame\": ");
-    ff_buf_number (json, walk->end_frame);
+    ff__write_number (json, walk->end_frame);
     ff_buf_puts (json, ", \"time_zero_frame\": ");
-    ff_buf_number (json, self->time_zero);
+    ff__write_number (json, self->time_zero);
     ff_buf_puts (json, "}}},\n  \"scene\": 0,\n  \"scenes\": [{\"nodes\": [");
     for (int n = 0; n < nodes; n++)
         ff_buf_printf (json, n ? ", %d" : "%d", n);

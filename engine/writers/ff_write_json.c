@@ -19,7 +19,7 @@ s_track (ff_buf_t *out, const ff_track_t *track)
     for (int k = 0; k < track->count; k++) {
         const ff_key_t *key = &track->keys[k];
         ff_buf_puts (out, k ? ",\n      {\"frame\": " : "\n      {\"frame\": ");
-        ff_buf_number (out, key->frame);
+        ff__write_number (out, key->frame);
         ff_buf_puts (out, ", \"pos\": ");
         s_vector (out, key->pos);
         ff_buf_puts (out, ", \"rot\": ");
@@ -38,11 +38,11 @@ ff_write_json (const ff_walk_t *walk, ff_buf_t *out)
     ff_buf_puts (out, ",\n  \"rig\": ");
     ff_buf_json_string (out, rig->name);
     ff_buf_puts (out, ",\n  \"fps\": ");
-    ff_buf_number (out, walk->fps);
+    ff__write_number (out, walk->fps);
     ff_buf_puts (out, ",\n  \"start_frame\": ");
-    ff_buf_number (out, walk->start_frame);
+    ff__write_number (out, walk->start_frame);
     ff_buf_puts (out, ",\n  \"end_frame\": ");
-    ff_buf_number (out, walk->end_frame);
+    ff__write_number (out, walk->end_frame);
     ff_buf_printf (out, ",\n  \"steps_done\": %d,\n  \"rotation_order\": \"xyz\",", walk->steps_done);
     //  A natural walk says how it means to be played: linearly, within its
     //  key tolerance of the path the engine made. A thesis walk's lines are
@@ -50,7 +50,7 @@ ff_write_json (const ff_walk_t *walk, ff_buf_t *out)
     if (walk->style == FF_STYLE_NATURAL) {
         ff_buf_puts (out, "\n  \"style\": \"natural\",\n  \"interpolation\": \"linear\",\n  "
                           "\"key_tolerance\": ");
-        ff_buf_number (out, walk->key_tolerance);
+        ff__write_number (out, walk->key_tolerance);
         ff_buf_puts (out, ",");
     }
     ff_buf_puts (out, "\n  \"steps\": [");
@@ -71,9 +71,9 @@ ff_write_json (const ff_walk_t *walk, ff_buf_t *out)
         ff_buf_puts (out, ", \"normal_end\": ");
         s_vector (out, step->normal_end);
         ff_buf_puts (out, ", \"start_frame\": ");
-        ff_buf_number (out, step->start_frame);
+        ff__write_number (out, step->start_frame);
         ff_buf_puts (out, ", \"end_frame\": ");
-        ff_buf_number (out, step->end_frame);
+        ff__write_number (out, step->end_frame);
         ff_buf_puts (out, "}");
     }
     ff_buf_puts (out, walk->step_count ? "\n  ],\n  \"feet\": [" : "],\n  \"feet\": [");

@@ -37,13 +37,14 @@
 static const char *s_channels[6] = {"translateX", "translateY", "translateZ",
                                     "rotateX",    "rotateY",    "rotateZ"};
 
-//  A key's six channel values, in s_channels' order.
+//  A key's six channel values, in s_channels' order, snapped as every
+//  writer snaps them (ff_number_snap).
 static double
 s_channel (const ff_key_t *key, int channel)
 {
     const ff_vec3 *v = channel < 3 ? &key->pos : &key->rot;
     int axis = channel % 3;
-    return axis == 0 ? v->x : axis == 1 ? v->y : v->z;
+    return ff_number_snap (axis == 0 ? v->x : axis == 1 ? v->y : v->z);
 }
 
 //  True when two keys are the same pose as written (float32 precision):

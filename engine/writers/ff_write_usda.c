@@ -57,7 +57,7 @@ s_samples (ff_buf_t *out, const char *type_and_name, const ff_track_t *track, bo
         if (!ff__export_key_kept (track, k))
             continue;
         ff_buf_puts (out, "            ");
-        ff_buf_number (out, track->keys[k].frame);
+        ff__write_number (out, track->keys[k].frame);
         ff_buf_puts (out, ": ");
         s_tuple (out, rotation ? track->keys[k].rot : track->keys[k].pos);
         ff_buf_puts (out, ",\n");
@@ -124,13 +124,13 @@ ff_write_usda (const ff_walk_t *walk, const ff_terrain_t *terrain, ff_buf_t *out
                    "#usda 1.0\n(\n    defaultPrim = \"%s\"\n    doc = \"footfall walk over "
                    "terrain %s\"\n    endTimeCode = ",
                    root, walk->terrain);
-    ff_buf_number (out, walk->end_frame);
+    ff__write_number (out, walk->end_frame);
     ff_buf_puts (out, "\n    framesPerSecond = ");
-    ff_buf_number (out, walk->fps);
+    ff__write_number (out, walk->fps);
     ff_buf_puts (out, "\n    metersPerUnit = 1\n    startTimeCode = ");
-    ff_buf_number (out, walk->start_frame);
+    ff__write_number (out, walk->start_frame);
     ff_buf_puts (out, "\n    timeCodesPerSecond = ");
-    ff_buf_number (out, walk->fps);
+    ff__write_number (out, walk->fps);
     ff_buf_printf (out, "\n    upAxis = \"Y\"\n)\n\ndef Xform \"%s\"\n{", root);
     for (int t = 0; t < tracks; t++)
         s_xform (out, names[t], ff__walk_track (walk, t));

@@ -128,7 +128,11 @@ int ff__export_names (const ff_walk_t *walk, bool with_terrain, bool identifiers
 int ff__export_check_track (const ff_track_t *track, const char *name, ff_err_t *err);
 bool ff__export_key_kept (const ff_track_t *track, int k);
 
-//  Three numbers as ff_buf_number writes them, between open and close:
+//  A number as every walk writer writes it: ff_number_snap'd (a magnitude
+//  below FF_NUMBER_SNAP is 0), then as ff_buf_number writes it.
+void ff__write_number (ff_buf_t *out, double v);
+
+//  Three numbers as ff__write_number writes them, between open and close:
 //  "(x, y, z)" for a USD tuple, "[x, y, z]" for a JSON array (the walk
 //  JSON's and glTF's).
 void ff__write_vec3 (ff_buf_t *out, ff_vec3 v, const char *open, const char *close);

@@ -554,8 +554,8 @@ s_same_key (const ff_key_t *a, const ff_key_t *b)
     const double va[6] = {a->pos.x, a->pos.y, a->pos.z, a->rot.x, a->rot.y, a->rot.z};
     const double vb[6] = {b->pos.x, b->pos.y, b->pos.z, b->rot.x, b->rot.y, b->rot.z};
     for (int c = 0; c < 6; c++)
-        if ((float) va[c] != (float) vb[c])
-            return false;
+        if ((float) ff_number_snap (va[c]) != (float) ff_number_snap (vb[c]))
+            return false; //  as the writers compare them: snapped (ff_number_snap)
     return true;
 }
 
@@ -680,8 +680,8 @@ test_writers_mel_numbers_and_hostile_text (void)
                       number);
         double value;
         FF_CHECK (ff_parse_double (number, length, &value));
-        FF_CHECK_MSG ((float) value == (float) expect[c], "%.*s != %g", (int) length, number,
-                      expect[c]);
+        FF_CHECK_MSG ((float) value == (float) ff_number_snap (expect[c]), "%.*s != %g",
+                      (int) length, number, expect[c]);
     }
     FF_CHECK_CONTAINS (mel,
                        "    warning \"new\\nline \\\"quoted\\\" back\\\\slash\\ttab   end\";\n");
@@ -744,7 +744,8 @@ s_check_anim (const ff_walk_t *walk, const char *anim)
             const ff_key_t *key = &track->keys[k];
             const double v[6] = {key->pos.x, key->pos.y, key->pos.z,
                                  key->rot.x, key->rot.y, key->rot.z};
-            FF_CHECK ((float) time == (float) key->frame && (float) value == (float) v[index]);
+            FF_CHECK ((float) time == (float) key->frame
+                      && (float) value == (float) ff_number_snap (v[index]));
             //  a natural walk is linear everywhere, as if held on both sides
             bool natural = walk->style == FF_STYLE_NATURAL;
             bool hold_before = natural || (k > 0 && s_same_key (&track->keys[k - 1], key));
@@ -859,7 +860,8 @@ s_check_csv (const ff_walk_t *walk, char *csv)
                 double value;
                 FF_CHECK_MSG (ff_parse_double (fields[2 + i], strlen (fields[2 + i]), &value),
                               "field %d is not a number: %s", 2 + i, fields[2 + i]);
-                FF_CHECK_MSG ((float) value == (float) v[i], "%s != %.9g", fields[2 + i], v[i]);
+                FF_CHECK_MSG ((float) value == (float) ff_number_snap (v[i]), "%s != %.9g",
+                              fields[2 + i], v[i]);
             }
             row = end + 1;
         }

@@ -8,16 +8,23 @@ reads back as the same float32; for decimal exponents from -5 to 15 the same
 digits are written plainly. ``-0`` is ``0`` and a non-finite value ``null``.
 
 ``format_number`` reproduces those bytes: the models' ``to_json`` use it so a
-walk read from the engine's JSON writes back byte for byte.
+walk read from the engine's JSON writes back byte for byte. A walk's numbers
+are first snapped (``snap``, the engine's ``ff_number_snap``): a float32
+magnitude below ``SNAP`` (1e-12) is written as 0, as ``format_walk_number``
+writes it.
 """
 
 import math
 import struct
 from decimal import Decimal
 
-__all__ = ["f32", "format_number", "FLOAT32_MAX"]
+__all__ = ["f32", "format_number", "format_walk_number", "snap", "FLOAT32_MAX", "SNAP"]
 
 FLOAT32_MAX = 3.4028234663852886e38
+
+#: The magnitude below which a walk's number is written as 0
+#: (FF_NUMBER_SNAP, engine/ff_number.h; docs/walk-format.md, "Numbers").
+SNAP = 1e-12
 
 _pack = struct.Struct("<f").pack
 _unpack = struct.Struct("<f").unpack
@@ -110,3 +117,20 @@ def format_number(value):
         _cache.clear()
     _cache[f] = text
     return text
+
+
+def snap(value):
+    """``value``, or 0.0 when its float32 value's magnitude is below
+    ``SNAP``: a computed angle of 4.97e-17 is a rounding's remainder, not a
+    value. As the engine's ``ff_number_snap``; non-finite values pass."""
+    return 0.0 if abs(f32(value)) < SNAP else value
+
+
+def format_walk_number(value):
+    """A walk's number as the engine's walk writers write it:
+    ``format_number(snap(value))``.
+
+    >>> format_walk_number(4.97e-17), format_walk_number(2e-12)
+    ('0', '2e-12')
+    """
+    return format_number(snap(value))

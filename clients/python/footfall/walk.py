@@ -21,7 +21,7 @@ from typing import NamedTuple
 from . import jsontext
 from .errors import FootfallError
 from .files import write_file
-from .number import f32, format_number
+from .number import f32, format_walk_number
 from .rig import MAX_ARMS, MAX_FEET, NODE_ROLES, SINGLE_ROLES, is_valid_name
 
 __all__ = ["Walk", "Step", "Track", "NodeTrack", "Key", "EULER_LIMIT", "MAX_NODES"]
@@ -384,7 +384,7 @@ class Walk:
 
     def _text(self):
         s = jsontext.json_string
-        n = format_number
+        n = format_walk_number
 
         def vector(v):
             x, y, z = v
