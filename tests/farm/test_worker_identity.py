@@ -46,11 +46,15 @@ def test_status_metrics_and_table_show_who_a_worker_is(farm):
     assert header.split()[:4] == ["worker", "name", "host", "pid"], header
     assert row.split()[:4] == [w["worker"], "render-07", host_id()[:20], str(process.pid)], row
 
-    with urllib.request.urlopen(dashboard_url(farm) + "metrics", timeout=5) as response:
-        metrics = response.read().decode()
+    url = dashboard_url(farm) + "metrics"
     labels = (f'worker="{w["worker"]}",name="render-07",host="{host_id()}",'
               f'pid="{process.pid}"')
-    assert f"footfall_worker_connections{{{labels}}} 2\n" in metrics, metrics
+
+    def metrics():  # the dashboard's snapshot is up to 250 ms old: until it has the worker
+        with urllib.request.urlopen(url, timeout=5) as response:
+            text = response.read().decode()
+        return f"footfall_worker_connections{{{labels}}} 2\n" in text
+    until(metrics, 10, "the worker's samples, labelled with who it is, in /metrics")
 
 
 def test_a_worker_without_a_name_still_has_its_host_and_pid(farm):
