@@ -1163,9 +1163,9 @@ s_take_step (s_walker_t *self, int step)
     self->drift = fmax (-limit, fmin (limit, self->drift - ff_v3_dot (actual, across)));
     s_update_body (self, heading_end);
     self->walk->steps_done = step + 1;
-    //  the body comes to rest after the last step: a biped's closing one,
-    //  a multiped's last (its feet stay staggered: multipeds' closing
-    //  steps are not made yet)
+    //  the body comes to rest after the last step: a closing one, or a
+    //  multiped's last on terrain too coarse for closing steps (its feet
+    //  stay staggered)
     if (step == self->params.steps - 1 && (s_closing (self, step) || s_multiped_ends (self, step)))
         self->settle = S_SETTLE_FRAMES (self->params.frames_per_step);
     double end = self->params.start_frame + self->lead_in

@@ -645,14 +645,17 @@ s_regularise (double *values, int count, size_t stride, double limit, double *sc
 
 //  The height: as high as the standing legs allow, never above the rest
 //  height, dipped in the gait's rhythm by `bob` below the best the legs
-//  allow around it, then regularised twice: to FF__BODY_ACCELERATION, and
-//  gently (FF__BODY_END_ACCELERATION) for the walk's ends, where the body
-//  starts from rest and comes back to it; the two blended by the ease.
-//  Then every standing leg is checked at the solved pose (the pitch, the
-//  sway and the blend move hips too): where one still overreaches, the
-//  target there is lowered and the height solved again.
-//  Regularised as heights along gravity's up, the pivot's whole height (the
-//  feet's path over hills and its own dip): that is what accelerates.
+//  allow around it (but never so low that a standing leg bends below
+//  reach.min, where the others allow it), then regularised twice: to
+//  FF__BODY_ACCELERATION, and gently (FF__BODY_END_ACCELERATION, on the
+//  height off the path) for the walk's ends, where the body starts from
+//  rest and comes back to it; the two blended by the ease. Then every
+//  standing leg is checked at the solved pose (the pitch, the sway and the
+//  blend move hips too): where one still overreaches, the target there is
+//  lowered, where one is bent below its minimum it is raised, and the
+//  height solved again. Regularised as heights along gravity's up, the
+//  pivot's whole height (the feet's path over hills and its own dip): that
+//  is what accelerates.
 static void
 s_regularise_blend (s_solve_t *self, double limit, double gentle, double bound)
 {

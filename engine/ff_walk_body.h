@@ -20,7 +20,9 @@
       FF__BODY_MAX_LEAN and changing by FF__BODY_LEAN_RATE a frame at most;
     - as high as the standing legs allow: every standing leg's hip (the
       rig's `feet[i].hip`, carried by the body) within reach.max x its
-      `leg_length` of its foot's key point, never above the rest height,
+      `leg_length` of its foot's key point and, where the other legs allow
+      it, no nearer than reach.min x it (a warning counts the frames where
+      they do not), never above the rest height,
       dipped in the gait's rhythm by the rig's `bob` (lowest as a foot
       lands), and its vertical acceleration at most FF__BODY_ACCELERATION x
       the mean leg length (m/s^2), by a Lasry-Lions regularisation that
