@@ -125,7 +125,10 @@ On a farm:
 """ + _FARM + """
 Output:
   --format F             json (default), mel, anim, csv, svg, usda, gltf,
-                         glb; by default chosen from OUT's extension
+                         glb; by default chosen from OUT's extension when it
+                         is one of these (walk.usda), or .usd (usda); json
+                         without one (stdout, walk). Any other (walk.ma,
+                         walk.txt) is refused without --format
   -o, --output OUT       write here (default: stdout); files are written
                          whole or not at all
   --strict               exit 65 when the walk has warnings
