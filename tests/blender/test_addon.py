@@ -589,6 +589,26 @@ def test_the_scenes_rate_and_first_frame_are_the_walks(tmp_path):
     assert out["actions"] == ["Foot.LAction", "Foot.RAction", "HipsAction"]
 
 
+@pytest.mark.parametrize("set_range", [True, False])
+def test_the_scenes_frame_range_becomes_the_walks(tmp_path, set_range):
+    """After Generate the scene plays the walk's frames, from its first to
+    the whole frame that holds its last key (Blender's default 1 to 250
+    showed 100 frames of nothing after a walk ending at 145); "Set frame
+    range" off leaves the artist's range as it was."""
+    config = biped(steps=2, frames_per_step=12)
+    config.update(scene_start=11, measure=False)
+    config["settings"]["set_frame_range"] = set_range
+    out = run_blender(tmp_path, "walk_scene", config)
+    assert out["operations"][0]["result"] == ["FINISHED"], out["operations"]
+    walk = walk_of(out["walk"])
+    if set_range:
+        assert out["frame_range"] == [11, math.ceil(walk.end_frame)], (out["frame_range"],
+                                                                       walk.end_frame)
+        assert out["frame_range"][1] < 250
+    else:
+        assert out["frame_range"] == [11, 250]
+
+
 def test_a_body_linked_from_a_library_is_refused_by_every_operator(tmp_path):
     """The body (keyed in its library) linked in: Generate and Snap refuse
     it, and so does Clear keys, naming it, instead of a traceback."""

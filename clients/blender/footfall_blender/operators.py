@@ -8,6 +8,8 @@ bad setting, the command's error, a farm that does not answer within its
 timeout) is reported with what went wrong and leaves nothing keyed. Each is
 one undo step."""
 
+import math
+
 import bpy
 
 from . import engine, keying, scene_rig, scene_terrain
@@ -81,6 +83,13 @@ def _coarse_warning(settings, rig):
     return None
 
 
+def _frame_range(scene, walk):
+    """The scene's frame range set to the walk's frames (whole frames that
+    hold every key: a walk may end between frames)."""
+    scene.frame_start = int(math.floor(walk.start_frame))
+    scene.frame_end = max(scene.frame_start, int(math.ceil(walk.end_frame)))
+
+
 def _report_warnings(operator, warnings):
     for text in warnings[:_SHOWN_WARNINGS]:
         operator.report({'WARNING'}, f"Footfall: {text}")
@@ -114,6 +123,8 @@ class FOOTFALL_OT_generate(bpy.types.Operator):
             return _failure(self, settings, RuntimeError(f"keying failed: {error}"))
         text = bpy.data.texts.get(WALK_TEXT) or bpy.data.texts.new(WALK_TEXT)
         text.from_string(walk.to_json())
+        if settings.set_frame_range:
+            _frame_range(context.scene, walk)
         coarse = _coarse_warning(settings, plan.scene_rig.rig)
         all_warnings = warnings + ([coarse] if coarse and walk.warnings else []) \
             + list(walk.warnings)

@@ -95,6 +95,7 @@ class FOOTFALL_PT_walk(bpy.types.Panel):
         row = box.row()
         row.enabled = not settings.use_scene_start
         row.prop(settings, "start_frame")
+        box.prop(settings, "set_frame_range")
         box.prop(settings, "step_length")
         box.prop(settings, "step_height")
         box.prop(settings, "turn")

@@ -97,6 +97,10 @@ class FootfallSettings(bpy.types.PropertyGroup):
                                   description="Start at the scene's first frame")
     start_frame: FloatProperty(name="Start frame", default=1, precision=1,
                                description="The first frame: the standing pose")
+    set_frame_range: BoolProperty(name="Set frame range", default=True,
+                                  description="After a walk is keyed, set the scene's frame "
+                                              "range to the walk's frames, so playback shows "
+                                              "all of it and nothing after")
     step_length: FloatProperty(name="Step length", default=0.8, min=1e-4, soft_max=5,
                                unit='LENGTH', description="How far a foot travels each step")
     step_height: FloatProperty(name="Step height", default=0.15, min=0, soft_max=2,

@@ -372,6 +372,7 @@ def main():
     nodes = node_targets(settings)
     out["nodes"] = {name: node_state(node) for name, node in nodes.items()}
     out["last_result"] = settings.last_result
+    out["frame_range"] = [bpy.context.scene.frame_start, bpy.context.scene.frame_end]
     out["actions"] = sorted(action.name for action in bpy.data.actions)
     last = scene_terrain.last_terrain()
     out["sampled"] = last and {"sampler": last[1], "samples": len(last[0]), "id": last[0].id}
