@@ -440,6 +440,16 @@ ff_write_mel (const ff_walk_t *walk, ff_buf_t *out)
     s_header (walk, out);
     s_checks (walk, out);
     s_keys (walk, out);
+    //  The scene plays the walk's frames, from its first to the whole frame
+    //  that holds its last key, unless the artist keeps their own range
+    //  (optionVar -intValue footfallKeepPlaybackRange 1: docs/clients/maya-mel.md)
+    ff_buf_puts (out, "    if (!`optionVar -exists \"footfallKeepPlaybackRange\"`\n"
+                      "        || !`optionVar -query \"footfallKeepPlaybackRange\"`)\n"
+                      "        playbackOptions -minTime ");
+    s_number (out, floor (walk->start_frame));
+    ff_buf_puts (out, " -maxTime ");
+    s_number (out, fmax (floor (walk->start_frame), ceil (walk->end_frame)));
+    ff_buf_puts (out, ";\n");
     for (int w = 0; w < walk->warning_count && !out->failed; w++) {
         ff_buf_puts (out, "    warning ");
         s_string (out, walk->warnings[w]);

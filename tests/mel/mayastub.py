@@ -194,6 +194,7 @@ class Maya:
         self.constraints = []
         self.made = []
         self.counter = 0
+        self.playback = [1.0, 120.0]
         commands = {
             "objExists": self.objExists, "ls": self.ls, "attributeQuery": self.attributeQuery,
             "getAttr": self.getAttr, "setAttr": self.setAttr, "currentUnit": self.currentUnit,
@@ -208,7 +209,7 @@ class Maya:
             "arclen": self.arclen, "polyInfo": self.polyInfo,
             "progressWindow": self.progressWindow, "upAxis": lambda a: "y",
             "workspace": lambda a: self.tmpdir.rstrip("/") + "/",
-            "playbackOptions": lambda a: 1.0, "confirmDialog": self.confirmDialog,
+            "playbackOptions": self.playbackOptions, "confirmDialog": self.confirmDialog,
             "fileDialog2": self.fileDialog2, "nurbsToPoly": self.nurbsToPoly,
         }
         for name in ("window", "deleteUI", "showWindow", "tabLayout", "frameLayout",
@@ -471,6 +472,18 @@ class Maya:
             self.record(restore)
             return None
         raise MelError(f"xform {args!r}")
+
+    def playbackOptions(self, args):
+        """The playback range: queried (1 until set), or set and kept in
+        self.playback as [min, max]."""
+        if any(isinstance(a, Flag) and a.name == "query" for a in args):
+            flags, _ = self.it.split(args, _arity("playbackOptions"))
+            return self.playback[0] if "minTime" in flags else self.playback[1]
+        flags, _ = self.it.split(args, dict(_arity("playbackOptions"), minTime=1, maxTime=1))
+        for flag, at in (("minTime", 0), ("maxTime", 1)):
+            if flag in flags:
+                self.playback[at] = convert(flags[flag][0], "float")
+        return None
 
     def currentTime(self, args):
         flags, positional = self.it.split(args, _arity("currentTime"))

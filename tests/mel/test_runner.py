@@ -9,6 +9,7 @@ no broker listens.
 """
 
 import json
+import math
 import re
 import sys
 import time
@@ -254,3 +255,25 @@ def test_windows_is_refused_plainly(tool, terrains, tmp_path):
     assert "Linux and macOS only" in tool.dialogs()[-1]
     assert walk_calls(tool) == []
     assert maya.key_count() == 0
+
+
+@pytest.mark.parametrize("keep", [False, True])
+def test_the_walk_sets_the_playback_range_unless_the_artist_keeps_theirs(tool, terrains,
+                                                                          tmp_path, keep):
+    """The walk's MEL sets Maya's playback range to the walk's frames, from
+    its first to the whole frame holding its last key (the artist would
+    otherwise play 1 to 120 whatever the walk's length); the optionVar
+    footfallKeepPlaybackRange 1 keeps the artist's (docs/clients/maya-mel.md)."""
+    maya = biped(tool, tmp_path)
+    if keep:
+        tool.it.option_vars["footfallKeepPlaybackRange"] = 1
+    before = list(maya.playback)
+    press_walk(tool, terrains["plane"])
+    assert maya.key_count() > 0
+    [done] = [p for p in tool.it.printed if p.startswith("Footfall: keyed ")]
+    first, last = (float(x) for x in re.search(r"frames (\S+) to (\S+)", done).groups())
+    if keep:
+        assert maya.playback == before
+    else:
+        assert maya.playback == [math.floor(first), math.ceil(last)], (maya.playback, done)
+        assert maya.playback != before
