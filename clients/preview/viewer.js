@@ -64,6 +64,8 @@
 //                       whether it is drawn as overreaching; the body frame's
 //                       segments
 //   legColours          {reach, overreach}: a leg's colour in reach, beyond it
+//   footColours         each foot's colour ("#rrggbb"), in the walk's foot order:
+//                       the SVG's
 //   upperBody()         {shown, nodes: {name: {role, pos}}, spine: [[a, b], ...],
 //                       arms: {name: {root, hand}}, head: {pos, look} | null,
 //                       knees: {name: {foot, target, cross, knee}}, armLength,
@@ -179,8 +181,18 @@ function swingPoint(step, t) {
         a * step.start[2] + b * step.mid[2] + c * step.end[2]);
 }
 
-function footColour(i, count) {
-    return new THREE.Color().setHSL((i / Math.max(count, 1) + 0.02) % 1, 0.85, 0.58);
+// Each foot's colour, foot by foot: the SVG's palette (engine/writers/
+// ff_write_svg.c, Tableau 10), so that a foot is the same colour in the
+// preview, its legend and the walk's SVG.
+const FOOT_COLOURS = Object.freeze(["#4e79a7", "#f28e2b", "#e15759", "#76b7b2", "#59a14f",
+                                    "#edc948", "#b07aa1", "#ff9da7", "#9c755f", "#bab0ac"]);
+
+function footColourText(i) {
+    return FOOT_COLOURS[i % FOOT_COLOURS.length];
+}
+
+function footColour(i) {
+    return new THREE.Color(footColourText(i));
 }
 
 // The walk's extent and a length to size markers by: the median step, or a
@@ -634,7 +646,7 @@ function fillLegend(colours) {
     walk.feet.forEach((foot, f) => {
         const item = document.createElement("li");
         const swatch = document.createElement("span");
-        swatch.style.background = "#" + colours[f].getHexString();
+        swatch.style.background = footColourText(f);
         item.append(swatch, foot.name);
         legend.append(item);
     });
@@ -681,7 +693,7 @@ function start() {
 
     const scale = walkScale();
     const spacing = buildTerrain(scene);
-    const colours = walk.feet.map((_, f) => footColour(f, walk.feet.length));
+    const colours = walk.feet.map((_, f) => footColour(f));
     const steps = buildSteps(scene, colours, scale, spacing);
     const rig = buildRig(scene, colours, scale);
     fillLegend(colours);
@@ -856,6 +868,7 @@ function start() {
         landingLift: steps.lift,
         legs: () => (rig.legs ? rig.legs.drawn() : null),
         legColours: LEG_COLOURS,
+        footColours: walk.feet.map((_, f) => footColourText(f)),
         upperBody: () => (rig.upper ? rig.upper.drawn() : null),
         upperColours: UPPER_COLOURS,
         framesRendered: () => state.rendered,

@@ -189,6 +189,8 @@ async function checkPage(context, spec) {
         landings: window.footfall.landingSoles(),
         landingLift: window.footfall.landingLift,
         legColours: window.footfall.legColours ?? null,
+        footColours: window.footfall.footColours ?? null,
+        legendColours: [...document.querySelectorAll("#legend li span")].map(s => s.style.background),
         upperColours: window.footfall.upperColours ?? null,
     }));
     facts.legsControl = await boxControl(page, "legs");

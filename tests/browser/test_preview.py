@@ -878,3 +878,22 @@ def test_a_walk_without_nodes_has_no_upper_body(pages, name):
     assert page["upperControl"] == {"checked": True, "hidden": True, "disabled": True}
     assert page["upperToggle"] is None
     assert "upper body" not in page["how"]
+
+
+def test_each_foot_is_the_colour_the_svg_gives_it(pages, tmp_path):
+    """The preview colours a foot as the walk's SVG does (one palette, foot
+    by foot), in its legend as in its drawing; it once gave the feet hues of
+    its own."""
+    walk, _, page, _ = pages["hexapod"]
+    path = tmp_path / "hexapod.json"
+    path.write_text(json.dumps(walk))
+    svg = tmp_path / "hexapod.svg"
+    Footfall(tmp_path)("export", path, "--format", "svg", "-o", svg)
+    legend = svg.read_text().split('<g id="legend">', 1)[1].split("</g>", 1)[0]
+    drawn = re.findall(r'<rect [^>]*fill="(#[0-9a-f]{6})"/><text [^>]*>([^<]+)</text>', legend)
+    assert [name for _, name in drawn] == [f["name"] for f in walk["feet"]]
+    svg_colours = [colour for colour, _ in drawn]
+    assert len(set(svg_colours)) == len(svg_colours) == 6
+    assert page["footColours"] == svg_colours
+    as_rgb = [f"rgb({int(c[1:3], 16)}, {int(c[3:5], 16)}, {int(c[5:7], 16)})" for c in svg_colours]
+    assert page["legendColours"] == as_rgb
