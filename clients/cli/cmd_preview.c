@@ -225,7 +225,8 @@ cli_cmd_preview (int argc, char **argv)
         cli_warn ("%s was made on terrain %s, not %s's %s: drawn anyway (--force)", o.walk,
                   walk->terrain, o.terrain, id);
     }
-    if (cli_preview_page (walk, terrain, page_rig, (size_t) o.max_samples, o.colour, &page, &err)) {
+    if (cli_preview_page (walk, terrain, strcmp (o.terrain, "-") ? o.terrain : NULL, page_rig,
+                          (size_t) o.max_samples, o.colour, &page, &err)) {
         rc = cli_fail_err (&err);
         goto done;
     }

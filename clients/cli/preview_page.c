@@ -204,7 +204,8 @@ typedef struct
 {
     const ff_walk_t *walk;
     const ff_terrain_t *terrain;
-    const ff_rig_t *rig; //  or NULL
+    const char *terrain_name; //  or NULL
+    const ff_rig_t *rig;      //  or NULL
     size_t max_samples;
     cli_colour_t colour;
 } s_page_t;
@@ -222,7 +223,17 @@ s_fill (ff_buf_t *out, const char *name, size_t length, const s_page_t *page, ff
     if (S_IS ("TITLE")) {
         ff_buf_puts (out, "footfall preview: ");
         ff_buf_xml_text (out, walk->rig.name);
-        ff_buf_printf (out, ", %d steps", walk->steps_done);
+        ff_buf_printf (out, ", %d steps on ", walk->steps_done);
+        //  the terrain as its file is named (its base name), and its id's
+        //  first 12 digits, as `footfall terrain info` prints them
+        if (page->terrain_name) {
+            const char *slash = strrchr (page->terrain_name, '/');
+            ff_buf_xml_text (out, slash && slash[1] ? slash + 1 : page->terrain_name);
+            ff_buf_puts (out, " (");
+        }
+        ff_buf_printf (out, "terrain %.12s", walk->terrain);
+        if (page->terrain_name)
+            ff_buf_puts (out, ")");
     } else if (S_IS ("IMPORTS")) {
         ff_buf_puts (out, "{\"imports\": {");
         s_data_module (out, "three", ff_asset_three_js, ff_asset_three_js_size);
@@ -274,10 +285,11 @@ s_fill (ff_buf_t *out, const char *name, size_t length, const s_page_t *page, ff
 }
 
 int
-cli_preview_page (const ff_walk_t *walk, const ff_terrain_t *terrain, const ff_rig_t *rig,
-                  size_t max_samples, cli_colour_t colour, ff_buf_t *out, ff_err_t *err)
+cli_preview_page (const ff_walk_t *walk, const ff_terrain_t *terrain, const char *terrain_name,
+                  const ff_rig_t *rig, size_t max_samples, cli_colour_t colour, ff_buf_t *out,
+                  ff_err_t *err)
 {
-    s_page_t page = {walk, terrain, rig, max_samples, colour};
+    s_page_t page = {walk, terrain, terrain_name, rig, max_samples, colour};
     const char *from = (const char *) ff_asset_page_html;
     const char *end = from + ff_asset_page_html_size;
     while (from < end) {

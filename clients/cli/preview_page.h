@@ -40,10 +40,13 @@ size_t cli_preview_pick (size_t count, size_t max_samples, size_t i);
 //  walk's (the caller checks the id); rig, when not NULL, is the rig the
 //  walk was made with (its feet the walk's: the caller checks), whose
 //  forward, up and sole the page draws the feet by, and whose pivot, hips
-//  and leg lengths it draws the legs by. Returns 0, or -1 with
-//  err filled: the buffer's limit reached, or an embedded asset that could
-//  not be inlined safely (a build error, named).
-int cli_preview_page (const ff_walk_t *walk, const ff_terrain_t *terrain, const ff_rig_t *rig,
-                      size_t max_samples, cli_colour_t colour, ff_buf_t *out, ff_err_t *err);
+//  and leg lengths it draws the legs by. terrain_name, when not NULL, is
+//  the terrain's file as the user named it: the title shows its base name
+//  beside the terrain's id. Returns 0, or -1 with err filled: the buffer's
+//  limit reached, or an embedded asset that could not be inlined safely (a
+//  build error, named).
+int cli_preview_page (const ff_walk_t *walk, const ff_terrain_t *terrain,
+                      const char *terrain_name, const ff_rig_t *rig, size_t max_samples,
+                      cli_colour_t colour, ff_buf_t *out, ff_err_t *err);
 
 #endif

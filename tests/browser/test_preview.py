@@ -330,7 +330,13 @@ def test_page_loads_clean_and_asks_for_nothing(pages, name):
 @pytest.mark.parametrize("name", NAMES)
 def test_the_page_describes_the_walk(pages, name):
     walk, _, page, _ = pages[name]
-    assert page["title"] == f"footfall preview: {walk['rig']}, {walk['steps_done']} steps"
+    # the terrain by its file's name beside its id (the page is made from hills.ffb etc.)
+    title = re.fullmatch(r"footfall preview: (.+), (\d+) steps on (\S+) \(terrain ([0-9a-f]{12})\)",
+                         page["title"])
+    assert title, page["title"]
+    assert title.group(1, 2) == (walk["rig"], str(walk["steps_done"]))
+    assert title.group(3).endswith(".ffb") and "/" not in title.group(3)
+    assert title.group(4) == walk["terrain"][:12]
     assert page["legend"] == [foot["name"] for foot in walk["feet"]]
     assert page["frameRange"] == [walk["start_frame"], walk["end_frame"]]
     assert page["scrubber"] == {"type": "range", "min": str(walk["start_frame"]),
