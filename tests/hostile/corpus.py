@@ -784,7 +784,7 @@ def build(tid, rig, terrain_bytes):
     add("atworker_flood/heartbeats_1000", "atworker", [[MDPW, b"\x05"]] * 1000, ("alive",))
     add("atworker_flood/requests_while_busy", "atworker",
         [[MDPW, b"\x02", b"D" * 8, b"", WALK,
-          pack(walk(job="busy-a", params={"steps": 20000, "turn": 30, "step_length": 0.2}))],
+          pack(walk(job="busy-a", params={"steps": 5000, "turn": 30, "step_length": 0.2}))],
          [MDPW, b"\x02", b"E" * 8, b"", WALK, pack(walk(job="busy-b"))]],
         ("busy", "busy-b"))
     add("atworker_disconnect/reconnects", "atworker", [[MDPW, b"\x06"]], ("reconnect",))
