@@ -1468,7 +1468,10 @@ ff_walk_generate (const ff_grid_t *grid, const ff_rig_t *rig, const ff_walk_para
         for (int j = 0; j < self->rig->foot_count; j++)
             if (self->feet[i].rest.x * self->feet[j].rest.x < 0)
                 across = fmin (across, fabs (self->feet[i].rest.x - self->feet[j].rest.x));
-    if (rc == 0 && p.steps > 0 && separation > across / 2)
+    //  (5% in hand: the separation is the samples' estimated spacing, which
+    //  a mesh imported at exactly half the feet's spacing puts a few per
+    //  cent above it: 0.103 for 0.1)
+    if (rc == 0 && p.steps > 0 && separation > 1.05 * across / 2)
         s_warn (self,
                 "the terrain's samples are %.3g apart, coarse for feet %.3g apart across the "
                 "body: landings are rounded to the nearest sample, and the feet may land in line "
